@@ -1,0 +1,6 @@
+"""ODIN vehicle physics on MuJoCo.
+
+Parameters (``params``), model building (``model``), hydrodynamic forces (``forces``), ocean
+currents (``currents``), thruster allocation (``allocation``) and the simulator API
+(``simulator``).
+"""

@@ -1,0 +1,244 @@
+"""Ocean currents: the water velocity V_c(t) in the world frame and its derivative V̇_c(t).
+
+A current is a frozen description; ``realize(dt, n)`` turns it into the velocities and
+accelerations at the times k·dt, k = 0 … n−1, the values the physics reads at the start of
+step k. Kinds:
+
+- ``NoCurrent``, ``ConstantCurrent``;
+- ``WindowedCurrent``: another current switched on and off with raised-cosine ramps, the
+  paper's "perturbation in the middle of the tracking" (a step would make V̇_c, and with it
+  the added-mass force, an impulse);
+- ``SineNoiseCurrent``: a sine plus coloured noise. The noise is a first-order Gauss–Markov
+  (Ornstein–Uhlenbeck) process passed through a first-order low-pass filter, so that the
+  current's derivative stays bounded (the Gauss–Markov process alone is not differentiable).
+  Both are discretized exactly at the step dt; the same seed gives the same samples, bit for
+  bit;
+- ``PerAxisCurrent``: the x, y and z components each from a current of its own.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numba import njit
+
+
+class Current(Protocol):
+    """Anything that can produce the current's samples on a uniform time grid."""
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity V_c (n, 3) [m/s] and acceleration V̇_c (n, 3) [m/s^2] at t = k dt."""
+        ...
+
+
+def _vector3(name: str, value: object) -> tuple[float, float, float]:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape not in ((3,), ()):
+        raise ValueError(f"{name}: expected 3 numbers [x, y, z], got {value!r}")
+    array = np.broadcast_to(array, (3,))
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: expected finite numbers, got {value!r}")
+    return (float(array[0]), float(array[1]), float(array[2]))
+
+
+def _number(
+    name: str, value: object, *, minimum: float | None = None, strict: bool = False
+) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}")
+    if minimum is not None and (value < minimum or (strict and value == minimum)):
+        relation = ">" if strict else ">="
+        raise ValueError(f"{name}: expected a number {relation} {minimum}, got {value!r}")
+    return float(value)
+
+
+def _times(dt: float, n: int) -> np.ndarray:
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt: expected a positive time step [s], got {dt!r}")
+    if n < 0:
+        raise ValueError(f"n: expected a non-negative number of samples, got {n!r}")
+    return np.arange(n) * dt
+
+
+@dataclass(frozen=True)
+class NoCurrent:
+    """Still water."""
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        _times(dt, n)
+        return np.zeros((n, 3)), np.zeros((n, 3))
+
+
+@dataclass(frozen=True)
+class ConstantCurrent:
+    """A uniform current of constant velocity ``velocity_mps`` [m/s] in W."""
+
+    velocity_mps: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "velocity_mps", _vector3("velocity_mps", self.velocity_mps))
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        _times(dt, n)
+        return np.tile(np.asarray(self.velocity_mps), (n, 1)), np.zeros((n, 3))
+
+
+@dataclass(frozen=True)
+class WindowedCurrent:
+    """``inner`` active from ``start_s`` to ``end_s`` [s], with raised-cosine ramps of ``ramp_s``.
+
+    The ramp up ends at ``start_s + ramp_s``; the ramp down starts at ``end_s``. Outside the
+    window the water is still.
+    """
+
+    inner: Current
+    start_s: float
+    end_s: float
+    ramp_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        _number("start_s", self.start_s, minimum=0.0)
+        _number("end_s", self.end_s)
+        _number("ramp_s", self.ramp_s, minimum=0.0)
+        if self.end_s <= self.start_s:
+            raise ValueError(
+                f"end_s: expected a time after start_s = {self.start_s} s, got {self.end_s!r}"
+            )
+
+    def envelope(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Window weight w(t) in [0, 1] and its derivative ẇ(t) [1/s]."""
+        w = np.zeros_like(t)
+        w_dot = np.zeros_like(t)
+        ramp = self.ramp_s
+        full = (t >= self.start_s + ramp) & (t <= self.end_s)
+        w[full] = 1.0
+        if ramp > 0:
+            up = (t >= self.start_s) & (t < self.start_s + ramp)
+            phase = (t[up] - self.start_s) / ramp
+            w[up] = 0.5 * (1.0 - np.cos(np.pi * phase))
+            w_dot[up] = 0.5 * np.pi / ramp * np.sin(np.pi * phase)
+            down = (t > self.end_s) & (t < self.end_s + ramp)
+            phase = (t[down] - self.end_s) / ramp
+            w[down] = 0.5 * (1.0 + np.cos(np.pi * phase))
+            w_dot[down] = -0.5 * np.pi / ramp * np.sin(np.pi * phase)
+        return w, w_dot
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        t = _times(dt, n)
+        velocity, acceleration = self.inner.realize(dt, n)
+        w, w_dot = self.envelope(t)
+        return w[:, None] * velocity, w[:, None] * acceleration + w_dot[:, None] * velocity
+
+
+@dataclass(frozen=True)
+class SineNoiseCurrent:
+    """V_c = mean + amplitude · sin(2π f t + phase) + filtered Gauss–Markov noise, per axis.
+
+    Attributes
+    ----------
+    amplitude_mps : (3,) sine amplitude [m/s]
+    frequency_hz : sine frequency f [Hz]
+    mean_mps : (3,) constant part [m/s]
+    phase_rad : sine phase [rad]
+    noise_std_mps : (3,) stationary standard deviation of the Gauss–Markov process [m/s]
+    noise_correlation_time_s : its correlation time T_c [s]
+    noise_filter_time_s : time constant T_f of the low-pass filter after it [s]; bounds
+        |d/dt noise| by |n − n_f| / T_f
+    seed : seed of the noise (NumPy PCG64)
+    """
+
+    amplitude_mps: tuple[float, float, float]
+    frequency_hz: float
+    mean_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    phase_rad: float = 0.0
+    noise_std_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    noise_correlation_time_s: float = 5.0
+    noise_filter_time_s: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude_mps", _vector3("amplitude_mps", self.amplitude_mps))
+        object.__setattr__(self, "mean_mps", _vector3("mean_mps", self.mean_mps))
+        std = _vector3("noise_std_mps", self.noise_std_mps)
+        if min(std) < 0:
+            raise ValueError(f"noise_std_mps: expected numbers >= 0, got {self.noise_std_mps!r}")
+        object.__setattr__(self, "noise_std_mps", std)
+        _number("frequency_hz", self.frequency_hz, minimum=0.0)
+        _number("phase_rad", self.phase_rad)
+        _number("noise_correlation_time_s", self.noise_correlation_time_s, minimum=0.0, strict=True)
+        _number("noise_filter_time_s", self.noise_filter_time_s, minimum=0.0, strict=True)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed: expected a non-negative integer, got {self.seed!r}")
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        t = _times(dt, n)
+        omega = 2.0 * np.pi * self.frequency_hz
+        amplitude = np.asarray(self.amplitude_mps)
+        velocity = (
+            np.asarray(self.mean_mps) + np.sin(omega * t + self.phase_rad)[:, None] * amplitude
+        )
+        acceleration = omega * np.cos(omega * t + self.phase_rad)[:, None] * amplitude
+        noise, noise_rate = self._filtered_noise(dt, n)
+        return velocity + noise, acceleration + noise_rate
+
+    def _filtered_noise(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered Gauss–Markov noise (n, 3) [m/s] and its exact derivative [m/s^2]."""
+        std = np.asarray(self.noise_std_mps)
+        if n == 0 or not np.any(std > 0):
+            return np.zeros((n, 3)), np.zeros((n, 3))
+        rng = np.random.Generator(np.random.PCG64(self.seed))
+        decay = math.exp(-dt / self.noise_correlation_time_s)
+        innovation_std = std * math.sqrt(1.0 - decay * decay)
+        white = rng.standard_normal((n, 3))
+        alpha = 1.0 - math.exp(-dt / self.noise_filter_time_s)
+        gauss_markov, filtered = _gauss_markov_filtered(white, std, decay, innovation_std, alpha)
+        rate = (gauss_markov - filtered) / self.noise_filter_time_s
+        return filtered, rate
+
+
+@dataclass(frozen=True)
+class PerAxisCurrent:
+    """Each world axis from its own current: x from ``x``'s x component, and so on."""
+
+    x: Current = field(default_factory=NoCurrent)
+    y: Current = field(default_factory=NoCurrent)
+    z: Current = field(default_factory=NoCurrent)
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        velocity = np.zeros((n, 3))
+        acceleration = np.zeros((n, 3))
+        for axis, current in enumerate((self.x, self.y, self.z)):
+            v, a = current.realize(dt, n)
+            velocity[:, axis] = v[:, axis]
+            acceleration[:, axis] = a[:, axis]
+        return velocity, acceleration
+
+
+@njit(cache=True)
+def _gauss_markov_filtered(
+    white: np.ndarray, std: np.ndarray, decay: float, innovation_std: np.ndarray, alpha: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretizations of the Gauss–Markov process n and its low-pass filtered n_f.
+
+    n[k] = e^{−dt/T_c} n[k−1] + σ √(1 − e^{−2dt/T_c}) w[k], started in the stationary law;
+    n_f[k] = n_f[k−1] + (1 − e^{−dt/T_f}) (n[k−1] − n_f[k−1]), started at n[0].
+    """
+    n = white.shape[0]
+    gauss_markov = np.empty((n, 3))
+    filtered = np.empty((n, 3))
+    for i in range(3):
+        gauss_markov[0, i] = std[i] * white[0, i]
+        filtered[0, i] = gauss_markov[0, i]
+    for k in range(1, n):
+        for i in range(3):
+            gauss_markov[k, i] = decay * gauss_markov[k - 1, i] + innovation_std[i] * white[k, i]
+            filtered[k, i] = filtered[k - 1, i] + alpha * (
+                gauss_markov[k - 1, i] - filtered[k - 1, i]
+            )
+    return gauss_markov, filtered

@@ -1,0 +1,112 @@
+"""Hydrodynamic and hydrostatic generalized forces on ODIN's free joint (Fossen 2011, Eq. 6.3).
+
+What MuJoCo does itself: the rigid-body dynamics with the added mass in the joint armature
+(``hydro.model``), the weight at each body's centre of gravity, the thrusters. What this
+module adds, as a generalized force on the free joint's six DOFs (translation: force at the
+body origin in W; rotation: moment about the origin in B):
+
+- damping on the velocity relative to the water, per body axis (Eq. 6.59 in Fossen 2011):
+  F = −(D_l + D_q |ν_r|) ν_r with ν_r = ν − [Rᵀ V_c; 0];
+- buoyancy ρ g V, upward, at the centre of buoyancy (the body origin);
+- an accelerating current: (a + ρ V) V̇_c, the added-mass part a V̇_c (what makes
+  a (ν̇_r + ω × v_r) from the armature's a (v̇ + ω × v)) and the Froude–Krylov part ρ V V̇_c;
+- the rotational added-mass Coriolis moment −ω × (A ω), which armature does not produce
+  (zero for isotropic A).
+
+The kernel is compiled with numba; ``hydro_generalized_force.py_func`` is the same code run by
+the Python interpreter, the reference the tests compare against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hydro.model import VehicleModel
+
+# Layout of the packed coefficient vector the kernel reads (one array, no Python objects).
+_DL = slice(0, 6)
+_DQ = slice(6, 12)
+_AROT = slice(12, 15)
+_BUOY = 15
+_CURRENT_MASS = 16
+COEFFICIENT_COUNT = 17
+
+
+def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
+    """The kernel's coefficient vector: D_l (6), D_q (6), A_rot (3), ρgV [N], a + ρV [kg]."""
+    p = vehicle.params
+    coeffs = np.zeros(COEFFICIENT_COUNT)
+    coeffs[_DL] = p.damping_linear
+    coeffs[_DQ] = p.damping_quadratic
+    coeffs[_AROT] = vehicle.added_inertia
+    coeffs[_BUOY] = vehicle.buoyancy
+    froude_krylov_mass = p.water_density * vehicle.volume if p.froude_krylov else 0.0
+    coeffs[_CURRENT_MASS] = vehicle.added_mass + froude_krylov_mass
+    return coeffs
+
+
+@njit(cache=True)
+def quat_to_rotation(q: np.ndarray, R: np.ndarray) -> None:
+    """Rotation matrix R (body to world) of a unit quaternion q = [w, x, y, z], written in R."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    R[0, 1] = 2.0 * (x * y - w * z)
+    R[0, 2] = 2.0 * (x * z + w * y)
+    R[1, 0] = 2.0 * (x * y + w * z)
+    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    R[1, 2] = 2.0 * (y * z - w * x)
+    R[2, 0] = 2.0 * (x * z - w * y)
+    R[2, 1] = 2.0 * (y * z + w * x)
+    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def hydro_generalized_force(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    current_velocity: np.ndarray,
+    current_acceleration: np.ndarray,
+    coeffs: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Write the hydro generalized force (6,) of the free joint into ``out``.
+
+    Parameters
+    ----------
+    qpos : (7,) free-joint position [x, y, z (m, W); quaternion w-x-y-z]
+    qvel : (6,) [world velocity of the body origin (m/s); body angular velocity (rad/s)]
+    current_velocity : (3,) V_c [m/s] in W
+    current_acceleration : (3,) V̇_c [m/s^2] in W
+    coeffs : packed coefficients from ``pack_coefficients``
+    out : (6,) [force at the origin in W (N); moment about the origin in B (N m)]
+    """
+    R = np.empty((3, 3))
+    quat_to_rotation(qpos[3:7], R)
+    # velocity relative to the water, in B: v_r = Rᵀ (v_W − V_c)
+    rel_w0 = qvel[0] - current_velocity[0]
+    rel_w1 = qvel[1] - current_velocity[1]
+    rel_w2 = qvel[2] - current_velocity[2]
+    force_body = np.empty(3)
+    for i in range(3):
+        v_r = R[0, i] * rel_w0 + R[1, i] * rel_w1 + R[2, i] * rel_w2
+        force_body[i] = -(coeffs[i] + coeffs[6 + i] * abs(v_r)) * v_r
+    buoyancy = coeffs[15]
+    current_mass = coeffs[16]
+    for i in range(3):
+        out[i] = (
+            R[i, 0] * force_body[0]
+            + R[i, 1] * force_body[1]
+            + R[i, 2] * force_body[2]
+            + current_mass * current_acceleration[i]
+        )
+    out[2] += buoyancy
+    p, q, r = qvel[3], qvel[4], qvel[5]
+    Ap, Aq, Ar = coeffs[12] * p, coeffs[13] * q, coeffs[14] * r
+    # −ω × (A ω): the Munk-type moment of anisotropic rotational added inertia
+    munk0 = -(q * Ar - r * Aq)
+    munk1 = -(r * Ap - p * Ar)
+    munk2 = -(p * Aq - q * Ap)
+    out[3] = -(coeffs[3] + coeffs[9] * abs(p)) * p + munk0
+    out[4] = -(coeffs[4] + coeffs[10] * abs(q)) * q + munk1
+    out[5] = -(coeffs[5] + coeffs[11] * abs(r)) * r + munk2

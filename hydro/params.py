@@ -1,0 +1,119 @@
+"""Hydrodynamic and hydrostatic parameters of ODIN, in one typed, validated, frozen object.
+
+The rigid-body facts (dry mass, inertia, centre of gravity, thruster geometry, limits and lag)
+live in ``assets/odin.xml`` and are read from the compiled model; the water's effect on the
+vehicle lives here. Every default is derived in ``assets/README.md`` or marked there as an
+assumption; each number is defined once, in this file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+WATER_DENSITY_KG_M3 = 1025.0
+"""Sea water density [kg/m^3] (standard value at 35 PSU, ~15 °C)."""
+
+HULL_RADIUS_M = 0.315
+"""Radius of the hydrodynamic hull [m]: half of the paper's 0.63 m horizontal diameter."""
+
+SPHERE_DRAG_COEFFICIENT = 0.5
+"""Drag coefficient of the hull with its pods [-] (assumption: smooth sphere 0.47 at
+subcritical Reynolds number, rounded up for the pods)."""
+
+
+HULL_QUADRATIC_DRAG = (
+    0.5 * WATER_DENSITY_KG_M3 * SPHERE_DRAG_COEFFICIENT * math.pi * HULL_RADIUS_M**2
+)
+"""Translational quadratic damping ½ ρ C_d π r² = 79.9 [N s^2/m^2] at the default density."""
+
+POD_QUADRATIC_ROTATIONAL_DRAG = 3.0
+"""Rotational quadratic damping [N m s^2/rad^2] (assumption: eight pods of ~0.014 m^2 side
+area, C_d ≈ 1, at 0.40 m: 8 · ½ ρ C_d A R^3 ≈ 3.7 about z, less about x and y)."""
+
+
+@dataclass(frozen=True)
+class HydroParams:
+    """Water, hull and damping parameters (SI units).
+
+    Attributes
+    ----------
+    water_density : ρ [kg/m^3]
+    net_buoyancy : buoyancy minus weight [N]; 0 is neutral trim. The trim ballast is set so
+        that this holds (see ``hydro.model.build_model``).
+    added_mass_linear : translational added mass a [kg]; ``None`` derives it from potential flow
+        around a sphere, a = ½ ρ V, with V the hull mesh's displaced volume.
+    added_inertia_rotational : (3,) rotational added inertia [kg m^2] about the body axes
+        (assumption: the thruster pods' added mass at their lever arm).
+    damping_linear : (6,) linear damping D_l [N s/m, N m s/rad], acting on the velocity relative
+        to the water (assumption: small skin-friction and appendage term).
+    damping_quadratic : (6,) quadratic damping D_q [N s^2/m^2, N m s^2/rad^2]; translational
+        default ½ ρ C_d π r² (sphere drag), rotational an assumption for the pods.
+    froude_krylov : include the Froude–Krylov force ρ V V̇_c of an accelerating current.
+    """
+
+    water_density: float = WATER_DENSITY_KG_M3
+    net_buoyancy: float = 0.0
+    added_mass_linear: float | None = None
+    added_inertia_rotational: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    damping_linear: tuple[float, ...] = (5.0, 5.0, 5.0, 1.0, 1.0, 1.0)
+    damping_quadratic: tuple[float, ...] = (
+        *(HULL_QUADRATIC_DRAG,) * 3,
+        *(POD_QUADRATIC_ROTATIONAL_DRAG,) * 3,
+    )
+    froude_krylov: bool = True
+
+    def __post_init__(self) -> None:
+        _require_positive("water_density", self.water_density)
+        _require_finite("net_buoyancy", self.net_buoyancy)
+        if self.added_mass_linear is not None:
+            _require_nonnegative("added_mass_linear", self.added_mass_linear)
+        _require_vector("added_inertia_rotational", self.added_inertia_rotational, 3)
+        _require_vector("damping_linear", self.damping_linear, 6)
+        _require_vector("damping_quadratic", self.damping_quadratic, 6)
+        if not isinstance(self.froude_krylov, bool):
+            raise ValueError(f"froude_krylov: expected true or false, got {self.froude_krylov!r}")
+
+    def replace(self, **changes: object) -> HydroParams:
+        """A copy with some fields changed (validated like a new object)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = set(changes) - set(values)
+        if unknown:
+            raise ValueError(f"unknown hydro parameter(s): {', '.join(sorted(unknown))}")
+        values.update(changes)
+        return HydroParams(**values)  # type: ignore[arg-type]
+
+
+def _require_finite(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}")
+
+
+def _require_positive(name: str, value: object) -> None:
+    _require_finite(name, value)
+    if value <= 0:  # type: ignore[operator]
+        raise ValueError(f"{name}: expected a positive number, got {value!r}")
+
+
+def _require_nonnegative(name: str, value: object) -> None:
+    _require_finite(name, value)
+    if value < 0:  # type: ignore[operator]
+        raise ValueError(f"{name}: expected a number >= 0, got {value!r}")
+
+
+def _require_vector(name: str, value: object, length: int) -> None:
+    array = np.asarray(value, dtype=float) if _is_sequence(value) else None
+    if array is None or array.shape != (length,):
+        raise ValueError(f"{name}: expected {length} numbers, got {value!r}")
+    if not np.all(np.isfinite(array)) or np.any(array < 0):
+        raise ValueError(f"{name}: expected {length} finite numbers >= 0, got {value!r}")
+
+
+def _is_sequence(value: object) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True

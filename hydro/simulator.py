@@ -1,0 +1,312 @@
+"""The ODIN simulator: MuJoCo steps the vehicle, the hydrodynamics are applied before every step.
+
+Two interchangeable ways to apply the hydrodynamic forces (``hydro.forces``):
+
+- compiled (default): a numba loop computes the forces into ``qfrc_applied`` and calls
+  MuJoCo's C ``mj_step`` directly (``hydro.mjc``), a few microseconds per step;
+- reference (``compiled=False``): a Python ``mjcb_passive`` callback adds the same forces, in
+  the same code run by the interpreter, to ``qfrc_passive`` at every force evaluation. It
+  works with every integrator (RK4 included) and is what the tests compare the compiled path
+  against. ``mujoco.set_mjcb_passive`` is one slot for the whole process: the callback is set
+  for the duration of ``step`` and removed afterwards, so only one reference simulator steps
+  at a time in a process.
+
+With the default semi-implicit Euler integrator both paths evaluate the forces once per step,
+at the step's initial state, and agree to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from hydro.allocation import allocate, allocation_matrix
+from hydro.currents import Current, NoCurrent
+from hydro.forces import hydro_generalized_force, pack_coefficients
+from hydro.mjc import addresses, mj_step
+from hydro.model import ThrusterParams, VehicleModel, build_model
+from hydro.params import HydroParams
+
+INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+@njit(cache=True)
+def step_open_loop(
+    model_address: int,
+    data_address: int,
+    n_steps: int,
+    first_index: int,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    qfrc_applied: np.ndarray,
+    current_velocity: np.ndarray,
+    current_acceleration: np.ndarray,
+    coeffs: np.ndarray,
+) -> None:
+    """Advance ``n_steps`` physics steps with the hydro forces, thrust commands held."""
+    force = np.empty(6)
+    for i in range(n_steps):
+        k = first_index + i
+        hydro_generalized_force(
+            qpos, qvel, current_velocity[k], current_acceleration[k], coeffs, force
+        )
+        for j in range(6):
+            qfrc_applied[j] = force[j]
+        mj_step(model_address, data_address)
+
+
+def euler_zyx_from_quat(q: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles [φ, θ, ψ] [rad] of a w-x-y-z unit quaternion."""
+    w, x, y, z = q
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.array([phi, theta, psi])
+
+
+def quat_from_euler_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
+    """w-x-y-z quaternion of R = Rz(ψ) Ry(θ) Rx(φ)."""
+    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
+    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+class Simulator:
+    """ODIN in water: set thrusts or a wrench, advance, read η, ν and the thrusters.
+
+    Parameters
+    ----------
+    current : the water's motion (default still water)
+    params : hydro parameters (default ``HydroParams()``)
+    thrusters : thrust limit [N] and lag [s] overrides
+    timestep : physics step [s] (default the MJCF's 1 ms)
+    initial_eta : (6,) initial pose [m, rad] (default the origin, level)
+    integrator : "euler" (default), "rk4" or "implicitfast"; RK4 needs ``compiled=False``
+    compiled : use the compiled loop (True) or the Python reference callback (False)
+    """
+
+    def __init__(
+        self,
+        current: Current | None = None,
+        params: HydroParams | None = None,
+        thrusters: ThrusterParams | None = None,
+        timestep: float | None = None,
+        initial_eta: np.ndarray | None = None,
+        integrator: str = "euler",
+        compiled: bool = True,
+    ) -> None:
+        if integrator not in INTEGRATORS:
+            raise ValueError(
+                f"integrator: expected one of {', '.join(INTEGRATORS)}, got {integrator!r}"
+            )
+        if compiled and integrator != "euler":
+            raise ValueError(
+                "integrator: the compiled path evaluates the forces once per step and supports "
+                f"'euler' only; use compiled=False for {integrator!r}"
+            )
+        self.vehicle: VehicleModel = build_model(params, thrusters, timestep)
+        self.model = self.vehicle.model
+        self.model.opt.integrator = INTEGRATORS[integrator]
+        self.data = mujoco.MjData(self.model)
+        self.current: Current = current if current is not None else NoCurrent()
+        self.compiled = compiled
+        self.coefficients = pack_coefficients(self.vehicle)
+        self.allocation = allocation_matrix(self.vehicle.configuration_matrix)
+        self._steps_taken = 0
+        # The reference callback may be asked for the current at half steps (RK4 stages).
+        self._current_subdivision = 1 if integrator == "euler" else 2
+        self._current_velocity = np.zeros((0, 3))
+        self._current_acceleration = np.zeros((0, 3))
+        self._ensure_current(1024)
+        self.reset(initial_eta)
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self, eta: np.ndarray | None = None, nu: np.ndarray | None = None) -> None:
+        """Time 0, pose ``eta`` (6,) [m, rad], body velocity ``nu`` (6,) [m/s, rad/s], no thrust."""
+        eta = np.zeros(6) if eta is None else _finite_vector("initial_eta", eta, 6)
+        nu = np.zeros(6) if nu is None else _finite_vector("nu", nu, 6)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[0:3] = eta[0:3]
+        self.data.qpos[3:7] = quat_from_euler_zyx(*eta[3:6])
+        rotation = _rotation(self.data.qpos[3:7])
+        self.data.qvel[0:3] = rotation @ nu[0:3]
+        self.data.qvel[3:6] = nu[3:6]
+        self._steps_taken = 0
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Physics step [s]."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def steps_taken(self) -> int:
+        """Physics steps since the last reset."""
+        return self._steps_taken
+
+    @property
+    def eta(self) -> np.ndarray:
+        """η = [x, y, z (m, W); φ, θ, ψ (rad, ZYX)] of the body origin (the CB)."""
+        return np.concatenate([self.data.qpos[0:3], euler_zyx_from_quat(self.data.qpos[3:7])])
+
+    @property
+    def nu(self) -> np.ndarray:
+        """ν = [u, v, w (m/s); p, q, r (rad/s)]: body-frame velocity of the origin, over ground."""
+        rotation = _rotation(self.data.qpos[3:7])
+        return np.concatenate([rotation.T @ self.data.qvel[0:3], self.data.qvel[3:6]])
+
+    @property
+    def current_velocity(self) -> np.ndarray:
+        """V_c (3,) [m/s] in W at the present step."""
+        return self._current_velocity[self._steps_taken * self._current_subdivision].copy()
+
+    @property
+    def nu_relative(self) -> np.ndarray:
+        """ν_r = ν − [Rᵀ V_c; 0]: body velocity relative to the water [m/s, rad/s]."""
+        rotation = _rotation(self.data.qpos[3:7])
+        nu = self.nu
+        nu[0:3] -= rotation.T @ self.current_velocity
+        return nu
+
+    @property
+    def thrust_command(self) -> np.ndarray:
+        """The eight commands [N] after the thrust limit."""
+        return self.data.ctrl.copy()
+
+    @property
+    def thrust(self) -> np.ndarray:
+        """The eight realized (lagged) thruster forces [N]."""
+        return self.data.actuator_force.copy()
+
+    @property
+    def wrench_realized(self) -> np.ndarray:
+        """Body wrench B·u of the realized thrusts [N, N m]."""
+        return self.vehicle.configuration_matrix @ self.data.actuator_force
+
+    # -- inputs ------------------------------------------------------------------------------
+    def set_thrusts(self, thrusts: np.ndarray) -> None:
+        """Command the eight thrusters [N]; values beyond the limit are clipped to it."""
+        u = _finite_vector("thrusts", thrusts, 8)
+        self.data.ctrl[:] = np.clip(u, -self.vehicle.max_thrust, self.vehicle.max_thrust)
+
+    def set_wrench(self, wrench: np.ndarray) -> np.ndarray:
+        """Allocate a body wrench (6,) [N, N m] to the thrusters; return the commanded B·u.
+
+        The commanded wrench differs from the request when a thrust limit scales it down, and
+        the realized wrench lags it by the thrusters' time constant.
+        """
+        tau = _finite_vector("wrench", wrench, 6)
+        u = np.empty(8)
+        allocate(tau, self.allocation, self.vehicle.max_thrust, u)
+        self.data.ctrl[:] = u
+        return self.vehicle.configuration_matrix @ u
+
+    # -- time --------------------------------------------------------------------------------
+    def step(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` physics steps with the present thrust commands."""
+        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+            raise ValueError(f"n_steps: expected a non-negative integer, got {n_steps!r}")
+        n_steps = int(n_steps)
+        self._ensure_current((self._steps_taken + n_steps + 1) * self._current_subdivision)
+        if self.compiled:
+            model_address, data_address = addresses(self.model, self.data)
+            step_open_loop(
+                model_address,
+                data_address,
+                n_steps,
+                self._steps_taken,
+                self.data.qpos,
+                self.data.qvel,
+                self.data.qfrc_applied,
+                self._current_velocity,
+                self._current_acceleration,
+                self.coefficients,
+            )
+        else:
+            self._step_reference(n_steps)
+        self._steps_taken += n_steps
+
+    def advance(self, duration: float) -> None:
+        """Advance by ``duration`` [s], rounded to whole physics steps."""
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
+            raise ValueError(
+                f"duration: expected a non-negative number of seconds, got {duration!r}"
+            )
+        self.step(round(duration / self.timestep))
+
+    # -- internals ---------------------------------------------------------------------------
+    def _step_reference(self, n_steps: int) -> None:
+        force_function = hydro_generalized_force.py_func
+        model_pointer = self.model._address
+        half = self.timestep / self._current_subdivision
+        force = np.empty(6)
+
+        def passive(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+            if model._address != model_pointer:
+                return
+            k = round(data.time / half)
+            force_function(
+                data.qpos,
+                data.qvel,
+                self._current_velocity[k],
+                self._current_acceleration[k],
+                self.coefficients,
+                force,
+            )
+            data.qfrc_passive[0:6] += force
+
+        self.data.qfrc_applied[:] = 0.0
+        mujoco.set_mjcb_passive(passive)
+        try:
+            for _ in range(n_steps):
+                mujoco.mj_step(self.model, self.data)
+        finally:
+            mujoco.set_mjcb_passive(None)
+
+    def _ensure_current(self, n_samples: int) -> None:
+        """Realize the current on the grid at least ``n_samples`` long (prefix-consistent)."""
+        if n_samples <= self._current_velocity.shape[0]:
+            return
+        size = max(n_samples, 2 * self._current_velocity.shape[0])
+        dt = self.timestep / self._current_subdivision
+        velocity, acceleration = self.current.realize(dt, size)
+        self._current_velocity = np.ascontiguousarray(velocity)
+        self._current_acceleration = np.ascontiguousarray(acceleration)
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    R = np.empty((3, 3))
+    mujoco.mju_quat2Mat(R.reshape(9), np.asarray(q, dtype=float))
+    return R
+
+
+def _finite_vector(name: str, value: object, length: int) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {length} numbers, got {value!r}") from None
+    if array.shape != (length,):
+        raise ValueError(f"{name}: expected {length} numbers, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: expected finite numbers, got {array.tolist()}")
+    return array

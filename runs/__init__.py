@@ -1,0 +1,1 @@
+"""Scenarios, the closed-loop runner, metrics, Rerun recordings and the ``odin-sim`` CLI."""

@@ -1,0 +1,59 @@
+"""The signals one closed-loop run produces, at the control rate: what metrics and recordings read.
+
+Every array has one row per control step; rows are in time order. Frames follow
+``shared/design/formulation.md``: W is the world frame (z up), B the body frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RunSignals:
+    """Full-rate time series of one run.
+
+    Attributes
+    ----------
+    time_s : (N,) sample times [s]
+    eta : (N, 6) pose [x, y, z (m, in W); phi, theta, psi (rad, ZYX Euler)]
+    nu : (N, 6) body velocity [u, v, w (m/s); p, q, r (rad/s)], over ground, in B
+    position_desired : (N, 3) desired position p_d [m] in W (the region's centre for the
+        region controller)
+    position_error : (N, 3) p - p_d [m] in W
+    wrench_command : (N, 6) body wrench the controller asked for [N, N m] in B
+    wrench_realized : (N, 6) body wrench the thrusters produced, B @ thrust [N, N m] in B
+    thrust_command : (N, 8) thruster commands after allocation and saturation [N]
+    thrust : (N, 8) realized (lagged) thruster forces [N]
+    current : (N, 3) water velocity V_c [m/s] in W
+    sliding : (N, 6) sliding variable s [m/s, rad/s]
+    region_radius_m : radius of the objective region [m] for the region controller, NaN for
+        point controllers
+    perturbation_window_s : (start, end) of the perturbation [s]; (nan, nan) when none
+    """
+
+    time_s: np.ndarray
+    eta: np.ndarray
+    nu: np.ndarray
+    position_desired: np.ndarray
+    position_error: np.ndarray
+    wrench_command: np.ndarray
+    wrench_realized: np.ndarray
+    thrust_command: np.ndarray
+    thrust: np.ndarray
+    current: np.ndarray
+    sliding: np.ndarray
+    region_radius_m: float
+    perturbation_window_s: tuple[float, float]
+
+    @property
+    def n_samples(self) -> int:
+        """Number of rows."""
+        return int(self.time_s.shape[0])
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """Rate of the rows [Hz] (uniform sampling is assumed)."""
+        return float((self.n_samples - 1) / (self.time_s[-1] - self.time_s[0]))
