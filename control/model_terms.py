@@ -1,0 +1,106 @@
+"""The controller's own nominal model of the vehicle: M̂, Ĉ(ν), D̂(ν), ĝ(η) (Fossen 2011).
+
+Used by the region STSMC's equivalent control (formulation §5). The hats mark that these
+numbers are the controller's belief, which may differ from the simulated vehicle: a relative
+``model_error`` e scales every mass, inertia, added-mass and damping coefficient by (1 + e).
+The restoring terms (weight, buoyancy, their points of action) are kept exact: a vehicle's
+trim is weighed, not estimated.
+
+Packed layout of ``NominalModel.coefficients`` for the kernels:
+[0:6] D_l, [6:12] D_q, [12] W [N], [13] B [N], [14:17] r_g [m], [17:20] r_b [m].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hydro.model import VehicleModel
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """M̂ (6x6, about the body origin) and the packed coefficients of Ĉ, D̂ and ĝ."""
+
+    mass_matrix: np.ndarray
+    coefficients: np.ndarray
+
+
+def nominal_model(vehicle: VehicleModel, model_error: float = 0.0) -> NominalModel:
+    """The controller's model of ``vehicle``, masses and damping scaled by (1 + model_error).
+
+    Raises
+    ------
+    ValueError
+        If ``model_error`` is not a finite number > −1.
+    """
+    if (
+        not (isinstance(model_error, (int, float)) and math.isfinite(model_error))
+        or model_error <= -1
+    ):
+        raise ValueError(f"model_error: expected a finite number > -1, got {model_error!r}")
+    scale = 1.0 + model_error
+    M = scale * (vehicle.rigid_body_mass_matrix() + vehicle.added_mass_matrix())
+    coeffs = np.zeros(20)
+    coeffs[0:6] = scale * np.asarray(vehicle.params.damping_linear)
+    coeffs[6:12] = scale * np.asarray(vehicle.params.damping_quadratic)
+    coeffs[12] = vehicle.weight
+    coeffs[13] = vehicle.buoyancy
+    coeffs[14:17] = vehicle.center_of_gravity
+    coeffs[17:20] = vehicle.center_of_buoyancy
+    return NominalModel(mass_matrix=M, coefficients=coeffs)
+
+
+@njit(cache=True)
+def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = C(ν) x for the Kirchhoff form of the Coriolis matrix (Fossen 2011, Eq. 3.46).
+
+    C(ν) = [[0, −S(h₁)], [−S(h₁), −S(h₂)]], h₁ = M₁₁ν₁ + M₁₂ν₂, h₂ = M₂₁ν₁ + M₂₂ν₂, for the
+    total inertia M = M_RB + M_A; skew-symmetric, so xᵀ C(ν) x = 0.
+    """
+    h = np.zeros(6)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M[i, j] * nu[j]
+        h[i] = acc
+    # −h₁ × x₂
+    out[0] = -(h[1] * x[5] - h[2] * x[4])
+    out[1] = -(h[2] * x[3] - h[0] * x[5])
+    out[2] = -(h[0] * x[4] - h[1] * x[3])
+    # −h₁ × x₁ − h₂ × x₂
+    out[3] = -(h[1] * x[2] - h[2] * x[1]) - (h[4] * x[5] - h[5] * x[4])
+    out[4] = -(h[2] * x[0] - h[0] * x[2]) - (h[5] * x[3] - h[3] * x[5])
+    out[5] = -(h[0] * x[1] - h[1] * x[0]) - (h[3] * x[4] - h[4] * x[3])
+
+
+@njit(cache=True)
+def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|) (formulation §2)."""
+    for i in range(6):
+        out[i] = (coeffs[i] + coeffs[6 + i] * abs(nu[i])) * x[i]
+
+
+@njit(cache=True)
+def restoring(coeffs: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
+    """out = g(η) = −[f_W + f_B; r_g × f_W + r_b × f_B], forces in B (z-up world frame).
+
+    f_W = Rᵀ [0, 0, −W] acts at the CG r_g, f_B = Rᵀ [0, 0, B] at the CB r_b.
+    """
+    W = coeffs[12]
+    B = coeffs[13]
+    fw = np.empty(3)
+    fb = np.empty(3)
+    for i in range(3):
+        fw[i] = -W * R[2, i]
+        fb[i] = B * R[2, i]
+    rg = coeffs[14:17]
+    rb = coeffs[17:20]
+    for i in range(3):
+        out[i] = -(fw[i] + fb[i])
+    out[3] = -((rg[1] * fw[2] - rg[2] * fw[1]) + (rb[1] * fb[2] - rb[2] * fb[1]))
+    out[4] = -((rg[2] * fw[0] - rg[0] * fw[2]) + (rb[2] * fb[0] - rb[0] * fb[2]))
+    out[5] = -((rg[0] * fw[1] - rg[1] * fw[0]) + (rb[0] * fb[1] - rb[1] * fb[0]))

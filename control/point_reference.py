@@ -1,0 +1,47 @@
+"""The point controllers' shared front end: desired pose, ν_r and s from Eq. 35–37."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from control.reference import point_reference_velocity_into
+
+
+@njit(cache=True)
+def point_sliding(
+    eta: np.ndarray,
+    nu: np.ndarray,
+    p_d: np.ndarray,
+    v_d: np.ndarray,
+    lam: float,
+    nu_r: np.ndarray,
+    s: np.ndarray,
+) -> None:
+    """ν_r = J⁻¹(η)(η̇_d − λΔη) and s = ν − ν_r for a desired position and level attitude.
+
+    Parameters
+    ----------
+    eta : (6,) pose [m, rad]; nu : (6,) measured body velocity [m/s, rad/s]
+    p_d, v_d : (3,) desired position [m] and velocity [m/s] in W
+    lam : λ [1/s]
+    nu_r, s : (6,) outputs [m/s, rad/s]
+    """
+    eta_d = np.zeros(6)
+    eta_d_dot = np.zeros(6)
+    for i in range(3):
+        eta_d[i] = p_d[i]
+        eta_d_dot[i] = v_d[i]
+    point_reference_velocity_into(eta, eta_d, eta_d_dot, lam, np.empty((6, 6)), nu_r)
+    for i in range(6):
+        s[i] = nu[i] - nu_r[i]
+
+
+@njit(cache=True)
+def sign(x: float) -> float:
+    """sgn(x): −1, 0 or 1 (the paper's definition, Section 3.1)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0

@@ -1,0 +1,186 @@
+"""Super-twisting SMC with a region boundary, the paper's proposed controller (Eq. 14–26).
+
+Body-frame Slotine–Li reading of formulation §5:
+
+- region error on position, Δe = Σ k_p max(0, f) ∇f (Eq. 18, ``control.regions``);
+- reference (Eq. 21): position rows η̇_r = ṗ_d − λ_p Δp − α Δe, attitude rows −λ ΔΘ;
+  ν_r = J⁻¹(η) η̇_r. Departure: λ_p = 0 by default (the printed −Δη would pull the vehicle to
+  the region's centre, against the paper's own Remark 3.2); λ_p = λ gives the printed Eq. 21;
+- ν̇_r = (d/dt J⁻¹) η̇_r + J⁻¹ η̈_r with η̈_r = p̈_d − λ_p Δṗ − α H Δṗ (H = ∂Δe/∂Δp) for
+  position and −λ Θ̇ for attitude (Eq. 22);
+- τ = τ_st(s) + τ_eq (Eq. 19), s = ν − ν_r, τ_st the super-twisting law of Eq. 9–11 with
+  κ = 14.5, K = 0.5, and the equivalent control
+  τ_eq = M̂ ν̇_r + Ĉ(ν) ν_r + D̂(ν) ν_r + ĝ(η) − Jᵀ [Δe; 0]. Departure: the printed Eq. 25,
+  Jᵀ(M η̈_r + C η̇ + D η̇ + g), mixes frames; this is the form for which Eq. 27–33 hold.
+Table 2: α = 0.3, k_p = diag(1, 1, 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from control.kinematics import (
+    euler_rate_matrix_into,
+    jacobian_inv_dot_into,
+    jacobian_inv_into,
+    rotation_matrix_into,
+)
+from control.model_terms import coriolis_times, damping_times, restoring
+from control.regions import region_terms_into
+from control.stsmc import super_twisting
+from control.validation import require_nonnegative, require_positive
+
+STATE_SIZE = 6  # z [N, N m]
+
+
+@dataclass(frozen=True)
+class RegionSTSMCGains:
+    """Gains of Eq. 19–26 (defaults: Table 2); k_p belongs to the region (``control.regions``).
+
+    Attributes
+    ----------
+    kappa : κ [N/(m/s)^½, N m/(rad/s)^½]
+    K : super-twisting integral gain [N/s, N m/s]
+    alpha : α, weight of the region error in the reference [1/s per unit of Δe]
+    lam : λ, attitude rows of the reference [1/s]
+    lam_p : λ_p, position rows (0: formulation §5; λ reproduces the printed Eq. 21) [1/s]
+    """
+
+    kappa: float = 14.5
+    K: float = 0.5
+    alpha: float = 0.3
+    lam: float = 1.0
+    lam_p: float = 0.0
+
+    def __post_init__(self) -> None:
+        require_positive("region_stsmc", "kappa", self.kappa)
+        require_positive("region_stsmc", "K", self.K)
+        require_positive("region_stsmc", "alpha", self.alpha)
+        require_positive("region_stsmc", "lam", self.lam)
+        require_nonnegative("region_stsmc", "lam_p", self.lam_p)
+
+    def pack(self) -> np.ndarray:
+        """[κ, K, α, λ, λ_p] for the kernel."""
+        return np.array([self.kappa, self.K, self.alpha, self.lam, self.lam_p])
+
+
+@njit(cache=True)
+def region_reference(
+    gains: np.ndarray,
+    eta: np.ndarray,
+    nu: np.ndarray,
+    p_d: np.ndarray,
+    v_d: np.ndarray,
+    a_d: np.ndarray,
+    region_kinds: np.ndarray,
+    region_params: np.ndarray,
+    region_kp: np.ndarray,
+    nu_r: np.ndarray,
+    nu_r_dot: np.ndarray,
+    region_error: np.ndarray,
+) -> float:
+    """ν_r, ν̇_r (6,) [m/s, rad/s, m/s², rad/s²] and Δe (3,); returns the potential P (Eq. 16).
+
+    Parameters
+    ----------
+    gains : packed ``RegionSTSMCGains``
+    eta, nu : pose [m, rad] and measured body velocity [m/s, rad/s]
+    p_d, v_d, a_d : desired position [m], velocity [m/s], acceleration [m/s²] in W
+    region_kinds, region_params, region_kp : the region (``RegionSet.arrays()``)
+    """
+    alpha, lam, lam_p = gains[2], gains[3], gains[4]
+    R = np.empty((3, 3))
+    rotation_matrix_into(eta[3], eta[4], eta[5], R)
+    T = np.empty((3, 3))
+    euler_rate_matrix_into(eta[3], eta[4], T)
+    J_inv = np.empty((6, 6))
+    jacobian_inv_into(eta, J_inv)
+
+    dp = np.empty(3)
+    p_dot = np.empty(3)
+    for i in range(3):
+        dp[i] = eta[i] - p_d[i]
+        p_dot[i] = R[i, 0] * nu[0] + R[i, 1] * nu[1] + R[i, 2] * nu[2]
+    H = np.empty((3, 3))
+    potential = region_terms_into(dp, region_kinds, region_params, region_kp, region_error, H)
+
+    eta_dot = np.empty(6)
+    eta_r_dot = np.empty(6)
+    eta_r_ddot = np.empty(6)
+    for i in range(3):
+        eta_dot[i] = p_dot[i]
+        eta_dot[3 + i] = T[i, 0] * nu[3] + T[i, 1] * nu[4] + T[i, 2] * nu[5]
+    for i in range(3):
+        dp_dot_i = p_dot[i] - v_d[i]
+        h_dp_dot = 0.0
+        for j in range(3):
+            h_dp_dot += H[i, j] * (p_dot[j] - v_d[j])
+        eta_r_dot[i] = v_d[i] - lam_p * dp[i] - alpha * region_error[i]
+        eta_r_ddot[i] = a_d[i] - lam_p * dp_dot_i - alpha * h_dp_dot
+        # attitude rows: desired attitude level and still, ΔΘ = Θ (angles already in (−π, π])
+        eta_r_dot[3 + i] = -lam * eta[3 + i]
+        eta_r_ddot[3 + i] = -lam * eta_dot[3 + i]
+
+    J_inv_dot = np.empty((6, 6))
+    jacobian_inv_dot_into(eta, eta_dot, J_inv_dot)
+    for i in range(6):
+        acc_v = 0.0
+        acc_a = 0.0
+        for j in range(6):
+            acc_v += J_inv[i, j] * eta_r_dot[j]
+            acc_a += J_inv_dot[i, j] * eta_r_dot[j] + J_inv[i, j] * eta_r_ddot[j]
+        nu_r[i] = acc_v
+        nu_r_dot[i] = acc_a
+    return potential
+
+
+@njit(cache=True)
+def region_stsmc_wrench(
+    gains: np.ndarray,
+    state: np.ndarray,
+    dt: float,
+    eta: np.ndarray,
+    nu: np.ndarray,
+    p_d: np.ndarray,
+    v_d: np.ndarray,
+    a_d: np.ndarray,
+    region_kinds: np.ndarray,
+    region_params: np.ndarray,
+    region_kp: np.ndarray,
+    mass_matrix: np.ndarray,
+    model_coefficients: np.ndarray,
+    tau: np.ndarray,
+    s: np.ndarray,
+) -> None:
+    """Body wrench τ (6,) [N, N m] and s (6,) of Eq. 26; advances z in ``state`` by ``dt`` [s]."""
+    kappa, K = gains[0], gains[1]
+    nu_r = np.empty(6)
+    nu_r_dot = np.empty(6)
+    region_error = np.empty(3)
+    region_reference(
+        gains, eta, nu, p_d, v_d, a_d, region_kinds, region_params, region_kp,
+        nu_r, nu_r_dot, region_error,
+    )  # fmt: skip
+    for i in range(6):
+        s[i] = nu[i] - nu_r[i]
+    super_twisting(kappa, K, s, state[0:6], dt, tau)
+
+    R = np.empty((3, 3))
+    rotation_matrix_into(eta[3], eta[4], eta[5], R)
+    coriolis = np.empty(6)
+    coriolis_times(mass_matrix, nu, nu_r, coriolis)
+    damping = np.empty(6)
+    damping_times(model_coefficients, nu, nu_r, damping)
+    gravity = np.empty(6)
+    restoring(model_coefficients, R, gravity)
+    for i in range(6):
+        inertial = 0.0
+        for j in range(6):
+            inertial += mass_matrix[i, j] * nu_r_dot[j]
+        tau[i] += inertial + coriolis[i] + damping[i] + gravity[i]
+    for i in range(3):
+        # −Jᵀ [Δe; 0]: the region error, a world-frame vector, seen in the body frame
+        tau[i] -= R[0, i] * region_error[0] + R[1, i] * region_error[1] + R[2, i] * region_error[2]

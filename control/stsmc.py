@@ -1,0 +1,79 @@
+"""Super-twisting sliding-mode control, Eq. 9–11 and 39, per body DOF.
+
+τ = −κ |s|^½ sgn(s) + z + k_s ∫ν_r dt,  ż = −K sgn(s)  (z is the paper's τ₁ of Eq. 10).
+Table 2: κ = 25, K = 5, k_s = 0.01. The integrator z advances once per control step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from control.point_reference import point_sliding, sign
+from control.validation import require_nonnegative, require_positive
+
+STATE_SIZE = 12  # z (6) [N, N m], ∫ν_r dt (6) [m, rad]
+
+
+@dataclass(frozen=True)
+class STSMCGains:
+    """Gains of Eq. 39 (defaults: Table 2).
+
+    Attributes
+    ----------
+    kappa : κ, continuous gain [N/(m/s)^½, N m/(rad/s)^½]
+    K : integral (discontinuous) gain [N/s, N m/s]
+    k_s : integral gain of ∫ν_r [N/m, N m/rad]
+    lam : λ of the sliding surface [1/s]
+    """
+
+    kappa: float = 25.0
+    K: float = 5.0
+    k_s: float = 0.01
+    lam: float = 1.0
+
+    def __post_init__(self) -> None:
+        require_positive("stsmc", "kappa", self.kappa)
+        require_positive("stsmc", "K", self.K)
+        require_nonnegative("stsmc", "k_s", self.k_s)
+        require_positive("stsmc", "lam", self.lam)
+
+    def pack(self) -> np.ndarray:
+        """[κ, K, k_s, λ] for the kernel."""
+        return np.array([self.kappa, self.K, self.k_s, self.lam])
+
+
+@njit(cache=True)
+def super_twisting(
+    kappa: float, K: float, s: np.ndarray, z: np.ndarray, dt: float, tau: np.ndarray
+) -> None:
+    """τ = −κ|s|^½ sgn(s) + z (Eq. 9–11), then z ← z − K sgn(s) dt."""
+    for i in range(6):
+        sg = sign(s[i])
+        tau[i] = -kappa * math.sqrt(abs(s[i])) * sg + z[i]
+        z[i] -= K * sg * dt
+
+
+@njit(cache=True)
+def stsmc_wrench(
+    gains: np.ndarray,
+    state: np.ndarray,
+    dt: float,
+    eta: np.ndarray,
+    nu: np.ndarray,
+    p_d: np.ndarray,
+    v_d: np.ndarray,
+    tau: np.ndarray,
+    s: np.ndarray,
+) -> None:
+    """Body wrench τ (6,) [N, N m] and s (6,); advances z and ∫ν_r in ``state`` by ``dt``."""
+    kappa, K, k_s, lam = gains[0], gains[1], gains[2], gains[3]
+    nu_r = np.empty(6)
+    point_sliding(eta, nu, p_d, v_d, lam, nu_r, s)
+    super_twisting(kappa, K, s, state[0:6], dt, tau)
+    for i in range(6):
+        tau[i] += k_s * state[6 + i]
+        state[6 + i] += nu_r[i] * dt

@@ -1,0 +1,569 @@
+"""Rerun recordings (.rrd) of closed-loop runs: one run, or several controllers overlaid.
+
+A recording holds the 3-D scene (hull and thruster pods under the moving vehicle transform,
+desired and actual paths, the moving objective region, thrust arrows), the time series of
+the paper's figures (position error and its norm, body force and moment, thruster forces,
+current, sliding variable), the run's metadata as recording properties and a text document,
+and a blueprint laid out like the paper's Figs. 4-6.
+
+Everything is logged in columns (``send_columns``) at ``RecordingInfo.recording_rate_hz``,
+taken from the full-rate :class:`~runs.signals.RunSignals` by index stride. Files are written
+atomically: a failed write leaves neither the ``.rrd`` nor its temporary file.
+
+Entity paths, for a single run (``write_run_recording``)::
+
+    world/vehicle                 Transform3D over sim_time (pose eta)
+    world/vehicle/hull            Mesh3D, static
+    world/vehicle/pods            Mesh3D of the eight pods, static
+    world/vehicle/thrust          Arrows3D: static origins, vectors over sim_time
+    world/desired_path            LineStrips3D, static
+    world/trajectory              LineStrips3D, static
+    world/region                  Ellipsoids3D over sim_time (region controller only)
+    plots/<signal>                Scalars over sim_time, one entity per signal group
+    info                          TextDocument, static
+
+and for a comparison (``write_comparison_recording``) the same with ``world/<controller>/...``
+in place of ``world/...`` and ``plots/<signal>/<controller>`` in place of ``plots/<signal>``.
+``<signal>`` is one of :data:`PLOT_SIGNALS`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import uuid
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+import trimesh
+
+from assets import HULL_MESH, POD_MESH
+from runs.signals import RunSignals
+
+APPLICATION_ID: str = "odin-sim"
+"""Rerun application id of every recording of this project."""
+
+TIMELINE: str = "sim_time"
+"""Name of the timeline (a duration, in seconds of simulated time)."""
+
+N_THRUSTERS: int = 8
+
+PLOT_SIGNALS: tuple[str, ...] = (
+    "position_error",
+    "error_norm",
+    "force",
+    "moment",
+    "thrust",
+    "current",
+    "sliding",
+)
+"""Signal groups logged under ``plots/``, one Scalars entity (per controller) each."""
+
+_SERIES_NAMES: dict[str, list[str]] = {
+    "position_error": ["e_x", "e_y", "e_z"],
+    "error_norm": ["|e|"],
+    "force": ["X", "Y", "Z"],
+    "moment": ["K", "M", "N"],
+    "thrust": [f"T{i + 1}" for i in range(N_THRUSTERS)],
+    "current": ["V_cx", "V_cy", "V_cz"],
+    "sliding": [f"s_{i + 1}" for i in range(6)],
+}
+
+_HULL_RGBA = (242, 191, 26, 255)  # assets/odin.xml material hull_yellow (0.95 0.75 0.1)
+_POD_RGBA = (77, 77, 89, 255)  # assets/odin.xml material pod_grey (0.3 0.3 0.35)
+_AXIS_RGB = [(230, 60, 60), (60, 180, 75), (60, 100, 230)]
+_PALETTE_RGB = [  # one colour per controller in comparisons (Tableau 10)
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+]
+_EIGHT_RGB = [  # thrusters T1..T8
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+]
+_CONTROLLER_KEY = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """What a recording states about its run, and how it draws it.
+
+    Attributes
+    ----------
+    scenario : scenario name
+    controller : controller name
+    gains : controller gains, name -> value (scalar or sequence) [units of each gain]
+    seed : random seed of the run
+    version : odin-sim version that produced the run
+    region_shape : shape of the objective region ("sphere"), or "none" for point controllers
+    region_size_m : size of the region (radius for a sphere) [m], NaN when none
+    thruster_positions_body : (8, 3) thruster positions in B [m]
+    thruster_directions_body : (8, 3) thrust directions in B (unit vectors)
+    recording_rate_hz : rate the full-rate signals are downsampled to [Hz]
+    arrow_scale : length of a thrust arrow per newton [m/N]
+    """
+
+    scenario: str
+    controller: str
+    gains: Mapping[str, float | Sequence[float]]
+    seed: int
+    version: str
+    thruster_positions_body: np.ndarray
+    thruster_directions_body: np.ndarray
+    region_shape: str = "none"
+    region_size_m: float = math.nan
+    recording_rate_hz: float = 50.0
+    arrow_scale: float = 0.01
+
+
+def euler_zyx_to_quat_xyzw(euler: np.ndarray) -> np.ndarray:
+    r"""Quaternions of ZYX Euler angles, scalar last.
+
+    .. math:: R = R_z(\psi) R_y(\theta) R_x(\phi), \quad q = q_z(\psi) \otimes q_y(\theta)
+              \otimes q_x(\phi)
+
+    (Fossen 2021, Eqs. 2.18 and 2.83.)
+
+    Parameters
+    ----------
+    euler : (N, 3) or (3,) angles [phi, theta, psi] [rad]
+
+    Returns
+    -------
+    (N, 4) or (4,) unit quaternions [x, y, z, w] rotating B into W.
+    """
+    a = np.asarray(euler, dtype=np.float64)
+    half = 0.5 * a
+    c = np.cos(half)
+    s = np.sin(half)
+    cr, cp, cy = c[..., 0], c[..., 1], c[..., 2]
+    sr, sp, sy = s[..., 0], s[..., 1], s[..., 2]
+    return np.stack(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ],
+        axis=-1,
+    )
+
+
+def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
+    """(3, 3) minimal rotation taking +z onto the unit vector ``direction`` (as MJCF zaxis)."""
+    d = direction / np.linalg.norm(direction)
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(z @ d)
+    if c < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])  # half turn about x
+    v = np.cross(z, d)
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def _check_signals(signals: RunSignals, label: str) -> None:
+    """Raise ValueError naming the field when a RunSignals array has the wrong shape."""
+    n = signals.n_samples
+    if signals.time_s.ndim != 1 or n < 1:
+        raise ValueError(
+            f"{label}: time_s must be a non-empty (N,) array, got {signals.time_s.shape}"
+        )
+    widths = {
+        "eta": 6,
+        "nu": 6,
+        "position_desired": 3,
+        "position_error": 3,
+        "wrench_command": 6,
+        "wrench_realized": 6,
+        "thrust_command": N_THRUSTERS,
+        "thrust": N_THRUSTERS,
+        "current": 3,
+        "sliding": 6,
+    }
+    for name, width in widths.items():
+        shape = np.shape(getattr(signals, name))
+        if shape != (n, width):
+            raise ValueError(
+                f"{label}: RunSignals.{name} must have shape ({n}, {width}) to match time_s,"
+                f" got {shape}"
+            )
+    if n > 1 and not np.all(np.diff(signals.time_s) > 0):
+        raise ValueError(f"{label}: RunSignals.time_s must be strictly increasing")
+
+
+def _check_info(info: RecordingInfo, label: str) -> None:
+    for name in ("thruster_positions_body", "thruster_directions_body"):
+        shape = np.shape(getattr(info, name))
+        if shape != (N_THRUSTERS, 3):
+            raise ValueError(
+                f"{label}: RecordingInfo.{name} must have shape ({N_THRUSTERS}, 3), got {shape}"
+            )
+    if not np.all(np.linalg.norm(info.thruster_directions_body, axis=1) > 0):
+        raise ValueError(f"{label}: RecordingInfo.thruster_directions_body has a zero row")
+    if not info.recording_rate_hz > 0:
+        raise ValueError(f"{label}: RecordingInfo.recording_rate_hz must be > 0 Hz")
+
+
+def downsample_indices(signals: RunSignals, recording_rate_hz: float) -> np.ndarray:
+    """Row indices kept at ``recording_rate_hz``: every k-th row from the first, k >= 1.
+
+    k = round(sample rate / recording rate); all rows when the run is slower than that.
+    """
+    n = signals.n_samples
+    if n < 2:
+        return np.arange(n)
+    stride = max(1, round(signals.sample_rate_hz / recording_rate_hz))
+    return np.arange(0, n, stride)
+
+
+def _load_mesh(path: Path) -> trimesh.Trimesh:
+    mesh = trimesh.load_mesh(path)
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise ValueError(f"{path}: expected a single triangle mesh, got {type(mesh).__name__}")
+    return mesh
+
+
+def _pods_mesh(positions: np.ndarray, directions: np.ndarray) -> rr.Mesh3D:
+    """One Mesh3D holding the pod mesh placed at each thruster, its z axis along the thrust."""
+    pod = _load_mesh(POD_MESH)
+    vertices, normals, faces = [], [], []
+    for i, (p, d) in enumerate(zip(positions, directions, strict=True)):
+        R = _rotation_z_to(np.asarray(d, dtype=np.float64))
+        vertices.append(pod.vertices @ R.T + p)
+        normals.append(pod.vertex_normals @ R.T)
+        faces.append(pod.faces + i * len(pod.vertices))
+    return rr.Mesh3D(
+        vertex_positions=np.concatenate(vertices),
+        vertex_normals=np.concatenate(normals),
+        triangle_indices=np.concatenate(faces),
+        albedo_factor=_POD_RGBA,
+    )
+
+
+def _log_world(
+    rec: rr.RecordingStream,
+    prefix: str,
+    signals: RunSignals,
+    info: RecordingInfo,
+    rows: np.ndarray,
+    time: rr.TimeColumn,
+    hull: rr.Mesh3D,
+    color: tuple[int, int, int] | None,
+) -> None:
+    """3-D scene of one run under ``prefix`` (``world`` or ``world/<controller>``)."""
+    eta = signals.eta[rows]
+    rec.send_columns(
+        f"{prefix}/vehicle",
+        indexes=[time],
+        columns=rr.Transform3D.columns(
+            translation=eta[:, :3], quaternion=euler_zyx_to_quat_xyzw(eta[:, 3:])
+        ),
+        strict=True,
+    )
+    rec.log(f"{prefix}/vehicle/hull", hull, static=True, strict=True)
+    positions = np.asarray(info.thruster_positions_body, dtype=np.float64)
+    directions = np.asarray(info.thruster_directions_body, dtype=np.float64)
+    directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    rec.log(f"{prefix}/vehicle/pods", _pods_mesh(positions, directions), static=True, strict=True)
+
+    thrust_path = f"{prefix}/vehicle/thrust"
+    rec.log(
+        thrust_path,
+        rr.Arrows3D.from_fields(
+            origins=positions,
+            colors=_EIGHT_RGB,
+            labels=[f"T{i + 1}" for i in range(N_THRUSTERS)],
+            show_labels=False,
+        ),
+        static=True,
+        strict=True,
+    )
+    vectors = signals.thrust[rows, :, None] * directions[None, :, :] * info.arrow_scale
+    rec.send_columns(
+        thrust_path,
+        indexes=[time],
+        columns=rr.Arrows3D.columns(vectors=vectors.reshape(-1, 3)).partition(
+            np.full(len(rows), N_THRUSTERS)
+        ),
+        strict=True,
+    )
+
+    rec.log(
+        f"{prefix}/desired_path",
+        rr.LineStrips3D([signals.position_desired[rows]], colors=[(200, 200, 200)], radii=0.005),
+        static=True,
+        strict=True,
+    )
+    rec.log(
+        f"{prefix}/trajectory",
+        rr.LineStrips3D([eta[:, :3]], colors=[color or (242, 191, 26)], radii=0.008),
+        static=True,
+        strict=True,
+    )
+
+    radius = float(signals.region_radius_m)
+    if math.isfinite(radius):
+        rec.log(
+            f"{prefix}/region",
+            rr.Ellipsoids3D.from_fields(
+                colors=[(*(color or (60, 160, 230)), 90)],
+                fill_mode=rr.components.FillMode.MajorWireframe,
+            ),
+            static=True,
+            strict=True,
+        )
+        rec.send_columns(
+            f"{prefix}/region",
+            indexes=[time],
+            columns=rr.Ellipsoids3D.columns(
+                centers=signals.position_desired[rows],
+                half_sizes=np.full((len(rows), 3), radius),
+            ),
+            strict=True,
+        )
+
+
+def _plot_values(signals: RunSignals, rows: np.ndarray) -> dict[str, np.ndarray]:
+    e = signals.position_error[rows]
+    w = signals.wrench_realized[rows]
+    return {
+        "position_error": e,
+        "error_norm": np.linalg.norm(e, axis=1)[:, None],
+        "force": w[:, :3],
+        "moment": w[:, 3:],
+        "thrust": signals.thrust[rows],
+        "current": signals.current[rows],
+        "sliding": signals.sliding[rows],
+    }
+
+
+def _log_plots(
+    rec: rr.RecordingStream,
+    signals: RunSignals,
+    rows: np.ndarray,
+    time: rr.TimeColumn,
+    controller: str | None,
+    color: tuple[int, int, int] | None,
+) -> None:
+    """Time series of one run under ``plots/<signal>`` or ``plots/<signal>/<controller>``."""
+    for signal, values in _plot_values(signals, rows).items():
+        path = f"plots/{signal}" if controller is None else f"plots/{signal}/{controller}"
+        names = _SERIES_NAMES[signal]
+        if controller is not None:
+            names = [f"{controller} {n}" for n in names]
+        if values.shape[1] == 1 and color is not None:
+            colors = [color]
+        elif values.shape[1] == 3:
+            colors = _AXIS_RGB
+        elif values.shape[1] == N_THRUSTERS:
+            colors = _EIGHT_RGB
+        else:
+            colors = _PALETTE_RGB[: values.shape[1]]
+        rec.log(path, rr.SeriesLines(names=names, colors=colors), static=True, strict=True)
+        rec.send_columns(
+            path, indexes=[time], columns=rr.Scalars.columns(scalars=values), strict=True
+        )
+
+
+def _info_markdown(runs: Mapping[str, RecordingInfo]) -> str:
+    lines = []
+    for key, info in runs.items():
+        lines += [
+            f"## {key}",
+            "",
+            "| field | value |",
+            "| --- | --- |",
+            f"| scenario | {info.scenario} |",
+            f"| controller | {info.controller} |",
+            f"| seed | {info.seed} |",
+            f"| version | {info.version} |",
+            f"| region | {info.region_shape} {info.region_size_m:g} m |",
+            f"| recording rate | {info.recording_rate_hz:g} Hz |",
+            f"| thrust arrows | {info.arrow_scale:g} m/N |",
+        ]
+        lines += [f"| gain {k} | {_gain_list(v)} |" for k, v in info.gains.items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _gain_list(value: float | Sequence[float]) -> list[float] | float:
+    a = np.asarray(value, dtype=np.float64)
+    return float(a) if a.ndim == 0 else a.ravel().tolist()
+
+
+def _send_properties(rec: rr.RecordingStream, key: str | None, info: RecordingInfo) -> None:
+    """Recording properties of one run (``run`` and ``gains``, suffixed ``_<key>`` if given)."""
+    suffix = "" if key is None else f"_{key}"
+    rec.send_property(
+        f"run{suffix}",
+        rr.AnyValues(
+            scenario=info.scenario,
+            controller=info.controller,
+            seed=int(info.seed),
+            version=info.version,
+            region_shape=info.region_shape,
+            region_size_m=float(info.region_size_m),
+            recording_rate_hz=float(info.recording_rate_hz),
+        ),
+    )
+    if info.gains:
+        gains = {k: np.atleast_1d(np.asarray(v, dtype=np.float64)) for k, v in info.gains.items()}
+        rec.send_property(f"gains{suffix}", rr.AnyValues(**gains))
+
+
+def _blueprint(controllers: Sequence[str] | None) -> rrb.Blueprint:
+    """Layout after the paper: 3-D view (Fig. 4), error convergence (Fig. 5), thrusters (Fig. 6)."""
+
+    def per_controller(signal: str, title: str) -> rrb.Container | rrb.View:
+        if controllers is None:
+            return rrb.TimeSeriesView(origin=f"plots/{signal}", name=title)
+        return rrb.Tabs(
+            *[
+                rrb.TimeSeriesView(origin=f"plots/{signal}/{c}", name=f"{title}: {c}")
+                for c in controllers
+            ]
+        )
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="world", name="Vehicle and paths (Fig. 4)"),
+                rrb.TextDocumentView(origin="info", name="Run"),
+                row_shares=[4, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="plots/error_norm", name="Position error norm (Fig. 5)"),
+                rrb.TimeSeriesView(origin="plots/position_error", name="Position error (Fig. 5)"),
+                per_controller("thrust", "Thruster forces (Fig. 6)"),
+                rrb.Tabs(
+                    per_controller("force", "Body force"),
+                    per_controller("moment", "Body moment"),
+                    per_controller("sliding", "Sliding variable"),
+                    per_controller("current", "Current"),
+                ),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=False,
+    )
+
+
+def _write_atomically(
+    path: Path,
+    runs: Mapping[str, tuple[RunSignals, RecordingInfo]],
+    comparison: bool,
+) -> None:
+    """Validate, then record ``runs`` into a temporary file beside ``path`` and rename it."""
+    if not runs:
+        raise ValueError("no runs to record")
+    for key, (signals, info) in runs.items():
+        if comparison and not _CONTROLLER_KEY.match(key):
+            raise ValueError(
+                f"controller key {key!r} must match {_CONTROLLER_KEY.pattern} (entity path part)"
+            )
+        _check_signals(signals, key)
+        _check_info(info, key)
+
+    path = Path(path)
+    # Not tempfile.mkstemp: its 0600 mode would survive the rename.
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part")
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+    try:
+        controllers = list(runs) if comparison else None
+        rec.save(tmp, default_blueprint=_blueprint(controllers))
+        first = next(iter(runs.values()))[1]
+        name = (
+            f"{first.scenario}: {', '.join(runs)}"
+            if comparison
+            else f"{first.scenario}: {first.controller}"
+        )
+        rec.send_recording_name(name)
+        infos = {k: i for k, (_, i) in runs.items()}
+        rec.log(
+            "info",
+            rr.TextDocument(_info_markdown(infos), media_type="text/markdown"),
+            static=True,
+            strict=True,
+        )
+        hull_mesh = _load_mesh(HULL_MESH)
+        hull = rr.Mesh3D(
+            vertex_positions=hull_mesh.vertices,
+            triangle_indices=hull_mesh.faces,
+            vertex_normals=hull_mesh.vertex_normals,
+            albedo_factor=_HULL_RGBA,
+        )
+        for n, (key, (signals, info)) in enumerate(runs.items()):
+            color = _PALETTE_RGB[n % len(_PALETTE_RGB)] if comparison else None
+            rows = downsample_indices(signals, info.recording_rate_hz)
+            time = rr.TimeColumn(TIMELINE, duration=signals.time_s[rows])
+            prefix = f"world/{key}" if comparison else "world"
+            _send_properties(rec, key if comparison else None, info)
+            _log_world(rec, prefix, signals, info, rows, time, hull, color)
+            _log_plots(rec, signals, rows, time, key if comparison else None, color)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, path)
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_run_recording(path: Path, signals: RunSignals, info: RecordingInfo) -> None:
+    """Record one run into the Rerun file ``path`` (replaced atomically).
+
+    Parameters
+    ----------
+    path : destination ``.rrd`` file; its folder must exist
+    signals : full-rate signals of the run
+    info : metadata and drawing parameters of the run
+
+    Raises
+    ------
+    ValueError : signals or info of the wrong shape (nothing is written)
+    """
+    _write_atomically(Path(path), {info.controller: (signals, info)}, comparison=False)
+
+
+def write_comparison_recording(
+    path: Path, runs: Mapping[str, tuple[RunSignals, RecordingInfo]]
+) -> None:
+    """Record several runs (one per controller) into one Rerun file, overlaid in the same plots.
+
+    Parameters
+    ----------
+    path : destination ``.rrd`` file; its folder must exist
+    runs : controller key -> (signals, info); the key names the entities
+        (``world/<key>/...``, ``plots/<signal>/<key>``) and must match ``[A-Za-z0-9_-]+``
+
+    Raises
+    ------
+    ValueError : an empty mapping, a bad key, or signals or info of the wrong shape
+    """
+    _write_atomically(Path(path), runs, comparison=True)
+
+
+__all__ = [
+    "APPLICATION_ID",
+    "PLOT_SIGNALS",
+    "TIMELINE",
+    "RecordingInfo",
+    "downsample_indices",
+    "euler_zyx_to_quat_xyzw",
+    "write_comparison_recording",
+    "write_run_recording",
+]
