@@ -188,6 +188,8 @@ def _positive_vector3(owner: str, name: str, value: object, *, allow_inf: bool) 
 
 def _positive_scalar(owner: str, name: str, value: object) -> float:
     """Return value as a positive finite float or raise ValueError naming the field."""
+    if isinstance(value, (bool, np.bool_, str)):
+        raise ValueError(f"{owner}.{name}: expected a number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:

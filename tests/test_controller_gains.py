@@ -1,0 +1,160 @@
+"""Controller gains: Table 2 defaults, and a clear ValueError naming the field for bad values."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from control.fuzzy_smc import FuzzySMCGains
+from control.region_stsmc import RegionSTSMCGains
+from control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from control.registry import CONTROLLER_NAMES, GAIN_CLASSES, make_gains
+from control.smc import SMCGains
+from control.stsmc import STSMCGains
+
+# ------------------------------------------------------------------ Table 2
+
+
+def test_table_2_defaults():
+    smc = make_gains("smc")
+    assert isinstance(smc, SMCGains)
+    assert (smc.K, smc.k_s) == (20.0, 0.01)
+    stsmc = make_gains("stsmc")
+    assert isinstance(stsmc, STSMCGains)
+    assert (stsmc.kappa, stsmc.K, stsmc.k_s) == (25.0, 5.0, 0.01)
+    region = make_gains("region_stsmc")
+    assert isinstance(region, RegionSTSMCGains)
+    assert (region.kappa, region.K, region.alpha) == (14.5, 0.5, 0.3)
+    fuzzy = make_gains("fuzzy_smc")
+    assert isinstance(fuzzy, FuzzySMCGains)
+    assert fuzzy.k_s == 0.01
+
+
+def test_formulation_defaults():
+    """λ = 1 s⁻¹ everywhere (the paper's implicit unit gain); λ_p = 0 (formulation §5)."""
+    for name in CONTROLLER_NAMES:
+        assert make_gains(name).lam == 1.0
+    assert make_gains("region_stsmc").lam_p == 0.0
+
+
+def test_region_default_kp_is_table_2():
+    assert SphereRegion(0.2).kp == 1.0
+    np.testing.assert_array_equal(BoxRegion((0.2, 0.2, 0.2)).kp, [1.0, 1.0, 1.0])
+
+
+def test_pack_order():
+    """The kernels read gains by position: pack() follows each class's documented order."""
+    np.testing.assert_array_equal(SMCGains(K=3, k_s=0.5, lam=2).pack(), [3, 0.5, 2])
+    np.testing.assert_array_equal(STSMCGains(kappa=7, K=3, k_s=0.5, lam=2).pack(), [7, 3, 0.5, 2])
+    np.testing.assert_array_equal(FuzzySMCGains(k_s=0.5, lam=2).pack(), [0.5, 2])
+    np.testing.assert_array_equal(
+        RegionSTSMCGains(kappa=7, K=3, alpha=0.2, lam=2, lam_p=0.5).pack(), [7, 3, 0.2, 2, 0.5]
+    )
+
+
+def test_overrides_apply():
+    gains = make_gains("region_stsmc", {"kappa": 10, "lam_p": 1.0})
+    assert (gains.kappa, gains.lam_p, gains.K) == (10.0, 1.0, 0.5)
+
+
+# ------------------------------------------------------------------ bad values
+
+POSITIVE_FIELDS = {
+    "smc": ["K", "lam"],
+    "fuzzy_smc": ["lam"],
+    "stsmc": ["kappa", "K", "lam"],
+    "region_stsmc": ["kappa", "K", "alpha", "lam"],
+}
+NONNEGATIVE_FIELDS = {
+    "smc": ["k_s"],
+    "fuzzy_smc": ["k_s"],
+    "stsmc": ["k_s"],
+    "region_stsmc": ["lam_p"],
+}
+NOT_NUMBERS = [math.nan, math.inf, -math.inf, True, False, "20", None, [1.0]]
+
+
+def _cases(fields: dict[str, list[str]], values: list[object]):
+    return [
+        pytest.param(name, field, value, id=f"{name}.{field}={value!r}")
+        for name, names in fields.items()
+        for field in names
+        for value in values
+    ]
+
+
+def _message(name: str, field: str) -> str:
+    return rf"^{re.escape(name)}\.{re.escape(field)}: "
+
+
+@pytest.mark.parametrize(
+    ("name", "field", "value"), _cases(POSITIVE_FIELDS, [0, 0.0, -1.0, -1e-12, *NOT_NUMBERS])
+)
+def test_positive_gain_rejected(name, field, value):
+    with pytest.raises(ValueError, match=_message(name, field)):
+        make_gains(name, {field: value})
+    with pytest.raises(ValueError, match=_message(name, field)):
+        GAIN_CLASSES[name](**{field: value})
+
+
+@pytest.mark.parametrize(
+    ("name", "field", "value"), _cases(NONNEGATIVE_FIELDS, [-1.0, -1e-12, *NOT_NUMBERS])
+)
+def test_nonnegative_gain_rejected(name, field, value):
+    with pytest.raises(ValueError, match=_message(name, field)):
+        make_gains(name, {field: value})
+
+
+@pytest.mark.parametrize(
+    ("name", "field"), [(n, f) for n, fields in NONNEGATIVE_FIELDS.items() for f in fields]
+)
+def test_nonnegative_gain_accepts_zero(name, field):
+    """k_s = 0 drops the integral term; λ_p = 0 is the formulation's default."""
+    assert getattr(make_gains(name, {field: 0.0}), field) == 0.0
+
+
+def test_message_states_the_bad_value():
+    with pytest.raises(ValueError, match=r"stsmc\.kappa: expected a finite number > 0, got -2"):
+        make_gains("stsmc", {"kappa": -2})
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_unknown_gain_name_rejected(name):
+    with pytest.raises(ValueError, match=rf"^{name}\.gamma: unknown gain; expected one of"):
+        make_gains(name, {"gamma": 1.0})
+
+
+def test_gain_of_another_controller_rejected():
+    """k_s belongs to SMC/STSMC, not to the region controller (which has none)."""
+    with pytest.raises(ValueError, match=r"^region_stsmc\.k_s: unknown gain"):
+        make_gains("region_stsmc", {"k_s": 0.01})
+    with pytest.raises(ValueError, match=r"^smc\.kappa: unknown gain"):
+        make_gains("smc", {"kappa": 25.0})
+
+
+@pytest.mark.parametrize("bad", ["pid", "SMC", "", "region"])
+def test_unknown_controller_rejected(bad):
+    with pytest.raises(ValueError, match=r"^controller: expected one of smc, fuzzy_smc"):
+        make_gains(bad)
+
+
+@pytest.mark.parametrize("radius", [0.0, -0.2, math.nan, math.inf, True, "0.2", None])
+def test_sphere_region_rejects_bad_radius(radius):
+    with pytest.raises(ValueError, match=r"^SphereRegion\.radius_m: "):
+        SphereRegion(radius)
+
+
+@pytest.mark.parametrize("kp", [0.0, -1.0, math.nan, math.inf, True])
+def test_sphere_region_rejects_bad_kp(kp):
+    with pytest.raises(ValueError, match=r"^SphereRegion\.kp: "):
+        SphereRegion(0.2, kp=kp)
+
+
+def test_other_regions_reject_nonpositive_sizes():
+    with pytest.raises(ValueError, match=r"^BoxRegion\.half_sizes_m: "):
+        BoxRegion((0.2, 0.0, 0.2))
+    with pytest.raises(ValueError, match=r"^EllipsoidRegion\.semi_axes_m: "):
+        EllipsoidRegion((0.2, -0.1, 0.2))
