@@ -253,7 +253,11 @@ def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[
     p_d, v_d, a_d = scenario.path.sample(time_s)
     kinds, params, kp = scenario.region.arrays()
     nominal = nominal_model(simulator.vehicle, scenario.model_error)
-    surface = fuzzy_gain_surface()
+    if controller == "fuzzy_smc":
+        surface = fuzzy_gain_surface()
+        fuzzy_s, fuzzy_s_dot, fuzzy_table = surface.s_grid, surface.s_dot_grid, surface.table
+    else:  # the other controllers never read the surface: skip building it (seconds)
+        fuzzy_s, fuzzy_s_dot, fuzzy_table = np.zeros(2), np.zeros(2), np.zeros((2, 2))
     current_velocity, current_acceleration = scenario.current.realize(
         dt_physics, n_ticks * steps_per_tick + 1
     )
@@ -273,9 +277,9 @@ def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[
         region_kp=np.ascontiguousarray(kp, dtype=float),
         mass_matrix=np.ascontiguousarray(nominal.mass_matrix),
         model_coefficients=nominal.coefficients,
-        fuzzy_s=surface.s_grid,
-        fuzzy_s_dot=surface.s_dot_grid,
-        fuzzy_table=surface.table,
+        fuzzy_s=fuzzy_s,
+        fuzzy_s_dot=fuzzy_s_dot,
+        fuzzy_table=fuzzy_table,
         current_velocity=np.ascontiguousarray(current_velocity),
         current_acceleration=np.ascontiguousarray(current_acceleration),
     )

@@ -34,6 +34,12 @@ convergence_time_s
     t_last: the error enters the threshold at t_j and stays within it until the window end.
     0 if every sample is inside (it never leaves); None if t_last itself is outside (it never
     settles). ``convergence_time_axis_s`` = {"x", "y", "z"}: the same with |e_k,i| ≤ ρ.
+settling_time_s, recovery_time_s (top level only, when there is a perturbation window)
+    The same rule applied from the window start, resp. the window end, to the end of the run:
+    how long after the perturbation starts (ends) the error settles for good. A controller that
+    cannot hold the error within ρ while the current acts (a point controller fed the
+    water-relative velocity, formulation §7) has no ``convergence_time_s`` but a finite
+    ``settling_time_s`` longer than the window.
 force_norm_N, moment_norm_Nm
     The paper's "two-norm over the perturbed period" (Table 3): √(Σ_{m} ‖F_{k_m}‖²) [N], with F
     = ``wrench_realized[:, :3]`` (moment: ``[:, 3:]`` [N m]), over the decimated samples k_m =
@@ -327,6 +333,16 @@ def _section(
     }
 
 
+def _settling_after(
+    time_s: np.ndarray, error: np.ndarray, since_s: float, threshold: float
+) -> float | None:
+    """Convergence time of ``error`` from ``since_s`` to the end of the run (None: too short)."""
+    rows = slice(int(np.searchsorted(time_s, since_s, side="left")), time_s.shape[0])
+    if rows.stop - rows.start < 2:
+        return None
+    return _num(convergence_time(time_s[rows], error[rows], threshold))
+
+
 def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None) -> dict:
     """Metrics of one run, JSON-ready (see the module docstring for every definition).
 
@@ -357,8 +373,15 @@ def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None)
         if no_window
         else _section(signals, rows, threshold, radius, settings.norm_sample_rate_hz)
     )
+    settling = recovery = None
+    if not no_window:
+        e = error_norm(np.asarray(signals.position_error, dtype=float))
+        settling = _settling_after(t, e, window[0], threshold)
+        recovery = _settling_after(t, e, window[1], threshold)
     return {
         **perturbation,
+        "settling_time_s": settling,
+        "recovery_time_s": recovery,
         "signal_rate_hz": _num(signals.sample_rate_hz),
         "convergence_threshold_m": _num(threshold),
         "region_radius_m": _num(r) if is_region else None,

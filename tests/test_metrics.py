@@ -105,6 +105,29 @@ def test_convergence_is_measured_from_the_window_start() -> None:
     assert m["whole_run"]["convergence_time_s"] == pytest.approx(start + expected, abs=1 / rate)
 
 
+def test_settling_and_recovery_are_measured_to_the_end_of_the_run() -> None:
+    """An error held at 0.1 m during the window [10, 30] s, then decaying with τ = 2 s.
+
+    It never converges inside the window (None); it settles ``20 + τ ln(0.1/0.02)`` s after the
+    window starts and ``τ ln(0.1/0.02)`` s after it ends.
+    """
+    rate, tau, level, start, end = 50.0, 2.0, 0.1, 10.0, 30.0
+    t = times(60.0, rate)
+    e = np.where((t >= start) & (t <= end), level, 0.0)
+    e = np.where(t > end, level * np.exp(-(t - end) / tau), e)
+    m = compute_metrics(make_signals(t, position_error=np.c_[e, 0 * e, 0 * e], window=(start, end)))
+    decay = tau * math.log(level / 0.02)
+    assert m["convergence_time_s"] is None
+    assert decay - 1e-9 <= m["recovery_time_s"] <= decay + 1.0 / rate
+    assert (end - start) + decay - 1e-9 <= m["settling_time_s"] <= (end - start) + decay + 1 / rate
+
+
+def test_settling_and_recovery_are_none_without_a_window() -> None:
+    t = times(5.0, 10.0)
+    m = compute_metrics(make_signals(t))
+    assert m["settling_time_s"] is None and m["recovery_time_s"] is None
+
+
 def test_convergence_never_settles_is_none_and_never_leaves_is_zero() -> None:
     t = times(5.0, 10.0)
     assert convergence_time(t, np.full(t.size, 0.5), 0.02) is None

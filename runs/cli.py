@@ -1,0 +1,821 @@
+"""The ``odin-sim`` command line: list scenarios, run one controller or compare all four, view.
+
+::
+
+    odin-sim list
+    odin-sim run SCENARIO --controller NAME [--out DIR] [--seed N] [--set KEY=VALUE ...] [-q]
+    odin-sim compare SCENARIO [--out DIR] [--jobs N] [--seed N] [--set KEY=VALUE ...] [-q]
+    odin-sim view PATH [--web] [--port P] [--web-viewer-port W]
+
+A user mistake (a bad scenario field, an unknown controller, a missing file, a malformed
+``--set``) prints one line ``odin-sim: error: <message>`` on stderr and exits with status 2;
+everything is validated before a run starts, and no output file appears unless every run
+succeeded. Results are staged in a hidden folder inside the output folder and moved into place
+(``os.replace``) at the end.
+
+Parallel runs use processes started with "spawn" (never "fork" of a process holding MuJoCo
+and numba state): MuJoCo's passive callback slot is global to a process, so a worker process
+runs one simulation at a time (``runs.closed_loop.run`` sets and clears it per run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import contextlib
+import dataclasses
+import json
+import math
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from runs.scenario import Scenario, ScenarioError, load_scenario, scenario_names
+
+PROG = "odin-sim"
+DEFAULT_PORT = 9876
+DEFAULT_WEB_VIEWER_PORT = 9090
+
+
+class UserError(Exception):
+    """A mistake of the user's: reported as one line, exit status 2."""
+
+
+class _UsageError(UserError):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors reported like every other user mistake (one line, status 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# --------------------------------------------------------------------------- small helpers
+
+
+def package_version() -> str:
+    """The installed odin-sim version, else the one in the source tree's pyproject.toml."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("odin-sim")
+    except metadata.PackageNotFoundError:
+        pass
+    import tomllib
+
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    try:
+        return str(tomllib.loads(pyproject.read_text())["project"]["version"])
+    except (OSError, KeyError, tomllib.TOMLDecodeError):
+        return "unknown"
+
+
+def _registry():
+    from control import registry
+
+    return registry
+
+
+def _check_controller(name: str) -> str:
+    names = _registry().CONTROLLER_NAMES
+    if name not in names:
+        raise UserError(f"unknown controller {name!r} (expected one of: {', '.join(names)})")
+    return name
+
+
+def _jsonable(value: Any) -> Any:
+    """JSON-ready copy: arrays to lists, non-finite floats to None, paths to strings."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _jsonable(dataclasses.asdict(value))
+    return str(value)
+
+
+def _write_json(path: Path, data: object) -> None:
+    """Write JSON atomically (temporary file beside ``path``, then ``os.replace``)."""
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part")
+    try:
+        tmp.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _check_out_dir(out: Path) -> None:
+    """Fail now (not after an hour of simulation) if ``out`` cannot be a writable folder."""
+    if out.exists():
+        if not out.is_dir():
+            raise UserError(f"--out {out}: exists and is not a directory")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise UserError(f"--out {out}: directory is not writable")
+        return
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"--out {out}: cannot create it ({parent} is not a writable directory)")
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    overrides = list(args.set or [])
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    return overrides
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class _Progress:
+    """A text progress bar on stderr: one bar for one run, an aggregate line for several."""
+
+    WIDTH = 24
+
+    def __init__(self, labels: Sequence[str], stream: TextIO | None, duration_s: float) -> None:
+        self.fraction = dict.fromkeys(labels, 0.0)
+        self.stream = stream
+        self.duration_s = duration_s
+        self.tty = bool(stream is not None and stream.isatty())
+        self.last_draw = 0.0
+        self.last_decile = -1
+        self.start = time.perf_counter()
+
+    def update(self, label: str, fraction: float) -> None:
+        if self.stream is None:
+            return
+        self.fraction[label] = min(1.0, max(0.0, float(fraction)))
+        now = time.perf_counter()
+        total = sum(self.fraction.values()) / len(self.fraction)
+        if self.tty:
+            if now - self.last_draw < 0.1 and total < 1.0:
+                return
+            self.last_draw = now
+            self.stream.write("\r" + self._line(total) + "\x1b[K")
+        else:
+            decile = math.floor(total * 10 + 1e-9)
+            if decile == self.last_decile:
+                return
+            self.last_decile = decile
+            self.stream.write(self._line(total) + "\n")
+        self.stream.flush()
+
+    def _line(self, total: float) -> str:
+        filled = round(total * self.WIDTH)
+        bar = "#" * filled + "-" * (self.WIDTH - filled)
+        elapsed = time.perf_counter() - self.start
+        if len(self.fraction) == 1:
+            (label,) = self.fraction
+            simulated = total * self.duration_s
+            return (
+                f"{label} [{bar}] {100 * total:3.0f}%  {simulated:.1f}/{self.duration_s:g} s "
+                f"simulated, {elapsed:.0f} s elapsed"
+            )
+        each = "  ".join(f"{k} {100 * f:3.0f}%" for k, f in self.fraction.items())
+        return f"[{bar}] {100 * total:3.0f}%  {each}  ({elapsed:.0f} s elapsed)"
+
+    def close(self) -> None:
+        if self.stream is not None and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --------------------------------------------------------------------------- one run
+
+
+def _run_closed_loop(scenario: Scenario, controller: str, progress: Callable[[float], None]):
+    """``runs.closed_loop.run`` (a seam for tests)."""
+    from runs import closed_loop
+
+    return closed_loop.run(scenario, controller, progress=progress)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Outcome:
+    """What one run hands back to the parent process."""
+
+    controller: str
+    metrics: dict
+    signals: Any  # RunSignals at the recording rate (for the comparison recording)
+    info: Any  # RecordingInfo
+    gains: dict
+    wall_time_s: float
+
+
+def _numeric_gains(gains: object) -> dict:
+    values = dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else dict(gains)
+    numeric = {}
+    for key, value in values.items():
+        with contextlib.suppress(TypeError, ValueError):
+            np.asarray(value, dtype=np.float64)
+            numeric[key] = value
+    return numeric
+
+
+def _execute(
+    scenario: Scenario,
+    controller: str,
+    staging: Path,
+    progress: Callable[[float], None] | None = None,
+) -> _Outcome:
+    """Run one controller, compute its metrics and write ``staging/<controller>.rrd``."""
+    from runs.metrics import compute_metrics
+    from runs.recording import RecordingInfo, downsample_indices, write_run_recording
+    from runs.signals import RunSignals
+
+    result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
+    signals = result.signals
+    metrics = compute_metrics(signals, scenario.metrics)
+    is_region = math.isfinite(float(signals.region_radius_m))
+    gains = _numeric_gains(result.gains)
+    info = RecordingInfo(
+        scenario=scenario.name,
+        controller=controller,
+        gains=gains,
+        seed=scenario.seed,
+        version=package_version(),
+        thruster_positions_body=np.asarray(result.vehicle.thruster_positions, dtype=float),
+        thruster_directions_body=np.asarray(result.vehicle.thruster_directions, dtype=float),
+        region_shape=scenario.region_shape if is_region else "none",
+        region_size_m=scenario.region_size_m if is_region else math.nan,
+        recording_rate_hz=scenario.record_rate_hz,
+    )
+    write_run_recording(staging / f"{controller}.rrd", signals, info)
+    rows = downsample_indices(signals, scenario.record_rate_hz)
+    reduced = RunSignals(
+        **{
+            f.name: (
+                getattr(signals, f.name)[rows]
+                if isinstance(getattr(signals, f.name), np.ndarray)
+                else getattr(signals, f.name)
+            )
+            for f in dataclasses.fields(signals)
+        }
+    )
+    return _Outcome(controller, metrics, reduced, info, gains, float(result.wall_time_s))
+
+
+_WORKER_QUEUE: Any = None
+
+
+def _init_worker(queue: Any) -> None:
+    global _WORKER_QUEUE
+    _WORKER_QUEUE = queue
+
+
+def _pool_task(scenario: Scenario, controller: str, staging: Path) -> _Outcome:
+    """``_execute`` in a worker process, reporting progress through the queue."""
+
+    def report(fraction: float) -> None:
+        if _WORKER_QUEUE is not None:
+            _WORKER_QUEUE.put((controller, fraction))
+
+    return _execute(scenario, controller, staging, report)
+
+
+class _RunFailedError(Exception):
+    def __init__(self, controller: str, detail: str) -> None:
+        super().__init__(controller)
+        self.controller = controller
+        self.detail = detail
+
+
+def _run_all(
+    scenario: Scenario, controllers: Sequence[str], staging: Path, jobs: int, bar: _Progress
+) -> dict[str, _Outcome]:
+    """Every controller's run: in this process if jobs == 1, else in a spawn process pool."""
+    outcomes: dict[str, _Outcome] = {}
+    bar.update(controllers[0], 0.0)  # show the bar while the workers start
+    if jobs == 1:
+        for name in controllers:
+            try:
+                outcomes[name] = _execute(
+                    scenario, name, staging, lambda f, n=name: bar.update(n, f)
+                )
+            except (KeyboardInterrupt, ScenarioError):
+                raise
+            except Exception:
+                raise _RunFailedError(name, traceback.format_exc()) from None
+        return outcomes
+
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    pool = cf.ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=ctx,
+        initializer=_init_worker,
+        initargs=(queue,),
+    )
+    futures: dict[cf.Future, str] = {}
+    try:
+        futures = {pool.submit(_pool_task, scenario, n, staging): n for n in controllers}
+        pending = set(futures)
+        while pending:
+            done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+            _drain(queue, bar)
+            for future in done:
+                name = futures[future]
+                error = future.exception()
+                if error is not None:
+                    detail = "".join(
+                        traceback.format_exception(type(error), error, error.__traceback__)
+                    )
+                    raise _RunFailedError(name, detail)
+                outcomes[name] = future.result()
+                bar.update(name, 1.0)
+        _drain(queue, bar)
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            with contextlib.suppress(Exception):
+                process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
+        queue.close()
+        queue.join_thread()
+    return {name: outcomes[name] for name in controllers}
+
+
+def _drain(queue: Any, bar: _Progress) -> None:
+    while True:
+        try:
+            name, fraction = queue.get_nowait()
+        except Exception:  # queue.Empty, or a queue closed under us
+            return
+        bar.update(name, fraction)
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+def _meta(scenario: Scenario, outcomes: Mapping[str, _Outcome]) -> dict:
+    return {
+        "scenario_file": str(scenario.source),
+        "description": scenario.description,
+        "overrides": list(scenario.overrides),
+        "velocity_feedback": scenario.velocity_feedback,
+        "seed": scenario.seed,
+        "version": package_version(),
+        "duration_s": scenario.duration_s,
+        "control_rate_hz": scenario.control_rate_hz,
+        "timestep_s": scenario.timestep_s,
+        "perturbation_window_s": list(scenario.perturbation_window_s),
+        "controllers": {
+            name: {"gains": o.gains, "wall_time_s": o.wall_time_s} for name, o in outcomes.items()
+        },
+        "scenario_config": scenario.config,
+    }
+
+
+def _execute_and_write(
+    scenario: Scenario,
+    controllers: Sequence[str],
+    out: Path,
+    jobs: int,
+    quiet: bool,
+    comparison: bool,
+) -> tuple[dict[str, _Outcome], list[Path]]:
+    """Run, then move every output into ``out`` only when all runs succeeded."""
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    staging = out / f".odin-sim-staging-{uuid.uuid4().hex}"
+    staging.mkdir()
+    bar = _Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
+    try:
+        try:
+            outcomes = _run_all(scenario, controllers, staging, jobs, bar)
+        finally:
+            bar.close()
+        names = [f"{c}.rrd" for c in controllers]
+        if comparison:
+            from runs.recording import write_comparison_recording
+
+            write_comparison_recording(
+                staging / "comparison.rrd",
+                {name: (o.signals, o.info) for name, o in outcomes.items()},
+            )
+            names.append("comparison.rrd")
+        _write_json(
+            staging / "metrics.json",
+            {
+                "scenario": scenario.name,
+                "meta": _meta(scenario, outcomes),
+                "runs": {name: o.metrics for name, o in outcomes.items()},
+            },
+        )
+        names.append("metrics.json")
+        written = []
+        for name in names:
+            os.replace(staging / name, out / name)
+            written.append(out / name)
+        return outcomes, written
+    except BaseException:
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _fmt(value: float | None, unit: str, digits: int = 3, none: str = "n/a") -> str:
+    return none if value is None else f"{value:.{digits}f} {unit}"
+
+
+def _summary(scenario: Scenario, outcome: _Outcome) -> str:
+    m = outcome.metrics
+    window = m.get("perturbation_window_s")
+    over = (
+        f"perturbation window {window[0]:g}-{window[1]:g} s"
+        if window
+        else "whole run (no perturbation window)"
+    )
+    axis = m.get("convergence_time_axis_s") or {}
+    axes = ", ".join(f"{k} {_fmt(v, 's', 1, 'never')}" for k, v in axis.items())
+    rate = m.get("norm_sample_rate_hz")
+    threshold = m.get("convergence_threshold_m")
+    inside = m.get("inside_region_fraction")
+    percent = None if inside is None else 100 * inside
+    lines = [
+        f"{outcome.controller} on {scenario.name}: {scenario.duration_s:g} s simulated in "
+        f"{outcome.wall_time_s:.1f} s (velocity feedback: {scenario.velocity_feedback}, "
+        f"seed {scenario.seed})",
+        f"  over the {over}:",
+        f"  max error            {_fmt(m.get('max_error_m'), 'm')}",
+        f"  convergence time     {_fmt(m.get('convergence_time_s'), 's', 1, 'never')}"
+        f"  ({axes}; within {_fmt(threshold, 'm')})",
+        f"  force two-norm       {_fmt(m.get('force_norm_N'), 'N', 2)}  (sampled at {rate:g} Hz)",
+        f"  moment two-norm      {_fmt(m.get('moment_norm_Nm'), 'N m', 2)}",
+        f"  force RMS            {_fmt(m.get('force_rms_N'), 'N')}",
+        f"  moment RMS           {_fmt(m.get('moment_rms_Nm'), 'N m')}",
+        f"  chattering           {_fmt(m.get('chattering'), 'N/s', 1)}",
+        f"  thruster effort      {_fmt(m.get('thruster_effort'), 'N s', 1)}",
+        f"  time within {_fmt(threshold, 'm')}  {_fmt(percent, '%', 1)} of the window",
+    ]
+    return "\n".join(lines)
+
+
+def _print_written(paths: Sequence[Path]) -> None:
+    for path in paths:
+        print(f"wrote {path}")
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    registry = _registry()
+    print("scenarios:")
+    names = scenario_names()
+    width = max([len(n) for n in names] + [len(n) for n in registry.CONTROLLER_NAMES])
+    for name in names:
+        try:
+            description = load_scenario(name, check_vehicle=False).description
+        except ScenarioError as exc:
+            description = f"(invalid: {exc})"
+        print(f"  {name:<{width}}  {description}")
+    print("controllers:")
+    for name in registry.CONTROLLER_NAMES:
+        print(f"  {name:<{width}}  {registry.DESCRIPTIONS.get(name, '')}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    controller = _check_controller(args.controller)
+    scenario = load_scenario(args.scenario, _overrides(args))
+    out = Path(args.out) if args.out is not None else Path("out") / scenario.name
+    _check_out_dir(out)
+    outcomes, written = _execute_and_write(
+        scenario, [controller], out, jobs=1, quiet=args.quiet, comparison=False
+    )
+    if not args.quiet:
+        print(_summary(scenario, outcomes[controller]))
+        _print_written(written)
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from runs.metrics import comparison_table
+
+    controllers = list(_registry().CONTROLLER_NAMES)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
+    jobs = args.jobs if args.jobs is not None else min(4, os.cpu_count() or 1)
+    jobs = min(jobs, len(controllers))
+    scenario = load_scenario(args.scenario, _overrides(args))
+    out = Path(args.out) if args.out is not None else Path("out") / scenario.name
+    _check_out_dir(out)
+    outcomes, written = _execute_and_write(
+        scenario, controllers, out, jobs=jobs, quiet=args.quiet, comparison=True
+    )
+    if not args.quiet:
+        wall = ", ".join(f"{n} {o.wall_time_s:.1f} s" for n, o in outcomes.items())
+        print(
+            f"{scenario.name}: {scenario.duration_s:g} s simulated per controller "
+            f"(velocity feedback: {scenario.velocity_feedback}, seed {scenario.seed}; "
+            f"wall time {wall})"
+        )
+        print(comparison_table({n: o.metrics for n, o in outcomes.items()}))
+        _print_written(written)
+    return 0
+
+
+def _rerun_executable() -> str:
+    beside = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    found = shutil.which("rerun")
+    if found is None:
+        raise UserError(
+            f"the Rerun viewer ('rerun') was not found next to {sys.executable} or on PATH "
+            "(it comes with the rerun-sdk package)"
+        )
+    return found
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _check_port(option: str, port: int) -> int:
+    if not 0 <= port <= 65535:
+        raise UserError(f"{option}: expected a port 0-65535, got {port}")
+    if port == 0:
+        return _free_port()
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            raise UserError(
+                f"{option} {port}: port is in use on 127.0.0.1 (choose another, or 0 for a "
+                "free one)"
+            ) from None
+    return port
+
+
+def _wait_for_port(port: int, process: subprocess.Popen, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            return False
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.settimeout(0.2)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.1)
+    return False
+
+
+def _stop_on_sigterm() -> Any:
+    """Turn SIGTERM into KeyboardInterrupt (so the viewer child is stopped); the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)
+
+
+def _view_files(path: Path) -> list[Path]:
+    if path.is_dir():
+        files = sorted(path.glob("*.rrd"))
+        if not files:
+            raise UserError(f"{path}: no .rrd recordings in this directory")
+        return files
+    if path.is_file():
+        if path.suffix != ".rrd":
+            raise UserError(f"{path}: expected a .rrd recording or a directory of them")
+        return [path]
+    raise UserError(f"{path}: no such file or directory (expected a .rrd recording)")
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    files = [str(f) for f in _view_files(Path(args.path))]
+    rerun = _rerun_executable()
+    if not args.web:
+        code = subprocess.call([rerun, *files])
+        if code != 0:
+            no_display = os.name != "nt" and not (
+                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+            )
+            hint = " (no display? try 'odin-sim view --web')" if no_display else ""
+            print(f"{PROG}: the Rerun viewer exited with status {code}{hint}", file=sys.stderr)
+        return code
+    port = _check_port("--port", args.port)
+    web_port = _check_port("--web-viewer-port", args.web_viewer_port)
+    command = [
+        rerun, "--serve-web", "--bind", "127.0.0.1", "--port", str(port),
+        "--web-viewer-port", str(web_port), *files,
+    ]  # fmt: skip
+    # The venv's "rerun" is a Python wrapper that starts the real binary as its child: give
+    # them a process group of their own and stop the whole group.
+    process = subprocess.Popen(command, start_new_session=os.name == "posix")
+    previous = _stop_on_sigterm()
+    try:
+        if not _wait_for_port(web_port, process, timeout_s=60.0):
+            code = process.poll()
+            print(f"{PROG}: the Rerun web viewer did not start (status {code})", file=sys.stderr)
+            return code or 1
+        url = f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port}%2Fproxy"
+        print(f"Rerun web viewer: {url}", flush=True)
+        print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
+        return process.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+        _stop_process_group(process)
+
+
+def _stop_process_group(process: subprocess.Popen) -> None:
+    """Terminate ``process`` and, on POSIX, every process of its group (kill after 5 s)."""
+
+    def send(sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            if os.name == "posix":
+                os.killpg(process.pid, sig)
+            elif process.poll() is None:
+                process.send_signal(sig)
+
+    # While the leader is unreaped its pid names the group, so signalling the group is safe.
+    if process.poll() is None:
+        send(signal.SIGTERM)
+    try:
+        process.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        send(signal.SIGKILL)
+        process.wait()
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    parser = _Parser(
+        prog=PROG,
+        description="MuJoCo simulation of the ODIN AUV: SMC, fuzzy SMC, STSMC and the "
+        "region-boundary STSMC under ocean currents (Putranti & Ismail).",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {package_version()}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = commands.add_parser(
+        "list",
+        help="list the shipped scenarios and the controllers",
+        description="List the shipped scenarios and the controllers, one line each.",
+    )
+    p.set_defaults(func=_cmd_list)
+
+    def scenario_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "scenario",
+            metavar="SCENARIO",
+            help="a scenario name (see 'list') or the path of a scenario .toml file",
+        )
+        p.add_argument(
+            "--out",
+            metavar="DIR",
+            help="output folder (default: out/<scenario>); files of the same names are replaced",
+        )
+        p.add_argument(
+            "--seed",
+            type=int,
+            metavar="N",
+            help="random seed (the scenario's 'seed'; it also seeds a noise current without "
+            "a seed of its own)",
+        )
+        p.add_argument(
+            "--set",
+            action="append",
+            metavar="KEY=VALUE",
+            help="override a scenario field, e.g. --set duration_s=20 --set "
+            "velocity_feedback=ground --set current.window.start_s=5; VALUE is a TOML value "
+            "(a bare word is a string); repeatable",
+        )
+        p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+
+    p = commands.add_parser(
+        "run",
+        help="run one controller on a scenario",
+        description="Run one controller on a scenario; write DIR/<controller>.rrd (Rerun) and "
+        "DIR/metrics.json, and print a summary of the metrics.",
+    )
+    scenario_options(p)
+    p.add_argument(
+        "-c",
+        "--controller",
+        required=True,
+        metavar="NAME",
+        help=f"controller: {', '.join(_registry().CONTROLLER_NAMES)}",
+    )
+    p.set_defaults(func=_cmd_run)
+
+    p = commands.add_parser(
+        "compare",
+        help="run the four controllers on a scenario and compare them",
+        description="Run the four controllers in parallel processes; write DIR/<controller>.rrd "
+        "for each, DIR/comparison.rrd (all four overlaid) and DIR/metrics.json, and print the "
+        "comparison beside the paper's numbers.",
+    )
+    scenario_options(p)
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="parallel processes (default: min(4, CPUs)); 1 runs them in this process",
+    )
+    p.set_defaults(func=_cmd_compare)
+
+    p = commands.add_parser(
+        "view",
+        help="open recordings in the Rerun viewer",
+        description="Open a .rrd recording, or every .rrd in a directory, in the Rerun viewer.",
+    )
+    p.add_argument("path", metavar="PATH", help="a .rrd file or a directory of them")
+    p.add_argument(
+        "--web",
+        action="store_true",
+        help="serve the web viewer on 127.0.0.1 "
+        "and print its URL instead of opening the native viewer",
+    )
+    p.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        metavar="P",
+        help=f"gRPC port of the web viewer's data (default {DEFAULT_PORT}; 0: any free port)",
+    )
+    p.add_argument(
+        "--web-viewer-port",
+        type=int,
+        default=DEFAULT_WEB_VIEWER_PORT,
+        metavar="W",
+        help=f"HTTP port of the web viewer (default {DEFAULT_WEB_VIEWER_PORT}; 0: any free port)",
+    )
+    p.set_defaults(func=_cmd_view)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``odin-sim``; returns the exit status (0 ok, 1 a run failed, 2 usage)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except SystemExit as exc:  # --help and --version
+        return exc.code if isinstance(exc.code, int) else 0
+    except (UserError, ScenarioError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except _RunFailedError as exc:
+        print(exc.detail.rstrip(), file=sys.stderr)
+        print(
+            f"{PROG}: error: the {exc.controller} run failed (traceback above); no output "
+            "was written",
+            file=sys.stderr,
+        )
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; no output was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    # Import under the package name so that worker processes unpickle runs.cli functions.
+    from runs.cli import main as _main
+
+    sys.exit(_main())

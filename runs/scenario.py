@@ -1,0 +1,823 @@
+"""Scenarios: one TOML file per experiment, read into a typed, validated, frozen :class:`Scenario`.
+
+A scenario names everything a run needs besides the controller: duration and rates, how the
+controllers measure velocity (formulation §7), the vehicle's hydro and thruster parameters, the
+desired path, the initial pose, the objective region, the ocean current and its window, how the
+metrics are taken, and per-controller gain overrides. The shipped files live in
+``runs/scenarios/<name>.toml``; any other TOML file with the same schema works too.
+
+Schema (every key, its unit and default; "required" has no default)::
+
+    description          str                   ""       one line, shown by ``odin-sim list``
+    duration_s           float [s] > 0         required
+    seed                 int >= 0              0        also seeds a sine_noise current
+                                                        unless it sets its own seed
+    timestep_s           float [s] > 0         0.001    physics step
+    control_rate_hz      float [Hz] > 0        1000     1 / (rate · timestep_s) must be whole
+    record_rate_hz       float [Hz] > 0        50       Rerun recording, <= control_rate_hz
+    velocity_feedback    "ground" | "water"    required formulation §7
+    model_error          float [-] >= -0.9     0        nominal model = (1 + e) · true M, D
+    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025)
+    [thrusters]          max_thrust_N [N] > 0, time_constant_s [s] > 0 (both default: MJCF)
+    [path]   kind = "paper": approach ("step" | "smooth"), approach_duration_s [s],
+                      line_duration_s [s] (all required), start_tracking_m, finish_m [m]
+                      (default: the paper's points)
+             kind = "point": position_m [m] (required)
+             kind = "helix": center_m [m], radius_m [m], rise_per_turn_m [m], period_s [s]
+                      (required), ramp_duration_s [s] (period_s), phase0_deg [deg] (0),
+                      counterclockwise (true)
+    [initial]            position_m [m] (paper: the path's initial point [0, 1, 0]; point:
+                         the set point; helix: p_d(0)), euler_deg [deg] roll, pitch, yaw (0)
+    [region] shape = "sphere": radius_m [m]; "box": half_sizes_m [m] (inf leaves an axis
+             free); "ellipsoid": semi_axes_m [m]; kp (1; [1/m^2] for sphere and box, [m^2]
+             for ellipsoid; a box takes one number or three)
+    [current] kind = "none" | "constant" (velocity_mps [m/s]) | "sine_noise" (amplitude_mps
+             [m/s], frequency_hz [Hz] required; mean_mps [m/s] (0), phase_deg [deg] (0),
+             noise_std_mps [m/s] (0), noise_correlation_time_s [s] (5),
+             noise_filter_time_s [s] (0.5), seed (the scenario's))
+             | "per_axis" (tables [current.x], [current.y], [current.z], each a current);
+             optional [current.window]: start_s, end_s [s] (required, inside the run),
+             ramp_s [s] (1.0): makes it a WindowedCurrent. The perturbation window of the
+             metrics is (start_s, end_s), or (nan, nan) without a window.
+    [metrics]            norm_sample_rate_hz [Hz] (10), convergence_tolerance_m [m] (0.02),
+                         region_tolerance_m [m] (0.01)
+    [controllers.common] gain overrides applied to every controller that has the gain
+                         (e.g. lam, the sliding-surface gain λ [1/s])
+    [controllers.<name>] gain overrides for one controller (e.g. region_stsmc.lam_p, λ_p)
+
+Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
+was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from control.reference import (
+    PAPER_FINISH_M,
+    PAPER_INITIAL_M,
+    PAPER_START_TRACKING_M,
+    HelixPath,
+    PaperPath,
+    PointPath,
+)
+from control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from hydro.currents import (
+    ConstantCurrent,
+    Current,
+    NoCurrent,
+    PerAxisCurrent,
+    SineNoiseCurrent,
+    WindowedCurrent,
+)
+from hydro.model import ThrusterParams
+from hydro.params import HydroParams
+from runs.metrics import MetricSettings
+
+__all__ = [
+    "SCENARIO_DIR",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_override",
+    "resolve_scenario",
+    "scenario_names",
+]
+
+SCENARIO_DIR: Path = Path(__file__).resolve().parent / "scenarios"
+"""Folder of the shipped scenario files (package data ``runs/scenarios/*.toml``)."""
+
+VELOCITY_FEEDBACK = ("ground", "water")
+PATH_KINDS = ("paper", "point", "helix")
+REGION_SHAPES = ("sphere", "box", "ellipsoid")
+CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis")
+_KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
+_REQUIRED = object()
+
+DesiredPath = PaperPath | PointPath | HelixPath
+RegionShape = SphereRegion | BoxRegion | EllipsoidRegion
+
+
+class ScenarioError(ValueError):
+    """A scenario file or override is wrong. ``str()`` is one line: file, field, expectation.
+
+    Attributes
+    ----------
+    source : the file (or scenario name) concerned
+    field : dotted path of the offending field, or None for whole-file problems
+    reason : what was expected and what was found
+    """
+
+    def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
+        self.source = str(source)
+        self.field = field
+        self.reason = reason
+        where = f"{self.source}: {field}" if field else self.source
+        super().__init__(f"{where}: {reason}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment, validated (SI units unless the name says otherwise).
+
+    Attributes
+    ----------
+    name : scenario name (the file's stem)
+    source : the TOML file it was read from (absolute)
+    description : one line
+    duration_s : simulated time [s]
+    seed : random seed of the run; seeds a sine_noise current that sets no seed of its own
+    timestep_s : physics time step [s]
+    control_rate_hz : controller rate [Hz]; an integer number of physics steps per control step
+    record_rate_hz : rate of the Rerun recording [Hz]
+    velocity_feedback : "ground" (controllers measure ν over ground) or "water" (relative to
+        the water, ν − [Rᵀ V_c; 0]), formulation §7
+    model_error : e [-]; the region controller's nominal model is (1 + e) × the true masses
+        and damping
+    hydro : hydro parameters of the simulated vehicle
+    thrusters : thrust limit [N] and lag [s] of the eight thrusters
+    path : desired position path (PaperPath, PointPath or HelixPath)
+    path_kind : "paper", "point" or "helix"
+    initial_eta : (6,) initial pose [x, y, z (m); φ, θ, ψ (rad)], read-only
+    region : objective region of the region controller (SphereRegion, BoxRegion, Ellipsoid…)
+    region_shape : "sphere", "box" or "ellipsoid"
+    current : ocean current (hydro.currents)
+    current_kind : kind of the outermost current table ("none", "constant", …)
+    perturbation_window_s : (start, end) of the current's window [s]; (nan, nan) without one
+    metrics : how the metrics are taken
+    controller_gains : controller name -> gain overrides, each validated with
+        ``control.registry.make_gains``; every controller name is present ({} when none)
+    overrides : the ``--set`` strings applied, in order
+    config : the TOML table after the overrides, as read (for the run's metadata)
+    """
+
+    name: str
+    source: Path
+    description: str
+    duration_s: float
+    seed: int
+    timestep_s: float
+    control_rate_hz: float
+    record_rate_hz: float
+    velocity_feedback: Literal["ground", "water"]
+    model_error: float
+    hydro: HydroParams
+    thrusters: ThrusterParams
+    path: DesiredPath
+    path_kind: Literal["paper", "point", "helix"]
+    initial_eta: np.ndarray
+    region: RegionShape
+    region_shape: Literal["sphere", "box", "ellipsoid"]
+    current: Current
+    current_kind: str
+    perturbation_window_s: tuple[float, float]
+    metrics: MetricSettings
+    controller_gains: Mapping[str, Mapping[str, object]]
+    overrides: tuple[str, ...] = ()
+    config: Mapping[str, object] | None = None
+
+    @property
+    def control_period_s(self) -> float:
+        """Control step 1 / control_rate_hz [s]."""
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def physics_steps_per_control(self) -> int:
+        """Physics steps per control step (an integer by validation)."""
+        return round(1.0 / (self.control_rate_hz * self.timestep_s))
+
+    @property
+    def n_control_steps(self) -> int:
+        """Control steps in the run, round(duration_s · control_rate_hz)."""
+        return round(self.duration_s * self.control_rate_hz)
+
+    @property
+    def region_size_m(self) -> float:
+        """Radius of a sphere region, else the region's bounding radius [m]."""
+        if isinstance(self.region, SphereRegion):
+            return float(self.region.radius_m)
+        return float(self.region.bounding_radius_m)
+
+
+# --------------------------------------------------------------------------- files and names
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Names of the shipped scenarios, sorted."""
+    return tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+
+
+def resolve_scenario(name_or_path: str | Path) -> Path:
+    """The file of a shipped scenario name, or an existing TOML file path (absolute).
+
+    Raises
+    ------
+    ScenarioError : neither a shipped name nor an existing file
+    """
+    text = str(name_or_path)
+    candidate = Path(text).expanduser()
+    if candidate.is_file():
+        return candidate.resolve()
+    looks_like_path = "/" in text or "\\" in text or text.endswith(".toml")
+    if looks_like_path:
+        what = "is a directory" if candidate.is_dir() else "no such file"
+        raise ScenarioError(text, None, f"{what} (expected a scenario .toml file)")
+    shipped = SCENARIO_DIR / f"{text}.toml"
+    if _KEY_PART.match(text) and shipped.is_file():
+        return shipped.resolve()
+    names = ", ".join(scenario_names()) or "none"
+    raise ScenarioError(
+        text, None, f"unknown scenario (shipped: {names}; or give the path of a .toml file)"
+    )
+
+
+# --------------------------------------------------------------------------- overrides
+
+
+def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, ...], object]:
+    """Split a ``dotted.key=value`` override into its key parts and its TOML value.
+
+    The value is parsed as a TOML value (``10``, ``0.5``, ``nan``, ``true``, ``[1, 0, 0]``,
+    ``"text"``); anything else that is not TOML is taken as a bare string (``ground``).
+
+    Raises
+    ------
+    ScenarioError : no ``=``, an empty or malformed key, an empty value, or a value that
+        starts like a TOML array, table or string but is not one
+    """
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key:
+        raise ScenarioError(source, None, f"--set {text!r}: expected dotted.key=value")
+    parts = tuple(key.split("."))
+    if not all(_KEY_PART.match(p) for p in parts):
+        raise ScenarioError(
+            source,
+            None,
+            f"--set {text!r}: expected a key of letters, digits, _ and - parts joined by dots",
+        )
+    if not value:
+        raise ScenarioError(source, key, f"--set {text!r}: expected a value after '='")
+    try:
+        return parts, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        if value[0] in "[{\"'":
+            raise ScenarioError(
+                source, key, f"--set {text!r}: invalid TOML value ({exc})"
+            ) from None
+        return parts, value
+
+
+def _apply_overrides(
+    raw: dict, overrides: Iterable[str], source: Path
+) -> tuple[set[str], list[str]]:
+    """Apply ``--set`` strings to the raw table in order; return the dotted keys set."""
+    touched: set[str] = set()
+    applied: list[str] = []
+    for text in overrides:
+        parts, value = parse_override(text, source)
+        table = raw
+        for depth, part in enumerate(parts[:-1]):
+            inner = table.setdefault(part, {})
+            if not isinstance(inner, dict):
+                prefix = ".".join(parts[: depth + 1])
+                raise ScenarioError(
+                    source,
+                    prefix,
+                    f"--set {text!r}: {prefix} is {_describe(inner)}, not a table",
+                )
+            table = inner
+        table[parts[-1]] = value
+        touched.add(".".join(parts))
+        applied.append(text)
+    return touched, applied
+
+
+# --------------------------------------------------------------------------- typed reading
+
+
+def _describe(value: object) -> str:
+    """A value and its TOML type, for error messages."""
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, str):
+        return f"{value!r} (a string)"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"{value!r} (an array)"
+    return f"{value!r} (a {type(value).__name__})"
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+class _Context:
+    """Where errors point: the file, and which fields came from ``--set``."""
+
+    def __init__(self, source: Path, touched: set[str]) -> None:
+        self.source = source
+        self.touched = touched
+
+    def error(self, field: str | None, reason: str) -> ScenarioError:
+        if field is not None:
+            parts = field.split(".")
+            if any(".".join(parts[: i + 1]) in self.touched for i in range(len(parts))):
+                reason += " (from --set)"
+        return ScenarioError(self.source, field, reason)
+
+
+class _Table:
+    """Typed access to one TOML table; ``finish()`` rejects the keys nobody read."""
+
+    def __init__(self, ctx: _Context, data: Mapping[str, object], prefix: str) -> None:
+        self.ctx = ctx
+        self.data = data
+        self.prefix = prefix
+        self.read: set[str] = set()
+
+    def path(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def error(self, key: str | None, reason: str) -> ScenarioError:
+        return self.ctx.error(self.path(key) if key is not None else self.prefix or None, reason)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def _get(self, key: str, default: object) -> object:
+        self.read.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is _REQUIRED:
+            raise self.error(key, "missing (required)")
+        return default
+
+    def number(
+        self,
+        key: str,
+        default: object = _REQUIRED,
+        *,
+        minimum: float | None = None,
+        strict: bool = False,
+    ) -> float:
+        """A finite number; > minimum if strict, else >= minimum."""
+        value = self._get(key, default)
+        if value is None and default is None:
+            return None  # type: ignore[return-value]
+        return self._check_number(key, value, minimum, strict)
+
+    def _check_number(self, key: str, value: object, minimum: float | None, strict: bool) -> float:
+        if not _is_number(value):
+            raise self.error(key, f"expected a number, got {_describe(value)}")
+        if not math.isfinite(value):  # type: ignore[arg-type]
+            raise self.error(key, f"expected a finite number, got {value!r}")
+        if minimum is not None and (value < minimum or (strict and value == minimum)):  # type: ignore[operator]
+            relation = ">" if strict else ">="
+            raise self.error(key, f"expected a number {relation} {minimum:g}, got {value!r}")
+        return float(value)  # type: ignore[arg-type]
+
+    def integer(self, key: str, default: object = _REQUIRED, *, minimum: int = 0) -> int:
+        value = self._get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {_describe(value)}")
+        if value < minimum:
+            raise self.error(key, f"expected an integer >= {minimum}, got {value!r}")
+        return value
+
+    def string(self, key: str, default: object = _REQUIRED) -> str:
+        value = self._get(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, got {_describe(value)}")
+        return value
+
+    def choice(self, key: str, choices: Sequence[str], default: object = _REQUIRED) -> str:
+        value = self._get(key, default)
+        if value not in choices:
+            options = " | ".join(f'"{c}"' for c in choices)
+            raise self.error(key, f"expected one of {options}, got {_describe(value)}")
+        return value  # type: ignore[return-value]
+
+    def boolean(self, key: str, default: object = _REQUIRED) -> bool:
+        value = self._get(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected true or false, got {_describe(value)}")
+        return value
+
+    def vector3(
+        self,
+        key: str,
+        default: object = _REQUIRED,
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        allow_inf: bool = False,
+        scalar_ok: bool = False,
+    ) -> tuple[float, float, float]:
+        """Three numbers [x, y, z] (or one number broadcast, if ``scalar_ok``)."""
+        value = self._get(key, default)
+        items = [value] * 3 if scalar_ok and _is_number(value) else value
+        shape = "3 numbers [x, y, z]" + (" or one number" if scalar_ok else "")
+        if not isinstance(items, list | tuple) or len(items) != 3:
+            raise self.error(key, f"expected {shape}, got {_describe(value)}")
+        if not all(_is_number(v) for v in items):
+            raise self.error(key, f"expected {shape}, got {_describe(value)}")
+        for v in items:
+            if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)):
+                what = "finite numbers or inf" if allow_inf else "finite numbers"
+                raise self.error(key, f"expected {what}, got {_describe(value)}")
+            if positive and not v > 0:
+                raise self.error(key, f"expected positive numbers, got {_describe(value)}")
+            if nonnegative and v < 0:
+                raise self.error(key, f"expected numbers >= 0, got {_describe(value)}")
+        return (float(items[0]), float(items[1]), float(items[2]))
+
+    def table(self, key: str, *, required: bool = False) -> _Table | None:
+        self.read.add(key)
+        if key not in self.data:
+            if required:
+                raise self.error(key, "missing table (required)")
+            return None
+        value = self.data[key]
+        if not isinstance(value, dict):
+            raise self.error(key, f"expected a table, got {_describe(value)}")
+        return _Table(self.ctx, value, self.path(key))
+
+    def finish(self, what: str = "") -> None:
+        unknown = [k for k in self.data if k not in self.read]
+        if unknown:
+            allowed = ", ".join(sorted(self.read)) or "none"
+            scope = f" {what}" if what else ""
+            raise self.error(unknown[0], f"unknown key{scope} (expected one of: {allowed})")
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _read_path(table: _Table) -> tuple[str, dict]:
+    """Path kind and the constructor arguments (the initial point is added later)."""
+    kind = table.choice("kind", PATH_KINDS)
+    args: dict[str, object] = {}
+    if kind == "paper":
+        args["approach"] = table.choice("approach", ("step", "smooth"))
+        args["approach_duration_s"] = table.number("approach_duration_s", minimum=0, strict=True)
+        args["line_duration_s"] = table.number("line_duration_s", minimum=0, strict=True)
+        args["start_tracking_m"] = table.vector3("start_tracking_m", PAPER_START_TRACKING_M)
+        args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M)
+    elif kind == "point":
+        args["position_m"] = table.vector3("position_m")
+    else:
+        args["center_m"] = table.vector3("center_m")
+        args["radius_m"] = table.number("radius_m", minimum=0, strict=True)
+        args["rise_per_turn_m"] = table.number("rise_per_turn_m")
+        args["period_s"] = table.number("period_s", minimum=0, strict=True)
+        args["ramp_duration_s"] = table.number(
+            "ramp_duration_s", args["period_s"], minimum=0, strict=True
+        )
+        args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
+        args["counterclockwise"] = table.boolean("counterclockwise", True)
+    table.finish(f'for path kind "{kind}"')
+    return kind, args
+
+
+def _read_region(table: _Table) -> tuple[str, RegionShape]:
+    shape = table.choice("shape", REGION_SHAPES)
+    if shape == "sphere":
+        radius = table.number("radius_m", minimum=0, strict=True)
+        kp = table.number("kp", 1.0, minimum=0, strict=True)
+        region: RegionShape = SphereRegion(radius_m=radius, kp=kp)
+    elif shape == "box":
+        half = table.vector3("half_sizes_m", positive=True, allow_inf=True)
+        if not any(math.isfinite(h) for h in half):
+            raise table.error("half_sizes_m", "expected at least one finite half-size")
+        kp_value = table._get("kp", 1.0)
+        if _is_number(kp_value):
+            kp: object = table._check_number("kp", kp_value, 0.0, True)
+        else:
+            kp = np.array(table.vector3("kp", positive=True))
+        region = BoxRegion(half_sizes_m=np.array(half), kp=kp)  # type: ignore[arg-type]
+    else:
+        axes = table.vector3("semi_axes_m", positive=True)
+        kp = table.number("kp", 1.0, minimum=0, strict=True)
+        region = EllipsoidRegion(semi_axes_m=np.array(axes), kp=kp)  # type: ignore[arg-type]
+    table.finish(f'for region shape "{shape}"')
+    return shape, region
+
+
+def _read_current(
+    table: _Table, seed: int, duration_s: float, windows: list[tuple[float, float]]
+) -> tuple[str, Current]:
+    """One current table (recursively for per_axis); appends its window to ``windows``."""
+    kind = table.choice("kind", CURRENT_KINDS)
+    current: Current
+    if kind == "none":
+        current = NoCurrent()
+    elif kind == "constant":
+        current = ConstantCurrent(velocity_mps=table.vector3("velocity_mps"))
+    elif kind == "sine_noise":
+        args: dict[str, object] = {
+            "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True),
+            "frequency_hz": table.number("frequency_hz", minimum=0),
+            "seed": table.integer("seed", seed),
+        }
+        if table.has("mean_mps"):
+            args["mean_mps"] = table.vector3("mean_mps", scalar_ok=True)
+        if table.has("phase_deg"):
+            args["phase_rad"] = math.radians(table.number("phase_deg"))
+        if table.has("noise_std_mps"):
+            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, nonnegative=True)
+        for key in ("noise_correlation_time_s", "noise_filter_time_s"):
+            if table.has(key):
+                args[key] = table.number(key, minimum=0, strict=True)
+        current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
+    else:
+        axes = {}
+        for axis in ("x", "y", "z"):
+            sub = table.table(axis)
+            if sub is not None:
+                axes[axis] = _read_current(sub, seed, duration_s, windows)[1]
+        current = PerAxisCurrent(**axes)
+
+    window = table.table("window")
+    if window is not None:
+        start = window.number("start_s", minimum=0)
+        end = window.number("end_s", minimum=0)
+        if not start < duration_s:
+            raise window.error(
+                "start_s",
+                f"expected a time inside the run (< duration_s = {duration_s:g} s), got {start!r}",
+            )
+        if not end > start:
+            raise window.error("end_s", f"expected a time after start_s = {start:g} s, got {end!r}")
+        if end > duration_s:
+            raise window.error(
+                "end_s",
+                f"expected a time inside the run (<= duration_s = {duration_s:g} s), got {end!r}",
+            )
+        args = {"start_s": start, "end_s": end}
+        if window.has("ramp_s"):
+            args["ramp_s"] = window.number("ramp_s", minimum=0)
+        window.finish()
+        current = WindowedCurrent(inner=current, **args)  # type: ignore[arg-type]
+        windows.append((start, end))
+    table.finish(f'for current kind "{kind}"')
+    return kind, current
+
+
+def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSettings:
+    if table is None:
+        return MetricSettings()
+    args = {}
+    for f in fields(MetricSettings):
+        if table.has(f.name):
+            args[f.name] = table.number(f.name, minimum=0, strict=True)
+    table.finish()
+    rate = args.get("norm_sample_rate_hz", MetricSettings.norm_sample_rate_hz)
+    if rate > control_rate_hz:
+        raise table.error(
+            "norm_sample_rate_hz",
+            f"expected a rate <= control_rate_hz = {control_rate_hz:g} Hz, got {rate!r}",
+        )
+    return MetricSettings(**args)
+
+
+def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
+    """Per-controller gain overrides, [controllers.common] folded in, checked by make_gains."""
+    from control import registry  # the controllers are imported only when a scenario is read
+
+    names = tuple(registry.CONTROLLER_NAMES)
+    gains: dict[str, dict[str, object]] = {name: {} for name in names}
+    if table is None:
+        return gains
+    common = table.table("common")
+    common_values = dict(common.data) if common is not None else {}
+    specific: dict[str, _Table] = {}
+    for name in names:
+        sub = table.table(name)
+        if sub is not None:
+            specific[name] = sub
+    table.finish("(expected [controllers.common] or a controller name)")
+
+    defaults = {name: {f.name for f in fields(registry.make_gains(name, {}))} for name in names}
+    for key in common_values:
+        if not any(key in d for d in defaults.values()):
+            known = ", ".join(sorted(set().union(*defaults.values())))
+            raise common.error(key, f"unknown gain, no controller has it (known: {known})")  # type: ignore[union-attr]
+    for name in names:
+        merged = {k: v for k, v in common_values.items() if k in defaults[name]}
+        own = specific.get(name)
+        if own is not None:
+            merged.update(own.data)
+        try:
+            registry.make_gains(name, merged)
+        except (TypeError, ValueError) as exc:
+            # make_gains names the field as "<field>: ..." or "<controller>.<field>: ..."
+            message = str(exc)
+            key, sep, reason = message.partition(":")
+            key = key.strip().removeprefix(f"{name}.")
+            if sep and own is not None and key in own.data:
+                raise own.error(key, reason.strip()) from None
+            if sep and common is not None and key in common_values:
+                raise common.error(key, f"{reason.strip()} (for {name})") from None
+            raise table.error(name, message) from None
+        gains[name] = merged
+    return gains
+
+
+def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
+    """Build the vehicle once, so that an infeasible trim fails here and not in a run."""
+    from hydro.model import build_model
+
+    try:
+        build_model(scenario.hydro, scenario.thrusters, scenario.timestep_s)
+    except ValueError as exc:
+        key, _, reason = str(exc).partition(":")
+        field = {
+            "net_buoyancy": "hydro.net_buoyancy_N",
+            "water_density": "hydro.water_density_kg_m3",
+            "max_thrust": "thrusters.max_thrust_N",
+            "time_constant": "thrusters.time_constant_s",
+            "timestep": "timestep_s",
+        }.get(key.strip())
+        raise ctx.error(field, reason.strip() if field else str(exc)) from None
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def load_scenario(
+    name_or_path: str | Path, overrides: Sequence[str] = (), *, check_vehicle: bool = True
+) -> Scenario:
+    """Read, override and validate a scenario.
+
+    Parameters
+    ----------
+    name_or_path : a shipped scenario name (``runs/scenarios/<name>.toml``) or a TOML file
+    overrides : ``"dotted.key=value"`` strings, applied in order to the raw TOML table before
+        validation (the value is a TOML value; bare words are strings)
+    check_vehicle : also build the vehicle model, to reject an infeasible trim now
+
+    Returns
+    -------
+    The validated scenario.
+
+    Raises
+    ------
+    ScenarioError : one message naming the file, the field and what was expected
+    """
+    source = resolve_scenario(name_or_path)
+    try:
+        raw = tomllib.loads(source.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, None, f"invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(source, None, f"cannot read the file: {exc}") from None
+    touched, applied = _apply_overrides(raw, overrides, source)
+    ctx = _Context(source, touched)
+    top = _Table(ctx, raw, "")
+
+    description = top.string("description", "")
+    duration_s = top.number("duration_s", minimum=0, strict=True)
+    seed = top.integer("seed", 0)
+    timestep_s = top.number("timestep_s", 0.001, minimum=0, strict=True)
+    control_rate_hz = top.number("control_rate_hz", 1000.0, minimum=0, strict=True)
+    record_rate_hz = top.number("record_rate_hz", 50.0, minimum=0, strict=True)
+    velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
+    model_error = top.number("model_error", 0.0, minimum=-0.9)
+
+    steps = 1.0 / (control_rate_hz * timestep_s)
+    if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+        raise top.error(
+            "control_rate_hz",
+            f"expected a rate whose period is a whole number of physics steps of timestep_s = "
+            f"{timestep_s:g} s (1 / ({control_rate_hz:g} Hz · {timestep_s:g} s) = {steps:.6g})",
+        )
+    if duration_s * control_rate_hz < 2.0 - 1e-9:
+        raise top.error(
+            "duration_s",
+            f"expected at least two control steps (>= {2.0 / control_rate_hz:g} s), "
+            f"got {duration_s!r}",
+        )
+    if record_rate_hz > control_rate_hz:
+        raise top.error(
+            "record_rate_hz",
+            f"expected a rate <= control_rate_hz = {control_rate_hz:g} Hz, got {record_rate_hz!r}",
+        )
+
+    hydro_table = top.table("hydro")
+    hydro = HydroParams()
+    if hydro_table is not None:
+        hydro = HydroParams(
+            water_density=hydro_table.number(
+                "water_density_kg_m3", hydro.water_density, minimum=0, strict=True
+            ),
+            net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
+        )
+        hydro_table.finish()
+
+    thruster_table = top.table("thrusters")
+    thrusters = ThrusterParams()
+    if thruster_table is not None:
+        thrusters = ThrusterParams(
+            max_thrust=thruster_table.number("max_thrust_N", None, minimum=0, strict=True),
+            time_constant=thruster_table.number("time_constant_s", None, minimum=0, strict=True),
+        )
+        thruster_table.finish()
+
+    path_table = top.table("path", required=True)
+    path_kind, path_args = _read_path(path_table)  # type: ignore[arg-type]
+
+    initial_table = top.table("initial")
+    initial_position: tuple[float, ...] | None = None
+    euler_deg = (0.0, 0.0, 0.0)
+    if initial_table is not None:
+        if initial_table.has("position_m"):
+            initial_position = initial_table.vector3("position_m")
+        euler_deg = initial_table.vector3("euler_deg", euler_deg)
+        if not abs(euler_deg[1]) < 90.0:
+            raise initial_table.error(
+                "euler_deg",
+                f"expected a pitch (second angle) inside (-90, 90) deg, got "
+                f"{euler_deg[1]!r} (the Euler-angle kinematics are singular at ±90°)",
+            )
+        initial_table.finish()
+
+    path: DesiredPath
+    if path_kind == "paper":
+        initial = initial_position if initial_position is not None else PAPER_INITIAL_M
+        path = PaperPath(initial_m=np.array(initial), **_arrays(path_args))
+    elif path_kind == "point":
+        path = PointPath(**_arrays(path_args))
+    else:
+        path = HelixPath(**_arrays(path_args))
+    if initial_position is None:
+        initial_position = (
+            PAPER_INITIAL_M if path_kind == "paper" else tuple(path.sample(0.0)[0][0])
+        )
+    initial_eta = np.array([*initial_position, *np.radians(euler_deg)], dtype=float)
+    initial_eta.setflags(write=False)
+
+    region_shape, region = _read_region(top.table("region", required=True))  # type: ignore[arg-type]
+
+    windows: list[tuple[float, float]] = []
+    current_kind, current = _read_current(
+        top.table("current", required=True),
+        seed,
+        duration_s,
+        windows,  # type: ignore[arg-type]
+    )
+    window = (
+        (min(w[0] for w in windows), max(w[1] for w in windows))
+        if windows
+        else (math.nan, math.nan)
+    )
+
+    metrics = _read_metrics(top.table("metrics"), control_rate_hz)
+    controller_gains = _read_controllers(top.table("controllers"))
+    top.finish()
+
+    scenario = Scenario(
+        name=source.stem,
+        source=source,
+        description=description,
+        duration_s=duration_s,
+        seed=seed,
+        timestep_s=timestep_s,
+        control_rate_hz=control_rate_hz,
+        record_rate_hz=record_rate_hz,
+        velocity_feedback=velocity_feedback,  # type: ignore[arg-type]
+        model_error=model_error,
+        hydro=hydro,
+        thrusters=thrusters,
+        path=path,
+        path_kind=path_kind,  # type: ignore[arg-type]
+        initial_eta=initial_eta,
+        region=region,
+        region_shape=region_shape,  # type: ignore[arg-type]
+        current=current,
+        current_kind=current_kind,
+        perturbation_window_s=window,
+        metrics=metrics,
+        controller_gains=controller_gains,
+        overrides=tuple(applied),
+        config=raw,
+    )
+    if check_vehicle:
+        _check_vehicle(ctx, scenario)
+    return scenario
+
+
+def _arrays(args: dict) -> dict:
+    """Constructor arguments with the 3-vectors as arrays."""
+    return {k: np.array(v) if isinstance(v, tuple) else v for k, v in args.items()}
