@@ -403,6 +403,7 @@ def _execute_and_write(
     jobs: int,
     quiet: bool,
     comparison: bool,
+    figures: bool = False,
 ) -> tuple[dict[str, _Outcome], list[Path]]:
     """Run, then move every output into ``out`` only when all runs succeeded."""
     created = not out.exists()
@@ -424,6 +425,15 @@ def _execute_and_write(
                 {name: (o.signals, o.info) for name, o in outcomes.items()},
             )
             names.append("comparison.rrd")
+        if figures:
+            from runs.figures import write_comparison_figures
+
+            title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
+            for path in write_comparison_figures(
+                staging / "figures", {n: o.signals for n, o in outcomes.items()}, title
+            ):
+                names.append(f"figures/{path.name}")
+            (out / "figures").mkdir(exist_ok=True)
         _write_json(
             staging / "metrics.json",
             {
@@ -534,7 +544,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else Path("out") / scenario.name
     _check_out_dir(out)
     outcomes, written = _execute_and_write(
-        scenario, controllers, out, jobs=jobs, quiet=args.quiet, comparison=True
+        scenario,
+        controllers,
+        out,
+        jobs=jobs,
+        quiet=args.quiet,
+        comparison=True,
+        figures=args.figures,
     )
     if not args.quiet:
         wall = ", ".join(f"{n} {o.wall_time_s:.1f} s" for n, o in outcomes.items())
@@ -757,6 +773,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         help="parallel processes (default: min(4, CPUs)); 1 runs them in this process",
+    )
+    p.add_argument(
+        "--figures",
+        action="store_true",
+        help="also write DIR/figures/{paths_3d,error,thrusters}.png (the paper's Fig. 4-6)",
     )
     p.set_defaults(func=_cmd_compare)
 

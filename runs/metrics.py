@@ -527,6 +527,8 @@ def comparison_table(
             _fmt(_ratio(pap(n, key), pap(ref, key)), 2),
             sim_time(n, "z"),
             _fmt(pap(n, "convergence_time_z_s"), 1),
+            _fmt(sim(n, "settling_time_s"), 1, none="never"),
+            _fmt(sim(n, "recovery_time_s"), 1, none="never"),
         ]
         for n in names
     ]
@@ -538,8 +540,17 @@ def comparison_table(
         f"paper / {ref} [-]",
         "sim z [s]",
         "paper z [s]",
+        "sim settling [s]",
+        "sim recovery [s]",
     ]
-    blocks.append(_render("Convergence time after the perturbation starts", headers, rows))
+    blocks.append(
+        _render(
+            "Convergence time after the perturbation starts (within the window); settling: from "
+            "the window start to the end of the run; recovery: after the window ends",
+            headers,
+            rows,
+        )
+    )
 
     rows = [
         [

@@ -435,3 +435,14 @@ def test_scenario_file_path_runs_like_a_name(tmp_path: Path, capsys):
         data["scenario"] == "tiny" and data["runs"]["region_stsmc"]["perturbation_window_s"] is None
     )
     check_metrics(data["runs"]["region_stsmc"])
+
+
+def test_compare_figures_are_written_as_png(tmp_path: Path):
+    out = tmp_path / "out"
+    argv = ["compare", "station-keeping", "--jobs", "1", "--out", str(out), "-q", "--figures"]
+    assert cli.main([*argv, *SHORT]) == 0
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == ["error.png", "paths_3d.png", "thrusters.png"]  # no partial files left
+    for name in figures:
+        data = (out / "figures" / name).read_bytes()
+        assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 10_000

@@ -1,0 +1,134 @@
+"""Static figures of a comparison, laid out like the paper's Fig. 4–6, as PNG files (matplotlib).
+
+The Rerun recordings are the interactive view; these pictures are for README and papers:
+
+- ``paths_3d.png``: the desired path and the four 3-D trajectories (Fig. 4);
+- ``error.png``: the position-error norm of each controller against time, the perturbation
+  window shaded and the region radius marked (Fig. 5);
+- ``thrusters.png``: the eight thruster forces of each controller (Fig. 6).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import uuid
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
+
+from runs.signals import RunSignals
+
+FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
+TITLES = {
+    "smc": "SMC",
+    "fuzzy_smc": "fuzzy SMC",
+    "stsmc": "super-twisting SMC",
+    "region_stsmc": "proposed (region STSMC)",
+}
+
+
+def write_comparison_figures(
+    directory: Path, runs: Mapping[str, RunSignals], title: str
+) -> list[Path]:
+    """Write the three figures of ``runs`` (controller name → signals) into ``directory``.
+
+    Each file is written to a temporary name and renamed, so a failure leaves no partial PNG.
+    """
+    if not runs:
+        raise ValueError("runs: expected at least one controller's signals, got none")
+    directory.mkdir(parents=True, exist_ok=True)
+    makers = (_paths_figure, _error_figure, _thruster_figure)
+    written = []
+    for name, make in zip(FIGURE_NAMES, makers, strict=True):
+        figure = make(runs, title)
+        path = directory / name
+        partial = directory / f".{name}.{uuid.uuid4().hex}.part"
+        try:
+            figure.savefig(partial, dpi=110, format="png")
+            os.replace(partial, path)
+        finally:
+            partial.unlink(missing_ok=True)
+        written.append(path)
+    return written
+
+
+def _grid(n: int) -> tuple[int, int]:
+    columns = 2 if n > 1 else 1
+    return math.ceil(n / columns), columns
+
+
+def _shade_window(axis: Axes, signals: RunSignals) -> None:
+    start, end = signals.perturbation_window_s
+    if math.isfinite(start) and math.isfinite(end):
+        axis.axvspan(start, end, color="tab:orange", alpha=0.12, label="perturbation")
+
+
+def _paths_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+    rows, columns = _grid(len(runs))
+    figure = Figure(figsize=(5.2 * columns, 4.4 * rows))
+    for k, (name, signals) in enumerate(runs.items()):
+        axis = figure.add_subplot(rows, columns, k + 1, projection="3d")
+        desired = signals.position_desired
+        actual = signals.eta[:, :3]
+        axis.plot(*desired.T, color="0.4", linestyle="--", linewidth=1.0, label="desired")
+        axis.plot(*actual.T, color="tab:blue", linewidth=1.2, label="vehicle")
+        axis.scatter(*actual[0], color="tab:green", s=15, label="start")
+        axis.set_xlabel("x [m]")
+        axis.set_ylabel("y [m]")
+        axis.set_zlabel("z [m]")
+        axis.set_title(TITLES.get(name, name), fontsize=10)
+        if k == 0:
+            axis.legend(fontsize=8, loc="upper left")
+    figure.suptitle(f"{title}: 3-D paths (cf. the paper's Fig. 4)")
+    figure.tight_layout()
+    return figure
+
+
+def _error_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+    rows, columns = _grid(len(runs))
+    figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False)
+    for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
+        t = signals.time_s
+        for i, label in enumerate("xyz"):
+            axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
+        axis.plot(t, np.linalg.norm(signals.position_error, axis=1), color="k", linewidth=1.0,
+                  label="|e|")  # fmt: skip
+        radius = signals.region_radius_m
+        if math.isfinite(radius):
+            axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
+        _shade_window(axis, signals)
+        axis.set_title(TITLES.get(name, name), fontsize=10)
+        axis.set_xlabel("time [s]")
+        axis.set_ylabel("position error [m]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, ncol=3, loc="upper right")
+    for axis in list(axes.flat)[len(runs) :]:
+        axis.set_visible(False)
+    figure.suptitle(f"{title}: position error (cf. the paper's Fig. 5)")
+    figure.tight_layout()
+    return figure
+
+
+def _thruster_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+    rows, columns = _grid(len(runs))
+    figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False)
+    for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
+        for k in range(signals.thrust.shape[1]):
+            axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
+        _shade_window(axis, signals)
+        axis.set_title(TITLES.get(name, name), fontsize=10)
+        axis.set_xlabel("time [s]")
+        axis.set_ylabel("thrust [N]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=6, ncol=5, loc="upper right")
+    for axis in list(axes.flat)[len(runs) :]:
+        axis.set_visible(False)
+    figure.suptitle(f"{title}: thruster forces (cf. the paper's Fig. 6)")
+    figure.tight_layout()
+    return figure
