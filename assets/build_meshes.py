@@ -21,7 +21,7 @@ from assets import HULL_MESH, POD_MESH
 
 HULL_HORIZONTAL_DIAMETER_M = 0.63
 HULL_VERTICAL_DIAMETER_M = 0.61
-HULL_SUBDIVISIONS = 4  # icosphere level: 5120 faces, volume within 0.1 % of the spheroid's
+HULL_SUBDIVISIONS = 4  # icosphere level: 5120 faces, volume 0.22 % below the spheroid's
 POD_RADIUS_M = 0.05
 POD_LENGTH_M = 0.14
 POD_SECTIONS = 32

@@ -34,6 +34,16 @@ class Current(Protocol):
         ...
 
 
+def require_current(name: str, value: object) -> Current:
+    """``value`` if it is a current (has ``realize``); otherwise a ValueError naming ``name``."""
+    if not callable(getattr(value, "realize", None)):
+        raise ValueError(
+            f"{name}: expected a current (NoCurrent, ConstantCurrent, WindowedCurrent, "
+            f"SineNoiseCurrent or PerAxisCurrent), got {value!r}"
+        )
+    return value  # type: ignore[return-value]
+
+
 def _vector3(name: str, value: object) -> tuple[float, float, float]:
     try:
         array = np.asarray(value, dtype=float)
@@ -103,6 +113,7 @@ class WindowedCurrent:
     ramp_s: float = 1.0
 
     def __post_init__(self) -> None:
+        require_current("inner", self.inner)
         _number("start_s", self.start_s, minimum=0.0)
         _number("end_s", self.end_s)
         _number("ramp_s", self.ramp_s, minimum=0.0)
@@ -209,6 +220,10 @@ class PerAxisCurrent:
     x: Current = field(default_factory=NoCurrent)
     y: Current = field(default_factory=NoCurrent)
     z: Current = field(default_factory=NoCurrent)
+
+    def __post_init__(self) -> None:
+        for axis in ("x", "y", "z"):
+            require_current(axis, getattr(self, axis))
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
         velocity = np.zeros((n, 3))

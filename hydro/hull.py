@@ -32,6 +32,11 @@ def hull_hydrostatics(mesh_path: Path = HULL_MESH) -> HullHydrostatics:
     mesh = trimesh.load(mesh_path, force="mesh")
     if not mesh.is_watertight:
         raise ValueError(f"{mesh_path}: hull mesh is not watertight; its volume is undefined")
+    if not mesh.volume > 0:
+        raise ValueError(
+            f"{mesh_path}: hull mesh volume: expected a positive displaced volume [m^3], got "
+            f"{mesh.volume!r} (inward-facing triangles?)"
+        )
     center = np.asarray(mesh.center_mass, dtype=float)
     return HullHydrostatics(
         float(mesh.volume), (float(center[0]), float(center[1]), float(center[2]))

@@ -157,6 +157,13 @@ def build_model(
 
     body = spec.body(BODY_NAME)
     ballast = spec.body(BALLAST_BODY_NAME)
+    if not (np.isfinite(body.mass) and body.mass > 0):
+        # MuJoCo's compiler would silently make a negative mass zero (and the ballast, computed
+        # from it, hundreds of kilograms): refuse it here.
+        raise ValueError(
+            f"{xml_path}: body '{BODY_NAME}' mass: expected a positive dry mass [kg], "
+            f"got {body.mass!r}"
+        )
     ballast_mass = buoyancy / gravity - body.mass - params.net_buoyancy / gravity
     if ballast_mass < 0:
         raise ValueError(

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from hydro.allocation import allocate, allocation_matrix
-from hydro.currents import Current, NoCurrent
+from hydro.currents import Current, NoCurrent, require_current
 from hydro.forces import hydro_generalized_force, pack_coefficients
 from hydro.mjc import addresses, mj_step
 from hydro.model import ThrusterParams, VehicleModel, build_model
@@ -122,8 +122,18 @@ class Simulator:
         self.vehicle: VehicleModel = build_model(params, thrusters, timestep)
         self.model = self.vehicle.model
         self.model.opt.integrator = INTEGRATORS[integrator]
+        if integrator == "rk4":
+            # RK4 integrates the thruster lag u̇ = (u_cmd − u)/T with its own stages; MuJoCo's
+            # filterexact would then apply the exact one-step factor to RK4's already-averaged
+            # act_dot, a first-order error in the lag (measured: 1e-2 N at 2 ms, halving with
+            # the step). The plain filter keeps RK4's order (1e-8 N).
+            for k in range(self.model.nu):
+                if self.model.actuator_dyntype[k] == mujoco.mjtDyn.mjDYN_FILTEREXACT:
+                    self.model.actuator_dyntype[k] = mujoco.mjtDyn.mjDYN_FILTER
         self.data = mujoco.MjData(self.model)
-        self.current: Current = current if current is not None else NoCurrent()
+        self.current: Current = (
+            require_current("current", current) if current is not None else NoCurrent()
+        )
         self.compiled = compiled
         self.coefficients = pack_coefficients(self.vehicle)
         self.allocation = allocation_matrix(self.vehicle.configuration_matrix)
