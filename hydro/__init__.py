@@ -4,3 +4,5 @@ Parameters (``params``), model building (``model``), hydrodynamic forces (``forc
 currents (``currents``), thruster allocation (``allocation``) and the simulator API
 (``simulator``).
 """
+
+import hydro.numba_cache  # noqa: F401  (before any kernel is compiled)
