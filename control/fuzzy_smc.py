@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from control.fuzzy_gain import fuzzy_gain
+from control.fuzzy_surface import fuzzy_gain
 from control.point_reference import point_sliding, sign
 from control.validation import require_nonnegative, require_positive
 

@@ -224,8 +224,9 @@ class _Outcome:
 
     controller: str
     metrics: dict
-    signals: Any  # RunSignals at the recording rate (for the comparison recording)
-    info: Any  # RecordingInfo
+    signals: Any  # RunSignals at the recording rate (for the recordings)
+    thruster_positions: np.ndarray  # (8, 3) [m], body frame
+    thruster_directions: np.ndarray  # (8, 3), body frame
     gains: dict
     wall_time_s: float
 
@@ -243,44 +244,46 @@ def _numeric_gains(gains: object) -> dict:
 def _execute(
     scenario: Scenario,
     controller: str,
-    staging: Path,
     progress: Callable[[float], None] | None = None,
 ) -> _Outcome:
-    """Run one controller, compute its metrics and write ``staging/<controller>.rrd``."""
+    """Run one controller and compute its metrics from the full-rate signals.
+
+    The signals handed back are cut down to the recording rate; the recordings are written by
+    the parent process, so that a worker never loads the Rerun SDK (memory per run).
+    """
     from runs.metrics import compute_metrics
-    from runs.recording import RecordingInfo, downsample_indices, write_run_recording
-    from runs.signals import RunSignals
+    from runs.signals import downsampled
 
     result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
-    signals = result.signals
-    metrics = compute_metrics(signals, scenario.metrics)
-    is_region = math.isfinite(float(signals.region_radius_m))
-    gains = _numeric_gains(result.gains)
-    info = RecordingInfo(
+    metrics = compute_metrics(result.signals, scenario.metrics)
+    return _Outcome(
+        controller,
+        metrics,
+        downsampled(result.signals, scenario.record_rate_hz),
+        np.asarray(result.vehicle.thruster_positions, dtype=float),
+        np.asarray(result.vehicle.thruster_directions, dtype=float),
+        _numeric_gains(result.gains),
+        float(result.wall_time_s),
+    )
+
+
+def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
+    """The ``RecordingInfo`` of one run."""
+    from runs.recording import RecordingInfo
+
+    is_region = math.isfinite(float(outcome.signals.region_radius_m))
+    return RecordingInfo(
         scenario=scenario.name,
-        controller=controller,
-        gains=gains,
+        controller=outcome.controller,
+        gains=outcome.gains,
         seed=scenario.seed,
         version=package_version(),
-        thruster_positions_body=np.asarray(result.vehicle.thruster_positions, dtype=float),
-        thruster_directions_body=np.asarray(result.vehicle.thruster_directions, dtype=float),
+        thruster_positions_body=outcome.thruster_positions,
+        thruster_directions_body=outcome.thruster_directions,
         region_shape=scenario.region_shape if is_region else "none",
         region_size_m=scenario.region_size_m if is_region else math.nan,
         recording_rate_hz=scenario.record_rate_hz,
     )
-    write_run_recording(staging / f"{controller}.rrd", signals, info)
-    rows = downsample_indices(signals, scenario.record_rate_hz)
-    reduced = RunSignals(
-        **{
-            f.name: (
-                getattr(signals, f.name)[rows]
-                if isinstance(getattr(signals, f.name), np.ndarray)
-                else getattr(signals, f.name)
-            )
-            for f in dataclasses.fields(signals)
-        }
-    )
-    return _Outcome(controller, metrics, reduced, info, gains, float(result.wall_time_s))
 
 
 _WORKER_QUEUE: Any = None
@@ -291,14 +294,14 @@ def _init_worker(queue: Any) -> None:
     _WORKER_QUEUE = queue
 
 
-def _pool_task(scenario: Scenario, controller: str, staging: Path) -> _Outcome:
+def _pool_task(scenario: Scenario, controller: str) -> _Outcome:
     """``_execute`` in a worker process, reporting progress through the queue."""
 
     def report(fraction: float) -> None:
         if _WORKER_QUEUE is not None:
             _WORKER_QUEUE.put((controller, fraction))
 
-    return _execute(scenario, controller, staging, report)
+    return _execute(scenario, controller, report)
 
 
 class _RunFailedError(Exception):
@@ -309,7 +312,7 @@ class _RunFailedError(Exception):
 
 
 def _run_all(
-    scenario: Scenario, controllers: Sequence[str], staging: Path, jobs: int, bar: _Progress
+    scenario: Scenario, controllers: Sequence[str], jobs: int, bar: _Progress
 ) -> dict[str, _Outcome]:
     """Every controller's run: in this process if jobs == 1, else in a spawn process pool."""
     outcomes: dict[str, _Outcome] = {}
@@ -317,9 +320,7 @@ def _run_all(
     if jobs == 1:
         for name in controllers:
             try:
-                outcomes[name] = _execute(
-                    scenario, name, staging, lambda f, n=name: bar.update(n, f)
-                )
+                outcomes[name] = _execute(scenario, name, lambda f, n=name: bar.update(n, f))
             except (KeyboardInterrupt, ScenarioError):
                 raise
             except Exception:
@@ -336,7 +337,7 @@ def _run_all(
     )
     futures: dict[cf.Future, str] = {}
     try:
-        futures = {pool.submit(_pool_task, scenario, n, staging): n for n in controllers}
+        futures = {pool.submit(_pool_task, scenario, n): n for n in controllers}
         pending = set(futures)
         while pending:
             done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
@@ -413,16 +414,20 @@ def _execute_and_write(
     bar = _Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
     try:
         try:
-            outcomes = _run_all(scenario, controllers, staging, jobs, bar)
+            outcomes = _run_all(scenario, controllers, jobs, bar)
         finally:
             bar.close()
-        names = [f"{c}.rrd" for c in controllers]
-        if comparison:
-            from runs.recording import write_comparison_recording
+        from runs.recording import write_comparison_recording, write_run_recording
 
+        infos = {name: _recording_info(scenario, o) for name, o in outcomes.items()}
+        names = []
+        for name, outcome in outcomes.items():
+            write_run_recording(staging / f"{name}.rrd", outcome.signals, infos[name])
+            names.append(f"{name}.rrd")
+        if comparison:
             write_comparison_recording(
                 staging / "comparison.rrd",
-                {name: (o.signals, o.info) for name, o in outcomes.items()},
+                {name: (o.signals, infos[name]) for name, o in outcomes.items()},
             )
             names.append("comparison.rrd")
         if figures:

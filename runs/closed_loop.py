@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from control.fuzzy_gain import fuzzy_gain_surface
 from control.fuzzy_smc import STATE_SIZE as FUZZY_STATE_SIZE
 from control.fuzzy_smc import fuzzy_smc_wrench
 from control.kinematics import euler_from_quat_wxyz
@@ -254,6 +253,8 @@ def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[
     kinds, params, kp = scenario.region.arrays()
     nominal = nominal_model(simulator.vehicle, scenario.model_error)
     if controller == "fuzzy_smc":
+        from control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy: only here
+
         surface = fuzzy_gain_surface()
         fuzzy_s, fuzzy_s_dot, fuzzy_table = surface.s_grid, surface.s_dot_grid, surface.table
     else:  # the other controllers never read the surface: skip building it (seconds)
@@ -411,5 +412,3 @@ def _reference_chunk(
         out["wrench_realized"][tick] = configuration @ data.act
         data.ctrl[:] = u
         simulator.step(inputs.steps_per_tick)
-
-

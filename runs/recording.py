@@ -43,7 +43,7 @@ import rerun.blueprint as rrb
 import trimesh
 
 from assets import HULL_MESH, POD_MESH
-from runs.signals import RunSignals
+from runs.signals import RunSignals, downsample_indices
 
 APPLICATION_ID: str = "odin-sim"
 """Rerun application id of every recording of this project."""
@@ -216,18 +216,6 @@ def _check_info(info: RecordingInfo, label: str) -> None:
         raise ValueError(f"{label}: RecordingInfo.thruster_directions_body has a zero row")
     if not info.recording_rate_hz > 0:
         raise ValueError(f"{label}: RecordingInfo.recording_rate_hz must be > 0 Hz")
-
-
-def downsample_indices(signals: RunSignals, recording_rate_hz: float) -> np.ndarray:
-    """Row indices kept at ``recording_rate_hz``: every k-th row from the first, k >= 1.
-
-    k = round(sample rate / recording rate); all rows when the run is slower than that.
-    """
-    n = signals.n_samples
-    if n < 2:
-        return np.arange(n)
-    stride = max(1, round(signals.sample_rate_hz / recording_rate_hz))
-    return np.arange(0, n, stride)
 
 
 def _load_mesh(path: Path) -> trimesh.Trimesh:

@@ -6,7 +6,7 @@ Every array has one row per control step; rows are in time order. Frames follow
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -57,3 +57,27 @@ class RunSignals:
     def sample_rate_hz(self) -> float:
         """Rate of the rows [Hz] (uniform sampling is assumed)."""
         return float((self.n_samples - 1) / (self.time_s[-1] - self.time_s[0]))
+
+
+def downsample_indices(signals: RunSignals, rate_hz: float) -> np.ndarray:
+    """Row indices kept at ``rate_hz``: every k-th row from the first, k >= 1.
+
+    k = round(sample rate / rate); all rows when the run is slower than that.
+    """
+    n = signals.n_samples
+    if n < 2:
+        return np.arange(n)
+    stride = max(1, round(signals.sample_rate_hz / rate_hz))
+    return np.arange(0, n, stride)
+
+
+def downsampled(signals: RunSignals, rate_hz: float) -> RunSignals:
+    """``signals`` with only the rows of ``downsample_indices(signals, rate_hz)``."""
+    rows = downsample_indices(signals, rate_hz)
+    return RunSignals(
+        **{
+            f.name: value[rows] if isinstance(value, np.ndarray) else value
+            for f in fields(signals)
+            for value in (getattr(signals, f.name),)
+        }
+    )
