@@ -92,3 +92,27 @@ def test_model_folder_is_complete() -> None:
         assert (ASSETS_DIR / name).is_file(), name
     model = mujoco.MjModel.from_xml_path(str(ODIN_XML))
     assert model.nmesh == 2
+
+
+def test_hull_hydrostatics_agree_with_trimesh() -> None:
+    """hydro.hull reads the STL itself (no trimesh at run time); trimesh is the cross-check."""
+    hydrostatics = hull_hydrostatics(HULL_MESH)
+    mesh = trimesh.load(HULL_MESH, force="mesh")
+    assert hydrostatics.volume_m3 == pytest.approx(float(mesh.volume), rel=1e-12)
+    assert np.allclose(hydrostatics.center_of_buoyancy_m, mesh.center_mass, atol=1e-12)
+
+
+def test_an_open_hull_is_refused(tmp_path) -> None:
+    mesh = trimesh.load(HULL_MESH, force="mesh")
+    open_mesh = trimesh.Trimesh(mesh.vertices, mesh.faces[1:], process=False)  # one hole
+    path = tmp_path / "open_hull.stl"
+    open_mesh.export(path)
+    with pytest.raises(ValueError, match="not watertight"):
+        hull_hydrostatics(path)
+
+
+def test_a_file_that_is_not_binary_stl_is_refused(tmp_path) -> None:
+    path = tmp_path / "hull.stl"
+    path.write_text("solid hull\nendsolid hull\n")
+    with pytest.raises(ValueError, match="not a binary STL file"):
+        hull_hydrostatics(path)
