@@ -14,8 +14,8 @@ succeeded. Results are staged in a hidden folder inside the output folder and mo
 (``os.replace``) at the end.
 
 Parallel runs use processes started with "spawn" (never "fork" of a process holding MuJoCo
-and numba state): MuJoCo's passive callback slot is global to a process, so a worker process
-runs one simulation at a time (``runs.closed_loop.run`` sets and clears it per run).
+and numba state). Each worker runs one simulation at a time; the workers hand back metrics and
+decimated signals, and this process writes the recordings.
 """
 
 from __future__ import annotations

@@ -79,11 +79,12 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from control.registry import CONTROLLER_NAMES
 from runs.signals import RunSignals
 
 AXES = ("x", "y", "z")
-CONTROLLERS = ("smc", "fuzzy_smc", "stsmc", "region_stsmc")
 REFERENCE_CONTROLLER = "region_stsmc"
+"""The proposed controller, the one the comparison table gives ratios to."""
 
 # Putranti & Ismail, Table 3 (two-norms of force and moment over the perturbed period) and
 # Section 4 (maximum error; convergence after the perturbation). Convergence: SMC 180 s on x, y
@@ -436,7 +437,7 @@ def comparison_table(
     missing or not stated, "never" for a measured convergence that did not happen.
     """
     paper = PAPER_TABLE if paper is None else paper
-    names = [c for c in CONTROLLERS if c in metrics_by_controller or c in paper]
+    names = [c for c in CONTROLLER_NAMES if c in metrics_by_controller or c in paper]
     names += sorted(c for c in metrics_by_controller if c not in names)
     ref = REFERENCE_CONTROLLER
 
