@@ -29,29 +29,21 @@ import math
 import multiprocessing as mp
 import os
 import shutil
-import signal
-import socket
-import subprocess
 import sys
-import threading
-import time
 import traceback
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
+from runs.errors import PROG, UserError
+from runs.progress import Progress
 from runs.scenario import Scenario, ScenarioError, load_scenario, scenario_names
 
-PROG = "odin-sim"
 DEFAULT_PORT = 9876
 DEFAULT_WEB_VIEWER_PORT = 9090
-
-
-class UserError(Exception):
-    """A mistake of the user's: reported as one line, exit status 2."""
 
 
 class _UsageError(UserError):
@@ -150,62 +142,6 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     return overrides
-
-
-# --------------------------------------------------------------------------- progress
-
-
-class _Progress:
-    """A text progress bar on stderr: one bar for one run, an aggregate line for several."""
-
-    WIDTH = 24
-
-    def __init__(self, labels: Sequence[str], stream: TextIO | None, duration_s: float) -> None:
-        self.fraction = dict.fromkeys(labels, 0.0)
-        self.stream = stream
-        self.duration_s = duration_s
-        self.tty = bool(stream is not None and stream.isatty())
-        self.last_draw = 0.0
-        self.last_decile = -1
-        self.start = time.perf_counter()
-
-    def update(self, label: str, fraction: float) -> None:
-        if self.stream is None:
-            return
-        self.fraction[label] = min(1.0, max(0.0, float(fraction)))
-        now = time.perf_counter()
-        total = sum(self.fraction.values()) / len(self.fraction)
-        if self.tty:
-            if now - self.last_draw < 0.1 and total < 1.0:
-                return
-            self.last_draw = now
-            self.stream.write("\r" + self._line(total) + "\x1b[K")
-        else:
-            decile = math.floor(total * 10 + 1e-9)
-            if decile == self.last_decile:
-                return
-            self.last_decile = decile
-            self.stream.write(self._line(total) + "\n")
-        self.stream.flush()
-
-    def _line(self, total: float) -> str:
-        filled = round(total * self.WIDTH)
-        bar = "#" * filled + "-" * (self.WIDTH - filled)
-        elapsed = time.perf_counter() - self.start
-        if len(self.fraction) == 1:
-            (label,) = self.fraction
-            simulated = total * self.duration_s
-            return (
-                f"{label} [{bar}] {100 * total:3.0f}%  {simulated:.1f}/{self.duration_s:g} s "
-                f"simulated, {elapsed:.0f} s elapsed"
-            )
-        each = "  ".join(f"{k} {100 * f:3.0f}%" for k, f in self.fraction.items())
-        return f"[{bar}] {100 * total:3.0f}%  {each}  ({elapsed:.0f} s elapsed)"
-
-    def close(self) -> None:
-        if self.stream is not None and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 # --------------------------------------------------------------------------- one run
@@ -312,7 +248,7 @@ class _RunFailedError(Exception):
 
 
 def _run_all(
-    scenario: Scenario, controllers: Sequence[str], jobs: int, bar: _Progress
+    scenario: Scenario, controllers: Sequence[str], jobs: int, bar: Progress
 ) -> dict[str, _Outcome]:
     """Every controller's run: in this process if jobs == 1, else in a spawn process pool."""
     outcomes: dict[str, _Outcome] = {}
@@ -366,7 +302,7 @@ def _run_all(
     return {name: outcomes[name] for name in controllers}
 
 
-def _drain(queue: Any, bar: _Progress) -> None:
+def _drain(queue: Any, bar: Progress) -> None:
     while True:
         try:
             name, fraction = queue.get_nowait()
@@ -411,7 +347,7 @@ def _execute_and_write(
     out.mkdir(parents=True, exist_ok=True)
     staging = out / f".odin-sim-staging-{uuid.uuid4().hex}"
     staging.mkdir()
-    bar = _Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
+    bar = Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
     try:
         try:
             outcomes = _run_all(scenario, controllers, jobs, bar)
@@ -569,135 +505,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _rerun_executable() -> str:
-    beside = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    found = shutil.which("rerun")
-    if found is None:
-        raise UserError(
-            f"the Rerun viewer ('rerun') was not found next to {sys.executable} or on PATH "
-            "(it comes with the rerun-sdk package)"
-        )
-    return found
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _check_port(option: str, port: int) -> int:
-    if not 0 <= port <= 65535:
-        raise UserError(f"{option}: expected a port 0-65535, got {port}")
-    if port == 0:
-        return _free_port()
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            raise UserError(
-                f"{option} {port}: port is in use on 127.0.0.1 (choose another, or 0 for a "
-                "free one)"
-            ) from None
-    return port
-
-
-def _wait_for_port(port: int, process: subprocess.Popen, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            return False
-        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-            s.settimeout(0.2)
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return True
-        time.sleep(0.1)
-    return False
-
-
-def _stop_on_sigterm() -> Any:
-    """Turn SIGTERM into KeyboardInterrupt (so the viewer child is stopped); the old handler."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def interrupt(_signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt
-
-    return signal.signal(signal.SIGTERM, interrupt)
-
-
-def _view_files(path: Path) -> list[Path]:
-    if path.is_dir():
-        files = sorted(path.glob("*.rrd"))
-        if not files:
-            raise UserError(f"{path}: no .rrd recordings in this directory")
-        return files
-    if path.is_file():
-        if path.suffix != ".rrd":
-            raise UserError(f"{path}: expected a .rrd recording or a directory of them")
-        return [path]
-    raise UserError(f"{path}: no such file or directory (expected a .rrd recording)")
-
-
 def _cmd_view(args: argparse.Namespace) -> int:
-    files = [str(f) for f in _view_files(Path(args.path))]
-    rerun = _rerun_executable()
-    if not args.web:
-        code = subprocess.call([rerun, *files])
-        if code != 0:
-            no_display = os.name != "nt" and not (
-                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-            )
-            hint = " (no display? try 'odin-sim view --web')" if no_display else ""
-            print(f"{PROG}: the Rerun viewer exited with status {code}{hint}", file=sys.stderr)
-        return code
-    port = _check_port("--port", args.port)
-    web_port = _check_port("--web-viewer-port", args.web_viewer_port)
-    command = [
-        rerun, "--serve-web", "--bind", "127.0.0.1", "--port", str(port),
-        "--web-viewer-port", str(web_port), *files,
-    ]  # fmt: skip
-    # The venv's "rerun" is a Python wrapper that starts the real binary as its child: give
-    # them a process group of their own and stop the whole group.
-    process = subprocess.Popen(command, start_new_session=os.name == "posix")
-    previous = _stop_on_sigterm()
-    try:
-        if not _wait_for_port(web_port, process, timeout_s=60.0):
-            code = process.poll()
-            print(f"{PROG}: the Rerun web viewer did not start (status {code})", file=sys.stderr)
-            return code or 1
-        url = f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port}%2Fproxy"
-        print(f"Rerun web viewer: {url}", flush=True)
-        print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
-        return process.wait()
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-        _stop_process_group(process)
+    from runs.viewer import view
 
-
-def _stop_process_group(process: subprocess.Popen) -> None:
-    """Terminate ``process`` and, on POSIX, every process of its group (kill after 5 s)."""
-
-    def send(sig: int) -> None:
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            if os.name == "posix":
-                os.killpg(process.pid, sig)
-            elif process.poll() is None:
-                process.send_signal(sig)
-
-    # While the leader is unreaped its pid names the group, so signalling the group is safe.
-    if process.poll() is None:
-        send(signal.SIGTERM)
-    try:
-        process.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        send(signal.SIGKILL)
-        process.wait()
+    return view(Path(args.path), args.web, args.port, args.web_viewer_port)
 
 
 # --------------------------------------------------------------------------- parser

@@ -20,7 +20,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from control.registry import CONTROLLER_NAMES, DESCRIPTIONS
-from runs import cli
+from runs import cli, viewer
 from runs.recording import PLOT_SIGNALS
 from runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
 
@@ -354,7 +354,7 @@ def test_a_different_seed_changes_the_noise_current():
 
 def test_view_opens_the_recordings_of_a_folder(station_run: Path, monkeypatch):
     seen = []
-    monkeypatch.setattr(cli.subprocess, "call", lambda command: seen.append(command) or 0)
+    monkeypatch.setattr(viewer.subprocess, "call", lambda command: seen.append(command) or 0)
     assert cli.main(["view", str(station_run)]) == 0
     assert cli.main(["view", str(station_run / "region_stsmc.rrd")]) == 0
     assert Path(seen[0][0]).name == "rerun"
