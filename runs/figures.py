@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 import uuid
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -88,47 +88,55 @@ def _paths_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
     return figure
 
 
-def _error_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+def _time_series_figure(
+    runs: Mapping[str, RunSignals],
+    suptitle: str,
+    ylabel: str,
+    draw: Callable[[Axes, RunSignals], None],
+    legend_columns: int,
+) -> Figure:
+    """One panel per controller against time [s], the perturbation window shaded."""
     rows, columns = _grid(len(runs))
     figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
     axes = figure.subplots(rows, columns, squeeze=False)
     for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
-        t = signals.time_s
-        for i, label in enumerate("xyz"):
-            axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
-        axis.plot(t, np.linalg.norm(signals.position_error, axis=1), color="k", linewidth=1.0,
-                  label="|e|")  # fmt: skip
-        radius = signals.region_radius_m
-        if math.isfinite(radius):
-            axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
+        draw(axis, signals)
         _shade_window(axis, signals)
         axis.set_title(TITLES.get(name, name), fontsize=10)
         axis.set_xlabel("time [s]")
-        axis.set_ylabel("position error [m]")
+        axis.set_ylabel(ylabel)
         axis.grid(alpha=0.3)
-        axis.legend(fontsize=7, ncol=3, loc="upper right")
+        axis.legend(
+            fontsize=7 if legend_columns <= 3 else 6, ncol=legend_columns, loc="upper right"
+        )
     for axis in list(axes.flat)[len(runs) :]:
         axis.set_visible(False)
-    figure.suptitle(f"{title}: position error (cf. the paper's Fig. 5)")
+    figure.suptitle(suptitle)
     figure.tight_layout()
     return figure
+
+
+def _draw_error(axis: Axes, signals: RunSignals) -> None:
+    t = signals.time_s
+    for i, label in enumerate("xyz"):
+        axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
+    norm = np.linalg.norm(signals.position_error, axis=1)
+    axis.plot(t, norm, color="k", linewidth=1.0, label="|e|")
+    radius = signals.region_radius_m
+    if math.isfinite(radius):
+        axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
+
+
+def _draw_thrust(axis: Axes, signals: RunSignals) -> None:
+    for k in range(signals.thrust.shape[1]):
+        axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
+
+
+def _error_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+    suptitle = f"{title}: position error (cf. the paper's Fig. 5)"
+    return _time_series_figure(runs, suptitle, "position error [m]", _draw_error, 3)
 
 
 def _thruster_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
-    rows, columns = _grid(len(runs))
-    figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
-    axes = figure.subplots(rows, columns, squeeze=False)
-    for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
-        for k in range(signals.thrust.shape[1]):
-            axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
-        _shade_window(axis, signals)
-        axis.set_title(TITLES.get(name, name), fontsize=10)
-        axis.set_xlabel("time [s]")
-        axis.set_ylabel("thrust [N]")
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=6, ncol=5, loc="upper right")
-    for axis in list(axes.flat)[len(runs) :]:
-        axis.set_visible(False)
-    figure.suptitle(f"{title}: thruster forces (cf. the paper's Fig. 6)")
-    figure.tight_layout()
-    return figure
+    suptitle = f"{title}: thruster forces (cf. the paper's Fig. 6)"
+    return _time_series_figure(runs, suptitle, "thrust [N]", _draw_thrust, 5)
