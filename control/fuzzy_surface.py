@@ -1,14 +1,19 @@
 """The fuzzy SMC's gain surface K_f(s, ṡ) as a table, and the compiled kernel that reads it.
 
-The table is built once per process from the Mamdani system in ``control.fuzzy_gain``; this
-module holds only what the closed loop needs at run time (no scikit-fuzzy, so a process that
-runs another controller never loads it).
+The table is built from the Mamdani system in ``control.fuzzy_gain`` and kept on disk
+(:func:`cached_fuzzy_gain_surface`); this module holds only what the closed loop needs at run
+time (no scikit-fuzzy, so a process that runs from the stored table never loads it).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import uuid
 from dataclasses import dataclass
+from pathlib import Path
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -113,3 +118,38 @@ class FuzzyGainSurface:
         return flat.reshape(a.shape)
 
 
+def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface:
+    """The surface of ``control.fuzzy_gain.fuzzy_gain_surface``, kept on disk between processes.
+
+    Building it needs scikit-fuzzy (about 1.3 s to import) and about 0.5 s of inference, in
+    every worker that runs the fuzzy controller; the table is the same each time. It is stored
+    as ``fuzzy_surface-<digest>.npz`` in numba's cache folder, the digest being that of the
+    kernel sources (``hydro.numba_cache``), which include ``control/fuzzy_gain.py``: an edit of
+    the fuzzy system gives a new file. A missing, unreadable or unwritable cache only means the
+    surface is built here.
+    """
+    from hydro.numba_cache import source_digest
+
+    folder = Path(cache_dir if cache_dir is not None else (numba.config.CACHE_DIR or ""))
+    path = folder / f"fuzzy_surface-{source_digest()[:16]}.npz" if str(folder) else None
+    if path is not None and path.is_file():
+        try:
+            with np.load(path) as stored:
+                arrays = [stored[name].copy() for name in ("s_grid", "s_dot_grid", "table")]
+            for array in arrays:
+                array.flags.writeable = False
+            return FuzzyGainSurface(*arrays)
+        except (OSError, KeyError, ValueError):
+            pass  # a damaged file: build anew below and overwrite it
+    from control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy
+
+    surface = fuzzy_gain_surface()
+    if path is not None:
+        with contextlib.suppress(OSError):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            partial = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part.npz")
+            np.savez(
+                partial, s_grid=surface.s_grid, s_dot_grid=surface.s_dot_grid, table=surface.table
+            )
+            os.replace(partial, path)
+    return surface

@@ -23,6 +23,7 @@ from numba import njit
 
 from control.fuzzy_smc import STATE_SIZE as FUZZY_STATE_SIZE
 from control.fuzzy_smc import fuzzy_smc_wrench
+from control.fuzzy_surface import cached_fuzzy_gain_surface
 from control.kinematics import euler_from_quat_wxyz
 from control.model_terms import nominal_model
 from control.region_stsmc import STATE_SIZE as REGION_STATE_SIZE
@@ -253,9 +254,7 @@ def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[
     kinds, params, kp = scenario.region.arrays()
     nominal = nominal_model(simulator.vehicle, scenario.model_error)
     if controller == "fuzzy_smc":
-        from control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy: only here
-
-        surface = fuzzy_gain_surface()
+        surface = cached_fuzzy_gain_surface()
         fuzzy_s, fuzzy_s_dot, fuzzy_table = surface.s_grid, surface.s_dot_grid, surface.table
     else:  # the other controllers never read the surface: skip building it (seconds)
         fuzzy_s, fuzzy_s_dot, fuzzy_table = np.zeros(2), np.zeros(2), np.zeros((2, 2))
