@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from runs.errors import PROG, UserError
+from runs.errors import PROG, SimulationUnstableError, UserError
 from runs.progress import Progress
 from runs.scenario import Scenario, ScenarioError, load_scenario, scenario_names
 
@@ -241,10 +241,13 @@ def _pool_task(scenario: Scenario, controller: str) -> _Outcome:
 
 
 class _RunFailedError(Exception):
-    def __init__(self, controller: str, detail: str) -> None:
+    """A run raised: ``detail`` is its traceback, or its message alone when it is unstable."""
+
+    def __init__(self, controller: str, detail: str, has_traceback: bool = True) -> None:
         super().__init__(controller)
         self.controller = controller
         self.detail = detail
+        self.has_traceback = has_traceback
 
 
 def _run_all(
@@ -259,6 +262,8 @@ def _run_all(
                 outcomes[name] = _execute(scenario, name, lambda f, n=name: bar.update(n, f))
             except (KeyboardInterrupt, ScenarioError):
                 raise
+            except SimulationUnstableError as exc:
+                raise _RunFailedError(name, str(exc), has_traceback=False) from None
             except Exception:
                 raise _RunFailedError(name, traceback.format_exc()) from None
         return outcomes
@@ -281,6 +286,8 @@ def _run_all(
             for future in done:
                 name = futures[future]
                 error = future.exception()
+                if isinstance(error, SimulationUnstableError):
+                    raise _RunFailedError(name, str(error), has_traceback=False)
                 if error is not None:
                     detail = "".join(
                         traceback.format_exception(type(error), error, error.__traceback__)
@@ -639,6 +646,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except _RunFailedError as exc:
+        if not exc.has_traceback:
+            print(f"{PROG}: error: {exc.detail}; no output was written", file=sys.stderr)
+            return 1
         print(exc.detail.rstrip(), file=sys.stderr)
         print(
             f"{PROG}: error: the {exc.controller} run failed (traceback above); no output "

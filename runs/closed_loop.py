@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 from numba import njit
 
@@ -38,6 +39,7 @@ from hydro.forces import hydro_generalized_force, quat_to_rotation
 from hydro.mjc import addresses, mj_step
 from hydro.model import VehicleModel
 from hydro.simulator import Simulator
+from runs.errors import SimulationUnstableError
 from runs.signals import RunSignals
 
 if TYPE_CHECKING:
@@ -331,6 +333,7 @@ def run(
     chunk = max(1, -(-n // PROGRESS_CHUNKS))
     for first in range(0, n, chunk):
         loop(simulator, inputs, state, first, min(chunk, n - first), out)
+        _check_stable(simulator, controller, first + min(chunk, n - first), inputs.dt_control)
         if progress is not None:
             progress(min(1.0, (first + chunk) / n))
     vehicle = simulator.vehicle
@@ -354,6 +357,31 @@ def run(
         perturbation_window_s=tuple(scenario.perturbation_window_s),
     )
     return RunResult(signals, gains, vehicle, time.perf_counter() - start)
+
+
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+
+
+def _check_stable(simulator: Simulator, controller: str, ticks_done: int, dt: float) -> None:
+    """Raise if MuJoCo flagged a NaN/Inf/huge state or control since the run started.
+
+    MuJoCo resets the state and carries on after such a warning; the signals would then look
+    like a (wrong) result.
+    """
+    data = simulator.data
+    flagged = [w for w in _INSTABILITY_WARNINGS if data.warning[w].number > 0]
+    if flagged or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        names = ", ".join(mujoco.mjtWarning(w).name for w in flagged) or "non-finite state"
+        raise SimulationUnstableError(
+            f"{controller}: the simulation became unstable before t = {ticks_done * dt:.3f} s "
+            f"({names}: MuJoCo found NaN, Inf or huge values); check the gains, thrust limit "
+            "and time step"
+        )
 
 
 def _compiled_chunk(

@@ -1,4 +1,4 @@
-"""The user-mistake error of the command line, and its name."""
+"""The errors the command line reports without a traceback, and its name."""
 
 PROG = "odin-sim"
 """The command's name, as messages print it."""
@@ -6,3 +6,7 @@ PROG = "odin-sim"
 
 class UserError(Exception):
     """A mistake of the user's: reported as one line, exit status 2."""
+
+
+class SimulationUnstableError(RuntimeError):
+    """The physics blew up (MuJoCo flagged NaN, Inf or huge values): the run has no result."""

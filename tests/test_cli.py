@@ -446,3 +446,17 @@ def test_compare_figures_are_written_as_png(tmp_path: Path):
     for name in figures:
         data = (out / "figures" / name).read_bytes()
         assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 10_000
+
+
+def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys):
+    """Absurd gains make MuJoCo flag huge controls and reset; that must not look like a run."""
+    out = tmp_path / "out"
+    argv = [
+        "run", "station-keeping", "-c", "smc", "--out", str(out), "-q", *SHORT,
+        "--set", "controllers.smc.K=1e11", "--set", "thrusters.max_thrust_N=1e12",
+    ]  # fmt: skip
+    assert cli.main(argv) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("odin-sim: error: smc: the simulation became unstable")
+    assert "Traceback" not in "\n".join(err)
+    assert not out.exists()
