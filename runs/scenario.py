@@ -61,6 +61,7 @@ from typing import Literal
 
 import numpy as np
 
+from control.kinematics import PITCH_LIMIT_RAD
 from control.reference import (
     PAPER_FINISH_M,
     PAPER_INITIAL_M,
@@ -745,10 +746,11 @@ def load_scenario(
         if initial_table.has("position_m"):
             initial_position = initial_table.vector3("position_m")
         euler_deg = initial_table.vector3("euler_deg", euler_deg)
-        if not abs(euler_deg[1]) < 90.0:
+        pitch_limit_deg = math.degrees(PITCH_LIMIT_RAD)
+        if not abs(euler_deg[1]) < pitch_limit_deg:
             raise initial_table.error(
                 "euler_deg",
-                f"expected a pitch (second angle) inside (-90, 90) deg, got "
+                f"expected a pitch (second angle) inside ±{pitch_limit_deg:g} deg, got "
                 f"{euler_deg[1]!r} (the Euler-angle kinematics are singular at ±90°)",
             )
         initial_table.finish()

@@ -327,6 +327,7 @@ BAD = [
     ("path.finish_m=[10, 0]", "path.finish_m", "3 numbers"),
     ("initial.position_m=[0, inf, 0]", "initial.position_m", "finite"),
     ("initial.euler_deg=[0, 90, 0]", "initial.euler_deg", "pitch"),
+    ("initial.euler_deg=[0, 89.5, 0]", "initial.euler_deg", "inside ±89 deg"),
     ("region.shape=cube", "region.shape", '"sphere" | "box" | "ellipsoid"'),
     ("region.radius_m=0", "region.radius_m", "> 0"),
     ("region.radius_m=-0.2", "region.radius_m", "> 0"),
