@@ -23,9 +23,10 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
 from hydro.allocation import allocate, allocation_matrix
 from hydro.currents import Current, NoCurrent, require_current
-from hydro.forces import hydro_generalized_force, pack_coefficients
+from hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
 from hydro.mjc import addresses, mj_step
 from hydro.model import ThrusterParams, VehicleModel, build_model
 from hydro.params import HydroParams
@@ -60,30 +61,6 @@ def step_open_loop(
         for j in range(6):
             qfrc_applied[j] = force[j]
         mj_step(model_address, data_address)
-
-
-def euler_zyx_from_quat(q: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles [φ, θ, ψ] [rad] of a w-x-y-z unit quaternion."""
-    w, x, y, z = q
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([phi, theta, psi])
-
-
-def quat_from_euler_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
-    """w-x-y-z quaternion of R = Rz(ψ) Ry(θ) Rx(φ)."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
 
 
 class Simulator:
@@ -152,7 +129,7 @@ class Simulator:
         nu = np.zeros(6) if nu is None else _finite_vector("nu", nu, 6)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[0:3] = eta[0:3]
-        self.data.qpos[3:7] = quat_from_euler_zyx(*eta[3:6])
+        self.data.qpos[3:7] = quat_wxyz_from_euler(*eta[3:6])
         rotation = _rotation(self.data.qpos[3:7])
         self.data.qvel[0:3] = rotation @ nu[0:3]
         self.data.qvel[3:6] = nu[3:6]
@@ -177,7 +154,7 @@ class Simulator:
     @property
     def eta(self) -> np.ndarray:
         """η = [x, y, z (m, W); φ, θ, ψ (rad, ZYX)] of the body origin (the CB)."""
-        return np.concatenate([self.data.qpos[0:3], euler_zyx_from_quat(self.data.qpos[3:7])])
+        return np.concatenate([self.data.qpos[0:3], euler_from_quat_wxyz(self.data.qpos[3:7])])
 
     @property
     def nu(self) -> np.ndarray:
@@ -306,7 +283,7 @@ class Simulator:
 
 def _rotation(q: np.ndarray) -> np.ndarray:
     R = np.empty((3, 3))
-    mujoco.mju_quat2Mat(R.reshape(9), np.asarray(q, dtype=float))
+    quat_to_rotation(np.asarray(q, dtype=float), R)
     return R
 
 
