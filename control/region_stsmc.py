@@ -13,6 +13,12 @@ Body-frame Slotine–Li reading of formulation §5:
   τ_eq = M̂ ν̇_r + Ĉ(ν) ν_r + D̂(ν) ν_r + ĝ(η) − Jᵀ [Δe; 0]. Departure: the printed Eq. 25,
   Jᵀ(M η̈_r + C η̇ + D η̇ + g), mixes frames; this is the form for which Eq. 27–33 hold.
 Table 2: α = 0.3, k_p = diag(1, 1, 1).
+
+Units. With f in m² and k_p in 1/m², Δe is a length [m] and α Δe a velocity (α in 1/s); the
+printed law subtracts Jᵀ Δe from a force, i.e. with an implicit gain of 1 N/m, kept here.
+What the controller measures: ṗ = R ν uses the measured ν, so with water-relative feedback
+(formulation §7) Δṗ and the feed-forward H Δṗ of ν̇_r are off by the current, as they would
+be for a vehicle with that sensor.
 """
 
 from __future__ import annotations

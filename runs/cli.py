@@ -40,7 +40,7 @@ import numpy as np
 
 from runs.errors import PROG, SimulationUnstableError, UserError
 from runs.progress import Progress
-from runs.scenario import Scenario, ScenarioError, load_scenario, scenario_names
+from runs.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario, scenario_names
 
 DEFAULT_PORT = 9876
 DEFAULT_WEB_VIEWER_PORT = 9090
@@ -321,9 +321,17 @@ def _drain(queue: Any, bar: Progress) -> None:
 # --------------------------------------------------------------------------- outputs
 
 
+def _scenario_file(source: Path) -> str:
+    """A shipped scenario as ``runs/scenarios/<name>.toml``; a user's file as given."""
+    resolved = Path(source).resolve()
+    if resolved.parent == SCENARIO_DIR.resolve():
+        return f"runs/scenarios/{resolved.name}"
+    return str(source)
+
+
 def _meta(scenario: Scenario, outcomes: Mapping[str, _Outcome]) -> dict:
     return {
-        "scenario_file": str(scenario.source),
+        "scenario_file": _scenario_file(scenario.source),
         "description": scenario.description,
         "overrides": list(scenario.overrides),
         "velocity_feedback": scenario.velocity_feedback,
@@ -395,6 +403,8 @@ def _execute_and_write(
         for name in names:
             os.replace(staging / name, out / name)
             written.append(out / name)
+        if comparison and not figures and (out / "figures").is_dir():
+            _remove_stale_figures(out / "figures")
         return outcomes, written
     except BaseException:
         if created:
@@ -402,6 +412,16 @@ def _execute_and_write(
         raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _remove_stale_figures(folder: Path) -> None:
+    """Delete an earlier comparison's figures, which would no longer match metrics.json."""
+    from runs.figures import FIGURE_NAMES
+
+    for name in FIGURE_NAMES:
+        (folder / name).unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # only if nothing else is in it
 
 
 def _fmt(value: float | None, unit: str, digits: int = 3, none: str = "n/a") -> str:

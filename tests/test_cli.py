@@ -268,7 +268,7 @@ def test_run_end_to_end(scenario: str, controller: str, tmp_path: Path, capsys):
     assert data["scenario"] == scenario and list(data["runs"]) == [controller]
     check_metrics(data["runs"][controller])
     meta = data["meta"]
-    assert meta["scenario_file"] == str(SCENARIO_DIR / f"{scenario}.toml")
+    assert meta["scenario_file"] == f"runs/scenarios/{scenario}.toml"  # not a machine path
     assert meta["velocity_feedback"] == "water" and meta["seed"] == load_scenario(scenario).seed
     assert meta["version"] == cli.package_version() and meta["duration_s"] == 3.0
     assert meta["perturbation_window_s"] == [1.0, 2.5]
@@ -460,3 +460,12 @@ def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys)
     assert err[-1].startswith("odin-sim: error: smc: the simulation became unstable")
     assert "Traceback" not in "\n".join(err)
     assert not out.exists()
+
+
+def test_a_comparison_without_figures_removes_stale_ones(tmp_path: Path):
+    out = tmp_path / "out"
+    base = ["compare", "station-keeping", "--jobs", "1", "--out", str(out), "-q", *SHORT]
+    assert cli.main([*base, "--figures"]) == 0
+    assert (out / "figures" / "error.png").is_file()
+    assert cli.main(base) == 0
+    assert not (out / "figures").exists()  # no figures of an earlier run beside new metrics
