@@ -48,7 +48,6 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from types import SimpleNamespace
 
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # run as a script: make the repository importable
@@ -59,15 +58,10 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
-from control.reference import PaperPath  # noqa: E402
-from control.regions import SphereRegion  # noqa: E402
 from control.registry import CONTROLLER_NAMES, REGION_CONTROLLERS  # noqa: E402
 from hydro.allocation import allocate  # noqa: E402
-from hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent  # noqa: E402
 from hydro.forces import hydro_generalized_force  # noqa: E402
 from hydro.mjc import addresses, mj_step  # noqa: E402
-from hydro.model import ThrusterParams  # noqa: E402
-from hydro.params import HydroParams  # noqa: E402
 from runs.closed_loop import controller_wrench, make_simulator, measure, prepare, run  # noqa: E402
 from runs.recording import RecordingInfo, write_run_recording  # noqa: E402
 
@@ -87,53 +81,16 @@ FULL_RUN_CONTROLLER = "region_stsmc"
 # --------------------------------------------------------------------------- scenarios
 
 
-def _fallback_scenario(name: str) -> SimpleNamespace:
-    """The paper scenarios as namespaces, for when ``runs.scenario`` is not there yet."""
-    if name == "paper-constant":
-        inner = ConstantCurrent((0.05, 0.05, 0.05))
-    elif name == "paper-sine-noise":
-        inner = SineNoiseCurrent(
-            amplitude_mps=(0.05, 0.05, 0.05),
-            frequency_hz=0.05,
-            noise_std_mps=(0.01, 0.01, 0.01),
-            seed=1,
-        )
-    else:
-        raise ValueError(f"no fallback for scenario {name!r}")
-    return SimpleNamespace(
-        duration_s=300.0,
-        timestep_s=0.001,
-        control_rate_hz=1000.0,
-        velocity_feedback="water",
-        model_error=0.0,
-        hydro=HydroParams(),
-        thrusters=ThrusterParams(),
-        path=PaperPath.from_paper("step", 30.0, 240.0),
-        initial_eta=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-        region=SphereRegion(0.2),
-        current=WindowedCurrent(inner, 100.0, 200.0),
-        perturbation_window_s=(100.0, 200.0),
-        controller_gains={},
-    )
-
-
 def load(name: str) -> tuple[object, str]:
-    """(scenario, where it came from): ``runs.scenario.load_scenario`` if it works."""
-    try:
-        from runs.scenario import load_scenario
-    except ImportError:
-        return _fallback_scenario(name), "fallback namespace (runs.scenario missing)"
-    try:
-        return load_scenario(name), "runs.scenario.load_scenario"
-    except Exception as error:  # the loader is being written: do not let it stop the benchmark
-        return _fallback_scenario(name), f"fallback namespace (load_scenario: {error!r:.60})"
+    """(scenario, where it came from): the shipped scenario file ``name``."""
+    from runs.scenario import load_scenario
+
+    return load_scenario(name), "runs.scenario.load_scenario"
 
 
 def with_duration(scenario: object, duration_s: float) -> object:
-    """A copy of ``scenario`` lasting ``duration_s`` [s]."""
-    if dataclasses.is_dataclass(scenario):
-        return dataclasses.replace(scenario, duration_s=duration_s)
-    return SimpleNamespace(**{**vars(scenario), "duration_s": duration_s})
+    """A copy of the scenario (a frozen dataclass) lasting ``duration_s`` [s]."""
+    return dataclasses.replace(scenario, duration_s=duration_s)
 
 
 def steps_of(scenario: object) -> int:

@@ -25,8 +25,14 @@ from runs.closed_loop import run
 RADIUS = 0.2
 CURRENT = (0.05, 0.05, 0.05)
 POINT_CONTROLLERS = ("smc", "fuzzy_smc", "stsmc")
-STATION_TOL = 0.05  # [m] point controllers
-REGION_TOL = RADIUS + 0.02  # [m] region controller
+STATION_TOL = 0.05  # [m] point controllers (the requirement)
+REGION_TOL = RADIUS + 0.02  # [m] region controller (the requirement)
+# Regression guards, well below those requirements: over ground a 0.05 m/s current is a matched
+# disturbance of about 0.45 N per axis that every controller rejects (measured 1.4e-5 to
+# 2.7e-5 m for the point controllers, 4.3e-4 m for the region one); these bounds leave a factor
+# of about 4 and catch an order-of-magnitude regression the requirements would let through.
+STATION_GUARD = 1e-4  # [m]
+REGION_GUARD = 2e-3  # [m]
 
 
 def scenario(**overrides: object) -> SimpleNamespace:
@@ -71,6 +77,8 @@ def test_station_keeping_in_a_current(station, name):
     error = _error(signals)
     bound = REGION_TOL if name == "region_stsmc" else STATION_TOL
     assert error.max() <= bound, f"{name}: max |Δp| = {error.max():.4g} m"
+    guard = REGION_GUARD if name == "region_stsmc" else STATION_GUARD
+    assert error.max() <= guard, f"{name}: max |Δp| = {error.max():.4g} m (regression guard)"
     assert np.abs(signals.eta[:, 3:]).max() < np.radians(1.0)
 
 
