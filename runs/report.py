@@ -4,7 +4,9 @@
 ``paper-sine-noise`` with ``velocity_feedback`` = water and = ground (formulation §7), keeps
 each ``metrics.json`` and its figures in ``DIR/<scenario>-<feedback>/`` (default
 ``docs/results``; the recordings are left out, they are large and remade in seconds) and
-prints the Markdown tables README quotes.
+prints the Markdown tables README quotes. It also runs the region controller with the printed
+Eq. 21 (λ_p = 1, formulation §5's departure undone) in the same four cases, kept in
+``DIR/<scenario>-<feedback>-lam_p1/``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,10 @@ CASES = (
 )
 
 
+PRINTED_EQ21 = "controllers.region_stsmc.lam_p=1"
+"""The printed Eq. 21 keeps −Δη in the position rows: λ_p = 1."""
+
+
 def _fmt(value: object, digits: int) -> str:
     return "never" if value is None else f"{value:.{digits}f}"
 
@@ -39,9 +45,8 @@ def markdown_table(metrics_by_controller: dict) -> str:
         "| effort [N s] | inside [-] |"
     )
     lines = [header, "|" + " --- |" * 10]
-    for name in CONTROLLER_NAMES:
-        m = metrics_by_controller[name]
-        paper = PAPER_TABLE[name]
+    for name, m in metrics_by_controller.items():
+        paper = PAPER_TABLE[name.split(" ")[0]]
         lines.append(
             f"| {name} | {m['force_norm_N']:.1f} ({paper['force_norm_N']:.1f}) "
             f"| {m['moment_norm_Nm']:.2f} ({paper['moment_norm_Nm']:.2f}) "
@@ -74,7 +79,22 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.copy2(png, target / "figures" / png.name)
         runs = json.loads((target / "metrics.json").read_text())["runs"]
         print(f"\n#### {scenario}, velocity feedback: {feedback}\n")
-        print(markdown_table(runs))
+        print(markdown_table({name: runs[name] for name in CONTROLLER_NAMES}))
+    printed = {}
+    for scenario, feedback in CASES:
+        target = root / f"{scenario}-{feedback}-lam_p1"
+        target.mkdir(parents=True, exist_ok=True)
+        status = cli.main(
+            ["run", scenario, "-c", "region_stsmc", "--set", f"velocity_feedback={feedback}",
+             "--set", PRINTED_EQ21, "--out", str(target), "--quiet"]
+        )  # fmt: skip
+        if status != 0:
+            return status
+        (target / "region_stsmc.rrd").unlink()
+        metrics = json.loads((target / "metrics.json").read_text())["runs"]["region_stsmc"]
+        printed[f"region_stsmc (λ_p = 1), {scenario}, {feedback}"] = metrics
+    print("\n#### region_stsmc with the printed Eq. 21 (λ_p = 1)\n")
+    print(markdown_table(printed))
     return 0
 
 
