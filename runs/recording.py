@@ -77,15 +77,7 @@ _SERIES_NAMES: dict[str, list[str]] = {
 _HULL_RGBA = (242, 191, 26, 255)  # assets/odin.xml material hull_yellow (0.95 0.75 0.1)
 _POD_RGBA = (77, 77, 89, 255)  # assets/odin.xml material pod_grey (0.3 0.3 0.35)
 _AXIS_RGB = [(230, 60, 60), (60, 180, 75), (60, 100, 230)]
-_PALETTE_RGB = [  # one colour per controller in comparisons (Tableau 10)
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (214, 39, 40),
-    (148, 103, 189),
-    (140, 86, 75),
-]
-_EIGHT_RGB = [  # thrusters T1..T8
+_EIGHT_RGB = [  # thrusters T1..T8 (Tableau 10)
     (31, 119, 180),
     (255, 127, 14),
     (44, 160, 44),
@@ -95,6 +87,7 @@ _EIGHT_RGB = [  # thrusters T1..T8
     (227, 119, 194),
     (127, 127, 127),
 ]
+_PALETTE_RGB = _EIGHT_RGB[:6]  # one colour per controller in comparisons
 _CONTROLLER_KEY = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 
