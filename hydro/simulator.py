@@ -270,6 +270,17 @@ class Simulator:
         finally:
             mujoco.set_mjcb_passive(None)
 
+    def current_samples(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """V_c and V̇_c (n_steps, 3) [m/s, m/s²] in W at the starts of steps 0 … n_steps − 1.
+
+        The arrays ``step`` itself reads (one realization serves both), so a closed loop that
+        applies the hydrodynamics itself sees the same current as the simulator would.
+        """
+        if self._current_subdivision != 1:
+            raise ValueError("current_samples: the current is sampled per step with 'euler' only")
+        self._ensure_current(n_steps)
+        return self._current_velocity[:n_steps], self._current_acceleration[:n_steps]
+
     def _ensure_current(self, n_samples: int) -> None:
         """Realize the current on the grid at least ``n_samples`` long (prefix-consistent)."""
         if n_samples <= self._current_velocity.shape[0]:

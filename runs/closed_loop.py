@@ -260,8 +260,8 @@ def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[
         fuzzy_s, fuzzy_s_dot, fuzzy_table = surface.s_grid, surface.s_dot_grid, surface.table
     else:  # the other controllers never read the surface: skip building it (seconds)
         fuzzy_s, fuzzy_s_dot, fuzzy_table = np.zeros(2), np.zeros(2), np.zeros((2, 2))
-    current_velocity, current_acceleration = scenario.current.realize(
-        dt_physics, n_ticks * steps_per_tick + 1
+    current_velocity, current_acceleration = simulator.current_samples(
+        n_ticks * steps_per_tick + 1
     )
     inputs = LoopInputs(
         controller_id=CONTROLLER_IDS[controller],
