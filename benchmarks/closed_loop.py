@@ -57,13 +57,12 @@ import mujoco  # noqa: E402
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
-
-from control.registry import CONTROLLER_NAMES, REGION_CONTROLLERS  # noqa: E402
-from hydro.allocation import allocate  # noqa: E402
-from hydro.forces import hydro_generalized_force  # noqa: E402
-from hydro.mjc import addresses, mj_step  # noqa: E402
-from runs.closed_loop import controller_wrench, make_simulator, measure, prepare, run  # noqa: E402
-from runs.recording import RecordingInfo, write_run_recording  # noqa: E402
+from odin_sim.control.registry import CONTROLLER_NAMES, REGION_CONTROLLERS  # noqa: E402
+from odin_sim.hydro.allocation import allocate  # noqa: E402
+from odin_sim.hydro.forces import hydro_generalized_force  # noqa: E402
+from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
+from odin_sim.runs.closed_loop import controller_wrench, make_simulator, measure, prepare, run  # noqa: E402
+from odin_sim.runs.recording import RecordingInfo, write_run_recording  # noqa: E402
 
 # Targets of the issue.
 RATIO_REGION_STSMC = 6.0  # (3) region STSMC: at most 6 × (1)
@@ -83,7 +82,7 @@ FULL_RUN_CONTROLLER = "region_stsmc"
 
 def load(name: str) -> tuple[object, str]:
     """(scenario, where it came from): the shipped scenario file ``name``."""
-    from runs.scenario import load_scenario
+    from odin_sim.runs.scenario import load_scenario
 
     return load_scenario(name), "runs.scenario.load_scenario"
 
@@ -453,8 +452,8 @@ def cli_command() -> tuple[list[str], str] | None:
     script = Path(sys.executable).parent / "odin-sim"
     if script.exists():
         return [str(script)], "odin-sim"
-    if importlib.util.find_spec("runs.cli") is not None:  # not installed: same entry point
-        return [sys.executable, "-m", "runs.cli"], "python -m runs.cli"
+    if importlib.util.find_spec("odin_sim.runs.cli") is not None:  # not installed: same entry point
+        return [sys.executable, "-m", "odin_sim.runs.cli"], "python -m odin_sim.runs.cli"
     return None
 
 

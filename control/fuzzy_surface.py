@@ -128,7 +128,7 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
     the fuzzy system gives a new file. A missing, unreadable or unwritable cache only means the
     surface is built here.
     """
-    from hydro.numba_cache import source_digest
+    from odin_sim.hydro.numba_cache import source_digest
 
     folder = Path(cache_dir if cache_dir is not None else (numba.config.CACHE_DIR or ""))
     path = folder / f"fuzzy_surface-{source_digest()[:16]}.npz" if str(folder) else None
@@ -141,7 +141,7 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
             return FuzzyGainSurface(*arrays)
         except (OSError, KeyError, ValueError):
             pass  # a damaged file: build anew below and overwrite it
-    from control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy
+    from odin_sim.control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy
 
     surface = fuzzy_gain_surface()
     if path is not None:

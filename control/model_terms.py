@@ -17,8 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-
-from hydro.model import VehicleModel
+from odin_sim.hydro.model import VehicleModel
 
 
 @dataclass(frozen=True)

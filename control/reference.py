@@ -23,8 +23,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 from numba import njit
-
-from control.kinematics import jacobian_inv_into, wrap_angle
+from odin_sim.control.kinematics import jacobian_inv_into, wrap_angle
 
 __all__ = [
     "PAPER_FINISH_M",

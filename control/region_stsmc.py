@@ -27,17 +27,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-
-from control.kinematics import (
+from odin_sim.control.kinematics import (
     euler_rate_matrix_into,
     jacobian_inv_dot_into,
     jacobian_inv_into,
     rotation_matrix_into,
 )
-from control.model_terms import coriolis_times, damping_times, restoring
-from control.regions import region_terms_into
-from control.stsmc import super_twisting
-from control.validation import require_nonnegative, require_positive
+from odin_sim.control.model_terms import coriolis_times, damping_times, restoring
+from odin_sim.control.regions import region_terms_into
+from odin_sim.control.stsmc import super_twisting
+from odin_sim.control.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # z [N, N m]
 

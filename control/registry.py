@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 
-from control.fuzzy_smc import FuzzySMCGains
-from control.region_stsmc import RegionSTSMCGains
-from control.smc import SMCGains
-from control.stsmc import STSMCGains
+from odin_sim.control.fuzzy_smc import FuzzySMCGains
+from odin_sim.control.region_stsmc import RegionSTSMCGains
+from odin_sim.control.smc import SMCGains
+from odin_sim.control.stsmc import STSMCGains
 
 CONTROLLER_NAMES: tuple[str, ...] = ("smc", "fuzzy_smc", "stsmc", "region_stsmc")
 """The paper's four controllers, in the order of its tables."""

@@ -10,9 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-
-from control.point_reference import point_sliding, sign
-from control.validation import require_nonnegative, require_positive
+from odin_sim.control.point_reference import point_sliding, sign
+from odin_sim.control.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # ∫ν_r dt [m, rad]
 

@@ -17,10 +17,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-
-from assets import HULL_MESH, ODIN_XML
-from hydro.hull import hull_hydrostatics
-from hydro.params import HydroParams
+from odin_sim.assets import HULL_MESH, ODIN_XML
+from odin_sim.hydro.hull import hull_hydrostatics
+from odin_sim.hydro.params import HydroParams
 
 BODY_NAME = "odin"
 BALLAST_BODY_NAME = "trim_ballast"

@@ -22,14 +22,13 @@ import math
 import mujoco
 import numpy as np
 from numba import njit
-
-from control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
-from hydro.allocation import allocate, allocation_matrix
-from hydro.currents import Current, NoCurrent, require_current
-from hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
-from hydro.mjc import addresses, mj_step
-from hydro.model import ThrusterParams, VehicleModel, build_model
-from hydro.params import HydroParams
+from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
+from odin_sim.hydro.allocation import allocate, allocation_matrix
+from odin_sim.hydro.currents import Current, NoCurrent, require_current
+from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
+from odin_sim.hydro.mjc import addresses, mj_step
+from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
+from odin_sim.hydro.params import HydroParams
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,

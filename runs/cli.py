@@ -37,10 +37,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from runs.errors import PROG, SimulationUnstableError, UserError
-from runs.progress import Progress
-from runs.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario, scenario_names
+from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
+from odin_sim.runs.progress import Progress
+from odin_sim.runs.scenario import (
+    SCENARIO_DIR,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    scenario_names,
+)
 
 DEFAULT_PORT = 9876
 DEFAULT_WEB_VIEWER_PORT = 9090
@@ -78,7 +83,7 @@ def package_version() -> str:
 
 
 def _registry():
-    from control import registry
+    from odin_sim.control import registry
 
     return registry
 
@@ -149,7 +154,7 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 
 def _run_closed_loop(scenario: Scenario, controller: str, progress: Callable[[float], None]):
     """``runs.closed_loop.run`` (a seam for tests)."""
-    from runs import closed_loop
+    from odin_sim.runs import closed_loop
 
     return closed_loop.run(scenario, controller, progress=progress)
 
@@ -187,8 +192,8 @@ def _execute(
     The signals handed back are cut down to the recording rate; the recordings are written by
     the parent process, so that a worker never loads the Rerun SDK (memory per run).
     """
-    from runs.metrics import compute_metrics
-    from runs.signals import downsampled
+    from odin_sim.runs.metrics import compute_metrics
+    from odin_sim.runs.signals import downsampled
 
     result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
     metrics = compute_metrics(result.signals, scenario.metrics)
@@ -205,7 +210,7 @@ def _execute(
 
 def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
     """The ``RecordingInfo`` of one run."""
-    from runs.recording import RecordingInfo
+    from odin_sim.runs.recording import RecordingInfo
 
     is_region = math.isfinite(float(outcome.signals.region_radius_m))
     return RecordingInfo(
@@ -368,7 +373,7 @@ def _execute_and_write(
             outcomes = _run_all(scenario, controllers, jobs, bar)
         finally:
             bar.close()
-        from runs.recording import write_comparison_recording, write_run_recording
+        from odin_sim.runs.recording import write_comparison_recording, write_run_recording
 
         infos = {name: _recording_info(scenario, o) for name, o in outcomes.items()}
         names = []
@@ -382,7 +387,7 @@ def _execute_and_write(
             )
             names.append("comparison.rrd")
         if figures:
-            from runs.figures import write_comparison_figures
+            from odin_sim.runs.figures import write_comparison_figures
 
             title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
             for path in write_comparison_figures(
@@ -416,7 +421,7 @@ def _execute_and_write(
 
 def _remove_stale_figures(folder: Path) -> None:
     """Delete an earlier comparison's figures, which would no longer match metrics.json."""
-    from runs.figures import FIGURE_NAMES
+    from odin_sim.runs.figures import FIGURE_NAMES
 
     for name in FIGURE_NAMES:
         (folder / name).unlink(missing_ok=True)
@@ -501,7 +506,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from runs.metrics import comparison_table
+    from odin_sim.runs.metrics import comparison_table
 
     controllers = list(_registry().CONTROLLER_NAMES)
     if args.jobs is not None and args.jobs < 1:
@@ -533,7 +538,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from runs.viewer import view
+    from odin_sim.runs.viewer import view
 
     return view(Path(args.path), args.web, args.port, args.web_viewer_port)
 
@@ -683,6 +688,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     # Import under the package name so that worker processes unpickle runs.cli functions.
-    from runs.cli import main as _main
+    from odin_sim.runs.cli import main as _main
 
     sys.exit(_main())

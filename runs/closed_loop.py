@@ -21,29 +21,28 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 from numba import njit
-
-from control.fuzzy_smc import STATE_SIZE as FUZZY_STATE_SIZE
-from control.fuzzy_smc import fuzzy_smc_wrench
-from control.fuzzy_surface import cached_fuzzy_gain_surface
-from control.kinematics import euler_from_quat_wxyz
-from control.model_terms import nominal_model
-from control.region_stsmc import STATE_SIZE as REGION_STATE_SIZE
-from control.region_stsmc import region_stsmc_wrench
-from control.registry import CONTROLLER_IDS, REGION_CONTROLLERS, check_name, make_gains
-from control.smc import STATE_SIZE as SMC_STATE_SIZE
-from control.smc import smc_wrench
-from control.stsmc import STATE_SIZE as STSMC_STATE_SIZE
-from control.stsmc import stsmc_wrench
-from hydro.allocation import allocate
-from hydro.forces import hydro_generalized_force, quat_to_rotation
-from hydro.mjc import addresses, mj_step
-from hydro.model import VehicleModel
-from hydro.simulator import Simulator
-from runs.errors import SimulationUnstableError
-from runs.signals import RunSignals
+from odin_sim.control.fuzzy_smc import STATE_SIZE as FUZZY_STATE_SIZE
+from odin_sim.control.fuzzy_smc import fuzzy_smc_wrench
+from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface
+from odin_sim.control.kinematics import euler_from_quat_wxyz
+from odin_sim.control.model_terms import nominal_model
+from odin_sim.control.region_stsmc import STATE_SIZE as REGION_STATE_SIZE
+from odin_sim.control.region_stsmc import region_stsmc_wrench
+from odin_sim.control.registry import CONTROLLER_IDS, REGION_CONTROLLERS, check_name, make_gains
+from odin_sim.control.smc import STATE_SIZE as SMC_STATE_SIZE
+from odin_sim.control.smc import smc_wrench
+from odin_sim.control.stsmc import STATE_SIZE as STSMC_STATE_SIZE
+from odin_sim.control.stsmc import stsmc_wrench
+from odin_sim.hydro.allocation import allocate
+from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
+from odin_sim.hydro.mjc import addresses, mj_step
+from odin_sim.hydro.model import VehicleModel
+from odin_sim.hydro.simulator import Simulator
+from odin_sim.runs.errors import SimulationUnstableError
+from odin_sim.runs.signals import RunSignals
 
 if TYPE_CHECKING:
-    from runs.scenario import Scenario
+    from odin_sim.runs.scenario import Scenario
 
 SMC, FUZZY_SMC, STSMC, REGION_STSMC = (
     CONTROLLER_IDS[name] for name in ("smc", "fuzzy_smc", "stsmc", "region_stsmc")

@@ -78,9 +78,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
-
-from control.registry import CONTROLLER_NAMES
-from runs.signals import RunSignals
+from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.runs.signals import RunSignals
 
 AXES = ("x", "y", "z")
 REFERENCE_CONTROLLER = "region_stsmc"

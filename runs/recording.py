@@ -41,9 +41,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 import trimesh
-
-from assets import HULL_MESH, POD_MESH
-from runs.signals import RunSignals, downsample_indices
+from odin_sim.assets import HULL_MESH, POD_MESH
+from odin_sim.runs.signals import RunSignals, downsample_indices
 
 APPLICATION_ID: str = "odin-sim"
 """Rerun application id of every recording of this project."""

@@ -60,9 +60,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-
-from control.kinematics import PITCH_LIMIT_RAD
-from control.reference import (
+from odin_sim.control.kinematics import PITCH_LIMIT_RAD
+from odin_sim.control.reference import (
     PAPER_FINISH_M,
     PAPER_INITIAL_M,
     PAPER_START_TRACKING_M,
@@ -70,8 +69,8 @@ from control.reference import (
     PaperPath,
     PointPath,
 )
-from control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from hydro.currents import (
+from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from odin_sim.hydro.currents import (
     ConstantCurrent,
     Current,
     NoCurrent,
@@ -79,9 +78,9 @@ from hydro.currents import (
     SineNoiseCurrent,
     WindowedCurrent,
 )
-from hydro.model import ThrusterParams
-from hydro.params import HydroParams
-from runs.metrics import MetricSettings
+from odin_sim.hydro.model import ThrusterParams
+from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.metrics import MetricSettings
 
 __all__ = [
     "SCENARIO_DIR",
@@ -595,7 +594,9 @@ def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSetting
 
 def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
     """Per-controller gain overrides, [controllers.common] folded in, checked by make_gains."""
-    from control import registry  # the controllers are imported only when a scenario is read
+    from odin_sim.control import (
+        registry,  # the controllers are imported only when a scenario is read
+    )
 
     names = tuple(registry.CONTROLLER_NAMES)
     gains: dict[str, dict[str, object]] = {name: {} for name in names}
@@ -638,7 +639,7 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
 
 def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
     """Build the vehicle once, so that an infeasible trim fails here and not in a run."""
-    from hydro.model import build_model
+    from odin_sim.hydro.model import build_model
 
     try:
         build_model(scenario.hydro, scenario.thrusters, scenario.timestep_s)

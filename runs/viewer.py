@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from runs.errors import PROG, UserError
+from odin_sim.runs.errors import PROG, UserError
 
 
 def _rerun_executable() -> str:

@@ -8,11 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 import trimesh
+from odin_sim.assets import ASSETS_DIR, HULL_MESH, ODIN_XML, POD_MESH
+from odin_sim.hydro.hull import hull_hydrostatics
+from odin_sim.hydro.model import build_model
+from odin_sim.hydro.params import HydroParams
 
-from assets import ASSETS_DIR, HULL_MESH, ODIN_XML, POD_MESH, build_meshes
-from hydro.hull import hull_hydrostatics
-from hydro.model import build_model
-from hydro.params import HydroParams
+from tools import build_meshes
 
 A_M = 0.315  # horizontal semi-axis a [m] (paper: 0.63 m diameter)
 C_M = 0.305  # vertical semi-axis c [m] (paper: 0.61 m diameter)
@@ -25,17 +26,18 @@ DRY_MASS_KG = 125.0  # paper
     ids=["hull", "pod"],
 )
 def test_committed_mesh_is_what_the_script_builds(make, path) -> None:
-    """Byte for byte (binary STL), and triangle for triangle in float32.
+    """The same geometry: vertices to 1 µm (float32 STL), volume and face count.
 
-    If this fails after a change to assets/build_meshes.py, run ``python -m
-    assets.build_meshes`` and commit the meshes (and check the MJCF's trim-ballast comment).
+    Geometry, not bytes: another trimesh release may write the same mesh differently. If this
+    fails after a change to tools/build_meshes.py, run ``python tools/build_meshes.py`` and
+    commit the meshes (and check the MJCF's trim-ballast comment).
     """
     mesh = make()
-    assert trimesh.exchange.stl.export_stl(mesh) == path.read_bytes(), f"{path} drifted"
-    committed = trimesh.load(path, force="mesh")
-    np.testing.assert_array_equal(
-        committed.triangles.astype(np.float32), mesh.triangles.astype(np.float32)
-    )
+    committed = trimesh.load(path, force="mesh", process=False)
+    triangles = mesh.triangles.reshape(-1, 3)
+    assert committed.triangles.shape == mesh.triangles.shape, f"{path} drifted"
+    np.testing.assert_allclose(committed.triangles.reshape(-1, 3), triangles, atol=1e-6)
+    assert committed.volume == pytest.approx(mesh.volume, rel=1e-6), f"{path} drifted"
 
 
 def test_hull_is_the_paper_spheroid() -> None:

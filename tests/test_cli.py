@@ -17,12 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from odin_sim.control.registry import CONTROLLER_NAMES, DESCRIPTIONS
+from odin_sim.runs import cli, viewer
+from odin_sim.runs.recording import PLOT_SIGNALS
+from odin_sim.runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
 from rerun.chunk import RrdReader
-
-from control.registry import CONTROLLER_NAMES, DESCRIPTIONS
-from runs import cli, viewer
-from runs.recording import PLOT_SIGNALS
-from runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (
@@ -177,7 +176,7 @@ def test_user_mistakes_through_a_subprocess(tmp_path: Path):
     ]
     for argv, expected in cases:
         result = subprocess.run(
-            [sys.executable, "-m", "runs.cli", *argv, "--out", str(out)],
+            [sys.executable, "-m", "odin_sim.runs.cli", *argv, "--out", str(out)],
             capture_output=True,
             text=True,
             env=subprocess_env(tmp_path),
@@ -223,7 +222,7 @@ def test_a_failing_run_leaves_no_output(tmp_path: Path, monkeypatch, capsys):
         progress(0.5)
         if controller == "stsmc":
             raise RuntimeError("diverged")
-        from runs import closed_loop
+        from odin_sim.runs import closed_loop
 
         return closed_loop.run(scenario, controller, progress)
 
@@ -335,7 +334,7 @@ def test_same_seed_same_metrics_bit_for_bit(tmp_path: Path):
 
 
 def test_a_different_seed_changes_the_noise_current():
-    from runs import closed_loop
+    from odin_sim.runs import closed_loop
 
     overrides = SHORT[1::2]
     a = closed_loop.run(load_scenario("paper-sine-noise", [*overrides, "seed=5"]), "smc")
@@ -366,7 +365,7 @@ def test_view_web_serves_on_localhost_until_interrupted(station_run: Path, tmp_p
         [
             sys.executable,
             "-m",
-            "runs.cli",
+            "odin_sim.runs.cli",
             "view",
             str(station_run),
             "--web",

@@ -21,13 +21,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-from control.reference import PaperPath
-from control.regions import SphereRegion
-from hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
-from hydro.model import ThrusterParams
-from hydro.params import HydroParams
-from runs.closed_loop import run
+from odin_sim.control.reference import PaperPath
+from odin_sim.control.regions import SphereRegion
+from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
+from odin_sim.hydro.model import ThrusterParams
+from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.closed_loop import run
 
 TOLERANCE = 1e-9
 DURATION_S = 2.0

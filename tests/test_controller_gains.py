@@ -7,13 +7,12 @@ import re
 
 import numpy as np
 import pytest
-
-from control.fuzzy_smc import FuzzySMCGains
-from control.region_stsmc import RegionSTSMCGains
-from control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from control.registry import CONTROLLER_NAMES, GAIN_CLASSES, make_gains
-from control.smc import SMCGains
-from control.stsmc import STSMCGains
+from odin_sim.control.fuzzy_smc import FuzzySMCGains
+from odin_sim.control.region_stsmc import RegionSTSMCGains
+from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from odin_sim.control.registry import CONTROLLER_NAMES, GAIN_CLASSES, make_gains
+from odin_sim.control.smc import SMCGains
+from odin_sim.control.stsmc import STSMCGains
 
 # ------------------------------------------------------------------ Table 2
 

@@ -13,14 +13,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-from control.reference import PaperPath, PointPath
-from control.regions import SphereRegion
-from control.registry import CONTROLLER_NAMES, make_gains
-from hydro.currents import ConstantCurrent, NoCurrent
-from hydro.model import ThrusterParams, build_model
-from hydro.params import HydroParams
-from runs.closed_loop import run
+from odin_sim.control.reference import PaperPath, PointPath
+from odin_sim.control.regions import SphereRegion
+from odin_sim.control.registry import CONTROLLER_NAMES, make_gains
+from odin_sim.hydro.currents import ConstantCurrent, NoCurrent
+from odin_sim.hydro.model import ThrusterParams, build_model
+from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.closed_loop import run
 
 RADIUS = 0.2
 CURRENT = (0.05, 0.05, 0.05)

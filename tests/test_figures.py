@@ -4,9 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from runs.figures import FIGURE_NAMES, write_comparison_figures
-from runs.signals import RunSignals
+from odin_sim.runs.figures import FIGURE_NAMES, write_comparison_figures
+from odin_sim.runs.signals import RunSignals
 
 
 def signals(region_radius_m: float) -> RunSignals:

@@ -5,9 +5,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from control.fuzzy_gain import fuzzy_gain_surface
-from control.fuzzy_surface import cached_fuzzy_gain_surface
+from odin_sim.control.fuzzy_gain import fuzzy_gain_surface
+from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface
 
 ROOT = Path(__file__).resolve().parents[1]
 

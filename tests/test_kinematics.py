@@ -6,9 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-from control.kinematics import (
+from odin_sim.control.kinematics import (
     COS_PITCH_MIN,
     PITCH_LIMIT_RAD,
     euler_from_quat_wxyz,
@@ -24,6 +22,7 @@ from control.kinematics import (
     rotation_matrix,
     wrap_angle,
 )
+from scipy.spatial.transform import Rotation
 
 RNG = np.random.default_rng(20240611)
 

@@ -7,9 +7,8 @@ import math
 
 import numpy as np
 import pytest
-
-from control.registry import CONTROLLER_NAMES
-from runs.metrics import (
+from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.runs.metrics import (
     PAPER_TABLE,
     MetricSettings,
     comparison_table,
@@ -17,7 +16,7 @@ from runs.metrics import (
     convergence_time,
     decimation_indices,
 )
-from runs.signals import RunSignals
+from odin_sim.runs.signals import RunSignals
 
 NAN = float("nan")
 REQUIRED_KEYS = {

@@ -12,12 +12,9 @@ import mujoco
 import numpy as np
 import pytest
 import rerun as rr
-from rerun.chunk import RrdReader
-from scipy.spatial.transform import Rotation
-
-from assets import ODIN_XML
-from runs import recording
-from runs.recording import (
+from odin_sim.assets import ODIN_XML
+from odin_sim.runs import recording
+from odin_sim.runs.recording import (
     APPLICATION_ID,
     PLOT_SIGNALS,
     TIMELINE,
@@ -27,7 +24,9 @@ from runs.recording import (
     write_comparison_recording,
     write_run_recording,
 )
-from runs.signals import RunSignals
+from odin_sim.runs.signals import RunSignals
+from rerun.chunk import RrdReader
+from scipy.spatial.transform import Rotation
 
 CONTROLLERS = ("smc", "sta", "rbsta", "fuzzy")
 RUN_ENTITIES = {

@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
-from control.kinematics import jacobian_inv
-from control.reference import (
+from odin_sim.control.kinematics import jacobian_inv
+from odin_sim.control.reference import (
     PAPER_FINISH_M,
     PAPER_INITIAL_M,
     PAPER_START_TRACKING_M,
@@ -244,9 +243,8 @@ def test_sliding_variable() -> None:
 def test_kernels_compose_inside_njit() -> None:
     """The kernels are callable from another njit loop, errors included."""
     from numba import njit
-
-    from control.kinematics import jacobian_inv_dot_into
-    from control.regions import SphereRegion, region_terms_into
+    from odin_sim.control.kinematics import jacobian_inv_dot_into
+    from odin_sim.control.regions import SphereRegion, region_terms_into
 
     @njit
     def loop(etas, kinds, params, kp):

@@ -13,14 +13,13 @@ import math
 
 import numpy as np
 import pytest
-
-from control.kinematics import jacobian_inv, rotation_matrix
-from control.model_terms import coriolis_times, nominal_model, restoring
-from control.region_stsmc import RegionSTSMCGains, region_reference
-from control.regions import SphereRegion
-from hydro.model import build_model
-from hydro.params import HydroParams
-from hydro.simulator import Simulator
+from odin_sim.control.kinematics import jacobian_inv, rotation_matrix
+from odin_sim.control.model_terms import coriolis_times, nominal_model, restoring
+from odin_sim.control.region_stsmc import RegionSTSMCGains, region_reference
+from odin_sim.control.regions import SphereRegion
+from odin_sim.hydro.model import build_model
+from odin_sim.hydro.params import HydroParams
+from odin_sim.hydro.simulator import Simulator
 
 RNG = np.random.default_rng(7)
 REGION = SphereRegion(radius_m=0.2, kp=1.0)

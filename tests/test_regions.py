@@ -6,8 +6,7 @@ import math
 
 import numpy as np
 import pytest
-
-from control.regions import (
+from odin_sim.control.regions import (
     KIND_ELLIPSOID,
     KIND_SLAB_X,
     KIND_SLAB_Y,

@@ -10,15 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from control.reference import HelixPath, PaperPath, PointPath
-from control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from control.registry import CONTROLLER_NAMES, make_gains
-from hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
-from hydro.model import ThrusterParams
-from hydro.params import HydroParams
-from runs.metrics import MetricSettings
-from runs.scenario import (
+from odin_sim.control.reference import HelixPath, PaperPath, PointPath
+from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from odin_sim.control.registry import CONTROLLER_NAMES, make_gains
+from odin_sim.hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
+from odin_sim.hydro.model import ThrusterParams
+from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.metrics import MetricSettings
+from odin_sim.runs.scenario import (
     SCENARIO_DIR,
     Scenario,
     ScenarioError,

@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from control.stsmc import super_twisting
+from odin_sim.control.stsmc import super_twisting
 
 DT = 1e-3
 T_END = 20.0

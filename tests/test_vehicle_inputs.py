@@ -8,12 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
-from assets import HULL_MESH, MESH_DIR, ODIN_XML
-from hydro.currents import ConstantCurrent, PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
-from hydro.model import ThrusterParams, build_model
-from hydro.params import HydroParams
-from hydro.simulator import Simulator
+from odin_sim.assets import HULL_MESH, MESH_DIR, ODIN_XML
+from odin_sim.hydro.currents import (
+    ConstantCurrent,
+    PerAxisCurrent,
+    SineNoiseCurrent,
+    WindowedCurrent,
+)
+from odin_sim.hydro.model import ThrusterParams, build_model
+from odin_sim.hydro.params import HydroParams
+from odin_sim.hydro.simulator import Simulator
 
 NAN = float("nan")
 

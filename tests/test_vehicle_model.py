@@ -7,18 +7,17 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
-
-from assets import ODIN_XML, SCENE_XML
-from hydro.allocation import allocate, allocation_matrix
-from hydro.currents import (
+from odin_sim.assets import ODIN_XML, SCENE_XML
+from odin_sim.hydro.allocation import allocate, allocation_matrix
+from odin_sim.hydro.currents import (
     ConstantCurrent,
     NoCurrent,
     PerAxisCurrent,
     SineNoiseCurrent,
     WindowedCurrent,
 )
-from hydro.model import THRUSTER_NAMES, build_model
-from hydro.simulator import Simulator
+from odin_sim.hydro.model import THRUSTER_NAMES, build_model
+from odin_sim.hydro.simulator import Simulator
 
 NOISY_SINE = SineNoiseCurrent(
     amplitude_mps=(0.05, 0.05, 0.02),

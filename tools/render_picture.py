@@ -12,9 +12,8 @@ import numpy as np
 import trimesh
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-from assets import ASSETS_DIR, HULL_MESH, POD_MESH
-from hydro.model import build_model
+from odin_sim.assets import ASSETS_DIR, HULL_MESH, POD_MESH
+from odin_sim.hydro.model import build_model
 
 PICTURE = ASSETS_DIR / "odin.png"
 

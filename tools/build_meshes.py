@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-
-from assets import HULL_MESH, POD_MESH
+from odin_sim.assets import HULL_MESH, POD_MESH
 
 HULL_HORIZONTAL_DIAMETER_M = 0.63
 HULL_VERTICAL_DIAMETER_M = 0.61

@@ -17,9 +17,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from control.registry import CONTROLLER_NAMES
-from runs import cli
-from runs.metrics import PAPER_TABLE
+from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.runs import cli
+from odin_sim.runs.metrics import PAPER_TABLE
 
 CASES = (
     ("paper-constant", "water"),
