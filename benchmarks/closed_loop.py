@@ -57,11 +57,20 @@ import mujoco  # noqa: E402
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
-from odin_sim.control.registry import CONTROLLER_NAMES, REGION_CONTROLLERS  # noqa: E402
+from odin_sim.control.interface import OUT_SIZE, TICK_SIZE  # noqa: E402
+from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller  # noqa: E402
 from odin_sim.hydro.allocation import allocate  # noqa: E402
 from odin_sim.hydro.forces import hydro_generalized_force  # noqa: E402
 from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
-from odin_sim.runs.closed_loop import controller_wrench, make_simulator, measure, prepare, run  # noqa: E402
+from odin_sim.runs.closed_loop import (  # noqa: E402
+    VELOCITY_WATER,
+    make_simulator,
+    measure,
+    prepare,
+    reference,
+    run,
+    true_state,
+)
 from odin_sim.runs.recording import RecordingInfo, write_run_recording  # noqa: E402
 
 # Targets of the issue.
@@ -99,7 +108,7 @@ def steps_of(scenario: object) -> int:
 
 def recording_info(scenario_name: str, controller: str, result: object, scenario: object):
     vehicle = result.vehicle
-    region = controller in REGION_CONTROLLERS
+    region = load_controller(controller).tracks_region
     return RecordingInfo(
         scenario=scenario_name,
         controller=controller,
@@ -166,60 +175,27 @@ def bare_steps(model_address: int, data_address: int, n: int) -> None:
 
 @njit
 def time_measure(n, qpos, qvel, current_velocity):
-    eta, nu, nu_measured = np.empty(6), np.empty(6), np.empty(6)
+    """Stages 1-2: the true state and the (water-relative) measurement into the tick record."""
+    R, truth, tick = np.empty((3, 3)), np.empty(12), np.empty(TICK_SIZE)
+    sensing = np.array([VELOCITY_WATER])
     total = 0.0
     for _ in range(n):
-        measure(qpos, qvel, current_velocity, True, eta, nu, nu_measured)
-        total += nu_measured[0]
+        true_state(qpos, qvel, R, truth)
+        measure(truth, R, current_velocity, sensing, tick)
+        total += tick[8]
     return total
 
 
 @njit
-def time_controller(
-    n,
-    controller_id,
-    gains,
-    state,
-    dt,
-    eta,
-    nu,
-    p_d,
-    v_d,
-    a_d,
-    kinds,
-    params,
-    kp,
-    mass,
-    coefficients,
-    fuzzy_s,
-    fuzzy_s_dot,
-    fuzzy_table,
-):
-    tau, s = np.empty(6), np.empty(6)
+def time_controller(n, kernel, parameters, state, tick):
+    """Stages 3-4: the reference and the controller's kernel, through its function pointer."""
+    out = np.zeros(OUT_SIZE)
     total = 0.0
     for _ in range(n):
-        controller_wrench(
-            controller_id,
-            gains,
-            state,
-            dt,
-            eta,
-            nu,
-            p_d,
-            v_d,
-            a_d,
-            kinds,
-            params,
-            kp,
-            mass,
-            coefficients,
-            fuzzy_s,
-            fuzzy_s_dot,
-            fuzzy_table,
-            tau,
-            s,
-        )
-        total += tau[0]
+        reference(tick[0], tick[1], tick[14:17], tick[17:20], tick[20:23], tick)
+        kernel(parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
+               out.ctypes)  # fmt: skip
+        total += out[0]
     return total
 
 
@@ -334,7 +310,7 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
         "bare mj_step loop (compile)": timed(lambda: bare_steps(model_address, data_address, 1)),
         "Simulator.step": timed(lambda: hydro.step(1)),
     }
-    for controller in CONTROLLER_NAMES:
+    for controller in PAPER_CONTROLLERS:
         first_call[f"run {controller} 20 s"] = timed(lambda c=controller: run(short, c))
     first_call["write_run_recording"] = timed(
         lambda: run_and_record("paper-constant", short, FULL_RUN_CONTROLLER, folder)
@@ -355,9 +331,9 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
         return timed(lambda: hydro.step(n_steps))
 
     items: dict[str, Callable[[], float]] = {"bare": sample_bare, "hydro": sample_hydro}
-    for controller in CONTROLLER_NAMES:
+    for controller in PAPER_CONTROLLERS:
         items[controller] = lambda c=controller: timed(lambda: run(short, c))
-    for controller in CONTROLLER_NAMES:
+    for controller in PAPER_CONTROLLERS:
         items[f"{controller}+rec"] = lambda c=controller: run_and_record(
             "paper-constant", short, c, folder
         )[0]
@@ -382,7 +358,7 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
     floor = us["bare"]
     table.add("(1) bare mj_step, numba loop (floor)", cost("bare"), "1.00")
     table.add("(2) mj_step + hydrodynamics", cost("hydro"), f"{us['hydro'] / floor:.2f}")
-    for controller in CONTROLLER_NAMES:
+    for controller in PAPER_CONTROLLERS:
         limit = RATIO_REGION_STSMC if controller == "region_stsmc" else RATIO_ANY_CONTROLLER
         ratio = us[controller] / floor
         table.add(
@@ -392,7 +368,7 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
             f"<= {limit:g} x",
             ratio <= limit,
         )
-    for controller in CONTROLLER_NAMES:
+    for controller in PAPER_CONTROLLERS:
         key = f"{controller}+rec"
         table.add(f"(4) closed loop + recording {controller}", cost(key), f"{us[key] / floor:.2f}")
     table.add("    set-up per run (model + prepare)", f"{setup_ms:.1f} ms")
@@ -437,6 +413,7 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
     if not args.skip_commands:
         commands(table, folder, floor)
 
+    agreement(table, base)
     table.print()
     print()
     profile(short)
@@ -491,7 +468,7 @@ def commands(table: Table, folder: Path, floor: float) -> None:
     total, ok = 0.0, True
     for name in PAPER_SCENARIOS:
         scenario, _ = load(name)
-        steps = len(CONTROLLER_NAMES) * steps_of(scenario)
+        steps = len(PAPER_CONTROLLERS) * steps_of(scenario)
         report = measured(["compare", name, "--out", str(folder / f"compare-{name}")])
         item = f"{label} compare {name}"
         if report["rc"] != 0:
@@ -518,6 +495,29 @@ def commands(table: Table, folder: Path, floor: float) -> None:
     rss_row("    max RSS of the command", report)
 
 
+AGREEMENT_DURATION_S = 5.0  # simulated time of the compiled-vs-interpreted comparison
+AGREEMENT_TOLERANCE = 1e-9  # [m, rad, N]
+
+
+def agreement(table: Table, scenario: object) -> None:
+    """The compiled loop against the interpreted stages on the callback simulator."""
+    short = with_duration(scenario, AGREEMENT_DURATION_S)
+    for controller in PAPER_CONTROLLERS:
+        fast = run(short, controller).signals
+        slow = run(short, controller, compiled=False).signals
+        worst = max(
+            float(np.max(np.abs(getattr(fast, name) - getattr(slow, name))))
+            for name in ("eta", "nu", "wrench_command", "thrust")
+        )
+        table.add(
+            f"compiled vs interpreted {controller}, {AGREEMENT_DURATION_S:g} s",
+            f"max |diff| {worst:.1e}",
+            "",
+            f"<= {AGREEMENT_TOLERANCE:g}",
+            worst <= AGREEMENT_TOLERANCE,
+        )
+
+
 def profile(scenario: object) -> None:
     """ns per call of the compiled loop's parts, at a state taken from a run."""
     n = 200_000
@@ -542,30 +542,17 @@ def profile(scenario: object) -> None:
             simulator.vehicle.max_thrust,
         ),
     }
-    for controller in CONTROLLER_NAMES:
-        inputs, _ = prepare(scenario, controller, simulator)
-        state = np.zeros(inputs.state_size)
+    for controller in PAPER_CONTROLLERS:
+        prepared = prepare(scenario, controller, simulator)
+        sched = prepared.schedule
+        tick = np.concatenate(
+            [[sched.time_s[k], sched.dt_control], eta, nu, sched.p_d[k], sched.v_d[k],
+             sched.a_d[k]]
+        )  # fmt: skip
 
-        def call(i=inputs, s=state):
+        def call(p=prepared, tick=tick):
             return time_controller(
-                n,
-                i.controller_id,
-                i.gains,
-                s,
-                i.dt_control,
-                eta,
-                nu,
-                i.p_d[k],
-                i.v_d[k],
-                i.a_d[k],
-                i.region_kinds,
-                i.region_params,
-                i.region_kp,
-                i.mass_matrix,
-                i.model_coefficients,
-                i.fuzzy_s,
-                i.fuzzy_s_dot,
-                i.fuzzy_table,
+                n, p.controller.kernel, p.slot.parameters, np.zeros_like(p.slot.state), tick
             )
 
         parts[f"controller {controller}"] = call

@@ -10,8 +10,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
-from odin_sim.control.fuzzy_surface import fuzzy_gain
+from numba import carray, njit
+from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface, fuzzy_gain
+from odin_sim.control.interface import (
+    KERNEL_BAD_PARAMETERS,
+    KERNEL_BAD_STATE,
+    KERNEL_OK,
+    OUT_SIZE,
+    TICK_DT,
+    TICK_ETA,
+    TICK_NU,
+    TICK_P_D,
+    TICK_SIZE,
+    TICK_V_D,
+    Controller,
+    ControllerContext,
+    controller_kernel,
+    gain_vector,
+)
 from odin_sim.control.point_reference import point_sliding, sign
 from odin_sim.control.validation import require_nonnegative, require_positive
 
@@ -35,9 +51,6 @@ class FuzzySMCGains:
         require_nonnegative("fuzzy_smc", "k_s", self.k_s)
         require_positive("fuzzy_smc", "lam", self.lam)
 
-    def pack(self) -> np.ndarray:
-        """[k_s, λ] for the kernel."""
-        return np.array([self.k_s, self.lam])
 
 
 @njit(cache=True)
@@ -67,3 +80,66 @@ def fuzzy_smc_wrench(
         state[i] += nu_r[i] * dt
         state[6 + i] = s[i]
     state[12] = 1.0
+
+
+def fuzzy_smc_parameters(gains: FuzzySMCGains, context: ControllerContext) -> np.ndarray:
+    """[k_s, λ, n_s, n_ṡ, s grid (n_s), ṡ grid (n_ṡ), K_f table (n_s × n_ṡ, row-major)].
+
+    The surface is Table 1's Mamdani system, precomputed and cached on disk
+    (``control.fuzzy_surface``); only this controller builds it.
+    """
+    del context
+    surface = cached_fuzzy_gain_surface()
+    n_s, n_s_dot = surface.s_grid.shape[0], surface.s_dot_grid.shape[0]
+    return np.concatenate(
+        [
+            gain_vector(gains),
+            [float(n_s), float(n_s_dot)],
+            surface.s_grid,
+            surface.s_dot_grid,
+            np.ascontiguousarray(surface.table).ravel(),
+        ]
+    )
+
+
+@njit(cache=True)
+def fuzzy_smc_tick(
+    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
+) -> int:
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    if parameters.shape[0] < 4:
+        return KERNEL_BAD_PARAMETERS
+    n_s, n_s_dot = int(parameters[2]), int(parameters[3])
+    if n_s < 2 or n_s_dot < 2 or parameters.shape[0] != 4 + n_s + n_s_dot + n_s * n_s_dot:
+        return KERNEL_BAD_PARAMETERS
+    if state.shape[0] != STATE_SIZE:
+        return KERNEL_BAD_STATE
+    start = 4 + n_s + n_s_dot
+    fuzzy_smc_wrench(
+        parameters[0:2], state, tick[TICK_DT], tick[TICK_ETA : TICK_ETA + 6],
+        tick[TICK_NU : TICK_NU + 6], tick[TICK_P_D : TICK_P_D + 3], tick[TICK_V_D : TICK_V_D + 3],
+        parameters[4 : 4 + n_s], parameters[4 + n_s : start],
+        parameters[start : start + n_s * n_s_dot].reshape((n_s, n_s_dot)), out[0:6], out[6:12],
+    )  # fmt: skip
+    return KERNEL_OK
+
+
+@controller_kernel
+def fuzzy_smc_kernel(parameters, n_parameters, state, n_state, tick, out):
+    """The compiled kernel of :func:`fuzzy_smc_tick` (signature ``control.interface``)."""
+    return fuzzy_smc_tick(
+        carray(parameters, (n_parameters,)), carray(state, (n_state,)),
+        carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),
+    )  # fmt: skip
+
+
+CONTROLLER = Controller(
+    name="fuzzy_smc",
+    description="fuzzy SMC, Eq. 38 and Table 1 (K_f from a Mamdani system, 5-25 N)",
+    gains=FuzzySMCGains,
+    state_size=STATE_SIZE,
+    kernel=fuzzy_smc_kernel,
+    tick=fuzzy_smc_tick,
+    parameters=fuzzy_smc_parameters,
+)
+"""The built-in fuzzy SMC, registered under ``odin_sim.controllers`` as ``fuzzy_smc``."""

@@ -26,7 +26,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
+from odin_sim.control.interface import (
+    KERNEL_BAD_PARAMETERS,
+    KERNEL_BAD_STATE,
+    KERNEL_OK,
+    OUT_SIZE,
+    TICK_A_D,
+    TICK_DT,
+    TICK_ETA,
+    TICK_NU,
+    TICK_P_D,
+    TICK_SIZE,
+    TICK_V_D,
+    Controller,
+    ControllerContext,
+    controller_kernel,
+    gain_vector,
+)
 from odin_sim.control.kinematics import (
     euler_rate_matrix_into,
     jacobian_inv_dot_into,
@@ -67,9 +84,6 @@ class RegionSTSMCGains:
         require_positive("region_stsmc", "lam", self.lam)
         require_nonnegative("region_stsmc", "lam_p", self.lam_p)
 
-    def pack(self) -> np.ndarray:
-        """[κ, K, α, λ, λ_p] for the kernel."""
-        return np.array([self.kappa, self.K, self.alpha, self.lam, self.lam_p])
 
 
 @njit(cache=True)
@@ -189,3 +203,78 @@ def region_stsmc_wrench(
     for i in range(3):
         # −Jᵀ [Δe; 0]: the region error, a world-frame vector, seen in the body frame
         tau[i] -= R[0, i] * region_error[0] + R[1, i] * region_error[1] + R[2, i] * region_error[2]
+
+
+N_GAINS = 5
+"""Length of the gain part of the parameter vector: κ, K, α, λ, λ_p."""
+MASS_MATRIX_SIZE = 36
+"""M̂, 6 × 6 row-major, in the parameter vector."""
+
+
+def region_stsmc_parameters(gains: RegionSTSMCGains, context: ControllerContext) -> np.ndarray:
+    """[κ, K, α, λ, λ_p, n_regions, n_coefficients, kinds (n), region params (n × 3), k_p (n),
+    M̂ (36, row-major), nominal coefficients (n_coefficients)] for :func:`region_stsmc_tick`."""
+    kinds, params, kp = context.region
+    coefficients = np.asarray(context.nominal.coefficients, dtype=np.float64)
+    return np.concatenate(
+        [
+            gain_vector(gains),
+            [float(kinds.shape[0]), float(coefficients.shape[0])],
+            np.asarray(kinds, dtype=np.float64),
+            np.ascontiguousarray(params, dtype=np.float64).ravel(),
+            np.asarray(kp, dtype=np.float64),
+            np.ascontiguousarray(context.nominal.mass_matrix, dtype=np.float64).ravel(),
+            coefficients,
+        ]
+    )
+
+
+@njit(cache=True)
+def region_stsmc_tick(
+    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
+) -> int:
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    head = N_GAINS + 2
+    if parameters.shape[0] < head:
+        return KERNEL_BAD_PARAMETERS
+    n, n_coefficients = int(parameters[N_GAINS]), int(parameters[N_GAINS + 1])
+    if n < 1 or parameters.shape[0] != head + 5 * n + MASS_MATRIX_SIZE + n_coefficients:
+        return KERNEL_BAD_PARAMETERS
+    if state.shape[0] != STATE_SIZE:
+        return KERNEL_BAD_STATE
+    kinds = parameters[head : head + n]
+    region_params = parameters[head + n : head + 4 * n].reshape((n, 3))
+    region_kp = parameters[head + 4 * n : head + 5 * n]
+    mass_start = head + 5 * n
+    mass_matrix = parameters[mass_start : mass_start + MASS_MATRIX_SIZE].reshape((6, 6))
+    coefficients = parameters[mass_start + MASS_MATRIX_SIZE :]
+    region_stsmc_wrench(
+        parameters[0:N_GAINS], state, tick[TICK_DT], tick[TICK_ETA : TICK_ETA + 6],
+        tick[TICK_NU : TICK_NU + 6], tick[TICK_P_D : TICK_P_D + 3], tick[TICK_V_D : TICK_V_D + 3],
+        tick[TICK_A_D : TICK_A_D + 3], kinds, region_params, region_kp, mass_matrix, coefficients,
+        out[0:6], out[6:12],
+    )  # fmt: skip
+    return KERNEL_OK
+
+
+@controller_kernel
+def region_stsmc_kernel(parameters, n_parameters, state, n_state, tick, out):
+    """The compiled kernel of :func:`region_stsmc_tick` (signature ``control.interface``)."""
+    return region_stsmc_tick(
+        carray(parameters, (n_parameters,)), carray(state, (n_state,)),
+        carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),
+    )  # fmt: skip
+
+
+CONTROLLER = Controller(
+    name="region_stsmc",
+    description="proposed: super-twisting SMC with a region boundary, Eq. 19-26 "
+    "(kappa = 14.5, K = 0.5, alpha = 0.3)",
+    gains=RegionSTSMCGains,
+    state_size=STATE_SIZE,
+    kernel=region_stsmc_kernel,
+    tick=region_stsmc_tick,
+    parameters=region_stsmc_parameters,
+    tracks_region=True,
+)
+"""The proposed controller, registered under ``odin_sim.controllers`` as ``region_stsmc``."""

@@ -77,7 +77,7 @@ def region_terms_into(
     h_out[:, :] = 0.0
     P = 0.0
     for i in range(kinds.shape[0]):
-        kind = kinds[i]
+        kind = int(kinds[i])  # int64 kinds, or float64 from a packed parameter vector
         k = kp[i]
         if kind == KIND_SPHERE:
             r = params[i, 0]

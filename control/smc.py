@@ -9,7 +9,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
+from odin_sim.control.interface import (
+    KERNEL_BAD_PARAMETERS,
+    KERNEL_BAD_STATE,
+    KERNEL_OK,
+    OUT_SIZE,
+    TICK_DT,
+    TICK_ETA,
+    TICK_NU,
+    TICK_P_D,
+    TICK_SIZE,
+    TICK_V_D,
+    Controller,
+    controller_kernel,
+)
 from odin_sim.control.point_reference import point_sliding, sign
 from odin_sim.control.validation import require_nonnegative, require_positive
 
@@ -36,9 +50,6 @@ class SMCGains:
         require_nonnegative("smc", "k_s", self.k_s)
         require_positive("smc", "lam", self.lam)
 
-    def pack(self) -> np.ndarray:
-        """[K, k_s, λ] for the kernel."""
-        return np.array([self.K, self.k_s, self.lam])
 
 
 @njit(cache=True)
@@ -60,3 +71,40 @@ def smc_wrench(
     for i in range(6):
         tau[i] = -K * sign(s[i]) + k_s * state[i]
         state[i] += nu_r[i] * dt
+
+
+@njit(cache=True)
+def smc_tick(
+    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
+) -> int:
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    if parameters.shape[0] != 3:
+        return KERNEL_BAD_PARAMETERS
+    if state.shape[0] != STATE_SIZE:
+        return KERNEL_BAD_STATE
+    smc_wrench(
+        parameters, state, tick[TICK_DT], tick[TICK_ETA : TICK_ETA + 6],
+        tick[TICK_NU : TICK_NU + 6], tick[TICK_P_D : TICK_P_D + 3], tick[TICK_V_D : TICK_V_D + 3],
+        out[0:6], out[6:12],
+    )  # fmt: skip
+    return KERNEL_OK
+
+
+@controller_kernel
+def smc_kernel(parameters, n_parameters, state, n_state, tick, out):
+    """The compiled kernel of :func:`smc_tick` (signature ``control.interface``)."""
+    return smc_tick(
+        carray(parameters, (n_parameters,)), carray(state, (n_state,)),
+        carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),
+    )  # fmt: skip
+
+
+CONTROLLER = Controller(
+    name="smc",
+    description="conventional sliding-mode control, Eq. 34 (K = 20 N, k_s = 0.01)",
+    gains=SMCGains,
+    state_size=STATE_SIZE,
+    kernel=smc_kernel,
+    tick=smc_tick,
+)
+"""The built-in conventional SMC, registered under ``odin_sim.controllers`` as ``smc``."""

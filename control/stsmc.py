@@ -10,7 +10,21 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
+from odin_sim.control.interface import (
+    KERNEL_BAD_PARAMETERS,
+    KERNEL_BAD_STATE,
+    KERNEL_OK,
+    OUT_SIZE,
+    TICK_DT,
+    TICK_ETA,
+    TICK_NU,
+    TICK_P_D,
+    TICK_SIZE,
+    TICK_V_D,
+    Controller,
+    controller_kernel,
+)
 from odin_sim.control.point_reference import point_sliding, sign
 from odin_sim.control.validation import require_nonnegative, require_positive
 
@@ -40,9 +54,6 @@ class STSMCGains:
         require_nonnegative("stsmc", "k_s", self.k_s)
         require_positive("stsmc", "lam", self.lam)
 
-    def pack(self) -> np.ndarray:
-        """[κ, K, k_s, λ] for the kernel."""
-        return np.array([self.kappa, self.K, self.k_s, self.lam])
 
 
 @njit(cache=True)
@@ -76,3 +87,40 @@ def stsmc_wrench(
     for i in range(6):
         tau[i] += k_s * state[6 + i]
         state[6 + i] += nu_r[i] * dt
+
+
+@njit(cache=True)
+def stsmc_tick(
+    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
+) -> int:
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    if parameters.shape[0] != 4:
+        return KERNEL_BAD_PARAMETERS
+    if state.shape[0] != STATE_SIZE:
+        return KERNEL_BAD_STATE
+    stsmc_wrench(
+        parameters, state, tick[TICK_DT], tick[TICK_ETA : TICK_ETA + 6],
+        tick[TICK_NU : TICK_NU + 6], tick[TICK_P_D : TICK_P_D + 3], tick[TICK_V_D : TICK_V_D + 3],
+        out[0:6], out[6:12],
+    )  # fmt: skip
+    return KERNEL_OK
+
+
+@controller_kernel
+def stsmc_kernel(parameters, n_parameters, state, n_state, tick, out):
+    """The compiled kernel of :func:`stsmc_tick` (signature ``control.interface``)."""
+    return stsmc_tick(
+        carray(parameters, (n_parameters,)), carray(state, (n_state,)),
+        carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),
+    )  # fmt: skip
+
+
+CONTROLLER = Controller(
+    name="stsmc",
+    description="super-twisting SMC, Eq. 39 (kappa = 25, K = 5)",
+    gains=STSMCGains,
+    state_size=STATE_SIZE,
+    kernel=stsmc_kernel,
+    tick=stsmc_tick,
+)
+"""The built-in super-twisting SMC, registered under ``odin_sim.controllers`` as ``stsmc``."""

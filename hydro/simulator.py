@@ -26,6 +26,7 @@ from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_eul
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
+from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
@@ -242,7 +243,7 @@ class Simulator:
 
     # -- internals ---------------------------------------------------------------------------
     def _step_reference(self, n_steps: int) -> None:
-        force_function = hydro_generalized_force.py_func
+        force_function = interpreted(hydro_generalized_force)
         model_pointer = self.model._address
         half = self.timestep / self._current_subdivision
         force = np.empty(6)

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from odin_sim.control.interface import ControllerError
 from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
 from odin_sim.runs.progress import Progress
 from odin_sim.runs.scenario import (
@@ -88,11 +89,22 @@ def _registry():
     return registry
 
 
-def _check_controller(name: str) -> str:
-    names = _registry().CONTROLLER_NAMES
-    if name not in names:
-        raise UserError(f"unknown controller {name!r} (expected one of: {', '.join(names)})")
-    return name
+def _controllers(specs: Sequence[str]) -> dict[str, str]:
+    """Controller name -> spec (installed name or ``path/file.py:NAME``), each one loaded.
+
+    Loading registers a file plug-in under its name in this process, so that a scenario's
+    ``[controllers.<name>]`` table is known when the scenario is read next.
+    """
+    found: dict[str, str] = {}
+    for spec in specs:
+        try:
+            name = _registry().load_controller(spec).name
+        except ControllerError as exc:
+            raise UserError(str(exc)) from None
+        if name in found:
+            raise UserError(f"--controller: {name!r} given twice ({found[name]!r}, {spec!r})")
+        found[name] = spec
+    return found
 
 
 def _jsonable(value: Any) -> Any:
@@ -198,7 +210,7 @@ def _execute(
     result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
     metrics = compute_metrics(result.signals, scenario.metrics)
     return _Outcome(
-        controller,
+        _registry().load_controller(controller).name,
         metrics,
         downsampled(result.signals, scenario.record_rate_hz),
         np.asarray(result.vehicle.thruster_positions, dtype=float),
@@ -235,14 +247,14 @@ def _init_worker(queue: Any) -> None:
     _WORKER_QUEUE = queue
 
 
-def _pool_task(scenario: Scenario, controller: str) -> _Outcome:
-    """``_execute`` in a worker process, reporting progress through the queue."""
+def _pool_task(scenario: Scenario, spec: str, name: str) -> _Outcome:
+    """``_execute`` in a worker process, reporting progress under ``name`` through the queue."""
 
     def report(fraction: float) -> None:
         if _WORKER_QUEUE is not None:
-            _WORKER_QUEUE.put((controller, fraction))
+            _WORKER_QUEUE.put((name, fraction))
 
-    return _execute(scenario, controller, report)
+    return _execute(scenario, spec, report)
 
 
 class _RunFailedError(Exception):
@@ -256,17 +268,20 @@ class _RunFailedError(Exception):
 
 
 def _run_all(
-    scenario: Scenario, controllers: Sequence[str], jobs: int, bar: Progress
+    scenario: Scenario, controllers: Mapping[str, str], jobs: int, bar: Progress
 ) -> dict[str, _Outcome]:
-    """Every controller's run: in this process if jobs == 1, else in a spawn process pool."""
+    """Every controller's run (name -> spec): in this process if jobs == 1, else in a spawn
+    process pool (each worker loads the controller from its spec)."""
     outcomes: dict[str, _Outcome] = {}
-    bar.update(controllers[0], 0.0)  # show the bar while the workers start
+    bar.update(next(iter(controllers)), 0.0)  # show the bar while the workers start
     if jobs == 1:
-        for name in controllers:
+        for name, spec in controllers.items():
             try:
-                outcomes[name] = _execute(scenario, name, lambda f, n=name: bar.update(n, f))
+                outcomes[name] = _execute(scenario, spec, lambda f, n=name: bar.update(n, f))
             except (KeyboardInterrupt, ScenarioError):
                 raise
+            except ControllerError as exc:  # a malformed plug-in: the user's to fix
+                raise UserError(str(exc)) from None
             except SimulationUnstableError as exc:
                 raise _RunFailedError(name, str(exc), has_traceback=False) from None
             except Exception:
@@ -283,7 +298,7 @@ def _run_all(
     )
     futures: dict[cf.Future, str] = {}
     try:
-        futures = {pool.submit(_pool_task, scenario, n): n for n in controllers}
+        futures = {pool.submit(_pool_task, scenario, s, n): n for n, s in controllers.items()}
         pending = set(futures)
         while pending:
             done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
@@ -291,6 +306,8 @@ def _run_all(
             for future in done:
                 name = futures[future]
                 error = future.exception()
+                if isinstance(error, ControllerError):
+                    raise UserError(str(error))
                 if isinstance(error, SimulationUnstableError):
                     raise _RunFailedError(name, str(error), has_traceback=False)
                 if error is not None:
@@ -355,7 +372,7 @@ def _meta(scenario: Scenario, outcomes: Mapping[str, _Outcome]) -> dict:
 
 def _execute_and_write(
     scenario: Scenario,
-    controllers: Sequence[str],
+    controllers: Mapping[str, str],
     out: Path,
     jobs: int,
     quiet: bool,
@@ -367,7 +384,7 @@ def _execute_and_write(
     out.mkdir(parents=True, exist_ok=True)
     staging = out / f".odin-sim-staging-{uuid.uuid4().hex}"
     staging.mkdir()
-    bar = Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
+    bar = Progress(list(controllers), None if quiet else sys.stderr, scenario.duration_s)
     try:
         try:
             outcomes = _run_all(scenario, controllers, jobs, bar)
@@ -478,7 +495,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
     registry = _registry()
     print("scenarios:")
     names = scenario_names()
-    width = max([len(n) for n in names] + [len(n) for n in registry.CONTROLLER_NAMES])
+    table = registry.controller_table()
+    width = max([len(n) for n in names] + [len(n) for n, _ in table])
     for name in names:
         try:
             description = load_scenario(name, check_vehicle=False).description
@@ -486,21 +504,21 @@ def _cmd_list(args: argparse.Namespace) -> int:
             description = f"(invalid: {exc})"
         print(f"  {name:<{width}}  {description}")
     print("controllers:")
-    for name in registry.CONTROLLER_NAMES:
-        print(f"  {name:<{width}}  {registry.DESCRIPTIONS.get(name, '')}")
+    for name, description in table:
+        print(f"  {name:<{width}}  {description}")
     return 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    controller = _check_controller(args.controller)
+    controllers = _controllers([args.controller])
     scenario = load_scenario(args.scenario, _overrides(args))
     out = Path(args.out) if args.out is not None else Path("out") / scenario.name
     _check_out_dir(out)
     outcomes, written = _execute_and_write(
-        scenario, [controller], out, jobs=1, quiet=args.quiet, comparison=False
+        scenario, controllers, out, jobs=1, quiet=args.quiet, comparison=False
     )
     if not args.quiet:
-        print(_summary(scenario, outcomes[controller]))
+        print(_summary(scenario, next(iter(outcomes.values()))))
         _print_written(written)
     return 0
 
@@ -508,7 +526,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from odin_sim.runs.metrics import comparison_table
 
-    controllers = list(_registry().CONTROLLER_NAMES)
+    controllers = _controllers(args.controller or _registry().PAPER_CONTROLLERS)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
     jobs = args.jobs if args.jobs is not None else min(4, os.cpu_count() or 1)
@@ -603,18 +621,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller",
         required=True,
         metavar="NAME",
-        help=f"controller: {', '.join(_registry().CONTROLLER_NAMES)}",
+        help=f"controller: {', '.join(_registry().installed_names())}, or a plug-in "
+        "path/to/file.py:NAME (see README, 'Writing a controller')",
     )
     p.set_defaults(func=_cmd_run)
 
     p = commands.add_parser(
         "compare",
-        help="run the four controllers on a scenario and compare them",
-        description="Run the four controllers in parallel processes; write DIR/<controller>.rrd "
-        "for each, DIR/comparison.rrd (all four overlaid) and DIR/metrics.json, and print the "
+        help="run the controllers (default: the paper's four) on a scenario and compare them",
+        description="Run the controllers in parallel processes; write DIR/<controller>.rrd "
+        "for each, DIR/comparison.rrd (all overlaid) and DIR/metrics.json, and print the "
         "comparison beside the paper's numbers.",
     )
     scenario_options(p)
+    p.add_argument(
+        "-c",
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="a controller to compare (repeatable; default: "
+        f"{', '.join(_registry().PAPER_CONTROLLERS)}); a name or path/to/file.py:NAME",
+    )
     p.add_argument(
         "-j",
         "--jobs",

@@ -1,14 +1,25 @@
 """One closed-loop run: the vehicle in MuJoCo, the hydrodynamics, a controller, the allocation.
 
-Each control step (``control_rate_hz``) reads the state, computes the controller's body wrench,
-allocates it to the thrusters and holds the commands for the physics steps until the next
-control step. The loop is compiled with numba and calls MuJoCo's C ``mj_step`` directly
-(``hydro.mjc``); ``run(..., compiled=False)`` runs the same kernels from a plain Python loop
-over ``hydro.simulator.Simulator``'s reference path, which the tests compare it against.
+Each control tick (``control_rate_hz``) is a pipeline of stages, each a small compiled function
+with one job and a named record between it and the next:
 
-What the controller measures (formulation §7): pose always; body velocity over ground
-(``velocity_feedback = "ground"``, an INS or bottom-tracking DVL) or relative to the water
-(``"water"``, a water-tracking DVL).
+1. **true state** (:func:`true_state`): η and ν over ground from MuJoCo's state;
+2. **measurement** (:func:`measure`): what the controller is given. Today the exact pose and
+   either the velocity over ground or the velocity relative to the water
+   (``velocity_feedback``, docs/formulation.md §7): the slot for sensor models and estimators;
+3. **reference** (:func:`reference`): time, period and the desired p_d, v_d, a_d, completing the
+   tick record (``control.interface.TICK_*``);
+4. **controller**: the plug-in's compiled kernel (``control.interface``), passed to the loop as
+   a C function pointer: τ and s;
+5. **allocation** (``hydro.allocation.allocate``): τ to eight thrust commands;
+6. **thrusters** (:func:`thruster_stage`): commands to MuJoCo's actuators (identity today: the
+   slot for thruster faults);
+
+then the physics steps until the next tick, each with the hydrodynamic force
+(``hydro.forces``) and MuJoCo's C ``mj_step`` (``hydro.mjc``). ``run(..., compiled=False)``
+runs the same stages as plain Python over ``hydro.simulator.Simulator``'s callback path; with
+``NUMBA_DISABLE_JIT=1`` every kernel below them is interpreted too, which is the independent
+reference the tests compare the compiled loop against.
 """
 
 from __future__ import annotations
@@ -16,25 +27,33 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
 from numba import njit
-from odin_sim.control.fuzzy_smc import STATE_SIZE as FUZZY_STATE_SIZE
-from odin_sim.control.fuzzy_smc import fuzzy_smc_wrench
-from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface
+from odin_sim.control.interface import (
+    KERNEL_BAD_PARAMETERS,
+    KERNEL_BAD_STATE,
+    OUT_SIZE,
+    TICK_A_D,
+    TICK_DT,
+    TICK_ETA,
+    TICK_NU,
+    TICK_P_D,
+    TICK_SIZE,
+    TICK_TIME,
+    TICK_V_D,
+    Controller,
+    ControllerContext,
+    ControllerError,
+)
 from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
-from odin_sim.control.region_stsmc import STATE_SIZE as REGION_STATE_SIZE
-from odin_sim.control.region_stsmc import region_stsmc_wrench
-from odin_sim.control.registry import CONTROLLER_IDS, REGION_CONTROLLERS, check_name, make_gains
-from odin_sim.control.smc import STATE_SIZE as SMC_STATE_SIZE
-from odin_sim.control.smc import smc_wrench
-from odin_sim.control.stsmc import STATE_SIZE as STSMC_STATE_SIZE
-from odin_sim.control.stsmc import stsmc_wrench
+from odin_sim.control.registry import load_controller
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
+from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.simulator import Simulator
@@ -44,21 +63,17 @@ from odin_sim.runs.signals import RunSignals
 if TYPE_CHECKING:
     from odin_sim.runs.scenario import Scenario
 
-SMC, FUZZY_SMC, STSMC, REGION_STSMC = (
-    CONTROLLER_IDS[name] for name in ("smc", "fuzzy_smc", "stsmc", "region_stsmc")
-)
-STATE_SIZES = {
-    "smc": SMC_STATE_SIZE,
-    "fuzzy_smc": FUZZY_STATE_SIZE,
-    "stsmc": STSMC_STATE_SIZE,
-    "region_stsmc": REGION_STATE_SIZE,
-}
 PROGRESS_CHUNKS = 50
+
+VELOCITY_GROUND = 0.0
+"""Measurement mode: the controller is given ν over ground (an INS, a bottom-tracking DVL)."""
+VELOCITY_WATER = 1.0
+"""Measurement mode: ν relative to the water (a water-tracking DVL)."""
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: its signals, the gains used, the vehicle model, and its cost."""
+    """A finished run: its signals, the gains used, the vehicle model, and its cost [s]."""
 
     signals: RunSignals
     gains: object
@@ -66,94 +81,95 @@ class RunResult:
     wall_time_s: float
 
 
-@dataclass(frozen=True)
-class LoopInputs:
-    """Everything the loop reads, as arrays (built once per run by ``prepare``)."""
+class MuJoCoState(NamedTuple):
+    """MuJoCo's model and data (C addresses) and the views of its arrays the loop uses."""
 
-    controller_id: int
-    gains: np.ndarray
-    state_size: int
-    water_feedback: bool
+    model_address: int
+    data_address: int
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qfrc_applied: np.ndarray
+    ctrl: np.ndarray
+    act: np.ndarray
+
+
+class Plant(NamedTuple):
+    """The vehicle's constant arrays: allocation (8, 6), limits (8,) [N], B (6, 8), hydro."""
+
+    allocation: np.ndarray
+    max_thrust: np.ndarray
+    configuration: np.ndarray
+    hydro_coefficients: np.ndarray
+
+
+class Schedule(NamedTuple):
+    """The run's timing and its precomputed inputs (one row per tick, resp. per step)."""
+
     steps_per_tick: int
     dt_control: float
-    time_s: np.ndarray
-    p_d: np.ndarray
-    v_d: np.ndarray
-    a_d: np.ndarray
-    region_kinds: np.ndarray
-    region_params: np.ndarray
-    region_kp: np.ndarray
-    mass_matrix: np.ndarray
-    model_coefficients: np.ndarray
-    fuzzy_s: np.ndarray
-    fuzzy_s_dot: np.ndarray
-    fuzzy_table: np.ndarray
-    current_velocity: np.ndarray
-    current_acceleration: np.ndarray
+    time_s: np.ndarray  # (n_ticks,) [s]
+    p_d: np.ndarray  # (n_ticks, 3) [m]
+    v_d: np.ndarray  # (n_ticks, 3) [m/s]
+    a_d: np.ndarray  # (n_ticks, 3) [m/s²]
+    current_velocity: np.ndarray  # (n_steps + 1, 3) [m/s] in W
+    current_acceleration: np.ndarray  # (n_steps + 1, 3) [m/s²] in W
+
+
+class ControllerSlot(NamedTuple):
+    """The controller's run-constant parameter vector and its state (``control.interface``)."""
+
+    parameters: np.ndarray
+    state: np.ndarray
+
+
+class LoopOutputs(NamedTuple):
+    """Signals written by the loop, one row per tick."""
+
+    eta: np.ndarray  # (n, 6) true pose [m, rad]
+    nu: np.ndarray  # (n, 6) true body velocity over ground [m/s, rad/s]
+    eta_measured: np.ndarray  # (n, 6) what the controller was given
+    nu_measured: np.ndarray  # (n, 6)
+    wrench_command: np.ndarray  # (n, 6) [N, N m]
+    wrench_realized: np.ndarray  # (n, 6) [N, N m]
+    thrust_command: np.ndarray  # (n, 8) [N]
+    thrust: np.ndarray  # (n, 8) [N]
+    sliding: np.ndarray  # (n, 6) [m/s, rad/s]
+
+
+# --------------------------------------------------------------------------- stages
 
 
 @njit(cache=True)
-def controller_wrench(
-    controller_id: int,
-    gains: np.ndarray,
-    state: np.ndarray,
-    dt: float,
-    eta: np.ndarray,
-    nu: np.ndarray,
-    p_d: np.ndarray,
-    v_d: np.ndarray,
-    a_d: np.ndarray,
-    region_kinds: np.ndarray,
-    region_params: np.ndarray,
-    region_kp: np.ndarray,
-    mass_matrix: np.ndarray,
-    model_coefficients: np.ndarray,
-    fuzzy_s: np.ndarray,
-    fuzzy_s_dot: np.ndarray,
-    fuzzy_table: np.ndarray,
-    tau: np.ndarray,
-    s: np.ndarray,
-) -> None:
-    """Dispatch to the controller ``controller_id`` (``control.registry.CONTROLLER_IDS``)."""
-    if controller_id == 0:
-        smc_wrench(gains, state, dt, eta, nu, p_d, v_d, tau, s)
-    elif controller_id == 1:
-        fuzzy_smc_wrench(
-            gains, state, dt, eta, nu, p_d, v_d, fuzzy_s, fuzzy_s_dot, fuzzy_table, tau, s
-        )
-    elif controller_id == 2:
-        stsmc_wrench(gains, state, dt, eta, nu, p_d, v_d, tau, s)
-    else:
-        region_stsmc_wrench(
-            gains, state, dt, eta, nu, p_d, v_d, a_d, region_kinds, region_params, region_kp,
-            mass_matrix, model_coefficients, tau, s,
-        )  # fmt: skip
+def true_state(qpos: np.ndarray, qvel: np.ndarray, R: np.ndarray, truth: np.ndarray) -> None:
+    """Truth record (12,): η [m, rad] and ν over ground [m/s, rad/s]; R (3, 3) body → W."""
+    quat_to_rotation(qpos[3:7], R)
+    phi, theta, psi = euler_from_quat_wxyz(qpos[3:7])
+    for i in range(3):
+        truth[i] = qpos[i]
+        truth[6 + i] = R[0, i] * qvel[0] + R[1, i] * qvel[1] + R[2, i] * qvel[2]
+        truth[9 + i] = qvel[3 + i]
+    truth[3], truth[4], truth[5] = phi, theta, psi
 
 
 @njit(cache=True)
 def measure(
-    qpos: np.ndarray,
-    qvel: np.ndarray,
+    truth: np.ndarray,
+    R: np.ndarray,
     current_velocity: np.ndarray,
-    water_feedback: bool,
-    eta: np.ndarray,
-    nu: np.ndarray,
-    nu_measured: np.ndarray,
+    sensing: np.ndarray,
+    tick: np.ndarray,
 ) -> None:
-    """η (6,), ν over ground (6,) and the ν the controller measures, from the MuJoCo state."""
-    R = np.empty((3, 3))
-    quat_to_rotation(qpos[3:7], R)
-    phi, theta, psi = euler_from_quat_wxyz(qpos[3:7])
-    for i in range(3):
-        eta[i] = qpos[i]
-        nu[i] = R[0, i] * qvel[0] + R[1, i] * qvel[1] + R[2, i] * qvel[2]
-        nu[3 + i] = qvel[3 + i]
-    eta[3], eta[4], eta[5] = phi, theta, psi
+    """Measured η and ν into the tick record: the truth, ν relative to the water if asked.
+
+    ``sensing[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or :data:`VELOCITY_WATER`);
+    ``current_velocity`` (3,) [m/s] is the water's velocity in W.
+    """
     for i in range(6):
-        nu_measured[i] = nu[i]
-    if water_feedback:
+        tick[TICK_ETA + i] = truth[i]
+        tick[TICK_NU + i] = truth[6 + i]
+    if sensing[0] == VELOCITY_WATER:
         for i in range(3):
-            nu_measured[i] -= (
+            tick[TICK_NU + i] -= (
                 R[0, i] * current_velocity[0]
                 + R[1, i] * current_velocity[1]
                 + R[2, i] * current_velocity[2]
@@ -161,130 +177,157 @@ def measure(
 
 
 @njit(cache=True)
-def closed_loop_chunk(
-    model_address: int,
-    data_address: int,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    qfrc_applied: np.ndarray,
-    ctrl: np.ndarray,
+def reference(
+    time_s: float, dt: float, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray, tick: np.ndarray
+) -> None:
+    """Time [s], control period [s] and the desired p_d, v_d, a_d into the tick record."""
+    tick[TICK_TIME] = time_s
+    tick[TICK_DT] = dt
+    for i in range(3):
+        tick[TICK_P_D + i] = p_d[i]
+        tick[TICK_V_D + i] = v_d[i]
+        tick[TICK_A_D + i] = a_d[i]
+
+
+@njit(cache=True)
+def thruster_stage(thrust_command: np.ndarray, ctrl: np.ndarray) -> None:
+    """Thrust commands [N] to the actuators (identity: every thruster healthy)."""
+    for k in range(8):
+        ctrl[k] = thrust_command[k]
+
+
+@njit(cache=True)
+def record(
+    row: int,
+    truth: np.ndarray,
+    tick: np.ndarray,
+    control_out: np.ndarray,
+    thrust_command: np.ndarray,
     act: np.ndarray,
+    configuration: np.ndarray,
+    out: LoopOutputs,
+) -> None:
+    """Row ``row`` of the signals: truth, measurement, τ, s, commands, thrusts, B·thrust."""
+    for k in range(8):
+        out.thrust_command[row, k] = thrust_command[k]
+        out.thrust[row, k] = act[k]
+    for i in range(6):
+        out.eta[row, i] = truth[i]
+        out.nu[row, i] = truth[6 + i]
+        out.eta_measured[row, i] = tick[TICK_ETA + i]
+        out.nu_measured[row, i] = tick[TICK_NU + i]
+        out.wrench_command[row, i] = control_out[i]
+        out.sliding[row, i] = control_out[6 + i]
+        realized = 0.0
+        for k in range(8):
+            realized += configuration[i, k] * act[k]
+        out.wrench_realized[row, i] = realized
+
+
+@njit(cache=True)
+def physics_steps(
+    mj: MuJoCoState, plant: Plant, schedule: Schedule, first_step: int, force: np.ndarray
+) -> None:
+    """``steps_per_tick`` MuJoCo steps, each with the hydrodynamic force of its step."""
+    for j in range(schedule.steps_per_tick):
+        hydro_generalized_force(
+            mj.qpos, mj.qvel, schedule.current_velocity[first_step + j],
+            schedule.current_acceleration[first_step + j], plant.hydro_coefficients, force,
+        )  # fmt: skip
+        for i in range(6):
+            mj.qfrc_applied[i] = force[i]
+        mj_step(mj.model_address, mj.data_address)
+
+
+@njit(cache=True)
+def closed_loop_chunk(
+    kernel,  # the controller's cfunc (control.interface.KERNEL_SIGNATURE)
+    controller: ControllerSlot,
+    sensing: np.ndarray,
+    mj: MuJoCoState,
+    plant: Plant,
+    schedule: Schedule,
     first_tick: int,
     n_ticks: int,
-    steps_per_tick: int,
-    dt_control: float,
-    controller_id: int,
-    gains: np.ndarray,
-    state: np.ndarray,
-    water_feedback: bool,
-    p_d: np.ndarray,
-    v_d: np.ndarray,
-    a_d: np.ndarray,
-    region_kinds: np.ndarray,
-    region_params: np.ndarray,
-    region_kp: np.ndarray,
-    mass_matrix: np.ndarray,
-    model_coefficients: np.ndarray,
-    fuzzy_s: np.ndarray,
-    fuzzy_s_dot: np.ndarray,
-    fuzzy_table: np.ndarray,
-    allocation: np.ndarray,
-    max_thrust: np.ndarray,
-    configuration: np.ndarray,
-    hydro_coefficients: np.ndarray,
-    current_velocity: np.ndarray,
-    current_acceleration: np.ndarray,
-    out_eta: np.ndarray,
-    out_nu: np.ndarray,
-    out_wrench_command: np.ndarray,
-    out_wrench_realized: np.ndarray,
-    out_thrust_command: np.ndarray,
-    out_thrust: np.ndarray,
-    out_sliding: np.ndarray,
-) -> None:
-    """Control ticks ``first_tick`` … ``first_tick + n_ticks − 1``, each followed by its steps."""
-    eta = np.empty(6)
-    nu = np.empty(6)
-    nu_measured = np.empty(6)
-    tau = np.empty(6)
-    s = np.empty(6)
-    u = np.empty(8)
+    out: LoopOutputs,
+) -> tuple[int, int]:
+    """Ticks ``first_tick`` … ``first_tick + n_ticks − 1``, each followed by its physics steps.
+
+    Returns (0, -1), or the controller's non-zero status and the tick it was returned at.
+    """
+    R = np.empty((3, 3))
+    truth = np.empty(12)
+    tick = np.empty(TICK_SIZE)
+    control_out = np.zeros(OUT_SIZE)
+    thrust_command = np.empty(8)
     force = np.empty(6)
-    for tick in range(first_tick, first_tick + n_ticks):
-        step = tick * steps_per_tick
-        measure(qpos, qvel, current_velocity[step], water_feedback, eta, nu, nu_measured)
-        controller_wrench(
-            controller_id, gains, state, dt_control, eta, nu_measured,
-            p_d[tick], v_d[tick], a_d[tick], region_kinds, region_params, region_kp,
-            mass_matrix, model_coefficients, fuzzy_s, fuzzy_s_dot, fuzzy_table, tau, s,
+    parameters, state = controller.parameters, controller.state
+    for k in range(first_tick, first_tick + n_ticks):
+        step = k * schedule.steps_per_tick
+        true_state(mj.qpos, mj.qvel, R, truth)
+        measure(truth, R, schedule.current_velocity[step], sensing, tick)
+        reference(
+            schedule.time_s[k], schedule.dt_control, schedule.p_d[k], schedule.v_d[k],
+            schedule.a_d[k], tick,
         )  # fmt: skip
-        allocate(tau, allocation, max_thrust, u)
-        for k in range(8):
-            ctrl[k] = u[k]
-            out_thrust_command[tick, k] = u[k]
-            out_thrust[tick, k] = act[k]
-        for i in range(6):
-            out_eta[tick, i] = eta[i]
-            out_nu[tick, i] = nu[i]
-            out_wrench_command[tick, i] = tau[i]
-            out_sliding[tick, i] = s[i]
-            realized = 0.0
-            for k in range(8):
-                realized += configuration[i, k] * act[k]
-            out_wrench_realized[tick, i] = realized
-        for j in range(steps_per_tick):
-            hydro_generalized_force(
-                qpos, qvel, current_velocity[step + j], current_acceleration[step + j],
-                hydro_coefficients, force,
-            )  # fmt: skip
-            for i in range(6):
-                qfrc_applied[i] = force[i]
-            mj_step(model_address, data_address)
+        status = kernel(
+            parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
+            control_out.ctypes,
+        )  # fmt: skip
+        if status != 0:
+            return status, k
+        allocate(control_out[0:6], plant.allocation, plant.max_thrust, thrust_command)
+        thruster_stage(thrust_command, mj.ctrl)
+        record(k, truth, tick, control_out, thrust_command, mj.act, plant.configuration, out)
+        physics_steps(mj, plant, schedule, step, force)
+    return 0, -1
 
 
-def prepare(scenario: Scenario, controller: str, simulator: Simulator) -> tuple[LoopInputs, object]:
-    """The loop's arrays for ``controller`` on ``scenario`` (validated), and its gain object."""
-    check_name(controller)
-    gains = make_gains(controller, scenario.controller_gains.get(controller, {}))
+# --------------------------------------------------------------------------- set-up
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """Everything one run's loop reads, built once by :func:`prepare`."""
+
+    controller: Controller
+    gains: object
+    slot: ControllerSlot
+    sensing: np.ndarray
+    schedule: Schedule
+
+
+def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulator) -> PreparedRun:
+    """The loop's inputs for ``controller`` (a Controller or its name) on ``scenario``."""
+    plugin = load_controller(controller) if isinstance(controller, str) else controller
+    gains = plugin.make_gains(scenario.controller_gains.get(plugin.name, {}))
     dt_physics = simulator.timestep
     steps_per_tick = round(1.0 / (scenario.control_rate_hz * dt_physics))
     dt_control = steps_per_tick * dt_physics
     n_ticks = round(scenario.duration_s / dt_control)
     time_s = np.arange(n_ticks) * dt_control
     p_d, v_d, a_d = scenario.path.sample(time_s)
-    kinds, params, kp = scenario.region.arrays()
-    nominal = nominal_model(simulator.vehicle, scenario.model_error)
-    if controller == "fuzzy_smc":
-        surface = cached_fuzzy_gain_surface()
-        fuzzy_s, fuzzy_s_dot, fuzzy_table = surface.s_grid, surface.s_dot_grid, surface.table
-    else:  # the other controllers never read the surface: skip building it (seconds)
-        fuzzy_s, fuzzy_s_dot, fuzzy_table = np.zeros(2), np.zeros(2), np.zeros((2, 2))
+    context = ControllerContext(
+        nominal=nominal_model(simulator.vehicle, scenario.model_error),
+        region=scenario.region.arrays(),
+        dt_control=dt_control,
+    )
     current_velocity, current_acceleration = simulator.current_samples(
         n_ticks * steps_per_tick + 1
     )
-    inputs = LoopInputs(
-        controller_id=CONTROLLER_IDS[controller],
-        gains=gains.pack(),
-        state_size=STATE_SIZES[controller],
-        water_feedback=scenario.velocity_feedback == "water",
+    schedule = Schedule(
         steps_per_tick=steps_per_tick,
         dt_control=dt_control,
         time_s=time_s,
         p_d=np.ascontiguousarray(p_d),
         v_d=np.ascontiguousarray(v_d),
         a_d=np.ascontiguousarray(a_d),
-        region_kinds=np.ascontiguousarray(kinds, dtype=np.int64),
-        region_params=np.ascontiguousarray(params, dtype=float),
-        region_kp=np.ascontiguousarray(kp, dtype=float),
-        mass_matrix=np.ascontiguousarray(nominal.mass_matrix),
-        model_coefficients=nominal.coefficients,
-        fuzzy_s=fuzzy_s,
-        fuzzy_s_dot=fuzzy_s_dot,
-        fuzzy_table=fuzzy_table,
         current_velocity=np.ascontiguousarray(current_velocity),
         current_acceleration=np.ascontiguousarray(current_acceleration),
     )
-    return inputs, gains
+    slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
+    mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
+    return PreparedRun(plugin, gains, slot, np.array([mode]), schedule)
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -299,9 +342,16 @@ def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
     )
 
 
+def allocate_outputs(n_ticks: int) -> LoopOutputs:
+    """Zeroed signal arrays for ``n_ticks`` rows."""
+    six = ("eta", "nu", "eta_measured", "nu_measured", "wrench_command", "wrench_realized")
+    sizes = {name: 6 for name in six} | {"thrust_command": 8, "thrust": 8, "sliding": 6}
+    return LoopOutputs(**{name: np.zeros((n_ticks, sizes[name])) for name in LoopOutputs._fields})
+
+
 def run(
     scenario: Scenario,
-    controller: str,
+    controller: Controller | str,
     progress: Callable[[float], None] | None = None,
     compiled: bool = True,
 ) -> RunResult:
@@ -310,52 +360,66 @@ def run(
     Parameters
     ----------
     scenario : a loaded scenario (``runs.scenario.load_scenario``)
-    controller : one of ``control.registry.CONTROLLER_NAMES``
+    controller : a ``control.interface.Controller``, or a name for
+        ``control.registry.load_controller`` (installed name or ``path/file.py:NAME``)
     progress : called with the fraction done, about every 2 % of the run
     compiled : the compiled loop (True) or the plain-Python reference loop (False)
+
+    Raises
+    ------
+    ControllerError : the controller cannot be loaded, or its kernel rejected its parameter
+        or state vector
+    SimulationUnstableError : MuJoCo found NaN, Inf or huge values
     """
     start = time.perf_counter()
     simulator = make_simulator(scenario, compiled=compiled)
-    inputs, gains = prepare(scenario, controller, simulator)
-    n = inputs.time_s.shape[0]
-    out = {
-        "eta": np.zeros((n, 6)),
-        "nu": np.zeros((n, 6)),
-        "wrench_command": np.zeros((n, 6)),
-        "wrench_realized": np.zeros((n, 6)),
-        "thrust_command": np.zeros((n, 8)),
-        "thrust": np.zeros((n, 8)),
-        "sliding": np.zeros((n, 6)),
-    }
-    state = np.zeros(inputs.state_size)
+    prepared = prepare(scenario, controller, simulator)
+    schedule = prepared.schedule
+    n = schedule.time_s.shape[0]
+    out = allocate_outputs(n)
     loop = _compiled_chunk if compiled else _reference_chunk
     chunk = max(1, -(-n // PROGRESS_CHUNKS))
+    name = prepared.controller.name
     for first in range(0, n, chunk):
-        loop(simulator, inputs, state, first, min(chunk, n - first), out)
-        _check_stable(simulator, controller, first + min(chunk, n - first), inputs.dt_control)
+        count = min(chunk, n - first)
+        status, at = loop(simulator, prepared, first, count, out)
+        if status != 0:
+            raise _kernel_error(prepared, status, at)
+        _check_stable(simulator, name, first + count, schedule.dt_control)
         if progress is not None:
             progress(min(1.0, (first + chunk) / n))
-    vehicle = simulator.vehicle
     region_radius = (
-        float(scenario.region.bounding_radius_m) if controller in REGION_CONTROLLERS else np.nan
+        float(scenario.region.bounding_radius_m) if prepared.controller.tracks_region else np.nan
     )
-    steps = np.arange(n) * inputs.steps_per_tick
     signals = RunSignals(
-        time_s=inputs.time_s,
-        eta=out["eta"],
-        nu=out["nu"],
-        position_desired=inputs.p_d,
-        position_error=out["eta"][:, :3] - inputs.p_d,
-        wrench_command=out["wrench_command"],
-        wrench_realized=out["wrench_realized"],
-        thrust_command=out["thrust_command"],
-        thrust=out["thrust"],
-        current=inputs.current_velocity[steps],
-        sliding=out["sliding"],
+        time_s=schedule.time_s,
+        eta=out.eta,
+        nu=out.nu,
+        position_desired=schedule.p_d,
+        position_error=out.eta[:, :3] - schedule.p_d,
+        wrench_command=out.wrench_command,
+        wrench_realized=out.wrench_realized,
+        thrust_command=out.thrust_command,
+        thrust=out.thrust,
+        current=schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
+        sliding=out.sliding,
         region_radius_m=region_radius,
         perturbation_window_s=tuple(scenario.perturbation_window_s),
+        eta_measured=out.eta_measured,
+        nu_measured=out.nu_measured,
     )
-    return RunResult(signals, gains, vehicle, time.perf_counter() - start)
+    return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
+
+
+def _kernel_error(prepared: PreparedRun, status: int, tick: int) -> ControllerError:
+    what = {
+        KERNEL_BAD_PARAMETERS: f"parameter vector (length {prepared.slot.parameters.shape[0]})",
+        KERNEL_BAD_STATE: f"state vector (length {prepared.slot.state.shape[0]})",
+    }.get(status, f"inputs (status {status})")
+    return ControllerError(
+        f"controller {prepared.controller.name!r}: its kernel rejected its {what} at tick "
+        f"{tick}: the declaration (gains, parameters, state_size) does not match the kernel"
+    )
 
 
 _INSTABILITY_WARNINGS = (
@@ -384,57 +448,56 @@ def _check_stable(simulator: Simulator, controller: str, ticks_done: int, dt: fl
 
 
 def _compiled_chunk(
-    simulator: Simulator, inputs: LoopInputs, state: np.ndarray, first: int, count: int, out: dict
-) -> None:
+    simulator: Simulator, prepared: PreparedRun, first: int, count: int, out: LoopOutputs
+) -> tuple[int, int]:
     model_address, data_address = addresses(simulator.model, simulator.data)
     data = simulator.data
-    closed_loop_chunk(
-        model_address, data_address, data.qpos, data.qvel, data.qfrc_applied, data.ctrl,
-        data.act, first, count, inputs.steps_per_tick, inputs.dt_control,
-        inputs.controller_id, inputs.gains, state, inputs.water_feedback,
-        inputs.p_d, inputs.v_d, inputs.a_d, inputs.region_kinds, inputs.region_params,
-        inputs.region_kp, inputs.mass_matrix, inputs.model_coefficients, inputs.fuzzy_s,
-        inputs.fuzzy_s_dot, inputs.fuzzy_table, simulator.allocation,
-        simulator.vehicle.max_thrust, simulator.vehicle.configuration_matrix,
-        simulator.coefficients, inputs.current_velocity, inputs.current_acceleration,
-        out["eta"], out["nu"], out["wrench_command"], out["wrench_realized"],
-        out["thrust_command"], out["thrust"], out["sliding"],
+    mj = MuJoCoState(
+        model_address, data_address, data.qpos, data.qvel, data.qfrc_applied, data.ctrl, data.act
+    )
+    vehicle = simulator.vehicle
+    plant = Plant(
+        simulator.allocation, vehicle.max_thrust, vehicle.configuration_matrix,
+        simulator.coefficients,
+    )  # fmt: skip
+    return closed_loop_chunk(
+        prepared.controller.kernel, prepared.slot, prepared.sensing, mj, plant,
+        prepared.schedule, first, count, out,
     )  # fmt: skip
 
 
 def _reference_chunk(
-    simulator: Simulator, inputs: LoopInputs, state: np.ndarray, first: int, count: int, out: dict
-) -> None:
-    """The straightforward loop: Python, the interpreter-run kernels, the callback simulator."""
+    simulator: Simulator, prepared: PreparedRun, first: int, count: int, out: LoopOutputs
+) -> tuple[int, int]:
+    """The same stages as plain Python over the simulator's callback path."""
     data = simulator.data
+    schedule = prepared.schedule
     configuration = simulator.vehicle.configuration_matrix
-    for tick in range(first, first + count):
-        step = tick * inputs.steps_per_tick
+    tick_function = interpreted(prepared.controller.tick)
+    parameters, state = prepared.slot
+    for k in range(first, first + count):
+        step = k * schedule.steps_per_tick
         assert simulator.steps_taken == step
-        eta = np.empty(6)
-        nu = np.empty(6)
-        nu_measured = np.empty(6)
-        measure.py_func(
-            data.qpos, data.qvel, inputs.current_velocity[step], inputs.water_feedback,
-            eta, nu, nu_measured,
+        R = np.empty((3, 3))
+        truth = np.empty(12)
+        tick = np.empty(TICK_SIZE)
+        control_out = np.zeros(OUT_SIZE)
+        thrust_command = np.empty(8)
+        interpreted(true_state)(data.qpos, data.qvel, R, truth)
+        interpreted(measure)(truth, R, schedule.current_velocity[step], prepared.sensing, tick)
+        interpreted(reference)(
+            schedule.time_s[k], schedule.dt_control, schedule.p_d[k], schedule.v_d[k],
+            schedule.a_d[k], tick,
         )  # fmt: skip
-        tau = np.empty(6)
-        s = np.empty(6)
-        controller_wrench.py_func(
-            inputs.controller_id, inputs.gains, state, inputs.dt_control, eta, nu_measured,
-            inputs.p_d[tick], inputs.v_d[tick], inputs.a_d[tick], inputs.region_kinds,
-            inputs.region_params, inputs.region_kp, inputs.mass_matrix,
-            inputs.model_coefficients, inputs.fuzzy_s, inputs.fuzzy_s_dot, inputs.fuzzy_table,
-            tau, s,
-        )  # fmt: skip
-        u = np.empty(8)
-        allocate.py_func(tau, simulator.allocation, simulator.vehicle.max_thrust, u)
-        out["thrust"][tick] = data.act
-        out["thrust_command"][tick] = u
-        out["eta"][tick] = eta
-        out["nu"][tick] = nu
-        out["wrench_command"][tick] = tau
-        out["sliding"][tick] = s
-        out["wrench_realized"][tick] = configuration @ data.act
-        data.ctrl[:] = u
-        simulator.step(inputs.steps_per_tick)
+        status = tick_function(parameters, state, tick, control_out)
+        if status != 0:
+            return status, k
+        interpreted(allocate)(
+            control_out[0:6], simulator.allocation, simulator.vehicle.max_thrust, thrust_command
+        )
+        interpreted(thruster_stage)(thrust_command, data.ctrl)
+        interpreted(record)(
+            k, truth, tick, control_out, thrust_command, data.act, configuration, out
+        )
+        simulator.step(schedule.steps_per_tick)
+    return 0, -1

@@ -598,7 +598,7 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
         registry,  # the controllers are imported only when a scenario is read
     )
 
-    names = tuple(registry.CONTROLLER_NAMES)
+    names = registry.registered_names()  # installed, and plug-ins loaded from files
     gains: dict[str, dict[str, object]] = {name: {} for name in names}
     if table is None:
         return gains

@@ -32,6 +32,9 @@ class RunSignals:
     region_radius_m : radius of the objective region [m] for the region controller, NaN for
         point controllers
     perturbation_window_s : (start, end) of the perturbation [s]; (nan, nan) when none
+    eta_measured, nu_measured : (N, 6) the pose and body velocity the controller was given
+        (the measurement stage's output; ``eta`` and ``nu`` are the truth); None when not
+        recorded
     """
 
     time_s: np.ndarray
@@ -47,6 +50,8 @@ class RunSignals:
     sliding: np.ndarray
     region_radius_m: float
     perturbation_window_s: tuple[float, float]
+    eta_measured: np.ndarray | None = None
+    nu_measured: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from odin_sim.control.registry import CONTROLLER_NAMES, DESCRIPTIONS
+from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller
 from odin_sim.runs import cli, viewer
 from odin_sim.runs.recording import PLOT_SIGNALS
 from odin_sim.runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
@@ -204,11 +204,12 @@ def test_list_names_every_scenario_and_controller(capsys):
     for name in scenario_names():
         description = load_scenario(name).description
         assert any(ln.split() and ln.split()[0] == name and description in ln for ln in lines)
-    for name in CONTROLLER_NAMES:
+    for name in PAPER_CONTROLLERS:
         assert any(
-            ln.split() and ln.split()[0] == name and DESCRIPTIONS[name] in ln for ln in lines
+            ln.split() and ln.split()[0] == name and load_controller(name).description in ln
+            for ln in lines
         )
-    assert len(scenario_names()) == 4 and len(CONTROLLER_NAMES) == 4
+    assert len(scenario_names()) == 4 and len(PAPER_CONTROLLERS) == 4
 
 
 # --------------------------------------------------------------------------- failures at run time
@@ -298,19 +299,19 @@ def test_compare_end_to_end(scenario: str, jobs: str, tmp_path: Path, capsys):
     out = tmp_path / "out"
     assert cli.main(["compare", scenario, "--jobs", jobs, "--out", str(out), *SHORT]) == 0
     captured = capsys.readouterr()
-    names = [f"{c}.rrd" for c in CONTROLLER_NAMES] + ["comparison.rrd", "metrics.json"]
+    names = [f"{c}.rrd" for c in PAPER_CONTROLLERS] + ["comparison.rrd", "metrics.json"]
     assert sorted(p.name for p in out.iterdir()) == sorted(names)  # no staging left behind
     assert "paper [N]" in captured.out and "sim [N m]" in captured.out
     assert "100%" in captured.err
 
     data = read_json(out / "metrics.json")
-    assert data["scenario"] == scenario and list(data["runs"]) == list(CONTROLLER_NAMES)
+    assert data["scenario"] == scenario and list(data["runs"]) == list(PAPER_CONTROLLERS)
     for metrics in data["runs"].values():
         check_metrics(metrics)
-    assert set(data["meta"]["controllers"]) == set(CONTROLLER_NAMES)
+    assert set(data["meta"]["controllers"]) == set(PAPER_CONTROLLERS)
 
     paths = entity_paths(out / "comparison.rrd")
-    for c in CONTROLLER_NAMES:
+    for c in PAPER_CONTROLLERS:
         assert {f"/world/{c}/{w}" for w in WORLD} <= paths
         assert {f"/plots/{s}/{c}" for s in PLOT_SIGNALS} <= paths
     assert "/world/region_stsmc/region" in paths and "/world/smc/region" not in paths

@@ -8,9 +8,10 @@ import re
 import numpy as np
 import pytest
 from odin_sim.control.fuzzy_smc import FuzzySMCGains
+from odin_sim.control.interface import gain_vector
 from odin_sim.control.region_stsmc import RegionSTSMCGains
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from odin_sim.control.registry import CONTROLLER_NAMES, GAIN_CLASSES, make_gains
+from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller, make_gains
 from odin_sim.control.smc import SMCGains
 from odin_sim.control.stsmc import STSMCGains
 
@@ -34,7 +35,7 @@ def test_table_2_defaults():
 
 def test_formulation_defaults():
     """λ = 1 s⁻¹ everywhere (the paper's implicit unit gain); λ_p = 0 (formulation §5)."""
-    for name in CONTROLLER_NAMES:
+    for name in PAPER_CONTROLLERS:
         assert make_gains(name).lam == 1.0
     assert make_gains("region_stsmc").lam_p == 0.0
 
@@ -44,13 +45,16 @@ def test_region_default_kp_is_table_2():
     np.testing.assert_array_equal(BoxRegion((0.2, 0.2, 0.2)).kp, [1.0, 1.0, 1.0])
 
 
-def test_pack_order():
-    """The kernels read gains by position: pack() follows each class's documented order."""
-    np.testing.assert_array_equal(SMCGains(K=3, k_s=0.5, lam=2).pack(), [3, 0.5, 2])
-    np.testing.assert_array_equal(STSMCGains(kappa=7, K=3, k_s=0.5, lam=2).pack(), [7, 3, 0.5, 2])
-    np.testing.assert_array_equal(FuzzySMCGains(k_s=0.5, lam=2).pack(), [0.5, 2])
+def test_gain_vector_order():
+    """The kernels read gains by position: the declaration order each kernel documents."""
+    np.testing.assert_array_equal(gain_vector(SMCGains(K=3, k_s=0.5, lam=2)), [3, 0.5, 2])
     np.testing.assert_array_equal(
-        RegionSTSMCGains(kappa=7, K=3, alpha=0.2, lam=2, lam_p=0.5).pack(), [7, 3, 0.2, 2, 0.5]
+        gain_vector(STSMCGains(kappa=7, K=3, k_s=0.5, lam=2)), [7, 3, 0.5, 2]
+    )
+    np.testing.assert_array_equal(gain_vector(FuzzySMCGains(k_s=0.5, lam=2)), [0.5, 2])
+    np.testing.assert_array_equal(
+        gain_vector(RegionSTSMCGains(kappa=7, K=3, alpha=0.2, lam=2, lam_p=0.5)),
+        [7, 3, 0.2, 2, 0.5],
     )
 
 
@@ -96,7 +100,7 @@ def test_positive_gain_rejected(name, field, value):
     with pytest.raises(ValueError, match=_message(name, field)):
         make_gains(name, {field: value})
     with pytest.raises(ValueError, match=_message(name, field)):
-        GAIN_CLASSES[name](**{field: value})
+        load_controller(name).gains(**{field: value})
 
 
 @pytest.mark.parametrize(
@@ -120,7 +124,7 @@ def test_message_states_the_bad_value():
         make_gains("stsmc", {"kappa": -2})
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", PAPER_CONTROLLERS)
 def test_unknown_gain_name_rejected(name):
     with pytest.raises(ValueError, match=rf"^{name}\.gamma: unknown gain; expected one of"):
         make_gains(name, {"gamma": 1.0})
@@ -134,10 +138,16 @@ def test_gain_of_another_controller_rejected():
         make_gains("smc", {"kappa": 25.0})
 
 
-@pytest.mark.parametrize("bad", ["pid", "SMC", "", "region"])
+@pytest.mark.parametrize("bad", ["pid", "SMC", "region", "nofile.py:PID"])
 def test_unknown_controller_rejected(bad):
-    with pytest.raises(ValueError, match=r"^controller: expected one of smc, fuzzy_smc"):
+    expected = "no such file" if bad.endswith(":PID") else r"expected one of: smc, fuzzy_smc"
+    with pytest.raises(ValueError, match=rf"^(unknown )?controller '{bad}'.*{expected}"):
         make_gains(bad)
+
+
+def test_empty_controller_name_rejected():
+    with pytest.raises(ValueError, match=r"^controller: expected a name or path/to/file.py:NAME"):
+        make_gains("")
 
 
 @pytest.mark.parametrize("radius", [0.0, -0.2, math.nan, math.inf, True, "0.2", None])

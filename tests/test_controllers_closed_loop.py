@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from odin_sim.control.reference import PaperPath, PointPath
 from odin_sim.control.regions import SphereRegion
-from odin_sim.control.registry import CONTROLLER_NAMES, make_gains
+from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains
 from odin_sim.hydro.currents import ConstantCurrent, NoCurrent
 from odin_sim.hydro.model import ThrusterParams, build_model
 from odin_sim.hydro.params import HydroParams
@@ -63,10 +63,10 @@ def _error(signals) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def station():
-    return {name: run(scenario(), name).signals for name in CONTROLLER_NAMES}
+    return {name: run(scenario(), name).signals for name in PAPER_CONTROLLERS}
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", PAPER_CONTROLLERS)
 def test_station_keeping_in_a_current(station, name):
     """Start at rest at the set point, current on from t = 0, 60 s. The vehicle starts at its
     target, so the only transient is the current's onset; the bound is asserted over the whole
@@ -81,7 +81,7 @@ def test_station_keeping_in_a_current(station, name):
     assert np.abs(signals.eta[:, 3:]).max() < np.radians(1.0)
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", PAPER_CONTROLLERS)
 def test_station_keeping_thrust_cancels_the_current_drag(station, name):
     """Held still in the current, the thrusters must cancel the drag on ν_r = −[Rᵀ V_c; 0]:
     mean body force over [30, 60] s = −(D_l + D_q |V_c,i|) V_c,i per axis (level attitude, the
@@ -112,7 +112,7 @@ LINE_DURATION = 35.0  # 10 s of hold after the line's end
 @pytest.fixture(scope="module")
 def line():
     sc = scenario(path=LINE, duration_s=LINE_DURATION, perturbation_window_s=(0.0, LINE_DURATION))
-    return {name: run(sc, name).signals for name in CONTROLLER_NAMES}
+    return {name: run(sc, name).signals for name in PAPER_CONTROLLERS}
 
 
 def test_line_is_within_the_super_twisting_authority():
@@ -136,7 +136,7 @@ def test_line_is_within_the_super_twisting_authority():
     assert np.linalg.norm(LINE.finish_m - LINE.initial_m) > 1.0  # it does go somewhere
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", PAPER_CONTROLLERS)
 def test_tracks_a_short_line(line, name):
     """Along the whole path the point controllers stay within 0.05 m of p_d(t) and the region
     controller inside r + 0.02 m; over the last 5 s (the path holds its finish from 25 s)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.runs.metrics import (
     PAPER_TABLE,
     MetricSettings,
@@ -348,7 +348,7 @@ def test_output_is_json_without_nan_even_for_a_diverged_run() -> None:
 
 def test_paper_table_holds_the_papers_figures() -> None:
     def column(key: str) -> list[float | None]:
-        return [PAPER_TABLE[c][key] for c in CONTROLLER_NAMES]
+        return [PAPER_TABLE[c][key] for c in PAPER_CONTROLLERS]
 
     assert column("force_norm_N") == [442.45, 440.13, 463.45, 356.72]
     assert column("moment_norm_Nm") == [449.58, 463.97, 172.27, 65.02]
@@ -360,11 +360,11 @@ def test_paper_table_holds_the_papers_figures() -> None:
 def test_comparison_table_renders_every_controller_and_the_ratios() -> None:
     t = times(10.0, 10.0)
     metrics = {}
-    for scale, name in zip((4.0, 3.0, 2.0, 1.0), CONTROLLER_NAMES, strict=True):
+    for scale, name in zip((4.0, 3.0, 2.0, 1.0), PAPER_CONTROLLERS, strict=True):
         wrench = np.tile([scale, 0, 0, 0, 0, 2 * scale], (t.size, 1))
         metrics[name] = compute_metrics(make_signals(t, wrench_realized=wrench))
     text = comparison_table(metrics, PAPER_TABLE)
-    for name in CONTROLLER_NAMES:
+    for name in PAPER_CONTROLLERS:
         assert sum(line.startswith(name + " ") for line in text.splitlines()) == 5
     for paper_value in ("442.45", "65.02", "180.0", "0.300"):
         assert paper_value in text

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from odin_sim.control.interface import gain_vector
 from odin_sim.control.kinematics import jacobian_inv, rotation_matrix
 from odin_sim.control.model_terms import coriolis_times, nominal_model, restoring
 from odin_sim.control.region_stsmc import RegionSTSMCGains, region_reference
@@ -95,7 +96,7 @@ def test_trajectory_is_consistent_and_outside_the_region():
 def test_nu_r_dot_is_the_derivative_of_nu_r(lam_p):
     """ν̇_r (Eq. 22: d/dt J⁻¹, η̈_d, Δṗ and the Hessian term αHΔṗ) = dν_r/dt by central
     differences, to FD_TOL (see its derivation at the top of the module)."""
-    gains = RegionSTSMCGains(lam_p=lam_p).pack()
+    gains = gain_vector(RegionSTSMCGains(lam_p=lam_p))
     worst = 0.0
     for t in np.linspace(0.0, 3.0, 25):
         nu_r_p, _, _ = _reference(gains, t + H_STEP)
@@ -110,7 +111,7 @@ def test_nu_r_dot_is_the_derivative_of_nu_r(lam_p):
 def test_the_finite_difference_test_sees_every_term():
     """The rotation term J̇⁻¹ η̇_r and the region term α H Δṗ are each ≫ FD_TOL on this
     trajectory, so a ν̇_r missing either would fail the test above."""
-    gains = RegionSTSMCGains().pack()
+    gains = gain_vector(RegionSTSMCGains())
     alpha = RegionSTSMCGains().alpha
     rotation_term = 0.0
     region_term = 0.0

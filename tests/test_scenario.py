@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from odin_sim.control.registry import CONTROLLER_NAMES, make_gains
+from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains
 from odin_sim.hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
@@ -84,7 +84,7 @@ def test_every_shipped_scenario_loads_typed(name: str):
     start, end = s.perturbation_window_s
     assert 0 < start < end <= s.duration_s
     # gains: λ for every controller, λ_p for the region controller, all valid
-    assert set(s.controller_gains) == set(CONTROLLER_NAMES)
+    assert set(s.controller_gains) == set(PAPER_CONTROLLERS)
     for controller, overrides in s.controller_gains.items():
         gains = dataclasses.asdict(make_gains(controller, overrides))
         assert gains["lam"] == 1.0
@@ -174,7 +174,7 @@ def test_minimal_file_takes_the_documented_defaults(tmp_path: Path):
     assert s.metrics == MetricSettings()
     assert all(math.isnan(w) for w in s.perturbation_window_s)
     np.testing.assert_array_equal(s.initial_eta, [1.0, 2.0, -3.0, 0.0, 0.0, 0.0])
-    assert s.controller_gains == {name: {} for name in CONTROLLER_NAMES}
+    assert s.controller_gains == {name: {} for name in PAPER_CONTROLLERS}
     assert s.n_control_steps == 10_000
 
 

@@ -17,7 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.runs import cli
 from odin_sim.runs.metrics import PAPER_TABLE
 
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.copy2(png, target / "figures" / png.name)
         runs = json.loads((target / "metrics.json").read_text())["runs"]
         print(f"\n#### {scenario}, velocity feedback: {feedback}\n")
-        print(markdown_table({name: runs[name] for name in CONTROLLER_NAMES}))
+        print(markdown_table({name: runs[name] for name in PAPER_CONTROLLERS}))
     printed = {}
     for scenario, feedback in CASES:
         target = root / f"{scenario}-{feedback}-lam_p1"

@@ -1,0 +1,198 @@
+"""The controller plug-in interface: what a controller declares, and its compiled kernel's ABI.
+
+A controller is one :class:`Controller` object. It names itself, its gains (a frozen dataclass
+that validates itself), the size of its internal state, and a compiled kernel that the closed
+loop calls once per control tick. The built-in controllers (``control/smc.py`` …) are declared
+exactly like a user's (``examples/pid_controller.py``) and found the same way
+(``control/registry.py``).
+
+The kernel's C signature (:data:`KERNEL_SIGNATURE`)::
+
+    int64 kernel(double* parameters, int64 n_parameters,
+                 double* state, int64 n_state,
+                 double* tick, double* out)
+
+- ``parameters``: the controller's constant vector for the run, built once by
+  ``Controller.parameters(gains, context)`` (by default the gain fields in declaration order).
+- ``state``: the controller's own state (integrators, previous values), ``state_size`` floats,
+  zero at the start of a run, owned by the kernel.
+- ``tick``: what the controller is given at this tick, :data:`TICK_SIZE` floats laid out by
+  the ``TICK_*`` offsets: time [s], control period [s], measured η (6) [m, rad], measured ν
+  (6) [m/s, rad/s], desired position p_d, velocity v_d and acceleration a_d (3 each) in the
+  world frame [m, m/s, m/s²].
+- ``out``: what it returns, :data:`OUT_SIZE` floats: the body wrench τ (6) [N, N m] and the
+  sliding variable s (6) [m/s, rad/s] (or any 6 diagnostics; zeros if none).
+- return value: :data:`KERNEL_OK`, or :data:`KERNEL_BAD_PARAMETERS` /
+  :data:`KERNEL_BAD_STATE` when ``n_parameters`` / ``n_state`` is not what the kernel expects.
+  The loop stops at the first non-zero status and the run fails with a message: a controller
+  is never run on another controller's gains or state.
+
+Why a C function pointer (numba ``cfunc``): the compiled loop takes the kernel as an argument,
+so one loop serves every controller, and a function-pointer argument keeps the loop in numba's
+on-disk cache across processes (a dispatcher argument would recompile the loop every process).
+Write the kernel at module level with :func:`controller_kernel`, around an ``@njit`` function of
+arrays (the ``tick`` function) that does the work: the ``tick`` function is what the
+interpreted reference loop calls.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numba import types
+from odin_sim.control.model_terms import NominalModel
+from odin_sim.control.regions import RegionArrays
+
+TICK_TIME = 0
+"""Offset of the time [s] in the tick record."""
+TICK_DT = 1
+"""Offset of the control period [s]."""
+TICK_ETA = 2
+"""Offset of the measured pose η (6): x, y, z [m] in W, ZYX Euler angles [rad]."""
+TICK_NU = 8
+"""Offset of the measured body velocity ν (6) [m/s, rad/s]."""
+TICK_P_D = 14
+"""Offset of the desired position p_d (3) [m] in W."""
+TICK_V_D = 17
+"""Offset of the desired velocity v_d (3) [m/s] in W."""
+TICK_A_D = 20
+"""Offset of the desired acceleration a_d (3) [m/s²] in W."""
+TICK_SIZE = 23
+"""Length of the tick record."""
+
+OUT_TAU = 0
+"""Offset of the body wrench τ (6) [N, N m] in the output record."""
+OUT_SLIDING = 6
+"""Offset of the sliding variable s (6) [m/s, rad/s]."""
+OUT_SIZE = 12
+"""Length of the output record."""
+
+KERNEL_OK = 0
+"""Kernel status: τ written."""
+KERNEL_BAD_PARAMETERS = 1
+"""Kernel status: the parameter vector's length is not the kernel's."""
+KERNEL_BAD_STATE = 2
+"""Kernel status: the state vector's length is not the kernel's."""
+
+_DOUBLE_P = types.CPointer(types.float64)
+KERNEL_SIGNATURE = types.int64(_DOUBLE_P, types.int64, _DOUBLE_P, types.int64, _DOUBLE_P, _DOUBLE_P)
+"""C signature of every controller kernel (see the module docstring)."""
+
+
+def controller_kernel(func: Callable) -> Any:
+    """Compile ``func`` as a controller kernel (a cached numba ``cfunc`` of the signature).
+
+    Use it at module level: a kernel built inside a function misses numba's cache in every new
+    process. With ``NUMBA_DISABLE_JIT=1`` (the interpreted reference) nothing is compiled and
+    ``func`` is returned as it is; only the ``tick`` function is called then.
+    """
+    if numba.config.DISABLE_JIT:
+        return func
+    return numba.cfunc(KERNEL_SIGNATURE, cache=True)(func)
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller may read to build its parameter vector, once per run.
+
+    Attributes
+    ----------
+    nominal : the controller's nominal model of the vehicle (M̂, coefficients of Ĉ, D̂, ĝ)
+    region : the scenario's objective region as kernel arrays (kinds, params (n, 3), kp)
+    dt_control : control period [s]
+    """
+
+    nominal: NominalModel
+    region: RegionArrays
+    dt_control: float
+
+
+def gain_vector(gains: object, context: ControllerContext | None = None) -> np.ndarray:
+    """The gain dataclass's fields in declaration order, as float64: the default parameters."""
+    del context  # the default ignores it
+    return np.array([float(getattr(gains, f.name)) for f in dataclasses.fields(gains)])
+
+
+class ControllerError(ValueError):
+    """A controller that cannot be found, loaded or used (one line for the user)."""
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller plug-in.
+
+    Attributes
+    ----------
+    name : the name runs, metrics and recordings use (``odin-sim run --controller NAME``)
+    description : one line for ``odin-sim list``
+    gains : a frozen dataclass type whose fields (all with defaults) are the tunable gains;
+        its ``__post_init__`` validates them (``odin_sim.control.validation``)
+    state_size : length of the kernel's state vector [-]
+    kernel : the compiled kernel (:func:`controller_kernel`)
+    tick : the ``@njit`` function of arrays the kernel wraps,
+        ``tick(parameters, state, tick_record, out) -> status``
+    parameters : ``(gains, context) -> float64 vector`` for the kernel (default
+        :func:`gain_vector`)
+    tracks_region : whether the controller tracks the scenario's region rather than the point
+        (metrics then measure the error beyond the region)
+    """
+
+    name: str
+    description: str
+    gains: type
+    state_size: int
+    kernel: Any
+    tick: Callable
+    parameters: Callable[[Any, ControllerContext], np.ndarray] = gain_vector
+    tracks_region: bool = False
+
+    def __post_init__(self) -> None:
+        owner = f"controller {self.name!r}" if isinstance(self.name, str) else "controller"
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ControllerError(f"{owner}: name must be a Python identifier, got {self.name!r}")
+        if not (dataclasses.is_dataclass(self.gains) and isinstance(self.gains, type)):
+            raise ControllerError(f"{owner}: gains must be a dataclass type, got {self.gains!r}")
+        if not self.gains.__dataclass_params__.frozen:  # type: ignore[attr-defined]
+            raise ControllerError(f"{owner}: gains must be a frozen dataclass")
+        if isinstance(self.state_size, bool) or not isinstance(self.state_size, int):
+            raise ControllerError(f"{owner}: state_size must be an int, got {self.state_size!r}")
+        if self.state_size < 0:
+            raise ControllerError(f"{owner}: state_size must be >= 0, got {self.state_size}")
+        if not callable(self.tick) or not callable(self.parameters):
+            raise ControllerError(f"{owner}: tick and parameters must be callable")
+        if not numba.config.DISABLE_JIT and getattr(self.kernel, "_sig", None) != KERNEL_SIGNATURE:
+            raise ControllerError(
+                f"{owner}: kernel must be built with odin_sim.control.interface.controller_kernel "
+                f"(a numba cfunc of signature {KERNEL_SIGNATURE})"
+            )
+
+    def make_gains(self, overrides: Mapping[str, object] | None = None) -> Any:
+        """The gain object: the dataclass defaults with ``overrides`` applied and validated.
+
+        Raises
+        ------
+        ValueError
+            For an unknown gain name or an invalid value (the message names the field).
+        """
+        overrides = dict(overrides or {})
+        known = {f.name for f in dataclasses.fields(self.gains)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            expected = ", ".join(sorted(known))
+            raise ValueError(f"{self.name}.{unknown[0]}: unknown gain; expected one of {expected}")
+        return self.gains(**overrides)
+
+    def parameter_vector(self, gains: object, context: ControllerContext) -> np.ndarray:
+        """``parameters(gains, context)`` as a contiguous float64 vector, checked finite."""
+        vector = np.ascontiguousarray(self.parameters(gains, context), dtype=np.float64)
+        if vector.ndim != 1 or not np.all(np.isfinite(vector)):
+            raise ControllerError(
+                f"controller {self.name!r}: parameters() must return a finite 1-D vector, got "
+                f"shape {vector.shape}"
+            )
+        return vector
