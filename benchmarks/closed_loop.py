@@ -64,6 +64,7 @@ from odin_sim.hydro.forces import hydro_generalized_force  # noqa: E402
 from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
 from odin_sim.runs.closed_loop import (  # noqa: E402
     VELOCITY_WATER,
+    SensingSlot,
     make_simulator,
     measure,
     prepare,
@@ -177,7 +178,7 @@ def bare_steps(model_address: int, data_address: int, n: int) -> None:
 def time_measure(n, qpos, qvel, current_velocity):
     """Stages 1-2: the true state and the (water-relative) measurement into the tick record."""
     R, truth, tick = np.empty((3, 3)), np.empty(12), np.empty(TICK_SIZE)
-    sensing = np.array([VELOCITY_WATER])
+    sensing = SensingSlot(np.array([VELOCITY_WATER]), np.zeros(0))
     total = 0.0
     for _ in range(n):
         true_state(qpos, qvel, R, truth)

@@ -122,6 +122,20 @@ class ControllerSlot(NamedTuple):
     state: np.ndarray
 
 
+class SensingSlot(NamedTuple):
+    """The measurement stage's parameters and state: ``parameters[0]`` the velocity mode."""
+
+    parameters: np.ndarray
+    state: np.ndarray
+
+
+class ThrusterSlot(NamedTuple):
+    """The thruster stage's parameters and state (empty: every thruster healthy)."""
+
+    parameters: np.ndarray
+    state: np.ndarray
+
+
 class LoopOutputs(NamedTuple):
     """Signals written by the loop, one row per tick."""
 
@@ -156,18 +170,18 @@ def measure(
     truth: np.ndarray,
     R: np.ndarray,
     current_velocity: np.ndarray,
-    sensing: np.ndarray,
+    sensing: SensingSlot,
     tick: np.ndarray,
 ) -> None:
     """Measured η and ν into the tick record: the truth, ν relative to the water if asked.
 
-    ``sensing[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or :data:`VELOCITY_WATER`);
-    ``current_velocity`` (3,) [m/s] is the water's velocity in W.
+    ``sensing.parameters[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or
+    :data:`VELOCITY_WATER`); ``current_velocity`` (3,) [m/s] is the water's velocity in W.
     """
     for i in range(6):
         tick[TICK_ETA + i] = truth[i]
         tick[TICK_NU + i] = truth[6 + i]
-    if sensing[0] == VELOCITY_WATER:
+    if sensing.parameters[0] == VELOCITY_WATER:
         for i in range(3):
             tick[TICK_NU + i] -= (
                 R[0, i] * current_velocity[0]
@@ -190,8 +204,10 @@ def reference(
 
 
 @njit(cache=True)
-def thruster_stage(thrust_command: np.ndarray, ctrl: np.ndarray) -> None:
-    """Thrust commands [N] to the actuators (identity: every thruster healthy)."""
+def thruster_stage(
+    time_s: float, thrust_command: np.ndarray, thrusters: ThrusterSlot, ctrl: np.ndarray
+) -> None:
+    """Thrust commands [N] at ``time_s`` [s] to the actuators (identity: all healthy)."""
     for k in range(8):
         ctrl[k] = thrust_command[k]
 
@@ -243,7 +259,8 @@ def physics_steps(
 def closed_loop_chunk(
     kernel,  # the controller's cfunc (control.interface.KERNEL_SIGNATURE)
     controller: ControllerSlot,
-    sensing: np.ndarray,
+    sensing: SensingSlot,
+    thrusters: ThrusterSlot,
     mj: MuJoCoState,
     plant: Plant,
     schedule: Schedule,
@@ -277,7 +294,7 @@ def closed_loop_chunk(
         if status != 0:
             return status, k
         allocate(control_out[0:6], plant.allocation, plant.max_thrust, thrust_command)
-        thruster_stage(thrust_command, mj.ctrl)
+        thruster_stage(tick[TICK_TIME], thrust_command, thrusters, mj.ctrl)
         record(k, truth, tick, control_out, thrust_command, mj.act, plant.configuration, out)
         physics_steps(mj, plant, schedule, step, force)
     return 0, -1
@@ -293,7 +310,8 @@ class PreparedRun:
     controller: Controller
     gains: object
     slot: ControllerSlot
-    sensing: np.ndarray
+    sensing: SensingSlot
+    thrusters: ThrusterSlot
     schedule: Schedule
 
 
@@ -327,7 +345,9 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    return PreparedRun(plugin, gains, slot, np.array([mode]), schedule)
+    sensing = SensingSlot(np.array([mode]), np.zeros(0))
+    thrusters = ThrusterSlot(np.zeros(0), np.zeros(0))
+    return PreparedRun(plugin, gains, slot, sensing, thrusters, schedule)
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -461,8 +481,8 @@ def _compiled_chunk(
         simulator.coefficients,
     )  # fmt: skip
     return closed_loop_chunk(
-        prepared.controller.kernel, prepared.slot, prepared.sensing, mj, plant,
-        prepared.schedule, first, count, out,
+        prepared.controller.kernel, prepared.slot, prepared.sensing, prepared.thrusters, mj,
+        plant, prepared.schedule, first, count, out,
     )  # fmt: skip
 
 
@@ -495,7 +515,7 @@ def _reference_chunk(
         interpreted(allocate)(
             control_out[0:6], simulator.allocation, simulator.vehicle.max_thrust, thrust_command
         )
-        interpreted(thruster_stage)(thrust_command, data.ctrl)
+        interpreted(thruster_stage)(tick[TICK_TIME], thrust_command, prepared.thrusters, data.ctrl)
         interpreted(record)(
             k, truth, tick, control_out, thrust_command, data.act, configuration, out
         )
