@@ -57,6 +57,7 @@ import mujoco  # noqa: E402
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
+
 from odin_sim.control.interface import OUT_SIZE, TICK_SIZE  # noqa: E402
 from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller  # noqa: E402
 from odin_sim.hydro.allocation import allocate  # noqa: E402

@@ -36,10 +36,10 @@ if str(REPO) not in sys.path:  # run as a script: make the repository importable
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent  # noqa: E402
 from odin_sim.hydro.model import build_model  # noqa: E402
 from odin_sim.hydro.simulator import Simulator  # noqa: E402
-
 from tests import fossen_reference as fr  # noqa: E402
 
 DURATION_S = 20.0

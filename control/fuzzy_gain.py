@@ -63,8 +63,9 @@ from typing import Final
 
 import numpy as np
 import skfuzzy as fuzz
-from odin_sim.control.fuzzy_surface import FuzzyGainSurface, check_grid, fuzzy_gain
 from skfuzzy import control as ctrl
+
+from odin_sim.control.fuzzy_surface import FuzzyGainSurface, check_grid, fuzzy_gain
 
 __all__ = [
     "GRID_CELL_GROWTH",

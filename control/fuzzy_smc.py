@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import carray, njit
+
 from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface, fuzzy_gain
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,

@@ -45,6 +45,7 @@ from typing import Any
 import numba
 import numpy as np
 from numba import types
+
 from odin_sim.control.model_terms import NominalModel
 from odin_sim.control.regions import RegionArrays
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
 from odin_sim.hydro.model import VehicleModel
 
 

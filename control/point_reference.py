@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from odin_sim.control.reference import point_reference_velocity_into
 
 

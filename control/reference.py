@@ -23,6 +23,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 from numba import njit
+
 from odin_sim.control.kinematics import jacobian_inv_into, wrap_angle
 
 __all__ = [

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import carray, njit
+
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from odin_sim.hydro.model import VehicleModel
 
 # Layout of the packed coefficient vector the kernel reads (one array, no Python objects).

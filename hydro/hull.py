@@ -15,6 +15,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+
 from odin_sim.assets import HULL_MESH
 
 _STL_HEADER_BYTES = 80

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+
 from odin_sim.assets import HULL_MESH, ODIN_XML
 from odin_sim.hydro.hull import hull_hydrostatics
 from odin_sim.hydro.params import HydroParams

@@ -22,6 +22,7 @@ import math
 import mujoco
 import numpy as np
 from numba import njit
+
 from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, NoCurrent, require_current

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from odin_sim.control.interface import ControllerError
 from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
 from odin_sim.runs.progress import Progress

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import mujoco
 import numpy as np
 from numba import njit
+
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,

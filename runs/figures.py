@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
+
 from odin_sim.runs.signals import RunSignals
 
 FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")

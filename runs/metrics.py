@@ -78,6 +78,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
 from odin_sim.control.registry import CONTROLLER_NAMES
 from odin_sim.runs.signals import RunSignals
 

@@ -41,6 +41,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 import trimesh
+
 from odin_sim.assets import HULL_MESH, POD_MESH
 from odin_sim.runs.signals import RunSignals, downsample_indices
 

@@ -60,6 +60,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+
 from odin_sim.control.kinematics import PITCH_LIMIT_RAD
 from odin_sim.control.reference import (
     PAPER_FINISH_M,

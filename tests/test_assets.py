@@ -8,11 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 import trimesh
+
 from odin_sim.assets import ASSETS_DIR, HULL_MESH, ODIN_XML, POD_MESH
 from odin_sim.hydro.hull import hull_hydrostatics
 from odin_sim.hydro.model import build_model
 from odin_sim.hydro.params import HydroParams
-
 from tools import build_meshes
 
 A_M = 0.315  # horizontal semi-axis a [m] (paper: 0.63 m diameter)

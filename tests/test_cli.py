@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
+
 from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller
 from odin_sim.runs import cli, viewer
 from odin_sim.runs.recording import PLOT_SIGNALS
 from odin_sim.runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
-from rerun.chunk import RrdReader
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (

@@ -21,6 +21,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
 from odin_sim.control.reference import PaperPath
 from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent

@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+
 from odin_sim.control.fuzzy_smc import FuzzySMCGains
 from odin_sim.control.interface import gain_vector
 from odin_sim.control.region_stsmc import RegionSTSMCGains

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
 from odin_sim.control.reference import PaperPath, PointPath
 from odin_sim.control.regions import SphereRegion
 from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import skfuzzy as fuzz
 from numba import njit
+
 from odin_sim.control import fuzzy_gain as fg
 
 # Table 1 of the paper: rows ṡ = N, Z, P; columns s = NL, NM, NS, Z, PS, PM, PL.

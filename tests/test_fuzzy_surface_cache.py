@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 from odin_sim.control.fuzzy_gain import fuzzy_gain_surface
 from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface
 

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+
 from odin_sim.control.kinematics import (
     COS_PITCH_MIN,
     PITCH_LIMIT_RAD,
@@ -22,7 +24,6 @@ from odin_sim.control.kinematics import (
     rotation_matrix,
     wrap_angle,
 )
-from scipy.spatial.transform import Rotation
 
 RNG = np.random.default_rng(20240611)
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.runs.metrics import (
     PAPER_TABLE,

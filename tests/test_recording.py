@@ -12,6 +12,9 @@ import mujoco
 import numpy as np
 import pytest
 import rerun as rr
+from rerun.chunk import RrdReader
+from scipy.spatial.transform import Rotation
+
 from odin_sim.assets import ODIN_XML
 from odin_sim.runs import recording
 from odin_sim.runs.recording import (
@@ -25,8 +28,6 @@ from odin_sim.runs.recording import (
     write_run_recording,
 )
 from odin_sim.runs.signals import RunSignals
-from rerun.chunk import RrdReader
-from scipy.spatial.transform import Rotation
 
 CONTROLLERS = ("smc", "sta", "rbsta", "fuzzy")
 RUN_ENTITIES = {

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from odin_sim.control.kinematics import jacobian_inv
 from odin_sim.control.reference import (
     PAPER_FINISH_M,
@@ -243,6 +244,7 @@ def test_sliding_variable() -> None:
 def test_kernels_compose_inside_njit() -> None:
     """The kernels are callable from another njit loop, errors included."""
     from numba import njit
+
     from odin_sim.control.kinematics import jacobian_inv_dot_into
     from odin_sim.control.regions import SphereRegion, region_terms_into
 

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+
 from odin_sim.control.interface import gain_vector
 from odin_sim.control.kinematics import jacobian_inv, rotation_matrix
 from odin_sim.control.model_terms import coriolis_times, nominal_model, restoring

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from odin_sim.control.regions import (
     KIND_ELLIPSOID,
     KIND_SLAB_X,

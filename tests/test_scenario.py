@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
 from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from odin_sim.control.stsmc import super_twisting
 
 DT = 1e-3

@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 import trimesh
+
 from odin_sim.assets import HULL_MESH
 from odin_sim.hydro.currents import ConstantCurrent
 from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.simulator import Simulator
-
 from tests import fossen_reference as fr
 
 RHO = HydroParams().water_density

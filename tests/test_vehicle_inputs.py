@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+
 from odin_sim.assets import HULL_MESH, MESH_DIR, ODIN_XML
 from odin_sim.hydro.currents import (
     ConstantCurrent,

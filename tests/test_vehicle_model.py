@@ -7,6 +7,7 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+
 from odin_sim.assets import ODIN_XML, SCENE_XML
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import (

@@ -14,12 +14,12 @@ from functools import cache
 import mujoco
 import numpy as np
 import pytest
+
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients
 from odin_sim.hydro.model import build_model
 from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.simulator import Simulator
-
 from tests import fossen_reference as fr
 
 DURATION_S = 20.0

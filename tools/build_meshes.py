@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+
 from odin_sim.assets import HULL_MESH, POD_MESH
 
 HULL_HORIZONTAL_DIAMETER_M = 0.63

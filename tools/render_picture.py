@@ -12,6 +12,7 @@ import numpy as np
 import trimesh
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
 from odin_sim.assets import ASSETS_DIR, HULL_MESH, POD_MESH
 from odin_sim.hydro.model import build_model
 
