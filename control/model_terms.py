@@ -7,7 +7,8 @@ The restoring terms (weight, buoyancy, their points of action) are kept exact: a
 trim is weighed, not estimated.
 
 Packed layout of ``NominalModel.coefficients`` for the kernels:
-[0:6] D_l, [6:12] D_q, [12] W [N], [13] B [N], [14:17] r_g [m], [17:20] r_b [m].
+[0:6] D_l, [6:12] D_q, [12] W [N], [13] B [N], [14:17] r_g [m], [17:20] r_b [m],
+[20] 1.0 for the isotropic translational quadratic drag, 0.0 per axis (``HydroParams``).
 """
 
 from __future__ import annotations
@@ -43,13 +44,14 @@ def nominal_model(vehicle: VehicleModel, model_error: float = 0.0) -> NominalMod
         raise ValueError(f"model_error: expected a finite number > -1, got {model_error!r}")
     scale = 1.0 + model_error
     M = scale * (vehicle.rigid_body_mass_matrix() + vehicle.added_mass_matrix())
-    coeffs = np.zeros(20)
+    coeffs = np.zeros(21)
     coeffs[0:6] = scale * np.asarray(vehicle.params.damping_linear)
     coeffs[6:12] = scale * np.asarray(vehicle.params.damping_quadratic)
     coeffs[12] = vehicle.weight
     coeffs[13] = vehicle.buoyancy
     coeffs[14:17] = vehicle.center_of_gravity
     coeffs[17:20] = vehicle.center_of_buoyancy
+    coeffs[20] = 1.0 if vehicle.params.quadratic_drag == "isotropic" else 0.0
     return NominalModel(mass_matrix=M, coefficients=coeffs)
 
 
@@ -78,9 +80,16 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
 
 @njit(cache=True)
 def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|) (formulation §2)."""
+    """out = D(ν) x, the damping matrix of the simulated hull (formulation §2, ``hydro.forces``).
+
+    D(ν) = diag(D_l + D_q s), s_i = ‖ν₁‖ = ‖(u, v, w)‖ for i < 3 with the isotropic drag
+    (coeffs[20] = 1), s_i = |ν_i| per axis otherwise; s_i = |ν_i| for the rotations i ≥ 3.
+    """
+    speed = math.sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2])
+    isotropic = coeffs[20] != 0.0
     for i in range(6):
-        out[i] = (coeffs[i] + coeffs[6 + i] * abs(nu[i])) * x[i]
+        drag_speed = speed if isotropic and i < 3 else abs(nu[i])
+        out[i] = (coeffs[i] + coeffs[6 + i] * drag_speed) * x[i]
 
 
 @njit(cache=True)

@@ -5,8 +5,12 @@ What MuJoCo does itself: the rigid-body dynamics with the added mass in the join
 module adds, as a generalized force on the free joint's six DOFs (translation: force at the
 body origin in W; rotation: moment about the origin in B):
 
-- damping on the velocity relative to the water, per body axis (Eq. 6.59 in Fossen 2011):
-  F = −(D_l + D_q |ν_r|) ν_r with ν_r = ν − [Rᵀ V_c; 0];
+- damping on the velocity relative to the water ν_r = [v_r; ω] = ν − [Rᵀ V_c; 0], linear and
+  quadratic (Eq. 6.59 in Fossen 2011). Translation, ``HydroParams.quadratic_drag``:
+  "isotropic" (default) F = −(D_l + D_q ‖v_r‖) v_r, a sphere's drag ½ ρ C_d A ‖v_r‖ v_r along
+  the relative velocity; "per_axis" F_i = −(D_l,i + D_q,i |v_r,i|) v_r,i (along a diagonal
+  v_r its quadratic part is 1/√3 of the sphere's). Rotation, per axis:
+  M_i = −(D_l,i + D_q,i |ω_i|) ω_i;
 - buoyancy ρ g V, upward, at the centre of buoyancy (the body origin);
 - an accelerating current: (a + ρ V) V̇_c, the added-mass part a V̇_c (what makes
   a (ν̇_r + ω × v_r) from the armature's a (v̇ + ω × v)) and the Froude–Krylov part ρ V V̇_c;
@@ -19,6 +23,8 @@ the Python interpreter, the reference the tests compare against.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from odin_sim.hydro.model import VehicleModel
@@ -29,11 +35,13 @@ _DQ = slice(6, 12)
 _AROT = slice(12, 15)
 _BUOY = 15
 _CURRENT_MASS = 16
-COEFFICIENT_COUNT = 17
+_ISOTROPIC_DRAG = 17
+COEFFICIENT_COUNT = 18
 
 
 def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
-    """The kernel's coefficient vector: D_l (6), D_q (6), A_rot (3), ρgV [N], a + ρV [kg]."""
+    """The kernel's coefficient vector: D_l (6), D_q (6), A_rot (3), ρgV [N], a + ρV [kg], and
+    1.0 for the isotropic translational quadratic drag (0.0 per axis)."""
     p = vehicle.params
     coeffs = np.zeros(COEFFICIENT_COUNT)
     coeffs[_DL] = p.damping_linear
@@ -42,6 +50,7 @@ def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
     coeffs[_BUOY] = vehicle.buoyancy
     froude_krylov_mass = p.water_density * vehicle.volume if p.froude_krylov else 0.0
     coeffs[_CURRENT_MASS] = vehicle.added_mass + froude_krylov_mass
+    coeffs[_ISOTROPIC_DRAG] = 1.0 if p.quadratic_drag == "isotropic" else 0.0
     return coeffs
 
 
@@ -71,6 +80,10 @@ def hydro_generalized_force(
 ) -> None:
     """Write the hydro generalized force (6,) of the free joint into ``out``.
 
+    With v_r = Rᵀ (v_W − V_c) and ω the body rates: force R f + (a + ρV) V̇_c + [0, 0, ρgV],
+    f = −(D_l + D_q ‖v_r‖) v_r (isotropic drag) or f_i = −(D_l,i + D_q,i |v_r,i|) v_r,i (per
+    axis); moment M_i = −(D_l,i + D_q,i |ω_i|) ω_i − (ω × A ω)_i.
+
     Parameters
     ----------
     qpos : (7,) free-joint position [x, y, z (m, W); quaternion w-x-y-z]
@@ -86,10 +99,16 @@ def hydro_generalized_force(
     rel_w0 = qvel[0] - current_velocity[0]
     rel_w1 = qvel[1] - current_velocity[1]
     rel_w2 = qvel[2] - current_velocity[2]
-    force_body = np.empty(3)
+    force_body = np.empty(3)  # holds v_r first, then the damping force on it
     for i in range(3):
-        v_r = R[0, i] * rel_w0 + R[1, i] * rel_w1 + R[2, i] * rel_w2
-        force_body[i] = -(coeffs[i] + coeffs[6 + i] * abs(v_r)) * v_r
+        force_body[i] = R[0, i] * rel_w0 + R[1, i] * rel_w1 + R[2, i] * rel_w2
+    # the quadratic term's speed: ‖v_r‖ (isotropic) or each |v_r,i| (per axis)
+    speed = math.sqrt(rel_w0 * rel_w0 + rel_w1 * rel_w1 + rel_w2 * rel_w2)
+    isotropic = coeffs[17] != 0.0
+    for i in range(3):
+        v_r = force_body[i]
+        drag_speed = speed if isotropic else abs(v_r)
+        force_body[i] = -(coeffs[i] + coeffs[6 + i] * drag_speed) * v_r
     buoyancy = coeffs[15]
     current_mass = coeffs[16]
     for i in range(3):

@@ -33,6 +33,11 @@ POD_QUADRATIC_ROTATIONAL_DRAG = 3.0
 """Rotational quadratic damping [N m s^2/rad^2] (assumption: eight pods of ~0.014 m^2 side
 area, C_d ≈ 1, at 0.40 m: 8 · ½ ρ C_d A R^3 ≈ 3.7 about z, less about x and y)."""
 
+QUADRATIC_DRAG_FORMS = ("isotropic", "per_axis")
+"""Forms of the translational quadratic drag: "isotropic", −D_q ‖v_r‖ v_r (a sphere: along the
+relative velocity), or "per_axis", −D_q |v_r,i| v_r,i on each body axis (Fossen's diagonal
+form, for a hull whose drag depends on the direction)."""
+
 
 @dataclass(frozen=True)
 class HydroParams:
@@ -51,6 +56,10 @@ class HydroParams:
         to the water (assumption: small skin-friction and appendage term).
     damping_quadratic : (6,) quadratic damping D_q [N s^2/m^2, N m s^2/rad^2]; translational
         default ½ ρ C_d π r² (sphere drag), rotational an assumption for the pods.
+    quadratic_drag : form of the translational quadratic drag, one of ``QUADRATIC_DRAG_FORMS``:
+        "isotropic" (default), F_i = −D_q,i ‖v_r‖ v_r,i, antiparallel to v_r when the three
+        D_q,i are equal (a sphere); "per_axis", F_i = −D_q,i |v_r,i| v_r,i. The rotational
+        quadratic damping is per axis in both.
     froude_krylov : include the Froude–Krylov force ρ V V̇_c of an accelerating current.
     """
 
@@ -63,6 +72,7 @@ class HydroParams:
         *(HULL_QUADRATIC_DRAG,) * 3,
         *(POD_QUADRATIC_ROTATIONAL_DRAG,) * 3,
     )
+    quadratic_drag: str = "isotropic"
     froude_krylov: bool = True
 
     def __post_init__(self) -> None:
@@ -73,6 +83,10 @@ class HydroParams:
         _require_vector("added_inertia_rotational", self.added_inertia_rotational, 3)
         _require_vector("damping_linear", self.damping_linear, 6)
         _require_vector("damping_quadratic", self.damping_quadratic, 6)
+        if self.quadratic_drag not in QUADRATIC_DRAG_FORMS:
+            raise ValueError(
+                f"quadratic_drag: expected isotropic or per_axis, got {self.quadratic_drag!r}"
+            )
         if not isinstance(self.froude_krylov, bool):
             raise ValueError(f"froude_krylov: expected true or false, got {self.froude_krylov!r}")
 

@@ -17,7 +17,9 @@ Schema (every key, its unit and default; "required" has no default)::
     record_rate_hz       float [Hz] > 0        50       Rerun recording, <= control_rate_hz
     velocity_feedback    "ground" | "water"    required formulation §7
     model_error          float [-] >= -0.9     0        nominal model = (1 + e) · true M, D
-    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025)
+    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025),
+                         quadratic_drag "isotropic" | "per_axis" ("isotropic": a sphere's
+                         drag along the water-relative velocity; "per_axis" for other hulls)
     [thrusters]          max_thrust_N [N] > 0, time_constant_s [s] > 0 (both default: MJCF)
     [path]   kind = "paper": approach ("step" | "smooth"), approach_duration_s [s],
                       line_duration_s [s] (all required), start_tracking_m, finish_m [m]
@@ -79,7 +81,7 @@ from odin_sim.hydro.currents import (
     WindowedCurrent,
 )
 from odin_sim.hydro.model import ThrusterParams
-from odin_sim.hydro.params import HydroParams
+from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.runs.metrics import MetricSettings
 
 __all__ = [
@@ -725,6 +727,9 @@ def load_scenario(
                 "water_density_kg_m3", hydro.water_density, minimum=0, strict=True
             ),
             net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
+            quadratic_drag=hydro_table.choice(
+                "quadratic_drag", QUADRATIC_DRAG_FORMS, hydro.quadratic_drag
+            ),
         )
         hydro_table.finish()
 

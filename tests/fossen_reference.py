@@ -14,7 +14,9 @@ State x = [p (3, world W, z up); q (4, w-x-y-z, body B to W); ν (6, body); u (8
 
 - M_RB about the origin (the CB) with the CG offset r_g (Eq. 3.44); C_RB(ν) (Eq. 3.60);
 - M_A = diag(a, a, a, A_p, A_q, A_r), C_A(ν_r) for a diagonal M_A (Eq. 6.43);
-- D(ν_r) = D_l + D_q |ν_r|, per axis (Eq. 6.59);
+- D(ν_r) ν_r: linear D_l ν_r per axis; quadratic on the translation D_q ‖v_r‖ v_r, the drag
+  of a sphere along the relative velocity v_r = ν_r[0:3] (or, for a non-spherical hull, per
+  axis, D_q |v_r,i| v_r,i, Eq. 6.59); quadratic on the rotation per axis, D_q |ω_i| ω_i;
 - g(η) = −[f_W + f_B; r_g × f_W + r_b × f_B], f_W = Rᵀ [0, 0, −m g], f_B = Rᵀ [0, 0, ρ g V]
   (Eq. 4.6 written for a z-up world frame);
 - τ_FK = [ρ V Rᵀ V̇_c; 0], the Froude–Krylov force of an accelerating uniform current (Eq. 8.62
@@ -117,7 +119,8 @@ class ReferenceParams:
     mass m [kg]; r_g, r_b (3,) CG and CB [m]; inertia_origin (3, 3) rigid-body inertia about the
     origin [kg m^2]; added_mass a [kg]; added_inertia (3,) [kg m^2]; volume V [m^3]; density ρ
     [kg/m^3]; gravity g [m/s^2]; damping_linear, damping_quadratic (6,); B (6, 8) thruster
-    configuration matrix; time_constant, max_thrust (8,) [s, N]; froude_krylov.
+    configuration matrix; time_constant, max_thrust (8,) [s, N]; froude_krylov;
+    isotropic_drag: the translational quadratic drag is D_q ‖v_r‖ v_r (True) or per axis.
     """
 
     mass: float
@@ -135,6 +138,7 @@ class ReferenceParams:
     time_constant: np.ndarray
     max_thrust: np.ndarray
     froude_krylov: bool
+    isotropic_drag: bool
 
     @classmethod
     def from_vehicle(cls, vehicle: object) -> ReferenceParams:
@@ -157,6 +161,7 @@ class ReferenceParams:
             time_constant=np.array(v.time_constant, dtype=float),  # type: ignore[attr-defined]
             max_thrust=np.array(v.max_thrust, dtype=float),  # type: ignore[attr-defined]
             froude_krylov=bool(p.froude_krylov),
+            isotropic_drag={"isotropic": True, "per_axis": False}[p.quadratic_drag],
         )
 
     @property
@@ -202,8 +207,17 @@ def C_A(params: ReferenceParams, nu_r: np.ndarray) -> np.ndarray:
 
 
 def damping(params: ReferenceParams, nu_r: np.ndarray) -> np.ndarray:
-    """D(ν_r) ν_r = (D_l + D_q |ν_r|) ν_r, per axis [N, N m]."""
-    return (params.damping_linear + params.damping_quadratic * np.abs(nu_r)) * nu_r
+    """D(ν_r) ν_r [N, N m]: D_l ν_r + [D_q,1:3 ‖v_r‖ v_r; D_q,4:6 |ω| ω] for a sphere.
+
+    Translation: a sphere's drag ½ ρ C_d A ‖v_r‖ v_r points along the relative velocity v_r,
+    whatever the body axes; with ``isotropic_drag`` false it is Fossen's per-axis
+    D_q,i |v_r,i| v_r,i (Eq. 6.59). Rotation: per axis in both.
+    """
+    nu_r = np.asarray(nu_r, dtype=float)
+    quadratic = params.damping_quadratic * np.abs(nu_r) * nu_r
+    if params.isotropic_drag:
+        quadratic[:3] = params.damping_quadratic[:3] * math.hypot(*nu_r[:3]) * nu_r[:3]
+    return params.damping_linear * nu_r + quadratic
 
 
 def restoring(params: ReferenceParams, R: np.ndarray) -> np.ndarray:
