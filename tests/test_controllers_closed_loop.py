@@ -27,9 +27,10 @@ POINT_CONTROLLERS = ("smc", "fuzzy_smc", "stsmc")
 STATION_TOL = 0.05  # [m] point controllers (the issue's requirement)
 REGION_TOL = RADIUS + 0.02  # [m] region controller (the issue's requirement)
 # Regression guards, well below those requirements: over ground a 0.05 m/s current is a matched
-# disturbance of about 0.45 N per axis that every controller rejects (measured 1.4e-5 to
-# 2.7e-5 m for the point controllers, 4.3e-4 m for the region one); these bounds leave a factor
-# of about 4 and catch an order-of-magnitude regression the requirements would let through.
+# disturbance of about 0.60 N per axis (the sphere's drag on ‖V_c‖ = 0.087 m/s) that every
+# controller rejects (measured 1.7e-5 to 4.8e-5 m for the point controllers, 9.2e-4 m for the
+# region one); these bounds leave a factor of about 2 and catch an order-of-magnitude
+# regression the requirements would let through.
 STATION_GUARD = 1e-4  # [m]
 REGION_GUARD = 2e-3  # [m]
 
@@ -84,12 +85,17 @@ def test_station_keeping_in_a_current(station, name):
 @pytest.mark.parametrize("name", CONTROLLER_NAMES)
 def test_station_keeping_thrust_cancels_the_current_drag(station, name):
     """Held still in the current, the thrusters must cancel the drag on ν_r = −[Rᵀ V_c; 0]:
-    mean body force over [30, 60] s = −(D_l + D_q |V_c,i|) V_c,i per axis (level attitude, the
-    heading stays ≈ 0, so body ≈ world axes) — the disturbance is real and is being rejected."""
+    mean body force over [30, 60] s = −(D_l + D_q ‖V_c‖) V_c, the sphere's isotropic drag
+    (level attitude, the heading stays ≈ 0, so body ≈ world axes; the per-axis form would give
+    a quadratic part √3 smaller in this diagonal current) — the disturbance is real and is
+    being rejected."""
     signals = station[name]
     hydro = HydroParams()
+    assert hydro.quadratic_drag == "isotropic"
     vc = np.asarray(CURRENT)
-    drag = np.asarray(hydro.damping_linear[:3]) + np.asarray(hydro.damping_quadratic[:3]) * vc
+    drag = np.asarray(hydro.damping_linear[:3]) + np.asarray(
+        hydro.damping_quadratic[:3]
+    ) * np.linalg.norm(vc)
     expected = -drag * vc
     late = signals.time_s >= 30.0
     mean_force = signals.wrench_realized[late, :3].mean(axis=0)
@@ -118,7 +124,9 @@ def line():
 def test_line_is_within_the_super_twisting_authority():
     """Premise of the line test. A super-twisting loop keeps its sliding mode while the rate of
     the force it must supply stays below K (Moreno's condition K > L): here
-    L ≈ (m + a)·max|d³p_d/dt³| + drag rate, which must be below the Table 2 K = 5 N/s. (The
+    L ≈ (m + a)·max|d³p_d/dt³| + drag rate, which must be below the Table 2 K = 5 N/s. The
+    drag rate of F = (D_l + D_q ‖v_r‖) v_r, v_r = v − V_c, per axis is at most
+    (D_l + D_q ‖v_r‖)|a_i| + D_q ‖a‖ |v_r,i|, with ‖v_r‖ ≤ ‖v‖ + ‖V_c‖. (The
     paper's longer, faster line, 1.5 m in 10 s, needs ≈ 18 N/s: STSMC then loses the sliding
     mode and oscillates by ±0.4 m, which is tuning, not a defect.)"""
     t = np.arange(0.0, LINE_DURATION, 1e-3)
@@ -127,10 +135,12 @@ def test_line_is_within_the_super_twisting_authority():
     vehicle = build_model()
     m = vehicle.mass + vehicle.added_mass
     hydro = HydroParams()
-    speed = np.abs(v) + np.asarray(CURRENT)
-    drag_rate = (
-        np.asarray(hydro.damping_linear[:3]) + 2 * np.asarray(hydro.damping_quadratic[:3]) * speed
-    ) * np.abs(a)
+    assert hydro.quadratic_drag == "isotropic"
+    d_l, d_q = np.asarray(hydro.damping_linear[:3]), np.asarray(hydro.damping_quadratic[:3])
+    speed = np.linalg.norm(v, axis=1) + np.linalg.norm(CURRENT)
+    drag_rate = (d_l + d_q * speed[:, None]) * np.abs(a) + d_q * (
+        np.abs(v) + np.abs(CURRENT)
+    ) * np.linalg.norm(a, axis=1)[:, None]
     rate = m * np.abs(jerk) + drag_rate
     assert rate.max() < make_gains("stsmc").K
     assert np.linalg.norm(LINE.finish_m - LINE.initial_m) > 1.0  # it does go somewhere
@@ -227,9 +237,11 @@ def test_region_lyapunov(lyapunov_run):
     z = -gains.K * dt * np.vstack([np.zeros((1, 6)), np.cumsum(sg, axis=0)[:-1]])
     tau_st = -gains.kappa * np.sqrt(np.abs(s)) * sg + z
     power_st = np.einsum("ki,ki->k", s, tau_st)
-    damping = np.asarray(sc.hydro.damping_linear) + np.asarray(sc.hydro.damping_quadratic) * np.abs(
-        nu
-    )
+    # D(ν) of the isotropic hull: D_l + D_q ‖ν₁‖ on the translation, D_l + D_q |ν_i| on the rotation
+    assert sc.hydro.quadratic_drag == "isotropic"
+    speed = np.abs(nu)
+    speed[:, :3] = np.linalg.norm(nu[:, :3], axis=1)[:, None]
+    damping = np.asarray(sc.hydro.damping_linear) + np.asarray(sc.hydro.damping_quadratic) * speed
     delta = (
         np.einsum("ki,ki->k", damping * s, s)
         + gains.alpha * np.einsum("ki,ki->k", region_error, region_error)

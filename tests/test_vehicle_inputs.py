@@ -63,6 +63,7 @@ def test_negative_hull_volume(tmp_path: Path) -> None:
         ("net_buoyancy", NAN, "net_buoyancy: expected a finite number"),
         ("damping_linear", (5.0, 5.0, NAN, 1.0, 1.0, 1.0), "damping_linear: expected 6 finite"),
         ("damping_quadratic", (1.0, 2.0), "damping_quadratic: expected 6 numbers"),
+        ("quadratic_drag", "spherical", "quadratic_drag: expected isotropic or per_axis"),
         ("added_inertia_rotational", (1.0, -1.0, 1.0), "added_inertia_rotational: expected 3"),
     ],
 )

@@ -138,6 +138,30 @@ def test_anisotropic_added_inertia_and_net_buoyancy() -> None:
     assert attitude.max() <= 1e-5
 
 
+def test_per_axis_drag_matches_reference() -> None:
+    """The per-axis drag (``quadratic_drag="per_axis"``, for non-spherical hulls) against the
+    reference's per-axis damping: RK4 at 2 ms, 10 s, sine current, the bounds of the RK4 test.
+    """
+    params = HydroParams(quadratic_drag="per_axis")
+    sim = Simulator(
+        current=hydro_current(fr.SINE_CURRENT),
+        params=params,
+        timestep=0.002,
+        integrator="rk4",
+        compiled=False,
+    )
+    sim.reset(fr.INITIAL_ETA, fr.INITIAL_NU)
+    n = N_PERIODS // 2
+    qpos = fr.drive(sim, fr.scripted_thrusts, n)
+    ref_params = fr.ReferenceParams.from_vehicle(sim.vehicle)
+    assert not ref_params.isotropic_drag
+    x0 = fr.initial_state(fr.INITIAL_ETA, fr.INITIAL_NU)
+    ref = fr.simulate(ref_params, fr.scripted_thrusts, fr.SINE_CURRENT, x0, fr.CONTROL_PERIOD_S, n)
+    position, attitude = fr.trajectory_errors(qpos, ref)
+    assert position.max() <= 1e-6
+    assert attitude.max() <= 1e-5
+
+
 def test_compiled_and_reference_paths_agree() -> None:
     """The numba loop and the Python mjcb_passive callback: same Euler steps to 1e-9.
 
@@ -184,13 +208,16 @@ def test_free_joint_force_convention_matches_mj_apply_ft() -> None:
     assert np.linalg.norm(data.xipos[body] - data.xpos[body]) > 0.01
 
 
-def test_force_kernel_is_the_reference_wrench() -> None:
+@pytest.mark.parametrize("quadratic_drag", ["isotropic", "per_axis"])
+def test_force_kernel_is_the_reference_wrench(quadratic_drag: str) -> None:
     """hydro.forces' generalized force = the reference's −D(ν_r)ν_r + buoyancy + current terms.
 
     The reference's body-frame wrench is mapped through ``mj_applyFT`` at the body origin,
-    for a random pose, velocity, current and current acceleration.
+    for a random pose, velocity, current and current acceleration, with either drag form.
     """
-    vehicle = build_model(HydroParams(added_inertia_rotational=(0.5, 1.5, 3.0)))
+    vehicle = build_model(
+        HydroParams(added_inertia_rotational=(0.5, 1.5, 3.0), quadratic_drag=quadratic_drag)
+    )
     params = fr.ReferenceParams.from_vehicle(vehicle)
     model = vehicle.model
     data = mujoco.MjData(model)
