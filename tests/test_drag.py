@@ -210,8 +210,9 @@ TERMINAL_FORCES = {
 def test_terminal_velocity_along_the_force(direction: str) -> None:
     """Constant body force F off the axes: the steady velocity is along F, with ‖v‖ solving
     D_l ‖v‖ + D_q ‖v‖² = ‖F‖, to 1e-9 m/s after 200 s (Euler's fixed point is the continuous
-    one; the CG-pitch transient has decayed). Measured: 0.470164 m/s at 20 N diagonal (2e-11
-    m/s off); per axis it would be 0.606553 m/s, each component solving its own equation."""
+    one; the CG-pitch transient has decayed). Measured: 0.470058 m/s at 20 N diagonal (2e-11
+    m/s off), as along an axis; per axis it would be 0.606553 m/s, each component solving
+    its own equation."""
     force = TERMINAL_FORCES[direction]
     params = HydroParams()
     sim = Simulator(params=params)

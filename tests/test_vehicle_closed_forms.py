@@ -29,7 +29,7 @@ def _mesh_volume() -> float:
 @pytest.mark.parametrize(
     ("axis", "wrench", "duration_s", "cross_talk"),
     [
-        (0, [20.0, 0, 0, 0, 0, 0], 200.0, 1e-4),
+        (0, [20.0, 0, 0, 0, 0, 0], 200.0, 1e-8),
         (2, [0, 0, -15.0, 0, 0, 0], 60.0, 1e-12),
         (5, [0, 0, 0, 0, 0, 2.0], 60.0, 1e-12),
     ],
@@ -42,9 +42,11 @@ def test_terminal_velocity(
 
     Euler's fixed point is the continuous one, so the match is to 1e-9. Surge runs 200 s: the
     CG below the origin couples surge to a pitch oscillation (ζ ≈ 0.03) that takes that long
-    to fall below 1e-9 m/s; the heave it stirred decays with (m + a) / D_l = 39 s and is
-    2e-5 m/s at 200 s (``cross_talk``: the other five components). Measured: surge 0.470058
-    m/s at 20 N, heave −0.4032 m/s at −15 N, yaw 0.6667 rad/s at 2 N m.
+    to fall below 1e-9 m/s; the heave it stirred is damped across the motion by the sphere's
+    D_l + D_q ‖v‖ = 43 N s/m, (m + a) / 43 N s/m = 4.5 s (``cross_talk``: the other five
+    components, measured 1.2e-9; the per-axis form damps it with D_l alone, 39 s, and leaves
+    2e-5 m/s). Measured: surge 0.470058 m/s at 20 N, heave −0.4032 m/s at −15 N, yaw 0.6667
+    rad/s at 2 N m.
     """
     params = HydroParams()
     sim = Simulator(params=params)
@@ -173,7 +175,7 @@ def test_released_vehicle_drifts_with_the_current() -> None:
     """At rest in a constant current, the vehicle's velocity converges to the water's.
 
     |v − V_c| falls monotonically (sampled every second) and is below 1e-4 m/s after 300 s
-    (the linear-damping time constant (m + a) / D_l is 39 s). Measured: 3.6e-5 m/s.
+    (the linear-damping time constant (m + a) / D_l is 39 s). Measured: 2.4e-5 m/s.
     """
     current_mps = np.array([0.3, -0.2, 0.1])
     sim = Simulator(current=ConstantCurrent(tuple(current_mps)))
@@ -191,7 +193,7 @@ def test_energy_never_increases_without_thrust_in_still_water() -> None:
     """E = ½ νᵀ (M_RB + M_A) ν + m g z_G − ρ g V z_B, evaluated at every step for 20 s.
 
     Started tilted (0.3, −0.2, 0.1 rad) and moving in all six DOFs. Each step's change is
-    ≤ 1e-12 J (rounding); the total falls from −2.2 J to −35.1 J.
+    ≤ 1e-12 J (rounding); the total falls from −2.2 J to −35.4 J.
     """
     sim = Simulator()
     params = fr.ReferenceParams.from_vehicle(sim.vehicle)

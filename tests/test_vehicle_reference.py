@@ -84,8 +84,8 @@ def test_scripted_motion_is_six_dof() -> None:
 def test_euler_matches_reference_and_converges(current_name: str) -> None:
     """≤ 5 mm and ≤ 0.1° over 20 s at the default 1 ms; halving the step halves the error.
 
-    Measured (constant / sine current): 0.196 / 0.864 mm and 0.019 / 0.020° at 1 ms,
-    0.098 / 0.432 mm and 0.0095 / 0.0100° at 0.5 ms. Semi-implicit Euler is first order:
+    Measured (constant / sine current): 0.157 / 0.790 mm and 0.019 / 0.020° at 1 ms,
+    0.079 / 0.395 mm and 0.0095 / 0.0100° at 0.5 ms. Semi-implicit Euler is first order:
     the ratio 0.6 leaves room for higher-order terms, while a mismatch between the models
     would leave an error floor that does not shrink.
     """
@@ -102,7 +102,7 @@ def test_rk4_matches_reference_to_integration_accuracy() -> None:
     """RK4 at 2 ms through the reference (callback) path: the models are the same equations.
 
     With a sine current (current-acceleration and Froude–Krylov terms active) RK4 agrees with
-    the reference to about 1e-9 m and 1e-7°, a thousand times inside the bounds below: any
+    the reference to 2.3e-9 m and 1.7e-7° (measured), 60–400 times inside the bounds below: any
     missing or wrong term would show at the Euler error level (~1 mm) or above.
     """
     position, attitude = mujoco_errors("sine", 0.002, integrator="rk4", compiled=False)
@@ -141,6 +141,8 @@ def test_anisotropic_added_inertia_and_net_buoyancy() -> None:
 def test_per_axis_drag_matches_reference() -> None:
     """The per-axis drag (``quadratic_drag="per_axis"``, for non-spherical hulls) against the
     reference's per-axis damping: RK4 at 2 ms, 10 s, sine current, the bounds of the RK4 test.
+    Measured: 3.2e-10 m and 1.2e-8°; the per-axis vehicle is 0.3–0.4 m from the isotropic
+    reference after 20 s, so the bounds tell the two forms apart.
     """
     params = HydroParams(quadratic_drag="per_axis")
     sim = Simulator(
