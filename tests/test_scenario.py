@@ -104,6 +104,7 @@ def test_paper_scenarios_state_the_papers_experiment(name: str):
     assert s.duration_s == s.path.end_s == 270.0  # the run ends at the finish
     assert s.region == SphereRegion(radius_m=0.2, kp=1.0)
     assert s.region_size_m == 0.2
+    assert s.hydro.quadratic_drag == "isotropic"  # the paper's hull is a sphere
     assert s.perturbation_window_s == (100.0, 200.0)
     assert isinstance(s.current, WindowedCurrent)
     t = np.arange(0.0, 270.0, 0.01)
@@ -239,6 +240,12 @@ def test_overrides_are_applied_before_validation():
     assert load_scenario("paper-constant").duration_s == 270.0
 
 
+def test_hydro_quadratic_drag_field():
+    """[hydro] quadratic_drag reaches HydroParams; the other hydro fields keep their values."""
+    s = load_scenario("paper-constant", ["hydro.quadratic_drag=per_axis"])
+    assert s.hydro == HydroParams(quadratic_drag="per_axis")
+
+
 def test_override_can_add_a_table(tmp_path: Path):
     path = write(tmp_path, MINIMAL)
     s = load_scenario(
@@ -316,6 +323,7 @@ BAD = [
     ("model_error=-0.95", "model_error", ">= -0.9"),
     ("hydro.water_density_kg_m3=0", "hydro.water_density_kg_m3", "> 0"),
     ("hydro.net_buoyancy_N=1e6", "hydro.net_buoyancy_N", "ballast"),
+    ("hydro.quadratic_drag=cubic", "hydro.quadratic_drag", '"isotropic" | "per_axis"'),
     ("thrusters.max_thrust_N=0", "thrusters.max_thrust_N", "> 0"),
     ("thrusters.time_constant_s=-0.05", "thrusters.time_constant_s", "> 0"),
     ("path=3", "path", "expected a table"),
