@@ -84,8 +84,8 @@ def test_scripted_motion_is_six_dof() -> None:
 def test_euler_matches_reference_and_converges(current_name: str) -> None:
     """≤ 5 mm and ≤ 0.1° over 20 s at the default 1 ms; halving the step halves the error.
 
-    Measured (constant / sine current): 0.196 / 0.864 mm and 0.019 / 0.020° at 1 ms,
-    0.098 / 0.432 mm and 0.0095 / 0.0100° at 0.5 ms. Semi-implicit Euler is first order:
+    Measured (constant / sine current): 0.157 / 0.790 mm and 0.019 / 0.020° at 1 ms,
+    0.079 / 0.395 mm and 0.0095 / 0.0100° at 0.5 ms. Semi-implicit Euler is first order:
     the ratio 0.6 leaves room for higher-order terms, while a mismatch between the models
     would leave an error floor that does not shrink.
     """
@@ -102,7 +102,7 @@ def test_rk4_matches_reference_to_integration_accuracy() -> None:
     """RK4 at 2 ms through the reference (callback) path: the models are the same equations.
 
     With a sine current (current-acceleration and Froude–Krylov terms active) RK4 agrees with
-    the reference to about 1e-9 m and 1e-7°, a thousand times inside the bounds below: any
+    the reference to 2.3e-9 m and 1.7e-7° (measured), 60–400 times inside the bounds below: any
     missing or wrong term would show at the Euler error level (~1 mm) or above.
     """
     position, attitude = mujoco_errors("sine", 0.002, integrator="rk4", compiled=False)
@@ -134,6 +134,32 @@ def test_anisotropic_added_inertia_and_net_buoyancy() -> None:
     ref = fr.simulate(ref_params, fr.scripted_thrusts, fr.SINE_CURRENT, x0, fr.CONTROL_PERIOD_S, n)
     position, attitude = fr.trajectory_errors(qpos, ref)
     assert ref.positions[-1, 2] - ref.positions[0, 2] > 0.1  # it rises: buoyancy is felt
+    assert position.max() <= 1e-6
+    assert attitude.max() <= 1e-5
+
+
+def test_per_axis_drag_matches_reference() -> None:
+    """The per-axis drag (``quadratic_drag="per_axis"``, for non-spherical hulls) against the
+    reference's per-axis damping: RK4 at 2 ms, 10 s, sine current, the bounds of the RK4 test.
+    Measured: 3.2e-10 m and 1.2e-8°; the per-axis vehicle is 0.3–0.4 m from the isotropic
+    reference after 20 s, so the bounds tell the two forms apart.
+    """
+    params = HydroParams(quadratic_drag="per_axis")
+    sim = Simulator(
+        current=hydro_current(fr.SINE_CURRENT),
+        params=params,
+        timestep=0.002,
+        integrator="rk4",
+        compiled=False,
+    )
+    sim.reset(fr.INITIAL_ETA, fr.INITIAL_NU)
+    n = N_PERIODS // 2
+    qpos = fr.drive(sim, fr.scripted_thrusts, n)
+    ref_params = fr.ReferenceParams.from_vehicle(sim.vehicle)
+    assert not ref_params.isotropic_drag
+    x0 = fr.initial_state(fr.INITIAL_ETA, fr.INITIAL_NU)
+    ref = fr.simulate(ref_params, fr.scripted_thrusts, fr.SINE_CURRENT, x0, fr.CONTROL_PERIOD_S, n)
+    position, attitude = fr.trajectory_errors(qpos, ref)
     assert position.max() <= 1e-6
     assert attitude.max() <= 1e-5
 
@@ -184,13 +210,16 @@ def test_free_joint_force_convention_matches_mj_apply_ft() -> None:
     assert np.linalg.norm(data.xipos[body] - data.xpos[body]) > 0.01
 
 
-def test_force_kernel_is_the_reference_wrench() -> None:
+@pytest.mark.parametrize("quadratic_drag", ["isotropic", "per_axis"])
+def test_force_kernel_is_the_reference_wrench(quadratic_drag: str) -> None:
     """hydro.forces' generalized force = the reference's −D(ν_r)ν_r + buoyancy + current terms.
 
     The reference's body-frame wrench is mapped through ``mj_applyFT`` at the body origin,
-    for a random pose, velocity, current and current acceleration.
+    for a random pose, velocity, current and current acceleration, with either drag form.
     """
-    vehicle = build_model(HydroParams(added_inertia_rotational=(0.5, 1.5, 3.0)))
+    vehicle = build_model(
+        HydroParams(added_inertia_rotational=(0.5, 1.5, 3.0), quadratic_drag=quadratic_drag)
+    )
     params = fr.ReferenceParams.from_vehicle(vehicle)
     model = vehicle.model
     data = mujoco.MjData(model)
