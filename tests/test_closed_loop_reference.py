@@ -1,5 +1,16 @@
 """The compiled closed loop equals the straightforward Python loop kept as the reference.
 
+Two comparisons:
+
+- in this process, ``run(..., compiled=False)``: the same stages run by the interpreter over the
+  callback simulator; the kernels those stages call are still compiled, so this checks the
+  loop's plumbing (records, order of stages, chunking);
+- in a subprocess with ``NUMBA_DISABLE_JIT=1``, the same reference run with every kernel
+  interpreted (controllers, kinematics, regions, the fuzzy table, hydro forces, allocation):
+  numba compiles nothing there, so a bug in how a kernel is compiled or in what the compiled
+  loop hands it (a swapped argument, a wrong record offset, a stale cache) shows up as a
+  difference. This is the independent check of the compiled path.
+
 ``run(..., compiled=True)`` is ``runs.closed_loop.closed_loop_chunk``: one numba loop that
 measures, runs the controller, allocates and calls MuJoCo's C ``mj_step`` with the hydro
 forces in ``qfrc_applied``. ``run(..., compiled=False)`` is a plain Python loop over the same
@@ -17,6 +28,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -102,5 +117,53 @@ def test_compiled_loop_equals_reference(controller: str) -> None:
             assert (math.isnan(a) and math.isnan(b)) or a == b, field.name
         else:
             assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True), field.name
+    worst = max(differences, key=differences.get)
+    assert differences[worst] <= TOLERANCE, f"{worst}: {differences[worst]:.3g} > {TOLERANCE}"
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def write_reference_signals(folder: str) -> None:
+    """Run every case with ``compiled=False`` and save its signals (called in the subprocess)."""
+    import numba
+
+    assert numba.config.DISABLE_JIT, "expected NUMBA_DISABLE_JIT=1"
+    for controller, scenario in CASES.items():
+        signals = run(scenario, controller, compiled=False).signals
+        arrays = {
+            f.name: getattr(signals, f.name)
+            for f in dataclasses.fields(signals)
+            if isinstance(getattr(signals, f.name), np.ndarray)
+        }
+        np.savez(Path(folder) / f"{controller}.npz", **arrays)
+
+
+@pytest.fixture(scope="module")
+def interpreted_signals(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("interpreted")
+    code = (
+        "from tests.test_closed_loop_reference import write_reference_signals\n"
+        f"write_reference_signals({str(folder)!r})\n"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True,
+        timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return folder
+
+
+@pytest.mark.parametrize("controller", list(CASES))
+def test_compiled_loop_equals_fully_interpreted_reference(controller, interpreted_signals) -> None:
+    compiled = run(CASES[controller], controller, compiled=True).signals
+    reference = np.load(interpreted_signals / f"{controller}.npz")
+    assert set(reference.files) >= {"eta", "nu", "wrench_command", "thrust", "sliding"}
+    assert np.abs(reference["thrust"]).max() > 0.1  # the controller worked
+    differences = {
+        name: _max_abs_difference(getattr(compiled, name), reference[name])
+        for name in reference.files
+    }
     worst = max(differences, key=differences.get)
     assert differences[worst] <= TOLERANCE, f"{worst}: {differences[worst]:.3g} > {TOLERANCE}"
