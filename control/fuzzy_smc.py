@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 from odin_sim.control.fuzzy_surface import fuzzy_gain
 from odin_sim.control.point_reference import point_sliding, sign
-from odin_sim.control.validation import require_nonnegative, require_positive
+from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 13  # ∫ν_r dt (6), previous s (6), 1 once a previous s exists
 

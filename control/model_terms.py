@@ -12,11 +12,11 @@ Packed layout of ``NominalModel.coefficients`` for the kernels:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.model import VehicleModel
 
 
@@ -36,11 +36,7 @@ def nominal_model(vehicle: VehicleModel, model_error: float = 0.0) -> NominalMod
     ValueError
         If ``model_error`` is not a finite number > −1.
     """
-    if (
-        not (isinstance(model_error, (int, float)) and math.isfinite(model_error))
-        or model_error <= -1
-    ):
-        raise ValueError(f"model_error: expected a finite number > -1, got {model_error!r}")
+    model_error = check.real("model_error", model_error, gt=-1.0)
     scale = 1.0 + model_error
     M = scale * (vehicle.rigid_body_mass_matrix() + vehicle.added_mass_matrix())
     coeffs = np.zeros(20)

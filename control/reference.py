@@ -24,6 +24,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numba import njit
 from odin_sim.control.kinematics import jacobian_inv_into, wrap_angle
+from odin_sim.hydro import validation as check
 
 __all__ = [
     "PAPER_FINISH_M",
@@ -65,30 +66,13 @@ class PositionPath(Protocol):
 
 
 def _vector3(owner: str, name: str, value: object) -> np.ndarray:
-    """Return value as a read-only float64 (3,) array or raise ValueError naming the field."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{owner}.{name}: expected 3 numbers, got {value!r}") from exc
-    if arr.shape != (3,):
-        raise ValueError(f"{owner}.{name}: expected shape (3,), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{owner}.{name}: expected finite numbers, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+    """Three finite numbers as a read-only float64 (3,) array (rules: hydro.validation)."""
+    return check.vector(name, value, 3, owner=owner)
 
 
 def _scalar(owner: str, name: str, value: object, *, positive: bool) -> float:
-    """Return value as a finite float (strictly positive if asked) or raise ValueError."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{owner}.{name}: expected a number, got {value!r}") from exc
-    if not math.isfinite(x):
-        raise ValueError(f"{owner}.{name}: expected a finite number, got {x}")
-    if positive and not x > 0.0:
-        raise ValueError(f"{owner}.{name}: expected a positive number, got {x}")
-    return x
+    """A finite real number (> 0 if ``positive``) as a float (rules: hydro.validation)."""
+    return check.real(name, value, owner=owner, gt=0.0 if positive else None)
 
 
 def _time_grid(owner: str, t: np.ndarray) -> np.ndarray:
@@ -210,10 +194,7 @@ class PaperPath:
     def __post_init__(self) -> None:
         for name in ("initial_m", "start_tracking_m", "finish_m"):
             object.__setattr__(self, name, _vector3("PaperPath", name, getattr(self, name)))
-        if self.approach not in ("step", "smooth"):
-            raise ValueError(
-                f"PaperPath.approach: expected 'step' or 'smooth', got {self.approach!r}"
-            )
+        check.choice("approach", self.approach, ("step", "smooth"), owner="PaperPath")
         for name in ("approach_duration_s", "line_duration_s"):
             value = _scalar("PaperPath", name, getattr(self, name), positive=True)
             object.__setattr__(self, name, value)
@@ -320,7 +301,7 @@ class HelixPath:
         ramp = self.period_s if self.ramp_duration_s is None else self.ramp_duration_s
         ramp = _scalar("HelixPath", "ramp_duration_s", ramp, positive=True)
         object.__setattr__(self, "ramp_duration_s", ramp)
-        object.__setattr__(self, "counterclockwise", bool(self.counterclockwise))
+        check.boolean("counterclockwise", self.counterclockwise, owner="HelixPath")
 
     @property
     def angular_speed_rad_s(self) -> float:

@@ -21,12 +21,12 @@ those arrays and wrap the kernel for Python callers.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numba import njit
+from odin_sim.hydro import validation as check
 
 __all__ = [
     "KIND_ELLIPSOID",
@@ -171,48 +171,18 @@ def region_terms(
 
 
 def _positive_vector3(owner: str, name: str, value: object, *, allow_inf: bool) -> np.ndarray:
-    """Return value as a read-only float64 (3,) array of positive sizes or raise ValueError."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{owner}.{name}: expected 3 numbers, got {value!r}") from exc
-    if arr.shape != (3,):
-        raise ValueError(f"{owner}.{name}: expected shape (3,), got shape {arr.shape}")
-    ok = arr > 0.0 if allow_inf else (arr > 0.0) & np.isfinite(arr)
-    if not np.all(ok):
-        what = "positive numbers or inf" if allow_inf else "positive finite numbers"
-        raise ValueError(f"{owner}.{name}: expected {what}, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+    """Three sizes > 0 (+inf too if ``allow_inf``) as a read-only (3,) array [m]."""
+    return check.vector(name, value, 3, owner=owner, gt=0.0, allow_inf=allow_inf)
 
 
 def _positive_scalar(owner: str, name: str, value: object) -> float:
-    """Return value as a positive finite float or raise ValueError naming the field."""
-    if isinstance(value, (bool, np.bool_, str)):
-        raise ValueError(f"{owner}.{name}: expected a number, got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{owner}.{name}: expected a number, got {value!r}") from exc
-    if not (x > 0.0 and math.isfinite(x)):
-        raise ValueError(f"{owner}.{name}: expected a positive finite number, got {x}")
-    return x
+    """A finite real number > 0 (rules: hydro.validation)."""
+    return check.positive(name, value, owner=owner)
 
 
 def _kp_array(owner: str, value: object, n: int) -> np.ndarray:
-    """kp as a read-only (n,) float64 array of positive finite gains (a scalar is broadcast)."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{owner}.kp: expected positive numbers, got {value!r}") from exc
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ValueError(f"{owner}.kp: expected a number or shape ({n},), got shape {arr.shape}")
-    if not np.all((arr > 0.0) & np.isfinite(arr)):
-        raise ValueError(f"{owner}.kp: expected positive finite numbers, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+    """kp as a read-only (n,) float64 array of positive finite gains (a number is broadcast)."""
+    return check.vector("kp", value, n, owner=owner, gt=0.0, broadcast=True)
 
 
 def _dp_vector(dp: np.ndarray) -> np.ndarray:
@@ -328,7 +298,10 @@ class BoxRegion(_RegionMethods):
     def __post_init__(self) -> None:
         hs = _positive_vector3("BoxRegion", "half_sizes_m", self.half_sizes_m, allow_inf=True)
         if not np.any(np.isfinite(hs)):
-            raise ValueError("BoxRegion.half_sizes_m: at least one half-size must be finite")
+            raise check.InvalidValueError(
+                "half_sizes_m", "at least one finite half-size", self.half_sizes_m,
+                owner="BoxRegion",
+            )
         object.__setattr__(self, "half_sizes_m", hs)
         object.__setattr__(self, "kp", _kp_array("BoxRegion", self.kp, 3))
 

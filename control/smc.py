@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from odin_sim.control.point_reference import point_sliding, sign
-from odin_sim.control.validation import require_nonnegative, require_positive
+from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # ∫ν_r dt [m, rad]
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from odin_sim.hydro import validation as check
 
 
 def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
@@ -27,9 +28,7 @@ def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.nd
         raise ValueError(
             "configuration matrix: rank below 6, the thrusters cannot produce every wrench"
         )
-    w = np.ones(8) if weights is None else np.asarray(weights, dtype=float)
-    if w.shape != (8,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-        raise ValueError(f"weights: expected 8 positive numbers, got {weights!r}")
+    w = np.ones(8) if weights is None else check.vector("weights", weights, 8, gt=0.0)
     W_inv = np.diag(1.0 / w)
     return W_inv @ B.T @ np.linalg.inv(B @ W_inv @ B.T)
 

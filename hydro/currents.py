@@ -24,6 +24,7 @@ from typing import Protocol
 
 import numpy as np
 from numba import njit
+from odin_sim.hydro import validation as check
 
 
 class Current(Protocol):
@@ -45,35 +46,15 @@ def require_current(name: str, value: object) -> Current:
 
 
 def _vector3(name: str, value: object) -> tuple[float, float, float]:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        array = None
-    if array is None or array.shape not in ((3,), ()):
-        raise ValueError(f"{name}: expected 3 numbers [x, y, z], got {value!r}")
-    array = np.broadcast_to(array, (3,))
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: expected finite numbers, got {value!r}")
-    return (float(array[0]), float(array[1]), float(array[2]))
-
-
-def _number(
-    name: str, value: object, *, minimum: float | None = None, strict: bool = False
-) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    if minimum is not None and (value < minimum or (strict and value == minimum)):
-        relation = ">" if strict else ">="
-        raise ValueError(f"{name}: expected a number {relation} {minimum}, got {value!r}")
-    return float(value)
+    """Three finite numbers (or one, broadcast) as a tuple [m/s]."""
+    x, y, z = check.vector(name, value, 3, broadcast=True).tolist()
+    return (x, y, z)
 
 
 def _times(dt: float, n: int) -> np.ndarray:
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"dt: expected a positive time step [s], got {dt!r}")
-    if n < 0:
-        raise ValueError(f"n: expected a non-negative number of samples, got {n!r}")
-    return np.arange(n) * dt
+    """The sample times k·dt [s], k = 0 … n−1."""
+    dt = check.positive("dt", dt)
+    return np.arange(check.integer("n", n, ge=0)) * dt
 
 
 @dataclass(frozen=True)
@@ -114,13 +95,13 @@ class WindowedCurrent:
 
     def __post_init__(self) -> None:
         require_current("inner", self.inner)
-        _number("start_s", self.start_s, minimum=0.0)
-        _number("end_s", self.end_s)
-        _number("ramp_s", self.ramp_s, minimum=0.0)
-        if self.end_s <= self.start_s:
-            raise ValueError(
-                f"end_s: expected a time after start_s = {self.start_s} s, got {self.end_s!r}"
-            )
+        check.nonnegative("start_s", self.start_s)
+        check.real("end_s", self.end_s, gt=self.start_s)
+        # The ramp up [start, start + ramp] and the ramp down [end, end + ramp] must not
+        # overlap, and the full strength must be reached before the ramp down begins: with
+        # ramp_s > end_s − start_s the envelope would jump from < 1 to 1 at start + ramp (or
+        # from 1 to the ramp-down value at end), a step in V_c whose impulse V̇_c misses.
+        check.real("ramp_s", self.ramp_s, ge=0.0, le=self.end_s - self.start_s)
 
     def envelope(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Window weight w(t) in [0, 1] and its derivative ẇ(t) [1/s]."""
@@ -176,16 +157,15 @@ class SineNoiseCurrent:
     def __post_init__(self) -> None:
         object.__setattr__(self, "amplitude_mps", _vector3("amplitude_mps", self.amplitude_mps))
         object.__setattr__(self, "mean_mps", _vector3("mean_mps", self.mean_mps))
-        std = _vector3("noise_std_mps", self.noise_std_mps)
-        if min(std) < 0:
-            raise ValueError(f"noise_std_mps: expected numbers >= 0, got {self.noise_std_mps!r}")
-        object.__setattr__(self, "noise_std_mps", std)
-        _number("frequency_hz", self.frequency_hz, minimum=0.0)
-        _number("phase_rad", self.phase_rad)
-        _number("noise_correlation_time_s", self.noise_correlation_time_s, minimum=0.0, strict=True)
-        _number("noise_filter_time_s", self.noise_filter_time_s, minimum=0.0, strict=True)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed: expected a non-negative integer, got {self.seed!r}")
+        sx, sy, sz = check.vector(
+            "noise_std_mps", self.noise_std_mps, 3, ge=0.0, broadcast=True
+        ).tolist()
+        object.__setattr__(self, "noise_std_mps", (sx, sy, sz))
+        check.nonnegative("frequency_hz", self.frequency_hz)
+        check.real("phase_rad", self.phase_rad)
+        check.positive("noise_correlation_time_s", self.noise_correlation_time_s)
+        check.positive("noise_filter_time_s", self.noise_filter_time_s)
+        check.integer("seed", self.seed, ge=0)
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
         t = _times(dt, n)

@@ -18,6 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from odin_sim.assets import HULL_MESH, ODIN_XML
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.hull import hull_hydrostatics
 from odin_sim.hydro.params import HydroParams
 
@@ -42,12 +43,8 @@ class ThrusterParams:
     def __post_init__(self) -> None:
         for name in ("max_thrust", "time_constant"):
             value = getattr(self, name)
-            if value is None:
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name}: expected a positive number, got {value!r}")
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name}: expected a positive number, got {value!r}")
+            if value is not None:
+                check.positive(name, value)
 
 
 @dataclass(frozen=True)
@@ -145,8 +142,8 @@ def build_model(
     """
     params = params or HydroParams()
     thrusters = thrusters or ThrusterParams()
-    if timestep is not None and (not np.isfinite(timestep) or timestep <= 0):
-        raise ValueError(f"timestep: expected a positive number of seconds, got {timestep!r}")
+    if timestep is not None:
+        check.positive("timestep", timestep)
 
     spec = mujoco.MjSpec.from_file(str(xml_path))
     gravity = float(-spec.option.gravity[2])
@@ -165,9 +162,11 @@ def build_model(
         )
     ballast_mass = buoyancy / gravity - body.mass - params.net_buoyancy / gravity
     if ballast_mass < 0:
-        raise ValueError(
-            f"net_buoyancy: {params.net_buoyancy} N needs a negative trim ballast "
-            f"({ballast_mass:.3f} kg); at most {buoyancy - body.mass * gravity:.1f} N is possible"
+        raise check.InvalidValueError(
+            "net_buoyancy",
+            f"a net buoyancy <= {buoyancy - body.mass * gravity:.1f} N (more needs a negative "
+            f"trim ballast, here {ballast_mass:.3f} kg)",
+            params.net_buoyancy,
         )
     ballast.mass = ballast_mass
 

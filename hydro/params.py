@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-import numpy as np
+from odin_sim.hydro import validation as check
 
 WATER_DENSITY_KG_M3 = 1025.0
 """Sea water density [kg/m^3] (standard value at 35 PSU, ~15 °C)."""
@@ -66,15 +66,14 @@ class HydroParams:
     froude_krylov: bool = True
 
     def __post_init__(self) -> None:
-        _require_positive("water_density", self.water_density)
-        _require_finite("net_buoyancy", self.net_buoyancy)
+        check.positive("water_density", self.water_density)
+        check.real("net_buoyancy", self.net_buoyancy)
         if self.added_mass_linear is not None:
-            _require_nonnegative("added_mass_linear", self.added_mass_linear)
-        _require_vector("added_inertia_rotational", self.added_inertia_rotational, 3)
-        _require_vector("damping_linear", self.damping_linear, 6)
-        _require_vector("damping_quadratic", self.damping_quadratic, 6)
-        if not isinstance(self.froude_krylov, bool):
-            raise ValueError(f"froude_krylov: expected true or false, got {self.froude_krylov!r}")
+            check.nonnegative("added_mass_linear", self.added_mass_linear)
+        check.vector("added_inertia_rotational", self.added_inertia_rotational, 3, ge=0.0)
+        check.vector("damping_linear", self.damping_linear, 6, ge=0.0)
+        check.vector("damping_quadratic", self.damping_quadratic, 6, ge=0.0)
+        check.boolean("froude_krylov", self.froude_krylov)
 
     def replace(self, **changes: object) -> HydroParams:
         """A copy with some fields changed (validated like a new object)."""
@@ -84,36 +83,3 @@ class HydroParams:
             raise ValueError(f"unknown hydro parameter(s): {', '.join(sorted(unknown))}")
         values.update(changes)
         return HydroParams(**values)  # type: ignore[arg-type]
-
-
-def _require_finite(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-
-
-def _require_positive(name: str, value: object) -> None:
-    _require_finite(name, value)
-    if value <= 0:  # type: ignore[operator]
-        raise ValueError(f"{name}: expected a positive number, got {value!r}")
-
-
-def _require_nonnegative(name: str, value: object) -> None:
-    _require_finite(name, value)
-    if value < 0:  # type: ignore[operator]
-        raise ValueError(f"{name}: expected a number >= 0, got {value!r}")
-
-
-def _require_vector(name: str, value: object, length: int) -> None:
-    array = np.asarray(value, dtype=float) if _is_sequence(value) else None
-    if array is None or array.shape != (length,):
-        raise ValueError(f"{name}: expected {length} numbers, got {value!r}")
-    if not np.all(np.isfinite(array)) or np.any(array < 0):
-        raise ValueError(f"{name}: expected {length} finite numbers >= 0, got {value!r}")
-
-
-def _is_sequence(value: object) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True

@@ -17,12 +17,11 @@ at the step's initial state, and agree to rounding.
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 from numba import njit
 from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
@@ -86,10 +85,7 @@ class Simulator:
         integrator: str = "euler",
         compiled: bool = True,
     ) -> None:
-        if integrator not in INTEGRATORS:
-            raise ValueError(
-                f"integrator: expected one of {', '.join(INTEGRATORS)}, got {integrator!r}"
-            )
+        check.choice("integrator", integrator, INTEGRATORS)
         if compiled and integrator != "euler":
             raise ValueError(
                 "integrator: the compiled path evaluates the forces once per step and supports "
@@ -210,9 +206,7 @@ class Simulator:
     # -- time --------------------------------------------------------------------------------
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` physics steps with the present thrust commands."""
-        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
-            raise ValueError(f"n_steps: expected a non-negative integer, got {n_steps!r}")
-        n_steps = int(n_steps)
+        n_steps = check.integer("n_steps", n_steps, ge=0)
         self._ensure_current((self._steps_taken + n_steps + 1) * self._current_subdivision)
         if self.compiled:
             model_address, data_address = addresses(self.model, self.data)
@@ -234,11 +228,7 @@ class Simulator:
 
     def advance(self, duration: float) -> None:
         """Advance by ``duration`` [s], rounded to whole physics steps."""
-        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
-            raise ValueError(
-                f"duration: expected a non-negative number of seconds, got {duration!r}"
-            )
-        self.step(round(duration / self.timestep))
+        self.step(round(check.nonnegative("duration", duration) / self.timestep))
 
     # -- internals ---------------------------------------------------------------------------
     def _step_reference(self, n_steps: int) -> None:
@@ -298,12 +288,5 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 
 
 def _finite_vector(name: str, value: object, length: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected {length} numbers, got {value!r}") from None
-    if array.shape != (length,):
-        raise ValueError(f"{name}: expected {length} numbers, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: expected finite numbers, got {array.tolist()}")
-    return array
+    """A writable copy of ``length`` finite numbers (the shared rule, hydro.validation)."""
+    return check.vector(name, value, length).copy()

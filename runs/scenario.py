@@ -54,10 +54,10 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from odin_sim.control.kinematics import PITCH_LIMIT_RAD
@@ -70,6 +70,7 @@ from odin_sim.control.reference import (
     PointPath,
 )
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.currents import (
     ConstantCurrent,
     Current,
@@ -101,6 +102,7 @@ REGION_SHAPES = ("sphere", "box", "ellipsoid")
 CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis")
 _KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
 _REQUIRED = object()
+T = TypeVar("T")
 
 DesiredPath = PaperPath | PointPath | HelixPath
 RegionShape = SphereRegion | BoxRegion | EllipsoidRegion
@@ -292,7 +294,7 @@ def _apply_overrides(
                 raise ScenarioError(
                     source,
                     prefix,
-                    f"--set {text!r}: {prefix} is {_describe(inner)}, not a table",
+                    f"--set {text!r}: {prefix} is {check.describe(inner)}, not a table",
                 )
             table = inner
         table[parts[-1]] = value
@@ -302,25 +304,6 @@ def _apply_overrides(
 
 
 # --------------------------------------------------------------------------- typed reading
-
-
-def _describe(value: object) -> str:
-    """A value and its TOML type, for error messages."""
-    if isinstance(value, bool):
-        return f"{str(value).lower()} (a boolean)"
-    if isinstance(value, str):
-        return f"{value!r} (a string)"
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"{value!r} (an array)"
-    return f"{value!r} (a {type(value).__name__})"
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 class _Context:
@@ -364,84 +347,66 @@ class _Table:
             raise self.error(key, "missing (required)")
         return default
 
-    def number(
-        self,
-        key: str,
-        default: object = _REQUIRED,
-        *,
-        minimum: float | None = None,
-        strict: bool = False,
-    ) -> float:
-        """A finite number; > minimum if strict, else >= minimum."""
+    def checked(self, key: str, rule: Callable[..., T], value: object, **bounds: object) -> T:
+        """``rule(key, value, **bounds)`` (a hydro.validation check), its error made ours.
+
+        A ``note`` in ``bounds`` says what the value is for, in words; the rule's expectation
+        follows it in brackets.
+        """
+        note = bounds.pop("note", "")
+        try:
+            return rule(key, value, **bounds)
+        except check.InvalidValueError as exc:
+            reason = (
+                f"expected {note} ({exc.expected}), got {check.describe(exc.got)}"
+                if note
+                else exc.reason
+            )
+            raise self.error(key, reason) from None
+
+    def number(self, key: str, default: object = _REQUIRED, **bounds: object) -> float:
+        """A finite real number; ``bounds``: gt, ge, lt, le, note (see hydro.validation.real).
+
+        A default of None is returned as is (the field is optional).
+        """
         value = self._get(key, default)
         if value is None and default is None:
             return None  # type: ignore[return-value]
-        return self._check_number(key, value, minimum, strict)
+        return self.checked(key, check.real, value, **bounds)
 
-    def _check_number(self, key: str, value: object, minimum: float | None, strict: bool) -> float:
-        if not _is_number(value):
-            raise self.error(key, f"expected a number, got {_describe(value)}")
-        if not math.isfinite(value):  # type: ignore[arg-type]
-            raise self.error(key, f"expected a finite number, got {value!r}")
-        if minimum is not None and (value < minimum or (strict and value == minimum)):  # type: ignore[operator]
-            relation = ">" if strict else ">="
-            raise self.error(key, f"expected a number {relation} {minimum:g}, got {value!r}")
-        return float(value)  # type: ignore[arg-type]
-
-    def integer(self, key: str, default: object = _REQUIRED, *, minimum: int = 0) -> int:
-        value = self._get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"expected an integer, got {_describe(value)}")
-        if value < minimum:
-            raise self.error(key, f"expected an integer >= {minimum}, got {value!r}")
-        return value
+    def integer(self, key: str, default: object = _REQUIRED, *, ge: int = 0) -> int:
+        """An integer >= ``ge`` (not a float, not a boolean)."""
+        return self.checked(key, check.integer, self._get(key, default), ge=ge)
 
     def string(self, key: str, default: object = _REQUIRED) -> str:
         value = self._get(key, default)
         if not isinstance(value, str):
-            raise self.error(key, f"expected a string, got {_describe(value)}")
+            raise self.error(key, f"expected a string, got {check.describe(value)}")
         return value
 
     def choice(self, key: str, choices: Sequence[str], default: object = _REQUIRED) -> str:
-        value = self._get(key, default)
-        if value not in choices:
-            options = " | ".join(f'"{c}"' for c in choices)
-            raise self.error(key, f"expected one of {options}, got {_describe(value)}")
-        return value  # type: ignore[return-value]
+        """One of ``choices``."""
+        return self.checked(key, check.choice, self._get(key, default), options=choices)
 
     def boolean(self, key: str, default: object = _REQUIRED) -> bool:
-        value = self._get(key, default)
-        if not isinstance(value, bool):
-            raise self.error(key, f"expected true or false, got {_describe(value)}")
-        return value
+        """true or false."""
+        return self.checked(key, check.boolean, self._get(key, default))
 
     def vector3(
         self,
         key: str,
         default: object = _REQUIRED,
         *,
-        positive: bool = False,
-        nonnegative: bool = False,
-        allow_inf: bool = False,
         scalar_ok: bool = False,
+        **bounds: object,
     ) -> tuple[float, float, float]:
-        """Three numbers [x, y, z] (or one number broadcast, if ``scalar_ok``)."""
-        value = self._get(key, default)
-        items = [value] * 3 if scalar_ok and _is_number(value) else value
-        shape = "3 numbers [x, y, z]" + (" or one number" if scalar_ok else "")
-        if not isinstance(items, list | tuple) or len(items) != 3:
-            raise self.error(key, f"expected {shape}, got {_describe(value)}")
-        if not all(_is_number(v) for v in items):
-            raise self.error(key, f"expected {shape}, got {_describe(value)}")
-        for v in items:
-            if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)):
-                what = "finite numbers or inf" if allow_inf else "finite numbers"
-                raise self.error(key, f"expected {what}, got {_describe(value)}")
-            if positive and not v > 0:
-                raise self.error(key, f"expected positive numbers, got {_describe(value)}")
-            if nonnegative and v < 0:
-                raise self.error(key, f"expected numbers >= 0, got {_describe(value)}")
-        return (float(items[0]), float(items[1]), float(items[2]))
+        """Three numbers [x, y, z] (or one number broadcast, if ``scalar_ok``); ``bounds``:
+        gt, ge, lt, le, allow_inf (see hydro.validation.vector)."""
+        array = self.checked(
+            key, check.vector, self._get(key, default), length=3, broadcast=scalar_ok, **bounds
+        )
+        x, y, z = array.tolist()
+        return (x, y, z)
 
     def table(self, key: str, *, required: bool = False) -> _Table | None:
         self.read.add(key)
@@ -451,7 +416,7 @@ class _Table:
             return None
         value = self.data[key]
         if not isinstance(value, dict):
-            raise self.error(key, f"expected a table, got {_describe(value)}")
+            raise self.error(key, f"expected a table, got {check.describe(value)}")
         return _Table(self.ctx, value, self.path(key))
 
     def finish(self, what: str = "") -> None:
@@ -471,19 +436,19 @@ def _read_path(table: _Table) -> tuple[str, dict]:
     args: dict[str, object] = {}
     if kind == "paper":
         args["approach"] = table.choice("approach", ("step", "smooth"))
-        args["approach_duration_s"] = table.number("approach_duration_s", minimum=0, strict=True)
-        args["line_duration_s"] = table.number("line_duration_s", minimum=0, strict=True)
+        args["approach_duration_s"] = table.number("approach_duration_s", gt=0)
+        args["line_duration_s"] = table.number("line_duration_s", gt=0)
         args["start_tracking_m"] = table.vector3("start_tracking_m", PAPER_START_TRACKING_M)
         args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M)
     elif kind == "point":
         args["position_m"] = table.vector3("position_m")
     else:
         args["center_m"] = table.vector3("center_m")
-        args["radius_m"] = table.number("radius_m", minimum=0, strict=True)
+        args["radius_m"] = table.number("radius_m", gt=0)
         args["rise_per_turn_m"] = table.number("rise_per_turn_m")
-        args["period_s"] = table.number("period_s", minimum=0, strict=True)
+        args["period_s"] = table.number("period_s", gt=0)
         args["ramp_duration_s"] = table.number(
-            "ramp_duration_s", args["period_s"], minimum=0, strict=True
+            "ramp_duration_s", args["period_s"], gt=0
         )
         args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
         args["counterclockwise"] = table.boolean("counterclockwise", True)
@@ -494,22 +459,22 @@ def _read_path(table: _Table) -> tuple[str, dict]:
 def _read_region(table: _Table) -> tuple[str, RegionShape]:
     shape = table.choice("shape", REGION_SHAPES)
     if shape == "sphere":
-        radius = table.number("radius_m", minimum=0, strict=True)
-        kp = table.number("kp", 1.0, minimum=0, strict=True)
+        radius = table.number("radius_m", gt=0)
+        kp = table.number("kp", 1.0, gt=0)
         region: RegionShape = SphereRegion(radius_m=radius, kp=kp)
     elif shape == "box":
-        half = table.vector3("half_sizes_m", positive=True, allow_inf=True)
+        half = table.vector3("half_sizes_m", gt=0, allow_inf=True)
         if not any(math.isfinite(h) for h in half):
             raise table.error("half_sizes_m", "expected at least one finite half-size")
         kp_value = table._get("kp", 1.0)
-        if _is_number(kp_value):
-            kp: object = table._check_number("kp", kp_value, 0.0, True)
+        if check.is_real(kp_value):
+            kp: object = table.checked("kp", check.real, kp_value, gt=0)
         else:
-            kp = np.array(table.vector3("kp", positive=True))
+            kp = np.array(table.vector3("kp", gt=0))
         region = BoxRegion(half_sizes_m=np.array(half), kp=kp)  # type: ignore[arg-type]
     else:
-        axes = table.vector3("semi_axes_m", positive=True)
-        kp = table.number("kp", 1.0, minimum=0, strict=True)
+        axes = table.vector3("semi_axes_m", gt=0)
+        kp = table.number("kp", 1.0, gt=0)
         region = EllipsoidRegion(semi_axes_m=np.array(axes), kp=kp)  # type: ignore[arg-type]
     table.finish(f'for region shape "{shape}"')
     return shape, region
@@ -528,7 +493,7 @@ def _read_current(
     elif kind == "sine_noise":
         args: dict[str, object] = {
             "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True),
-            "frequency_hz": table.number("frequency_hz", minimum=0),
+            "frequency_hz": table.number("frequency_hz", ge=0),
             "seed": table.integer("seed", seed),
         }
         if table.has("mean_mps"):
@@ -536,10 +501,10 @@ def _read_current(
         if table.has("phase_deg"):
             args["phase_rad"] = math.radians(table.number("phase_deg"))
         if table.has("noise_std_mps"):
-            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, nonnegative=True)
+            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0)
         for key in ("noise_correlation_time_s", "noise_filter_time_s"):
             if table.has(key):
-                args[key] = table.number(key, minimum=0, strict=True)
+                args[key] = table.number(key, gt=0)
         current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
     else:
         axes = {}
@@ -551,23 +516,21 @@ def _read_current(
 
     window = table.table("window")
     if window is not None:
-        start = window.number("start_s", minimum=0)
-        end = window.number("end_s", minimum=0)
-        if not start < duration_s:
-            raise window.error(
-                "start_s",
-                f"expected a time inside the run (< duration_s = {duration_s:g} s), got {start!r}",
-            )
-        if not end > start:
-            raise window.error("end_s", f"expected a time after start_s = {start:g} s, got {end!r}")
-        if end > duration_s:
-            raise window.error(
-                "end_s",
-                f"expected a time inside the run (<= duration_s = {duration_s:g} s), got {end!r}",
-            )
+        inside = f"a time inside the run, duration_s = {duration_s:g} s"
+        start = window.number("start_s", ge=0, lt=duration_s, note=inside)
+        end = window.number("end_s", gt=start, note=f"a time after start_s = {start:g} s")
+        window.checked("end_s", check.real, end, le=duration_s, note=inside)
         args = {"start_s": start, "end_s": end}
-        if window.has("ramp_s"):
-            args["ramp_s"] = window.number("ramp_s", minimum=0)
+        # The ramp up must end by end_s, where the ramp down starts: a longer ramp makes the
+        # current jump (the envelope is cut off below full strength), an impulse in V̇_c that
+        # the sampled derivative misses (hydro.currents.WindowedCurrent). Default: 1 s.
+        args["ramp_s"] = window.number(
+            "ramp_s",
+            1.0,
+            ge=0,
+            le=end - start,
+            note=f"a ramp that fits inside the window, end_s - start_s = {end - start:g} s",
+        )
         window.finish()
         current = WindowedCurrent(inner=current, **args)  # type: ignore[arg-type]
         windows.append((start, end))
@@ -581,7 +544,7 @@ def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSetting
     args = {}
     for f in fields(MetricSettings):
         if table.has(f.name):
-            args[f.name] = table.number(f.name, minimum=0, strict=True)
+            args[f.name] = table.number(f.name, gt=0)
     table.finish()
     rate = args.get("norm_sample_rate_hz", MetricSettings.norm_sample_rate_hz)
     if rate > control_rate_hz:
@@ -620,19 +583,20 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
         merged = {k: v for k, v in common_values.items() if k in defaults[name]}
         own = specific.get(name)
         if own is not None:
+            for key in own.data:
+                if key not in defaults[name]:
+                    known = ", ".join(sorted(defaults[name]))
+                    raise own.error(key, f"unknown gain (expected one of: {known})")
             merged.update(own.data)
         try:
             registry.make_gains(name, merged)
-        except (TypeError, ValueError) as exc:
-            # make_gains names the field as "<field>: ..." or "<controller>.<field>: ..."
-            message = str(exc)
-            key, sep, reason = message.partition(":")
-            key = key.strip().removeprefix(f"{name}.")
-            if sep and own is not None and key in own.data:
-                raise own.error(key, reason.strip()) from None
-            if sep and common is not None and key in common_values:
-                raise common.error(key, f"{reason.strip()} (for {name})") from None
-            raise table.error(name, message) from None
+        except check.InvalidValueError as exc:
+            # the gain object names the field it rejected (exc.field): say where it came from
+            if own is not None and exc.field in own.data:
+                raise own.error(exc.field, exc.reason) from None
+            if common is not None and exc.field in common_values:
+                raise common.error(exc.field, f"{exc.reason} (for {name})") from None
+            raise table.error(name, str(exc)) from None
         gains[name] = merged
     return gains
 
@@ -643,16 +607,17 @@ def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
 
     try:
         build_model(scenario.hydro, scenario.thrusters, scenario.timestep_s)
-    except ValueError as exc:
-        key, _, reason = str(exc).partition(":")
+    except check.InvalidValueError as exc:
         field = {
             "net_buoyancy": "hydro.net_buoyancy_N",
             "water_density": "hydro.water_density_kg_m3",
             "max_thrust": "thrusters.max_thrust_N",
             "time_constant": "thrusters.time_constant_s",
             "timestep": "timestep_s",
-        }.get(key.strip())
-        raise ctx.error(field, reason.strip() if field else str(exc)) from None
+        }.get(exc.field)
+        raise ctx.error(field, exc.reason if field else str(exc)) from None
+    except ValueError as exc:  # not a field's value (e.g. the MJCF's own dry mass)
+        raise ctx.error(None, str(exc)) from None
 
 
 # --------------------------------------------------------------------------- entry point
@@ -690,13 +655,13 @@ def load_scenario(
     top = _Table(ctx, raw, "")
 
     description = top.string("description", "")
-    duration_s = top.number("duration_s", minimum=0, strict=True)
+    duration_s = top.number("duration_s", gt=0)
     seed = top.integer("seed", 0)
-    timestep_s = top.number("timestep_s", 0.001, minimum=0, strict=True)
-    control_rate_hz = top.number("control_rate_hz", 1000.0, minimum=0, strict=True)
-    record_rate_hz = top.number("record_rate_hz", 50.0, minimum=0, strict=True)
+    timestep_s = top.number("timestep_s", 0.001, gt=0)
+    control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
+    record_rate_hz = top.number("record_rate_hz", 50.0, gt=0)
     velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
-    model_error = top.number("model_error", 0.0, minimum=-0.9)
+    model_error = top.number("model_error", 0.0, ge=-0.9)
 
     steps = 1.0 / (control_rate_hz * timestep_s)
     if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
@@ -722,7 +687,7 @@ def load_scenario(
     if hydro_table is not None:
         hydro = HydroParams(
             water_density=hydro_table.number(
-                "water_density_kg_m3", hydro.water_density, minimum=0, strict=True
+                "water_density_kg_m3", hydro.water_density, gt=0
             ),
             net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
         )
@@ -732,8 +697,8 @@ def load_scenario(
     thrusters = ThrusterParams()
     if thruster_table is not None:
         thrusters = ThrusterParams(
-            max_thrust=thruster_table.number("max_thrust_N", None, minimum=0, strict=True),
-            time_constant=thruster_table.number("time_constant_s", None, minimum=0, strict=True),
+            max_thrust=thruster_table.number("max_thrust_N", None, gt=0),
+            time_constant=thruster_table.number("time_constant_s", None, gt=0),
         )
         thruster_table.finish()
 

@@ -106,12 +106,12 @@ MISTAKES = [
     (["run", "paper-constant", "-c", "nope"], ["unknown controller 'nope'", "region_stsmc"]),
     (["run", "no-such", "-c", "smc"], ["no-such: unknown scenario", "paper-constant"]),
     (["run", "{tmp}/missing.toml", "-c", "smc"], ["missing.toml: no such file"]),
-    (["run", "{bad}", "-c", "smc"], ["mine.toml: region.radius_m: expected a number > 0"]),
+    (["run", "{bad}", "-c", "smc"], ["mine.toml: region.radius_m: expected a finite number > 0"]),
     (["run", "paper-constant", "-c", "smc", "--set", "duration_s"], ["paper-constant.toml",
      "--set 'duration_s': expected dotted.key=value"]),
     (["run", "paper-constant", "-c", "smc", "--set", "x=[1,"], ["paper-constant.toml", "x"]),
     (["run", "paper-constant", "-c", "smc", "--set", "region.radius_m=-1"],
-     ["paper-constant.toml: region.radius_m: expected a number > 0", "(from --set)"]),
+     ["paper-constant.toml: region.radius_m: expected a finite number > 0", "(from --set)"]),
     (["run", "paper-constant", "-c", "smc", "--set", "bogus.key=1"],
      ["paper-constant.toml: bogus: unknown key"]),
     (["compare", "paper-constant", "--set", "duration_s=nan"],
@@ -171,7 +171,7 @@ def test_user_mistakes_through_a_subprocess(tmp_path: Path):
         (["run", "paper-constant", "--controller", "nope"], "unknown controller 'nope'"),
         (
             ["compare", "paper-constant", "--set", "region.radius_m=0"],
-            f"{SCENARIO_DIR / 'paper-constant.toml'}: region.radius_m: expected a number > 0",
+            f"{SCENARIO_DIR / 'paper-constant.toml'}: region.radius_m: expected a finite number",
         ),
     ]
     for argv, expected in cases:

@@ -57,12 +57,12 @@ def test_negative_hull_volume(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("added_mass_linear", -1.0, "added_mass_linear: expected a number >= 0"),
-        ("water_density", -1025.0, "water_density: expected a positive number"),
+        ("added_mass_linear", -1.0, "added_mass_linear: expected a finite number >= 0"),
+        ("water_density", -1025.0, "water_density: expected a finite number > 0"),
         ("water_density", NAN, "water_density: expected a finite number"),
         ("net_buoyancy", NAN, "net_buoyancy: expected a finite number"),
-        ("damping_linear", (5.0, 5.0, NAN, 1.0, 1.0, 1.0), "damping_linear: expected 6 finite"),
-        ("damping_quadratic", (1.0, 2.0), "damping_quadratic: expected 6 numbers"),
+        ("damping_linear", (5.0, 5.0, NAN, 1.0, 1.0, 1.0), "damping_linear: expected 6 finite n"),
+        ("damping_quadratic", (1.0, 2.0), "damping_quadratic: expected 6 finite numbers"),
         ("added_inertia_rotational", (1.0, -1.0, 1.0), "added_inertia_rotational: expected 3"),
     ],
 )
@@ -77,7 +77,7 @@ def test_unknown_hydro_parameter() -> None:
 
 
 def test_net_buoyancy_beyond_the_ballast() -> None:
-    with pytest.raises(ValueError, match=r"^net_buoyancy: .* negative trim ballast"):
+    with pytest.raises(ValueError, match=r"^net_buoyancy: expected .* <= .* negative trim ballast"):
         build_model(HydroParams(net_buoyancy=100.0))
 
 
@@ -85,52 +85,52 @@ def test_net_buoyancy_beyond_the_ballast() -> None:
     ("field", "value"), [("max_thrust", -50.0), ("time_constant", NAN), ("max_thrust", 0.0)]
 )
 def test_bad_thruster_parameter(field: str, value: float) -> None:
-    with pytest.raises(ValueError, match=f"^{field}: expected a positive number"):
+    with pytest.raises(ValueError, match=f"^{field}: expected a finite number > 0"):
         ThrusterParams(**{field: value})
 
 
 @pytest.mark.parametrize("value", [NAN, -0.001, 0.0])
 def test_bad_timestep(value: float) -> None:
-    with pytest.raises(ValueError, match=r"^timestep: expected a positive number"):
+    with pytest.raises(ValueError, match=r"^timestep: expected a finite number > 0"):
         build_model(timestep=value)
 
 
 @pytest.mark.parametrize("thrusts", [np.zeros(7), np.zeros(9), np.zeros((2, 8)), 3.0])
 def test_wrong_length_thrust_vector(sim: Simulator, thrusts: object) -> None:
-    with pytest.raises(ValueError, match=r"^thrusts: expected 8 numbers"):
+    with pytest.raises(ValueError, match=r"^thrusts: expected 8 finite numbers"):
         sim.set_thrusts(thrusts)  # type: ignore[arg-type]
 
 
 def test_nan_thrust(sim: Simulator) -> None:
-    with pytest.raises(ValueError, match=r"^thrusts: expected finite numbers"):
+    with pytest.raises(ValueError, match=r"^thrusts: expected 8 finite numbers"):
         sim.set_thrusts(np.array([0, 0, NAN, 0, 0, 0, 0, 0]))
 
 
 def test_bad_wrench(sim: Simulator) -> None:
-    with pytest.raises(ValueError, match=r"^wrench: expected 6 numbers"):
+    with pytest.raises(ValueError, match=r"^wrench: expected 6 finite numbers"):
         sim.set_wrench(np.zeros(8))
-    with pytest.raises(ValueError, match=r"^wrench: expected finite numbers"):
+    with pytest.raises(ValueError, match=r"^wrench: expected 6 finite numbers"):
         sim.set_wrench(np.array([1.0, NAN, 0, 0, 0, 0]))
 
 
 def test_bad_initial_state(sim: Simulator) -> None:
-    with pytest.raises(ValueError, match=r"^initial_eta: expected finite numbers"):
+    with pytest.raises(ValueError, match=r"^initial_eta: expected 6 finite numbers"):
         sim.reset(np.array([0, 0, NAN, 0, 0, 0]))
-    with pytest.raises(ValueError, match=r"^nu: expected 6 numbers"):
+    with pytest.raises(ValueError, match=r"^nu: expected 6 finite numbers"):
         sim.reset(None, np.zeros(3))
 
 
 def test_bad_step_count_and_duration(sim: Simulator) -> None:
-    with pytest.raises(ValueError, match=r"^n_steps: expected a non-negative integer"):
+    with pytest.raises(ValueError, match=r"^n_steps: expected an integer >= 0"):
         sim.step(-1)
-    with pytest.raises(ValueError, match=r"^n_steps: expected a non-negative integer"):
+    with pytest.raises(ValueError, match=r"^n_steps: expected an integer >= 0"):
         sim.step(2.5)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"^duration: expected a non-negative number"):
+    with pytest.raises(ValueError, match=r"^duration: expected a finite number >= 0"):
         sim.advance(NAN)
 
 
 def test_unknown_integrator() -> None:
-    with pytest.raises(ValueError, match=r"^integrator: expected one of euler, rk4, implicitfast"):
+    with pytest.raises(ValueError, match=r'^integrator: expected one of "euler" \| "rk4"'):
         Simulator(integrator="rk45")
     with pytest.raises(ValueError, match=r"^integrator: the compiled path"):
         Simulator(integrator="rk4", compiled=True)
@@ -152,17 +152,17 @@ def test_unknown_current_kind_inside_a_composite() -> None:
 @pytest.mark.parametrize(
     ("make", "message"),
     [
-        (lambda: ConstantCurrent((0.1, NAN, 0.0)), "^velocity_mps: expected finite numbers"),
-        (lambda: ConstantCurrent((0.1, 0.2)), r"^velocity_mps: expected 3 numbers"),
+        (lambda: ConstantCurrent((0.1, NAN, 0.0)), "^velocity_mps: expected 3 finite numbers"),
+        (lambda: ConstantCurrent((0.1, 0.2)), r"^velocity_mps: expected 3 finite numbers"),
         (lambda: SineNoiseCurrent((0.1, 0, 0), NAN), "^frequency_hz: expected a finite number"),
         (
             lambda: SineNoiseCurrent((0.1, 0, 0), 0.1, noise_std_mps=(-0.1, 0, 0)),
-            "^noise_std_mps: expected numbers >= 0",
+            "^noise_std_mps: expected 3 finite numbers >= 0",
         ),
-        (lambda: SineNoiseCurrent((0.1, 0, 0), 0.1, seed=-1), "^seed: expected a non-negative"),
+        (lambda: SineNoiseCurrent((0.1, 0, 0), 0.1, seed=-1), "^seed: expected an integer >= 0"),
         (
             lambda: WindowedCurrent(ConstantCurrent((0.1, 0, 0)), start_s=2.0, end_s=1.0),
-            "^end_s: expected a time after start_s",
+            "^end_s: expected a finite number > 2",
         ),
     ],
 )
