@@ -8,14 +8,13 @@ time (no scikit-fuzzy, so a process that runs from the stored table never loads 
 from __future__ import annotations
 
 import contextlib
-import os
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
 import numba
 import numpy as np
 from numba import njit
+from odin_sim.hydro.atomic import atomic_path
 
 
 @njit(cache=True)
@@ -147,9 +146,12 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
     if path is not None:
         with contextlib.suppress(OSError):
             path.parent.mkdir(parents=True, exist_ok=True)
-            partial = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part.npz")
-            np.savez(
-                partial, s_grid=surface.s_grid, s_dot_grid=surface.s_dot_grid, table=surface.table
-            )
-            os.replace(partial, path)
+            # a cache: atomic (readers never see half a file) but not fsynced
+            with atomic_path(path, suffix=".npz", durable=False) as partial:
+                np.savez(
+                    partial,
+                    s_grid=surface.s_grid,
+                    s_dot_grid=surface.s_dot_grid,
+                    table=surface.table,
+                )
     return surface

@@ -31,12 +31,12 @@ import os
 import shutil
 import sys
 import traceback
-import uuid
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from odin_sim.hydro import atomic
 from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
 from odin_sim.runs.progress import Progress
 from odin_sim.runs.scenario import (
@@ -117,14 +117,8 @@ def _jsonable(value: Any) -> Any:
 
 
 def _write_json(path: Path, data: object) -> None:
-    """Write JSON atomically (temporary file beside ``path``, then ``os.replace``)."""
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part")
-    try:
-        tmp.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write JSON atomically (hydro.atomic: temporary file, fsync, ``os.replace``)."""
+    atomic.write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 def _check_out_dir(out: Path) -> None:
@@ -365,8 +359,7 @@ def _execute_and_write(
     """Run, then move every output into ``out`` only when all runs succeeded."""
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    staging = out / f".odin-sim-staging-{uuid.uuid4().hex}"
-    staging.mkdir()
+    staging = atomic.make_staging(out)
     bar = Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
     try:
         try:
@@ -404,10 +397,7 @@ def _execute_and_write(
             },
         )
         names.append("metrics.json")
-        written = []
-        for name in names:
-            os.replace(staging / name, out / name)
-            written.append(out / name)
+        written = atomic.commit_staging(staging, out, names)
         if comparison and not figures and (out / "figures").is_dir():
             _remove_stale_figures(out / "figures")
         return outcomes, written

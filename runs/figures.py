@@ -11,14 +11,13 @@ The Rerun recordings are the interactive view; these pictures are for README and
 from __future__ import annotations
 
 import math
-import os
-import uuid
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
+from odin_sim.hydro.atomic import atomic_path
 from odin_sim.runs.signals import RunSignals
 
 FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
@@ -45,12 +44,8 @@ def write_comparison_figures(
     for name, make in zip(FIGURE_NAMES, makers, strict=True):
         figure = make(runs, title)
         path = directory / name
-        partial = directory / f".{name}.{uuid.uuid4().hex}.part"
-        try:
+        with atomic_path(path) as partial:  # hydro.atomic: complete or absent
             figure.savefig(partial, dpi=110, format="png")
-            os.replace(partial, path)
-        finally:
-            partial.unlink(missing_ok=True)
         written.append(path)
     return written
 

@@ -30,7 +30,6 @@ in place of ``world/...`` and ``plots/<signal>/<controller>`` in place of ``plot
 from __future__ import annotations
 
 import math
-import os
 import re
 import uuid
 from collections.abc import Mapping, Sequence
@@ -42,6 +41,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import trimesh
 from odin_sim.assets import HULL_MESH, POD_MESH
+from odin_sim.hydro.atomic import atomic_path
 from odin_sim.runs.signals import RunSignals, downsample_indices
 
 APPLICATION_ID: str = "odin-sim"
@@ -459,47 +459,45 @@ def _write_atomically(
         _check_info(info, key)
 
     path = Path(path)
-    # Not tempfile.mkstemp: its 0600 mode would survive the rename.
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part")
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
     try:
-        controllers = list(runs) if comparison else None
-        rec.save(tmp, default_blueprint=_blueprint(controllers))
-        first = next(iter(runs.values()))[1]
-        name = (
-            f"{first.scenario}: {', '.join(runs)}"
-            if comparison
-            else f"{first.scenario}: {first.controller}"
-        )
-        rec.send_recording_name(name)
-        infos = {k: i for k, (_, i) in runs.items()}
-        rec.log(
-            "info",
-            rr.TextDocument(_info_markdown(infos), media_type="text/markdown"),
-            static=True,
-            strict=True,
-        )
-        hull_mesh = _load_mesh(HULL_MESH)
-        hull = rr.Mesh3D(
-            vertex_positions=hull_mesh.vertices,
-            triangle_indices=hull_mesh.faces,
-            vertex_normals=hull_mesh.vertex_normals,
-            albedo_factor=_HULL_RGBA,
-        )
-        for n, (key, (signals, info)) in enumerate(runs.items()):
-            color = _PALETTE_RGB[n % len(_PALETTE_RGB)] if comparison else None
-            rows = downsample_indices(signals, info.recording_rate_hz)
-            time = rr.TimeColumn(TIMELINE, duration=signals.time_s[rows])
-            prefix = f"world/{key}" if comparison else "world"
-            _send_properties(rec, key if comparison else None, info)
-            _log_world(rec, prefix, signals, info, rows, time, hull, color)
-            _log_plots(rec, signals, rows, time, key if comparison else None, color)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, path)
+        # hydro.atomic: a hidden name beside path, fsynced and renamed (mode 0666 & ~umask)
+        with atomic_path(path) as tmp:
+            controllers = list(runs) if comparison else None
+            rec.save(tmp, default_blueprint=_blueprint(controllers))
+            first = next(iter(runs.values()))[1]
+            name = (
+                f"{first.scenario}: {', '.join(runs)}"
+                if comparison
+                else f"{first.scenario}: {first.controller}"
+            )
+            rec.send_recording_name(name)
+            infos = {k: i for k, (_, i) in runs.items()}
+            rec.log(
+                "info",
+                rr.TextDocument(_info_markdown(infos), media_type="text/markdown"),
+                static=True,
+                strict=True,
+            )
+            hull_mesh = _load_mesh(HULL_MESH)
+            hull = rr.Mesh3D(
+                vertex_positions=hull_mesh.vertices,
+                triangle_indices=hull_mesh.faces,
+                vertex_normals=hull_mesh.vertex_normals,
+                albedo_factor=_HULL_RGBA,
+            )
+            for n, (key, (signals, info)) in enumerate(runs.items()):
+                color = _PALETTE_RGB[n % len(_PALETTE_RGB)] if comparison else None
+                rows = downsample_indices(signals, info.recording_rate_hz)
+                time = rr.TimeColumn(TIMELINE, duration=signals.time_s[rows])
+                prefix = f"world/{key}" if comparison else "world"
+                _send_properties(rec, key if comparison else None, info)
+                _log_world(rec, prefix, signals, info, rows, time, hull, color)
+                _log_plots(rec, signals, rows, time, key if comparison else None, color)
+            rec.flush()
+            rec.disconnect()
     except BaseException:
         rec.disconnect()
-        tmp.unlink(missing_ok=True)
         raise
 
 
