@@ -299,7 +299,9 @@ class BoxRegion(_RegionMethods):
         hs = _positive_vector3("BoxRegion", "half_sizes_m", self.half_sizes_m, allow_inf=True)
         if not np.any(np.isfinite(hs)):
             raise check.InvalidValueError(
-                "half_sizes_m", "at least one finite half-size", self.half_sizes_m,
+                "half_sizes_m",
+                "at least one finite half-size",
+                self.half_sizes_m,
                 owner="BoxRegion",
             )
         object.__setattr__(self, "half_sizes_m", hs)

@@ -59,9 +59,7 @@ class InvalidValueError(ValueError):
     got : the offending value, as given
     """
 
-    def __init__(
-        self, field: str, expected: str, got: object, *, owner: str | None = None
-    ) -> None:
+    def __init__(self, field: str, expected: str, got: object, *, owner: str | None = None) -> None:
         self.field = field
         self.owner = owner
         self.expected = expected
@@ -112,9 +110,7 @@ def is_real(value: object) -> bool:
     )
 
 
-def _bounds(
-    gt: float | None, ge: float | None, lt: float | None, le: float | None
-) -> str:
+def _bounds(gt: float | None, ge: float | None, lt: float | None, le: float | None) -> str:
     parts = []
     for symbol, bound in ((">", gt), (">=", ge), ("<", lt), ("<=", le)):
         if bound is not None:
