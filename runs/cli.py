@@ -11,10 +11,14 @@ A user mistake (a bad scenario field, an unknown controller, a missing file, a m
 ``--set``) prints one line ``odin-sim: error: <message>`` on stderr and exits with status 2;
 everything is validated before a run starts, and no output file appears unless every run
 succeeded. Results are staged in a hidden folder inside the output folder and moved into place
-(``os.replace``) at the end.
+(``os.replace``) at the end, under the folder's writer lock (hydro.atomic: a second writer is
+refused with status 2). Ctrl-C, SIGTERM and SIGHUP stop cleanly with status 128 + the signal
+number (runs.stopping); a run too long to be run (steps, or recordings beyond the free disk)
+is refused before it starts.
 
 Parallel runs use processes started with "spawn" (never "fork" of a process holding MuJoCo
-and numba state). Each worker runs one simulation at a time; the workers hand back metrics and
+and numba state); each worker ends itself if this process dies. Each worker runs one
+simulation at a time; the workers hand back metrics and
 decimated signals, and this process writes the recordings.
 """
 
@@ -37,6 +41,7 @@ from typing import Any
 
 import numpy as np
 from odin_sim.hydro import atomic
+from odin_sim.runs import stopping
 from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
 from odin_sim.runs.progress import Progress
 from odin_sim.runs.scenario import (
@@ -136,6 +141,33 @@ def _check_out_dir(out: Path) -> None:
         raise UserError(f"--out {out}: cannot create it ({parent} is not a writable directory)")
 
 
+RECORDING_BYTES_PER_SAMPLE = 450
+"""Size of one recorded sample of one run in a .rrd file [bytes] (measured: 435 per run and
+sample at 50 Hz, in a run's own file and again in comparison.rrd), rounded up."""
+RECORDING_BYTES_FIXED = 300_000
+"""Size of a recording without samples (hull and pod meshes, blueprint, info) [bytes]."""
+
+
+def _check_output_size(scenario: Scenario, runs: int, comparison: bool, out: Path) -> None:
+    """Fail now if the recordings would not fit on ``out``'s file system (free space)."""
+    samples = math.floor(scenario.duration_s * scenario.record_rate_hz) + 1
+    files = runs + (1 if comparison else 0)
+    size = files * RECORDING_BYTES_FIXED + (2 if comparison else 1) * runs * samples * (
+        RECORDING_BYTES_PER_SAMPLE
+    )
+    existing = out
+    while not existing.exists():
+        existing = existing.parent
+    free = shutil.disk_usage(existing).free
+    if size > free:
+        raise UserError(
+            f"{scenario.source}: duration_s: the recordings would take about {size / 1e9:.3g} GB "
+            f"({RECORDING_BYTES_PER_SAMPLE} bytes per sample at record_rate_hz = "
+            f"{scenario.record_rate_hz:g} Hz), more than the {free / 1e9:.3g} GB free on "
+            f"{existing}"
+        )
+
+
 def _overrides(args: argparse.Namespace) -> list[str]:
     overrides = list(args.set or [])
     if args.seed is not None:
@@ -224,9 +256,11 @@ def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
 _WORKER_QUEUE: Any = None
 
 
-def _init_worker(queue: Any) -> None:
+def _init_worker(queue: Any, parent: int) -> None:
+    """Worker start-up: the progress queue, and an end to the worker if ``parent`` dies."""
     global _WORKER_QUEUE
     _WORKER_QUEUE = queue
+    stopping.watch_parent(parent)
 
 
 def _pool_task(scenario: Scenario, controller: str) -> _Outcome:
@@ -273,7 +307,7 @@ def _run_all(
         max_workers=jobs,
         mp_context=ctx,
         initializer=_init_worker,
-        initargs=(queue,),
+        initargs=(queue, os.getpid()),
     )
     futures: dict[cf.Future, str] = {}
     try:
@@ -356,9 +390,35 @@ def _execute_and_write(
     comparison: bool,
     figures: bool = False,
 ) -> tuple[dict[str, _Outcome], list[Path]]:
-    """Run, then move every output into ``out`` only when all runs succeeded."""
+    """Run, then move every output into ``out`` only when all runs succeeded.
+
+    One writer per folder: ``out``'s lock is held from before the runs until the results are in
+    place (a second writer gets a one-line error, status 2). Staging folders that earlier runs
+    left behind are removed when their owner is provably gone (hydro.atomic).
+    """
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        with atomic.output_lock(out):
+            return _write_staged(
+                scenario, controllers, out, created, jobs, quiet, comparison, figures
+            )
+    except atomic.FolderBusyError as exc:  # not removed even if created here: the holder's
+        raise UserError(f"--out {exc}; wait for it or choose another --out") from None
+
+
+def _write_staged(
+    scenario: Scenario,
+    controllers: Sequence[str],
+    out: Path,
+    created: bool,
+    jobs: int,
+    quiet: bool,
+    comparison: bool,
+    figures: bool,
+) -> tuple[dict[str, _Outcome], list[Path]]:
+    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held)."""
+    atomic.clean_abandoned_staging(out)
     staging = atomic.make_staging(out)
     bar = Progress(controllers, None if quiet else sys.stderr, scenario.duration_s)
     try:
@@ -397,7 +457,8 @@ def _execute_and_write(
             },
         )
         names.append("metrics.json")
-        written = atomic.commit_staging(staging, out, names)
+        with stopping.deferred():  # a stop signal waits until the set is complete
+            written = atomic.commit_staging(staging, out, names)
         if comparison and not figures and (out / "figures").is_dir():
             _remove_stale_figures(out / "figures")
         return outcomes, written
@@ -486,6 +547,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args))
     out = Path(args.out) if args.out is not None else Path("out") / scenario.name
     _check_out_dir(out)
+    _check_output_size(scenario, 1, False, out)
     outcomes, written = _execute_and_write(
         scenario, [controller], out, jobs=1, quiet=args.quiet, comparison=False
     )
@@ -506,6 +568,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args))
     out = Path(args.out) if args.out is not None else Path("out") / scenario.name
     _check_out_dir(out)
+    _check_output_size(scenario, len(controllers), True, out)
     outcomes, written = _execute_and_write(
         scenario,
         controllers,
@@ -654,7 +717,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        return int(args.func(args))
+        with stopping.handling():  # SIGTERM and SIGHUP like Ctrl-C
+            return int(args.func(args))
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
     except (UserError, ScenarioError) as exc:
@@ -671,9 +735,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; no output was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (runs.stopping)
+        name = stopping.signal_name(exc)
+        print(f"{PROG}: interrupted ({name}); no output was written", file=sys.stderr)
+        return stopping.exit_status(exc)
 
 
 if __name__ == "__main__":

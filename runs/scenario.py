@@ -9,7 +9,8 @@ metrics are taken, and per-controller gain overrides. The shipped files live in
 Schema (every key, its unit and default; "required" has no default)::
 
     description          str                   ""       one line, shown by ``odin-sim list``
-    duration_s           float [s] > 0         required
+    duration_s           float [s] > 0         required  at most MAX_PHYSICS_STEPS = 1e9
+                                                        physics steps (duration_s / timestep_s)
     seed                 int >= 0              0        also seeds a sine_noise current
                                                         unless it sets its own seed
     timestep_s           float [s] > 0         0.001    physics step
@@ -37,7 +38,7 @@ Schema (every key, its unit and default; "required" has no default)::
              noise_filter_time_s [s] (0.5), seed (the scenario's))
              | "per_axis" (tables [current.x], [current.y], [current.z], each a current);
              optional [current.window]: start_s, end_s [s] (required, inside the run),
-             ramp_s [s] (1.0): makes it a WindowedCurrent. The perturbation window of the
+             ramp_s [s] (1.0, <= end_s - start_s): makes it a WindowedCurrent. The window of the
              metrics is (start_s, end_s), or (nan, nan) without a window.
     [metrics]            norm_sample_rate_hz [Hz] (10), convergence_tolerance_m [m] (0.02),
                          region_tolerance_m [m] (0.01)
@@ -102,6 +103,13 @@ REGION_SHAPES = ("sphere", "box", "ellipsoid")
 CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis")
 _KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
 _REQUIRED = object()
+
+MAX_PHYSICS_STEPS = 10**9
+"""Most physics steps one run may take, duration_s / timestep_s (1e6 s, 11.6 days, at 1 ms).
+
+A limit on what can be run, not on today's memory: at the measured 3.5-7.4 µs per step a run
+of 1e9 steps costs 1-2 hours of CPU per controller. Longer runs are rejected before anything
+is allocated."""
 T = TypeVar("T")
 
 DesiredPath = PaperPath | PointPath | HelixPath
@@ -447,9 +455,7 @@ def _read_path(table: _Table) -> tuple[str, dict]:
         args["radius_m"] = table.number("radius_m", gt=0)
         args["rise_per_turn_m"] = table.number("rise_per_turn_m")
         args["period_s"] = table.number("period_s", gt=0)
-        args["ramp_duration_s"] = table.number(
-            "ramp_duration_s", args["period_s"], gt=0
-        )
+        args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], gt=0)
         args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
         args["counterclockwise"] = table.boolean("counterclockwise", True)
     table.finish(f'for path kind "{kind}"')
@@ -663,6 +669,15 @@ def load_scenario(
     velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
     model_error = top.number("model_error", 0.0, ge=-0.9)
 
+    physics_steps = duration_s / timestep_s
+    if not physics_steps <= MAX_PHYSICS_STEPS:
+        only_step_set = "timestep_s" in touched and "duration_s" not in touched
+        raise top.error(
+            "timestep_s" if only_step_set else "duration_s",
+            f"expected at most {MAX_PHYSICS_STEPS:.0e} physics steps (duration_s / timestep_s; "
+            f"<= {MAX_PHYSICS_STEPS * timestep_s:g} s at timestep_s = {timestep_s:g} s), got "
+            f"{duration_s!r} s = {physics_steps:.3g} steps",
+        )
     steps = 1.0 / (control_rate_hz * timestep_s)
     if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
         raise top.error(
@@ -686,9 +701,7 @@ def load_scenario(
     hydro = HydroParams()
     if hydro_table is not None:
         hydro = HydroParams(
-            water_density=hydro_table.number(
-                "water_density_kg_m3", hydro.water_density, gt=0
-            ),
+            water_density=hydro_table.number("water_density_kg_m3", hydro.water_density, gt=0),
             net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
         )
         hydro_table.finish()

@@ -1,0 +1,140 @@
+"""Hard stops: SIGTERM and SIGHUP handled like Ctrl-C, and workers that die with their parent.
+
+For every command that runs simulations (``run``, ``compare``, ``sweep``, ``tune``):
+
+- :func:`handling`: inside the block SIGINT, SIGTERM and SIGHUP raise :class:`StopRequested`
+  (a ``KeyboardInterrupt``) in the main thread, so the code that cleans up after Ctrl-C
+  (pool workers terminated, staging folder removed) cleans up after the others too. A second
+  signal while the first one's cleanup runs is ignored, so the cleanup is not cut short.
+  :func:`exit_status` gives 128 + the signal number (130 for Ctrl-C, 143 for SIGTERM, 129 for
+  SIGHUP).
+- :func:`deferred`: a block that a stop signal must not interrupt (moving a complete result
+  set into place); a signal received inside it is raised when the block ends.
+- :func:`watch_parent`: in a worker process, a daemon thread that polls ``os.getppid()``
+  every ``interval_s`` and ends the worker (``os._exit``) once its parent is gone, e.g.
+  killed with SIGKILL, which no handler sees. Chosen over Linux's ``prctl(PR_SET_PDEATHSIG)``:
+  portable, and PDEATHSIG fires when the *thread* that started the worker exits, which in a
+  process pool need not be the main thread.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+import time
+from collections.abc import Iterator
+
+__all__ = [
+    "STOP_SIGNALS",
+    "StopRequested",
+    "deferred",
+    "exit_status",
+    "handling",
+    "signal_name",
+    "watch_parent",
+]
+
+STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals that stop a command cleanly."""
+
+
+class StopRequested(KeyboardInterrupt):
+    """A stop signal arrived. ``signum``: its number; ``exit_status``: 128 + ``signum``."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.exit_status = 128 + signum
+
+
+class _State:
+    stopping = False
+    deferring = 0
+    pending: int | None = None
+
+
+_state = _State()
+
+
+def _handler(signum: int, _frame: object) -> None:
+    if _state.stopping:
+        return  # already stopping: let the cleanup finish
+    if _state.deferring:
+        if _state.pending is None:
+            _state.pending = signum
+        return
+    _state.stopping = True
+    raise StopRequested(signum)
+
+
+@contextlib.contextmanager
+def handling() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP raise :class:`StopRequested` inside the block.
+
+    The previous handlers are restored at the end. Outside the main thread (where Python
+    cannot set handlers) the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    _state.stopping, _state.deferring, _state.pending = False, 0, None
+    for s in STOP_SIGNALS:
+        signal.signal(s, _handler)
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old if old is not None else signal.SIG_DFL)
+        _state.stopping, _state.deferring, _state.pending = False, 0, None
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """A block a stop signal does not interrupt; one received inside is raised at its end."""
+    _state.deferring += 1
+    try:
+        yield
+    finally:
+        _state.deferring -= 1
+    if not _state.deferring and _state.pending is not None and not _state.stopping:
+        signum, _state.pending = _state.pending, None
+        _state.stopping = True
+        raise StopRequested(signum)
+
+
+def exit_status(exc: BaseException) -> int:
+    """128 + the signal number of a :class:`StopRequested`; 130 (SIGINT) for a plain Ctrl-C."""
+    return getattr(exc, "exit_status", 128 + signal.SIGINT)
+
+
+def signal_name(exc: BaseException) -> str:
+    """``SIGTERM``, ``SIGHUP``, … of a :class:`StopRequested`; ``SIGINT`` for a plain Ctrl-C."""
+    return signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
+
+
+def watch_parent(
+    parent: int | None = None, interval_s: float = 0.5, exit_code: int = 1
+) -> threading.Thread:
+    """Start a daemon thread that ends this process once its parent process is gone.
+
+    Parameters
+    ----------
+    parent : the parent's process id as the parent knows it (``os.getpid()`` there), so that a
+        parent that died before the worker got here is noticed too; None: ``os.getppid()`` now
+    interval_s : polling period [s]; the worker ends within about this time of its parent
+    exit_code : the status the worker ends with (nobody is left to read it)
+    """
+    if parent is None:
+        parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval_s)
+        os._exit(exit_code)
+
+    thread = threading.Thread(target=watch, name="odin-sim-parent-watch", daemon=True)
+    thread.start()
+    return thread
