@@ -41,6 +41,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import trimesh
 from odin_sim.assets import HULL_MESH, POD_MESH
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.atomic import atomic_path
 from odin_sim.runs.signals import RunSignals, downsample_indices
 
@@ -206,8 +207,7 @@ def _check_info(info: RecordingInfo, label: str) -> None:
             )
     if not np.all(np.linalg.norm(info.thruster_directions_body, axis=1) > 0):
         raise ValueError(f"{label}: RecordingInfo.thruster_directions_body has a zero row")
-    if not info.recording_rate_hz > 0:
-        raise ValueError(f"{label}: RecordingInfo.recording_rate_hz must be > 0 Hz")
+    check.positive("recording_rate_hz", info.recording_rate_hz, owner=f"{label}: RecordingInfo")
 
 
 def _load_mesh(path: Path) -> trimesh.Trimesh:
