@@ -26,7 +26,7 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.point_reference import point_sliding, sign
-from odin_sim.control.validation import require_nonnegative, require_positive
+from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # ∫ν_r dt [m, rad]
 

@@ -44,7 +44,7 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.kinematics import rotation_matrix_into
-from odin_sim.control.validation import require_nonnegative, require_positive
+from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # ∫e dt: position [m s], attitude [rad s]
 

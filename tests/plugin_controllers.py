@@ -26,7 +26,7 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.smc import CONTROLLER as SMC
-from odin_sim.control.validation import require_nonnegative
+from odin_sim.hydro.validation import require_nonnegative
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import pytest
 
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains
+from odin_sim.control.registry import make_gains, registered_names
 from odin_sim.hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
@@ -85,7 +85,8 @@ def test_every_shipped_scenario_loads_typed(name: str):
     start, end = s.perturbation_window_s
     assert 0 < start < end <= s.duration_s
     # gains: λ for every controller, λ_p for the region controller, all valid
-    assert set(s.controller_gains) == set(PAPER_CONTROLLERS)
+    # every registered controller (plug-ins loaded in this process too) has its table
+    assert set(s.controller_gains) == set(registered_names())
     for controller, overrides in s.controller_gains.items():
         gains = dataclasses.asdict(make_gains(controller, overrides))
         assert gains["lam"] == 1.0
@@ -176,7 +177,7 @@ def test_minimal_file_takes_the_documented_defaults(tmp_path: Path):
     assert s.metrics == MetricSettings()
     assert all(math.isnan(w) for w in s.perturbation_window_s)
     np.testing.assert_array_equal(s.initial_eta, [1.0, 2.0, -3.0, 0.0, 0.0, 0.0])
-    assert s.controller_gains == {name: {} for name in PAPER_CONTROLLERS}
+    assert s.controller_gains == {name: {} for name in registered_names()}
     assert s.n_control_steps == 10_000
 
 
@@ -309,8 +310,8 @@ BAD = [
     ("duration_s=0", "duration_s", "> 0"),
     ("duration_s=nan", "duration_s", "finite"),
     ("duration_s=inf", "duration_s", "finite"),
-    ("duration_s=ten", "duration_s", "expected a number"),
-    ("duration_s=true", "duration_s", "expected a number"),
+    ("duration_s=ten", "duration_s", "expected a finite number"),
+    ("duration_s=true", "duration_s", "expected a finite number"),
     ("duration_s=0.0005", "duration_s", "two control steps"),
     ("seed=1.5", "seed", "integer"),
     ("seed=-1", "seed", "integer >= 0"),
@@ -332,7 +333,7 @@ BAD = [
     ("path.kind=point", "path.position_m", "missing"),
     ("path.approach=jump", "path.approach", '"step" | "smooth"'),
     ("path.line_duration_s=0", "path.line_duration_s", "> 0"),
-    ("path.finish_m=[10, 0]", "path.finish_m", "3 numbers"),
+    ("path.finish_m=[10, 0]", "path.finish_m", "3 finite numbers"),
     ("initial.position_m=[0, inf, 0]", "initial.position_m", "finite"),
     ("initial.euler_deg=[0, 90, 0]", "initial.euler_deg", "pitch"),
     ("initial.euler_deg=[0, 89.5, 0]", "initial.euler_deg", "inside ±89 deg"),
@@ -343,9 +344,9 @@ BAD = [
     ("region.kp=0", "region.kp", "> 0"),
     ("region.shape=box", "region.half_sizes_m", "missing"),
     ("current.kind=storm", "current.kind", '"none" | "constant" | "sine_noise" | "per_axis"'),
-    ("current.velocity_mps=[0.1, 0.1]", "current.velocity_mps", "3 numbers"),
+    ("current.velocity_mps=[0.1, 0.1]", "current.velocity_mps", "3 finite numbers"),
     ("current.velocity_mps=[0.1, nan, 0]", "current.velocity_mps", "finite"),
-    ("current.velocity_mps=fast", "current.velocity_mps", "3 numbers"),
+    ("current.velocity_mps=fast", "current.velocity_mps", "3 finite numbers"),
     ("current.window.start_s=300", "current.window.start_s", "inside the run"),
     ("current.window.end_s=300", "current.window.end_s", "inside the run"),
     ("current.window.end_s=50", "current.window.end_s", "after start_s"),
@@ -392,7 +393,7 @@ def test_errors_in_the_file_itself_name_the_file_and_field(tmp_path: Path):
         "velocity_feedback": (MINIMAL.replace('velocity_feedback = "ground"\n', ""), "missing"),
         "region": (MINIMAL.replace('[region]\nshape = "sphere"\nradius_m = 0.5\n', ""), "missing"),
         "region.radius_m": (MINIMAL.replace("radius_m = 0.5", "radius_m = -0.5"), "> 0"),
-        "path.position_m": (MINIMAL.replace("[1.0, 2.0, -3.0]", '"here"'), "3 numbers"),
+        "path.position_m": (MINIMAL.replace("[1.0, 2.0, -3.0]", '"here"'), "3 finite numbers"),
         "durations": ("durations = 3\n" + MINIMAL, "unknown key"),
     }
     for field, (text, expected) in cases.items():
