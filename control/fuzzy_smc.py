@@ -138,6 +138,7 @@ CONTROLLER = Controller(
     name="fuzzy_smc",
     description="fuzzy SMC, Eq. 38 and Table 1 (K_f from a Mamdani system, 5-25 N)",
     gains=FuzzySMCGains,
+    label="fuzzy SMC",
     state_size=STATE_SIZE,
     kernel=fuzzy_smc_kernel,
     tick=fuzzy_smc_tick,

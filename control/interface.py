@@ -141,6 +141,7 @@ class Controller:
         :func:`gain_vector`)
     tracks_region : whether the controller tracks the scenario's region rather than the point
         (metrics then measure the error beyond the region)
+    label : its name in figures (default: ``name``)
     """
 
     name: str
@@ -151,6 +152,7 @@ class Controller:
     tick: Callable
     parameters: Callable[[Any, ControllerContext], np.ndarray] = gain_vector
     tracks_region: bool = False
+    label: str = ""
 
     def __post_init__(self) -> None:
         owner = f"controller {self.name!r}" if isinstance(self.name, str) else "controller"

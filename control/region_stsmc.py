@@ -272,6 +272,7 @@ CONTROLLER = Controller(
     description="proposed: super-twisting SMC with a region boundary, Eq. 19-26 "
     "(kappa = 14.5, K = 0.5, alpha = 0.3)",
     gains=RegionSTSMCGains,
+    label="proposed (region STSMC)",
     state_size=STATE_SIZE,
     kernel=region_stsmc_kernel,
     tick=region_stsmc_tick,

@@ -104,6 +104,7 @@ CONTROLLER = Controller(
     name="smc",
     description="conventional sliding-mode control, Eq. 34 (K = 20 N, k_s = 0.01)",
     gains=SMCGains,
+    label="SMC",
     state_size=STATE_SIZE,
     kernel=smc_kernel,
     tick=smc_tick,

@@ -120,6 +120,7 @@ CONTROLLER = Controller(
     name="stsmc",
     description="super-twisting SMC, Eq. 39 (kappa = 25, K = 5)",
     gains=STSMCGains,
+    label="super-twisting SMC",
     state_size=STATE_SIZE,
     kernel=stsmc_kernel,
     tick=stsmc_tick,

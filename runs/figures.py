@@ -22,12 +22,17 @@ from odin_sim.hydro.atomic import atomic_path
 from odin_sim.runs.signals import RunSignals
 
 FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
-TITLES = {
-    "smc": "SMC",
-    "fuzzy_smc": "fuzzy SMC",
-    "stsmc": "super-twisting SMC",
-    "region_stsmc": "proposed (region STSMC)",
-}
+
+
+def _title(name: str) -> str:
+    """The controller's label (``Controller.label``), or its name if it has none."""
+    from odin_sim.control.interface import ControllerError
+    from odin_sim.control.registry import load_controller
+
+    try:
+        return load_controller(name).label or name
+    except ControllerError:  # a name from a results file, not loadable here
+        return name
 
 
 def write_comparison_figures(
@@ -75,7 +80,7 @@ def _paths_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
         axis.set_xlabel("x [m]")
         axis.set_ylabel("y [m]")
         axis.set_zlabel("z [m]")
-        axis.set_title(TITLES.get(name, name), fontsize=10)
+        axis.set_title(_title(name), fontsize=10)
         if k == 0:
             axis.legend(fontsize=8, loc="upper left")
     figure.suptitle(f"{title}: 3-D paths (cf. the paper's Fig. 4)")
@@ -97,7 +102,7 @@ def _time_series_figure(
     for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
         draw(axis, signals)
         _shade_window(axis, signals)
-        axis.set_title(TITLES.get(name, name), fontsize=10)
+        axis.set_title(_title(name), fontsize=10)
         axis.set_xlabel("time [s]")
         axis.set_ylabel(ylabel)
         axis.grid(alpha=0.3)
