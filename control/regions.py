@@ -229,6 +229,50 @@ def _dp_rows(dp: np.ndarray) -> np.ndarray:
     return arr
 
 
+# --------------------------------------------------------------------------- distances (metrics)
+
+
+def _ellipsoid_distance(dp: np.ndarray, semi_axes: np.ndarray) -> np.ndarray:
+    """Euclidean distance [m] from each row of ``dp`` (N, 3) to the solid ellipsoid (0 inside).
+
+    The closest boundary point of an outside point y (taken in the first octant, |y_i|) is
+    x_i = a_i² y_i / (t + a_i²), with t > 0 the root of the secular equation
+    F(t) = Σ_i (a_i y_i / (t + a_i²))² − 1 = 0 (Eberly, "Distance from a point to an ellipse,
+    an ellipsoid, or a hyperellipsoid"). F is decreasing and convex on t > −min a_i², F(0) > 0
+    for an outside point. Since t + a_i² ≤ t + max a², the root is at least
+    t₀ = max(0, ‖(a_i y_i)‖ − max a²) (where the bound Σ(a_i y_i)²/(t + max a²)² − 1 vanishes),
+    so Newton's method from t₀ rises monotonically to the root without overshooting; it runs on
+    the outside rows only, vectorized, until no row moves.
+    """
+    y = np.abs(dp)
+    a2 = semi_axes**2
+    out = np.zeros(y.shape[0])
+    outside = np.sum((y / semi_axes) ** 2, axis=1) > 1.0
+    if not outside.any():
+        return out
+    yo = y[outside]
+    ay = semi_axes * yo
+    t = np.maximum(np.linalg.norm(ay, axis=1) - np.max(a2), 0.0)
+    active = np.arange(t.size)
+    for _ in range(100):  # quadratic convergence: about 12 iterations from t₀
+        denom = t[active, None] + a2
+        q2 = (ay[active] / denom) ** 2
+        step = (np.sum(q2, axis=1) - 1.0) / (2.0 * np.sum(q2 / denom, axis=1))  # −F/F'
+        step = np.maximum(step, 0.0)  # monotone from the left; rounding cannot push back
+        t[active] += step
+        active = active[step > 1e-15 * np.maximum(t[active], 1.0)]
+        if active.size == 0:
+            break
+    x = a2 * yo / (t[:, None] + a2)
+    out[outside] = np.linalg.norm(yo - x, axis=1)
+    return out
+
+
+def _rows_result(dp: np.ndarray, values: np.ndarray) -> float | np.ndarray:
+    """A float for one point (3,), the (N,) array for rows (N, 3)."""
+    return float(values[0]) if dp.ndim == 1 else values
+
+
 class Region(Protocol):
     """What every objective region provides."""
 
@@ -238,6 +282,15 @@ class Region(Protocol):
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
         """Whether Δp lies in the region grown by ``tol`` [m]."""
+        ...
+
+    def distance(self, dp: np.ndarray) -> float | np.ndarray:
+        """Euclidean distance [m] from Δp to the region, 0 inside (a lower bound for sets)."""
+        ...
+
+    @property
+    def half_extent_m(self) -> np.ndarray:
+        """(3,) half-extent of the region along x, y, z [m] (inf on a free axis)."""
         ...
 
     @property
@@ -303,6 +356,17 @@ class SphereRegion(_RegionMethods):
         inside = np.linalg.norm(dp, axis=-1) <= self.radius_m + tol
         return bool(inside) if dp.ndim == 1 else inside
 
+    def distance(self, dp: np.ndarray) -> float | np.ndarray:
+        """max(|Δp| − r, 0) [m], exact; (3,) gives a float, (N, 3) a (N,) array."""
+        dp = _dp_rows(dp)
+        rows = np.atleast_2d(dp)
+        return _rows_result(dp, np.maximum(np.linalg.norm(rows, axis=1) - self.radius_m, 0.0))
+
+    @property
+    def half_extent_m(self) -> np.ndarray:
+        """(r, r, r) [m]."""
+        return np.full(3, self.radius_m)
+
     @property
     def bounding_radius_m(self) -> float:
         """The radius [m]."""
@@ -346,6 +410,18 @@ class BoxRegion(_RegionMethods):
         inside = np.all(np.abs(dp) <= self.half_sizes_m + tol, axis=-1)
         return bool(inside) if dp.ndim == 1 else inside
 
+    def distance(self, dp: np.ndarray) -> float | np.ndarray:
+        """‖max(|Δp_j| − r_j, 0)‖ [m]: the exact Euclidean distance to the box (a free axis
+        adds nothing); (3,) gives a float, (N, 3) a (N,) array."""
+        dp = _dp_rows(dp)
+        excess = np.maximum(np.abs(np.atleast_2d(dp)) - self.half_sizes_m, 0.0)
+        return _rows_result(dp, np.linalg.norm(excess, axis=1))
+
+    @property
+    def half_extent_m(self) -> np.ndarray:
+        """The half-sizes (r_x, r_y, r_z) [m], inf on a free axis."""
+        return np.array(self.half_sizes_m, dtype=float)
+
     @property
     def bounding_radius_m(self) -> float:
         """Half-diagonal |(r_x, r_y, r_z)| [m] (inf if an axis is free)."""
@@ -386,6 +462,17 @@ class EllipsoidRegion(_RegionMethods):
         dp = _dp_rows(dp)
         inside = np.sum((dp / (self.semi_axes_m + tol)) ** 2, axis=-1) <= 1.0
         return bool(inside) if dp.ndim == 1 else inside
+
+    def distance(self, dp: np.ndarray) -> float | np.ndarray:
+        """Exact Euclidean distance [m] to the solid ellipsoid (not the algebraic f), 0 inside;
+        (3,) gives a float, (N, 3) a (N,) array. See :func:`_ellipsoid_distance`."""
+        dp = _dp_rows(dp)
+        return _rows_result(dp, _ellipsoid_distance(np.atleast_2d(dp), self.semi_axes_m))
+
+    @property
+    def half_extent_m(self) -> np.ndarray:
+        """The semi-axes (a_x, a_y, a_z) [m]."""
+        return np.array(self.semi_axes_m, dtype=float)
 
     @property
     def bounding_radius_m(self) -> float:
@@ -434,6 +521,22 @@ class RegionSet(_RegionMethods):
         results = [r.contains(dp, tol) for r in self.regions]
         inside = np.logical_and.reduce(np.asarray(results), axis=0)
         return bool(inside) if np.ndim(inside) == 0 else inside
+
+    def distance(self, dp: np.ndarray) -> float | np.ndarray:
+        """max_j d_j(Δp) [m], d_j each member's exact distance: 0 exactly when Δp is inside
+        every member, and a lower bound on the distance to the intersection (which lies in
+        every member, so is at least as far as the farthest of them); equal to it when the
+        nearest point of the farthest member lies in all the others (one member; a box's
+        slabs). (3,) gives a float, (N, 3) a (N,) array."""
+        dp = _dp_rows(dp)
+        values = np.max([np.atleast_1d(r.distance(dp)) for r in self.regions], axis=0)
+        return _rows_result(dp, values)
+
+    @property
+    def half_extent_m(self) -> np.ndarray:
+        """Per axis the smallest member's half-extent [m] (an upper bound for the
+        intersection)."""
+        return np.min([r.half_extent_m for r in self.regions], axis=0)
 
     @property
     def bounding_radius_m(self) -> float:

@@ -212,7 +212,7 @@ def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
     """The ``RecordingInfo`` of one run."""
     from odin_sim.runs.recording import RecordingInfo
 
-    is_region = math.isfinite(float(outcome.signals.region_radius_m))
+    is_region = outcome.signals.region is not None
     return RecordingInfo(
         scenario=scenario.name,
         controller=outcome.controller,
@@ -445,6 +445,7 @@ def _summary(scenario: Scenario, outcome: _Outcome) -> str:
     axes = ", ".join(f"{k} {_fmt(v, 's', 1, 'never')}" for k, v in axis.items())
     rate = m.get("norm_sample_rate_hz")
     threshold = m.get("convergence_threshold_m")
+    target = m.get("distance_to", "set point")
     inside = m.get("inside_region_fraction")
     percent = None if inside is None else 100 * inside
     lines = [
@@ -454,7 +455,7 @@ def _summary(scenario: Scenario, outcome: _Outcome) -> str:
         f"  over the {over}:",
         f"  max error            {_fmt(m.get('max_error_m'), 'm')}",
         f"  convergence time     {_fmt(m.get('convergence_time_s'), 's', 1, 'never')}"
-        f"  ({axes}; within {_fmt(threshold, 'm')})",
+        f"  ({axes}; within {_fmt(threshold, 'm')} of the {target})",
         f"  force two-norm       {_fmt(m.get('force_norm_N'), 'N', 2)}  (sampled at {rate:g} Hz)",
         f"  moment two-norm      {_fmt(m.get('moment_norm_Nm'), 'N m', 2)}",
         f"  force RMS            {_fmt(m.get('force_rms_N'), 'N')}",

@@ -336,9 +336,8 @@ def run(
         if progress is not None:
             progress(min(1.0, (first + chunk) / n))
     vehicle = simulator.vehicle
-    region_radius = (
-        float(scenario.region.bounding_radius_m) if controller in REGION_CONTROLLERS else np.nan
-    )
+    region = scenario.region if controller in REGION_CONTROLLERS else None
+    region_radius = np.nan if region is None else float(region.bounding_radius_m)
     steps = np.arange(n) * inputs.steps_per_tick
     signals = RunSignals(
         time_s=inputs.time_s,
@@ -354,6 +353,7 @@ def run(
         sliding=out["sliding"],
         region_radius_m=region_radius,
         perturbation_window_s=tuple(scenario.perturbation_window_s),
+        region=region,
     )
     return RunResult(signals, gains, vehicle, time.perf_counter() - start)
 

@@ -1,4 +1,4 @@
-"""Run metrics: what the paper measures (formulation.md §6), computed from one run's signals.
+"""Run metrics: what the paper measures (docs/formulation.md §8), computed from one run's signals.
 
 Pure NumPy functions on arrays, one entry point :func:`compute_metrics` that turns a
 :class:`~runs.signals.RunSignals` into a JSON-ready dict, and :func:`comparison_table`, which
@@ -15,25 +15,38 @@ computed over the whole run and equals "whole_run". Integrals ∫ · dt are trap
 e_k = ‖p_k − p_d,k‖ is the position-error norm [m] (``position_error``); e_k,i its component on
 axis i ∈ {x, y, z}.
 
-Threshold ρ [m]: ρ = r + ``region_tolerance_m`` for the region controller (r =
-``signals.region_radius_m``, finite), ρ = ``convergence_tolerance_m`` for point controllers
-(r = NaN). A sample is *inside* when e_k ≤ ρ (a NaN error counts as outside).
+Inside test and excess [m]: for the region controller, d_k = dist(Δp_k, R) is the Euclidean
+distance from the error Δp_k = p_k − p_d,k to the objective region R (``signals.region``, a
+:class:`~control.regions.Region`; a sphere of ``signals.region_radius_m`` when only the radius
+is given), 0 inside: sphere max(‖Δp‖ − r, 0), box ‖max(|Δp_i| − r_i, 0)‖ (a free axis adds
+nothing), ellipsoid the exact point-to-ellipsoid distance (a 1-D root find, not the algebraic
+f), a set of regions (their intersection) max_j d_j, a lower bound on the distance to the
+intersection that is 0 exactly when every f_j ≤ 0. For point controllers (r = NaN) d_k = e_k.
+A sample is *inside* when d_k ≤ τ, τ = ``region_tolerance_m`` (region) or
+``convergence_tolerance_m`` (point): within τ of the region, resp. of p_d (a NaN error counts
+as outside). For a sphere this is e_k ≤ r + τ. Per axis i the threshold is
+ρ_i = h_i + τ with h_i the region's half-extent on that axis (``Region.half_extent_m``:
+r for a sphere, r_i for a box, inf on a free axis, a_i for an ellipsoid, the members' smallest
+for a set), ρ_i = τ for point controllers.
 
 Definitions (per section)
 -------------------------
 max_error_m
     max_{k∈K} e_k [m].
+max_axis_error_m
+    max_{k∈K, i} |e_k,i| [m]: the largest per-axis error, what the paper's per-axis error plots
+    show (for an error of equal components it is max_error_m / √3). ``max_error_axis_m`` =
+    {"x", "y", "z"}: max_{k∈K} |e_k,i| per axis.
 max_excess_m
-    max_{k∈K} max(e_k − r, 0) [m], with r = 0 for point controllers (then equal to max_error_m):
-    how far the vehicle left the region (the paper's 0.02 m for its region controller may mean
-    this, it does not say).
+    max_{k∈K} d_k [m]: how far the vehicle left the region (the paper's 0.02 m for its region
+    controller may mean this, it does not say); equal to max_error_m for point controllers.
 mean_error_m, rms_error_m
     (1/n) Σ_K e_k and √((1/n) Σ_K e_k²) [m].
 convergence_time_s
     t_j − t_first [s], j the first sample of the final run of inside samples that lasts to
     t_last: the error enters the threshold at t_j and stays within it until the window end.
     0 if every sample is inside (it never leaves); None if t_last itself is outside (it never
-    settles). ``convergence_time_axis_s`` = {"x", "y", "z"}: the same with |e_k,i| ≤ ρ.
+    settles). ``convergence_time_axis_s`` = {"x", "y", "z"}: the same with |e_k,i| ≤ ρ_i.
 settling_time_s, recovery_time_s (top level only, when there is a perturbation window)
     The same rule applied from the window start, resp. the window end, to the end of the run:
     how long after the perturbation starts (ends) the error settles for good. A controller that
@@ -62,13 +75,15 @@ thruster_effort, thruster_effort_sq
     ∫_K Σ_j |u_j| dt [N s] and ∫_K Σ_j u_j² dt [N² s], u = ``thrust``. Under a quadratic power
     model P = c Σ_j u_j² the electrical energy is c · thruster_effort_sq.
 inside_region_fraction
-    (1/n) |{k ∈ K : e_k ≤ ρ}| [-] (for point controllers ρ = convergence_tolerance_m plays the
-    role of r + tol).
+    (1/n) |{k ∈ K : d_k ≤ τ}| [-] (for point controllers: e_k ≤ convergence_tolerance_m).
 
 Output of :func:`compute_metrics`: the "perturbation" section's keys at top level (the paper's
 figures), the sections "perturbation" and "whole_run" (each with ``norm_sample_rate_hz``), and
-``signal_rate_hz``, ``convergence_threshold_m`` (ρ), ``region_radius_m`` (None for point
-controllers), ``perturbation_window_s`` (None when none), ``perturbation_is_whole_run`` and
+``signal_rate_hz``, ``convergence_threshold_m`` (τ, the tolerance on d_k), ``distance_to``
+("region" or "set point": what d_k is measured to), ``region_radius_m``
+(the bounding radius; None for point controllers or an unbounded box),
+``convergence_threshold_axis_m`` (ρ_i, None where infinite), ``perturbation_window_s`` (None
+when none), ``perturbation_is_whole_run`` and
 ``settings``. Floats only, None where undefined, never NaN.
 """
 
@@ -78,6 +93,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+from odin_sim.control.regions import Region, SphereRegion
 from odin_sim.control.registry import CONTROLLER_NAMES
 from odin_sim.runs.signals import RunSignals
 
@@ -87,8 +103,8 @@ REFERENCE_CONTROLLER = "region_stsmc"
 
 # Putranti & Ismail, Table 3 (two-norms of force and moment over the perturbed period) and
 # Section 4 (maximum error; convergence after the perturbation). Convergence: SMC 180 s on x, y
-# and 15 s on z (the sentence follows the fuzzy SMC's start-up times; formulation.md §6 reads it
-# as SMC's), STSMC 30 s on all axes, proposed 5 s; fuzzy SMC's is not stated (None).
+# and 15 s on z (the sentence follows the fuzzy SMC's start-up times; docs/formulation.md §8 reads
+# it as SMC's), STSMC 30 s on all axes, proposed 5 s; fuzzy SMC's is not stated (None).
 PAPER_TABLE: dict[str, dict[str, float | None]] = {
     "smc": {
         "force_norm_N": 442.45,
@@ -288,19 +304,58 @@ def _check_signals(signals: RunSignals) -> None:
             expected = f"({n}, {width if width is not None else 'm'})"
             raise ValueError(f"RunSignals.{name}: expected shape {expected}, got {shape}")
     r = float(signals.region_radius_m)
-    if not (math.isnan(r) or (math.isfinite(r) and r >= 0)):
-        raise ValueError(f"RunSignals.region_radius_m must be ≥ 0 or NaN, got {r!r}")
+    if not (math.isnan(r) or r >= 0):
+        raise ValueError(f"RunSignals.region_radius_m must be ≥ 0, inf or NaN, got {r!r}")
+    if signals.region is None and math.isinf(r):
+        raise ValueError("RunSignals.region is needed for an unbounded region (radius inf)")
 
 
-def _section(
-    signals: RunSignals, rows: slice, threshold: float, radius: float, norm_rate_hz: float
-) -> dict:
+@dataclass(frozen=True)
+class _Geometry:
+    """Per-sample distance to the target and the thresholds of the inside tests."""
+
+    distance: np.ndarray
+    """(N,) d_k: distance [m] from the error to the region (point controllers: e_k)."""
+    tolerance: float
+    """τ [m]: inside when d_k ≤ τ."""
+    axis_threshold: np.ndarray
+    """(3,) ρ_i [m]: inside on axis i when |e_k,i| ≤ ρ_i."""
+    is_region: bool
+
+
+def _region_of(signals: RunSignals) -> Region | None:
+    """The run's objective region: ``signals.region``, else a sphere of the radius, else None."""
+    if signals.region is not None:
+        return signals.region
+    r = float(signals.region_radius_m)
+    if math.isnan(r):
+        return None
+    return SphereRegion(r) if r > 0 else None
+
+
+def _geometry(signals: RunSignals, settings: MetricSettings) -> _Geometry:
+    err = np.asarray(signals.position_error, dtype=float)
+    region = _region_of(signals)
+    is_region = not math.isnan(float(signals.region_radius_m)) or signals.region is not None
+    if region is None:
+        tol = settings.region_tolerance_m if is_region else settings.convergence_tolerance_m
+        return _Geometry(error_norm(err), tol, np.full(3, tol), is_region)
+    tol = settings.region_tolerance_m
+    distance = np.asarray(region.distance(np.nan_to_num(err, nan=0.0)), dtype=float)
+    distance = np.where(np.isnan(err).any(axis=1), np.nan, distance)
+    return _Geometry(distance, tol, np.asarray(region.half_extent_m, dtype=float) + tol, True)
+
+
+def _section(signals: RunSignals, rows: slice, geometry: _Geometry, norm_rate_hz: float) -> dict:
     t = np.asarray(signals.time_s, dtype=float)[rows]
     err_vec = np.asarray(signals.position_error, dtype=float)[rows]
     wrench = np.asarray(signals.wrench_realized, dtype=float)[rows]
     thrust = np.asarray(signals.thrust, dtype=float)[rows]
     thrust_cmd = np.asarray(signals.thrust_command, dtype=float)[rows]
     e = error_norm(err_vec)
+    d = geometry.distance[rows]
+    tol = geometry.tolerance
+    abs_err = np.abs(err_vec)
     idx = decimation_indices(t.shape[0], signals.sample_rate_hz, norm_rate_hz)
     force, moment = wrench[:, :3], wrench[:, 3:]
     eff, eff_sq = effort(thrust, t)
@@ -309,12 +364,14 @@ def _section(
         "duration_s": _num(t[-1] - t[0]),
         "n_samples": int(t.shape[0]),
         "max_error_m": _num(np.max(e)),
-        "max_excess_m": _num(np.max(np.maximum(e - radius, 0.0))),
+        "max_axis_error_m": _num(np.max(abs_err)),
+        "max_error_axis_m": {axis: _num(np.max(abs_err[:, i])) for i, axis in enumerate(AXES)},
+        "max_excess_m": _num(np.max(d)),
         "mean_error_m": _num(np.mean(e)),
         "rms_error_m": _num(np.sqrt(np.mean(e**2))),
-        "convergence_time_s": _num(convergence_time(t, e, threshold)),
+        "convergence_time_s": _num(convergence_time(t, d, tol)),
         "convergence_time_axis_s": {
-            axis: _num(convergence_time(t, np.abs(err_vec[:, i]), threshold))
+            axis: _num(convergence_time(t, abs_err[:, i], geometry.axis_threshold[i]))
             for i, axis in enumerate(AXES)
         },
         "force_norm_N": _num(sampled_two_norm(force, idx)),
@@ -329,7 +386,7 @@ def _section(
         "chattering_command": _num(total_variation_rate(thrust_cmd, t)),
         "thruster_effort": _num(eff),
         "thruster_effort_sq": _num(eff_sq),
-        "inside_region_fraction": _num(inside_fraction(e, threshold)),
+        "inside_region_fraction": _num(inside_fraction(d, tol)),
     }
 
 
@@ -360,31 +417,30 @@ def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None)
     _check_signals(signals)
     t = np.asarray(signals.time_s, dtype=float)
     r = float(signals.region_radius_m)
-    is_region = math.isfinite(r)
-    threshold = r + settings.region_tolerance_m if is_region else settings.convergence_tolerance_m
-    radius = r if is_region else 0.0
+    geometry = _geometry(signals, settings)
     window = tuple(float(w) for w in signals.perturbation_window_s)
     no_window = all(math.isnan(w) for w in window)
 
-    whole = _section(signals, slice(0, t.shape[0]), threshold, radius, settings.norm_sample_rate_hz)
+    rate = settings.norm_sample_rate_hz
+    whole = _section(signals, slice(0, t.shape[0]), geometry, rate)
     rows = window_slice(t, window)
-    perturbation = (
-        dict(whole)
-        if no_window
-        else _section(signals, rows, threshold, radius, settings.norm_sample_rate_hz)
-    )
+    perturbation = dict(whole) if no_window else _section(signals, rows, geometry, rate)
     settling = recovery = None
     if not no_window:
-        e = error_norm(np.asarray(signals.position_error, dtype=float))
-        settling = _settling_after(t, e, window[0], threshold)
-        recovery = _settling_after(t, e, window[1], threshold)
+        d, tol = geometry.distance, geometry.tolerance
+        settling = _settling_after(t, d, window[0], tol)
+        recovery = _settling_after(t, d, window[1], tol)
     return {
         **perturbation,
         "settling_time_s": settling,
         "recovery_time_s": recovery,
         "signal_rate_hz": _num(signals.sample_rate_hz),
-        "convergence_threshold_m": _num(threshold),
-        "region_radius_m": _num(r) if is_region else None,
+        "convergence_threshold_m": _num(geometry.tolerance),
+        "distance_to": "region" if geometry.is_region else "set point",
+        "convergence_threshold_axis_m": {
+            axis: _num(geometry.axis_threshold[i]) for i, axis in enumerate(AXES)
+        },
+        "region_radius_m": _num(r) if geometry.is_region else None,
         "perturbation_window_s": None if no_window else [_num(w) for w in window],
         "perturbation_is_whole_run": no_window,
         "settings": asdict(settings),

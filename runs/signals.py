@@ -1,14 +1,18 @@
 """The signals one closed-loop run produces, at the control rate: what metrics and recordings read.
 
 Every array has one row per control step; rows are in time order. Frames follow
-``shared/design/formulation.md``: W is the world frame (z up), B the body frame.
+``docs/formulation.md`` §1: W is the world frame (z up), B the body frame.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from odin_sim.control.regions import Region
 
 
 @dataclass(frozen=True)
@@ -29,9 +33,13 @@ class RunSignals:
     thrust : (N, 8) realized (lagged) thruster forces [N]
     current : (N, 3) water velocity V_c [m/s] in W
     sliding : (N, 6) sliding variable s [m/s, rad/s]
-    region_radius_m : radius of the objective region [m] for the region controller, NaN for
-        point controllers
+    region_radius_m : bounding radius of the objective region [m] for the region controller
+        (inf for a box with a free axis), NaN for point controllers; figures and recordings
+        draw a sphere of it
     perturbation_window_s : (start, end) of the perturbation [s]; (nan, nan) when none
+    region : the objective region itself for the region controller (its inside test and
+        distance give the metrics), None for point controllers; None with a finite
+        ``region_radius_m`` means a sphere of that radius
     """
 
     time_s: np.ndarray
@@ -47,6 +55,7 @@ class RunSignals:
     sliding: np.ndarray
     region_radius_m: float
     perturbation_window_s: tuple[float, float]
+    region: Region | None = None
 
     @property
     def n_samples(self) -> int:

@@ -145,7 +145,8 @@ def test_region_controller_converges_to_r_plus_tolerance() -> None:
     point = compute_metrics(make_signals(t, position_error=err))
     expected = math.log(0.5 / 0.005)
     assert expected - 1e-9 <= region["convergence_time_s"] <= expected + 1 / 20
-    assert region["convergence_threshold_m"] == pytest.approx(0.21)
+    assert region["convergence_threshold_m"] == pytest.approx(0.01)  # on the distance to r
+    assert region["convergence_threshold_axis_m"]["z"] == pytest.approx(0.21)
     assert region["region_radius_m"] == pytest.approx(0.2)
     assert region["max_excess_m"] == pytest.approx(0.505)
     assert point["convergence_time_s"] is None
