@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 from numba import njit
 from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
+from odin_sim.hydro import mujoco_log
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
@@ -95,6 +96,8 @@ class Simulator:
                 "integrator: the compiled path evaluates the forces once per step and supports "
                 f"'euler' only; use compiled=False for {integrator!r}"
             )
+        mujoco_log.install()  # MuJoCo's warnings: kept for the error, not printed or logged
+        mujoco_log.take()  # forget those of an earlier simulator in this process
         self.vehicle: VehicleModel = build_model(params, thrusters, timestep)
         self.model = self.vehicle.model
         self.model.opt.integrator = INTEGRATORS[integrator]

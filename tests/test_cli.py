@@ -449,7 +449,7 @@ def test_compare_figures_are_written_as_png(tmp_path: Path):
 
 def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys, monkeypatch):
     """Absurd gains make MuJoCo flag huge controls and reset; that must not look like a run."""
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
+    monkeypatch.chdir(tmp_path)  # would catch a MUJOCO_LOG.TXT (tests/test_mujoco_log.py checks)
     out = tmp_path / "out"
     argv = [
         "run", "station-keeping", "-c", "smc", "--out", str(out), "-q", *SHORT,
