@@ -1,6 +1,6 @@
 """Rigid-body kinematics of the vehicle: rotations, Euler-angle rates and the 6-DOF Jacobian.
 
-Frames follow ``shared/design/formulation.md`` section 1: the world frame W has z up, the body
+Frames follow ``docs/formulation.md`` §1: the world frame W has z up, the body
 frame B has x forward, y left, z up, and the attitude is the ZYX Euler triple
 :math:`\\eta_2 = [\\phi, \\theta, \\psi]` (roll, pitch, yaw). The pose kinematics are
 

@@ -1,6 +1,6 @@
 """The controller's own nominal model of the vehicle: M̂, Ĉ(ν), D̂(ν), ĝ(η) (Fossen 2011).
 
-Used by the region STSMC's equivalent control (formulation §5). The hats mark that these
+Used by the region STSMC's equivalent control (docs/formulation.md §5). The hats mark that these
 numbers are the controller's belief, which may differ from the simulated vehicle: a relative
 ``model_error`` e scales every mass, inertia, added-mass and damping coefficient by (1 + e).
 The restoring terms (weight, buoyancy, their points of action) are kept exact: a vehicle's
@@ -78,7 +78,7 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
 
 @njit(cache=True)
 def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|) (formulation §2)."""
+    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|) (docs/formulation.md §5: per axis on the measured ν)."""
     for i in range(6):
         out[i] = (coeffs[i] + coeffs[6 + i] * abs(nu[i])) * x[i]
 

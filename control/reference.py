@@ -3,7 +3,7 @@
 Paths are frozen dataclasses with one method, ``sample(t) -> (p, v, a)``, vectorized over a
 time grid: a run precomputes p_d, ṗ_d and p̈_d on its control-rate grid before it starts, so
 this part is plain NumPy. Positions are in the world frame W (z up), see
-``shared/design/formulation.md`` section 1; the desired attitude is zero and is not part of a
+``docs/formulation.md`` §1; the desired attitude is zero and is not part of a
 path.
 
 - :class:`PointPath`: a fixed set point.

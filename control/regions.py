@@ -1,6 +1,6 @@
 """Objective regions on the position error and their potential, region error and its Jacobian.
 
-The region controller (``shared/design/formulation.md`` section 5) asks that the position
+The region controller (``docs/formulation.md`` §5) asks that the position
 error :math:`\\Delta p = p - p_d` (3-vector, [m], in W) satisfy a set of inequalities
 :math:`f_j(\\Delta p) \\le 0` (Eq. 14). Supported inequalities:
 

@@ -1,4 +1,4 @@
-"""Run metrics: what the paper measures (docs/formulation.md §8), computed from one run's signals.
+"""Run metrics: what the paper measures (docs/formulation.md §6), computed from one run's signals.
 
 Pure NumPy functions on arrays, one entry point :func:`compute_metrics` that turns a
 :class:`~runs.signals.RunSignals` into a JSON-ready dict, and :func:`comparison_table`, which
@@ -51,7 +51,7 @@ settling_time_s, recovery_time_s (top level only, when there is a perturbation w
     The same rule applied from the window start, resp. the window end, to the end of the run:
     how long after the perturbation starts (ends) the error settles for good. A controller that
     cannot hold the error within ρ while the current acts (a point controller fed the
-    water-relative velocity, formulation §7) has no ``convergence_time_s`` but a finite
+    water-relative velocity, docs/formulation.md §7) has no ``convergence_time_s`` but a finite
     ``settling_time_s`` longer than the window.
 force_norm_N, moment_norm_Nm
     The paper's "two-norm over the perturbed period" (Table 3): √(Σ_{m} ‖F_{k_m}‖²) [N], with F
@@ -103,7 +103,7 @@ REFERENCE_CONTROLLER = "region_stsmc"
 
 # Putranti & Ismail, Table 3 (two-norms of force and moment over the perturbed period) and
 # Section 4 (maximum error; convergence after the perturbation). Convergence: SMC 180 s on x, y
-# and 15 s on z (the sentence follows the fuzzy SMC's start-up times; docs/formulation.md §8 reads
+# and 15 s on z (the sentence follows the fuzzy SMC's start-up times; docs/formulation.md §6 reads
 # it as SMC's), STSMC 30 s on all axes, proposed 5 s; fuzzy SMC's is not stated (None).
 PAPER_TABLE: dict[str, dict[str, float | None]] = {
     "smc": {
@@ -146,7 +146,8 @@ class MetricSettings:
     norm_sample_rate_hz : rate f_n at which the force and moment two-norms are sampled [Hz]
         (our choice, the paper gives none)
     convergence_tolerance_m : point controllers: inside when ‖error‖ ≤ this [m]
-    region_tolerance_m : region controller: inside when ‖error‖ ≤ r + this [m]
+    region_tolerance_m : region controller: inside when the distance from the error to the
+        region is ≤ this [m] (a sphere: ‖error‖ ≤ r + this)
     """
 
     norm_sample_rate_hz: float = 10.0

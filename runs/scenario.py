@@ -1,7 +1,7 @@
 """Scenarios: one TOML file per experiment, read into a typed, validated, frozen :class:`Scenario`.
 
 A scenario names everything a run needs besides the controller: duration and rates, how the
-controllers measure velocity (formulation §7), the vehicle's hydro and thruster parameters, the
+controllers measure velocity (docs/formulation.md §7), the vehicle's hydro and thruster parameters, the
 desired path, the initial pose, the objective region, the ocean current and its window, how the
 metrics are taken, and per-controller gain overrides. The shipped files live in
 ``runs/scenarios/<name>.toml``; any other TOML file with the same schema works too.
@@ -15,7 +15,7 @@ Schema (every key, its unit and default; "required" has no default)::
     timestep_s           float [s] > 0         0.001    physics step
     control_rate_hz      float [Hz] > 0        1000     1 / (rate · timestep_s) must be whole
     record_rate_hz       float [Hz] > 0        50       Rerun recording, <= control_rate_hz
-    velocity_feedback    "ground" | "water"    required formulation §7
+    velocity_feedback    "ground" | "water"    required docs/formulation.md §7
     model_error          float [-] >= -0.9     0        nominal model = (1 + e) · true M, D
     [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025)
     [thrusters]          max_thrust_N [N] > 0, time_constant_s [s] > 0 (both default: MJCF)
@@ -139,7 +139,7 @@ class Scenario:
     control_rate_hz : controller rate [Hz]; an integer number of physics steps per control step
     record_rate_hz : rate of the Rerun recording [Hz]
     velocity_feedback : "ground" (controllers measure ν over ground) or "water" (relative to
-        the water, ν − [Rᵀ V_c; 0]), formulation §7
+        the water, ν − [Rᵀ V_c; 0]), docs/formulation.md §7
     model_error : e [-]; the region controller's nominal model is (1 + e) × the true masses
         and damping
     hydro : hydro parameters of the simulated vehicle

@@ -33,7 +33,7 @@ def test_table_2_defaults():
 
 
 def test_formulation_defaults():
-    """λ = 1 s⁻¹ everywhere (the paper's implicit unit gain); λ_p = 0 (formulation §5)."""
+    """λ = 1 s⁻¹ everywhere (the paper's implicit unit gain); λ_p = 0 (docs/formulation.md §5)."""
     for name in CONTROLLER_NAMES:
         assert make_gains(name).lam == 1.0
     assert make_gains("region_stsmc").lam_p == 0.0
@@ -111,7 +111,7 @@ def test_nonnegative_gain_rejected(name, field, value):
     ("name", "field"), [(n, f) for n, fields in NONNEGATIVE_FIELDS.items() for f in fields]
 )
 def test_nonnegative_gain_accepts_zero(name, field):
-    """k_s = 0 drops the integral term; λ_p = 0 is the formulation's default."""
+    """k_s = 0 drops the integral term; λ_p = 0 is the default (docs/formulation.md §8 item 3)."""
     assert getattr(make_gains(name, {field: 0.0}), field) == 0.0
 
 

@@ -85,16 +85,23 @@ def test_jacobian_times_inverse_is_identity_and_block_structure() -> None:
 
 
 def test_into_variants_fill_caller_arrays() -> None:
+    """The ``*_into`` kernels write the caller's array, with values checked independently:
+    J's rotation block against SciPy, J⁻¹ against J, dJ⁻¹/dt against a central difference."""
     eta = random_eta()
     eta_dot = RNG.normal(size=6)
     out = np.full((6, 6), np.nan)
     assert jacobian_into(eta, out) is out
-    np.testing.assert_array_equal(out, jacobian(eta))
+    expected_R = Rotation.from_euler("ZYX", eta[[5, 4, 3]]).as_matrix()
+    np.testing.assert_allclose(out[:3, :3], expected_R, atol=1e-14)
+    J = out.copy()
+    out[:] = np.nan
     jacobian_inv_into(eta, out)
-    np.testing.assert_array_equal(out, jacobian_inv(eta))
+    np.testing.assert_allclose(out @ J, np.eye(6), atol=1e-12)
     out[:] = np.nan
     jacobian_inv_dot_into(eta, eta_dot, out)
-    np.testing.assert_array_equal(out, jacobian_inv_dot(eta, eta_dot))
+    h = 1e-6
+    central = (jacobian_inv(eta + h * eta_dot) - jacobian_inv(eta - h * eta_dot)) / (2 * h)
+    np.testing.assert_allclose(out, central, atol=1e-7)
 
 
 def test_euler_rate_matrix_matches_rotation_integration() -> None:

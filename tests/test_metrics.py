@@ -371,8 +371,9 @@ def test_comparison_table_renders_every_controller_and_the_ratios() -> None:
         assert paper_value in text
     smc_force_row = next(line for line in text.splitlines() if line.startswith("smc "))
     cells = smc_force_row.split()
-    # sim, paper, sim ratio, paper ratio (442.45 / 356.72 = 1.24), RMS, RMS ratio
-    assert cells[1] == f"{metrics['smc']['force_norm_N']:.2f}"
+    # sim, paper, sim ratio, paper ratio (442.45 / 356.72 = 1.24), RMS, RMS ratio; the sim
+    # two-norm of a constant 4 N over 101 samples at 10 Hz is 4 √101 = 40.20 N
+    assert cells[1] == "40.20"
     assert cells[2] == "442.45"
     assert cells[3] == "4.00"
     assert cells[4] == f"{442.45 / 356.72:.2f}" == "1.24"

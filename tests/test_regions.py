@@ -109,7 +109,7 @@ def test_sphere_closed_forms() -> None:
         assert P == pytest.approx(0.5 * kp * f * f, rel=1e-12)
         np.testing.assert_allclose(de, 2 * kp * f * dp, rtol=1e-12)
         np.testing.assert_allclose(H, kp * (2 * f * np.eye(3) + 4 * np.outer(dp, dp)), rtol=1e-12)
-    # Near the boundary, Δe ≈ 4 k_p r² ε along the normal (formulation.md section 7).
+    # Near the boundary, Δe ≈ 4 k_p r² ε along the normal (docs/formulation.md §5).
     eps = 1e-4
     de = region.error(np.array([0.0, 0.0, r + eps]))
     assert de[2] == pytest.approx(4 * kp * r * r * eps, rel=1e-3)

@@ -1,11 +1,11 @@
 """Regenerate README's results: the paper's two comparisons under both velocity readings.
 
 ``python -m runs.report [DIR]`` runs ``odin-sim compare`` on ``paper-constant`` and
-``paper-sine-noise`` with ``velocity_feedback`` = water and = ground (formulation §7), keeps
+``paper-sine-noise`` with ``velocity_feedback`` = water and = ground (docs/formulation.md §7), keeps
 each ``metrics.json`` and its figures in ``DIR/<scenario>-<feedback>/`` (default
 ``docs/results``; the recordings are left out, they are large and remade in seconds) and
 prints the Markdown tables README quotes. It also runs the region controller with the printed
-Eq. 21 (λ_p = 1, formulation §5's departure undone) in the same four cases, kept in
+Eq. 21 (λ_p = 1, docs/formulation.md §8 item 3 undone) in the same four cases, kept in
 ``DIR/<scenario>-<feedback>-lam_p1/``.
 """
 
@@ -38,19 +38,24 @@ def _fmt(value: object, digits: int) -> str:
 
 
 def markdown_table(metrics_by_controller: dict) -> str:
-    """One row per controller: the paper's Table 3 quantities and ours, over the window."""
+    """One row per controller: the paper's Table 3 quantities and ours, over the window.
+
+    The paper's maximum errors (0.3/0.4/0.02 m) are read from per-axis plots, so they stand
+    beside ``max_axis_error_m``; ``max_error_m`` is the 3-D norm.
+    """
     header = (
         "| controller | force 2-norm [N] (paper) | moment 2-norm [N m] (paper) | force RMS [N] "
-        "| max error [m] (paper) | beyond r [m] | settling [s] | chattering [N/s] "
-        "| effort [N s] | inside [-] |"
+        "| max error [m] | max axis error [m] (paper) | beyond region [m] | settling [s] "
+        "| chattering [N/s] | effort [N s] | inside [-] |"
     )
-    lines = [header, "|" + " --- |" * 10]
+    lines = [header, "|" + " --- |" * 11]
     for name, m in metrics_by_controller.items():
         paper = PAPER_TABLE[name.split(" ")[0]]
         lines.append(
             f"| {name} | {m['force_norm_N']:.1f} ({paper['force_norm_N']:.1f}) "
             f"| {m['moment_norm_Nm']:.2f} ({paper['moment_norm_Nm']:.2f}) "
-            f"| {m['force_rms_N']:.2f} | {m['max_error_m']:.3f} ({paper['max_error_m']:.2f}) "
+            f"| {m['force_rms_N']:.2f} | {m['max_error_m']:.3f} "
+            f"| {m['max_axis_error_m']:.3f} ({paper['max_error_m']:.2f}) "
             f"| {m['max_excess_m']:.3f} | {_fmt(m['settling_time_s'], 1)} "
             f"| {m['chattering']:.0f} | {m['thruster_effort']:.0f} "
             f"| {m['inside_region_fraction']:.2f} |"
