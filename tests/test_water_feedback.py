@@ -88,5 +88,5 @@ def test_printed_eq21_region_controller_settles_at_vc_over_lambda_p() -> None:
     sc = scenario(90.0, controller_gains={"region_stsmc": {"lam_p": 1.0}})
     result = run(sc, "region_stsmc")
     dp = late_error(result.signals, 70.0)
-    # measured within 3e-7 m from t = 70 s (the vehicle passes 0.308 m on the way, §7)
+    # measured within 3e-7 m from t = 70 s
     np.testing.assert_allclose(dp, np.broadcast_to(V_C / 1.0, dp.shape), rtol=0, atol=1e-5)
