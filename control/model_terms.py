@@ -78,7 +78,10 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
 
 @njit(cache=True)
 def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|) (docs/formulation.md §5: per axis on the measured ν)."""
+    """out = D(ν) x with D(ν) = diag(D_l + D_q |ν|), per axis on the measured ν.
+
+    docs/formulation.md §5.
+    """
     for i in range(6):
         out[i] = (coeffs[i] + coeffs[6 + i] * abs(nu[i])) * x[i]
 

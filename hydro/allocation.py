@@ -1,9 +1,9 @@
 """Thruster allocation: a desired body wrench τ (6) to eight thrust commands u (8) [N].
 
-u = W⁻¹ Bᵀ (B W⁻¹ Bᵀ)⁻¹ τ, the weighted least-norm solution of B u = τ (docs/formulation.md §4). When a
-command exceeds its limit the whole vector is scaled down by the same factor, which keeps the
-wrench's direction and reduces only its size; the wrench the thrusters then produce, B·u after
-saturation and lag, is what the physics sees and what the metrics report.
+u = W⁻¹ Bᵀ (B W⁻¹ Bᵀ)⁻¹ τ, the weighted least-norm solution of B u = τ (docs/formulation.md
+§4). When a command exceeds its limit the whole vector is scaled down by the same factor, which
+keeps the wrench's direction and reduces only its size; the wrench the thrusters then produce,
+B·u after saturation and lag, is what the physics sees and what the metrics report.
 """
 
 from __future__ import annotations

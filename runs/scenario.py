@@ -1,9 +1,9 @@
 """Scenarios: one TOML file per experiment, read into a typed, validated, frozen :class:`Scenario`.
 
 A scenario names everything a run needs besides the controller: duration and rates, how the
-controllers measure velocity (docs/formulation.md §7), the vehicle's hydro and thruster parameters, the
-desired path, the initial pose, the objective region, the ocean current and its window, how the
-metrics are taken, and per-controller gain overrides. The shipped files live in
+controllers measure velocity (docs/formulation.md §7), the vehicle's hydro and thruster
+parameters, the desired path, the initial pose, the objective region, the ocean current and its
+window, how the metrics are taken, and per-controller gain overrides. The shipped files live in
 ``runs/scenarios/<name>.toml``; any other TOML file with the same schema works too.
 
 Schema (every key, its unit and default; "required" has no default)::

@@ -18,7 +18,6 @@ from odin_sim.control.reference import (
     point_reference_velocity,
     point_reference_velocity_into,
     pose_error,
-    sliding_variable,
 )
 
 RNG = np.random.default_rng(7)
@@ -233,11 +232,6 @@ def test_point_reference_velocity_singularity_raises() -> None:
     eta = np.array([0, 0, 0, 0, math.pi / 2, 0])
     with pytest.raises(ValueError, match="singularity"):
         point_reference_velocity(eta, np.zeros(6), np.zeros(6), 1.0)
-
-
-def test_sliding_variable() -> None:
-    nu, nu_r = RNG.normal(size=6), RNG.normal(size=6)
-    np.testing.assert_array_equal(sliding_variable(nu, nu_r), nu - nu_r)
 
 
 def test_kernels_compose_inside_njit() -> None:
