@@ -454,6 +454,7 @@ def _summary(scenario: Scenario, outcome: _Outcome) -> str:
         f"seed {scenario.seed})",
         f"  over the {over}:",
         f"  max error            {_fmt(m.get('max_error_m'), 'm')}",
+        f"  max axis error       {_fmt(m.get('max_axis_error_m'), 'm')}",
         f"  convergence time     {_fmt(m.get('convergence_time_s'), 's', 1, 'never')}"
         f"  ({axes}; within {_fmt(threshold, 'm')} of the {target})",
         f"  force two-norm       {_fmt(m.get('force_norm_N'), 'N', 2)}  (sampled at {rate:g} Hz)",

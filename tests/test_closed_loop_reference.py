@@ -99,6 +99,8 @@ def test_compiled_loop_equals_reference(controller: str) -> None:
             differences[field.name] = _max_abs_difference(a, b)
         elif isinstance(a, float):
             assert (math.isnan(a) and math.isnan(b)) or a == b, field.name
+        elif field.name == "region":  # the scenario's region object (None: point controller)
+            assert a is b, field.name
         else:
             assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True), field.name
     worst = max(differences, key=differences.get)

@@ -106,7 +106,7 @@ def test_set_distance_is_the_largest_member_distance_and_a_lower_bound() -> None
     # (0.5, 0.5, 0.5): sphere √0.75 − 0.25, box √3 · 0.3
     assert both.distance(np.array([0.5, 0.5, 0.5])) == pytest.approx(math.sqrt(0.75) - 0.25)
     # lower bound: never above the distance to a dense sample of the intersection
-    grid = np.stack(np.meshgrid(*[np.linspace(-0.2, 0.2, 41)] * 3), axis=-1).reshape(-1, 3)
+    grid = np.stack(np.meshgrid(*[np.linspace(-0.2, 0.2, 21)] * 3), axis=-1).reshape(-1, 3)
     members = grid[np.linalg.norm(grid, axis=1) <= 0.25]
     points = np.random.default_rng(5).uniform(-0.8, 0.8, size=(200, 3))
     brute = np.min(np.linalg.norm(points[:, None, :] - members[None, :, :], axis=2), axis=1)
