@@ -93,9 +93,9 @@ def test_ellipsoid_distance_is_fast_on_a_paper_length_run() -> None:
     import time
 
     dp = np.random.default_rng(0).normal(scale=0.5, size=(270_000, 3))
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: the machine is shared, wall time is not ours
     EllipsoidRegion((0.4, 0.2, 0.1)).distance(dp)
-    assert time.perf_counter() - start < 2.0  # about 0.2 s on the shared 2-core machine
+    assert time.process_time() - start < 2.0  # about 0.2 s of CPU
 
 
 def test_set_distance_is_the_largest_member_distance_and_a_lower_bound() -> None:
