@@ -1,6 +1,6 @@
 """Super-twisting SMC with a region boundary, the paper's proposed controller (Eq. 14–26).
 
-Body-frame Slotine–Li reading of formulation §5:
+Body-frame Slotine–Li reading of docs/formulation.md §5:
 
 - region error on position, Δe = Σ k_p max(0, f) ∇f (Eq. 18, ``control.regions``);
 - reference (Eq. 21): position rows η̇_r = ṗ_d − λ_p Δp − α Δe, attitude rows −λ ΔΘ;
@@ -17,7 +17,7 @@ Table 2: α = 0.3, k_p = diag(1, 1, 1).
 Units. With f in m² and k_p in 1/m², Δe is a length [m] and α Δe a velocity (α in 1/s); the
 printed law subtracts Jᵀ Δe from a force, i.e. with an implicit gain of 1 N/m, kept here.
 What the controller measures: ṗ = R ν uses the measured ν, so with water-relative feedback
-(formulation §7) Δṗ and the feed-forward H Δṗ of ν̇_r are off by the current, as they would
+(docs/formulation.md §7) Δṗ and the feed-forward H Δṗ of ν̇_r are off by the current, as they would
 be for a vehicle with that sensor.
 """
 
@@ -69,7 +69,7 @@ class RegionSTSMCGains:
     K : super-twisting integral gain [N/s, N m/s]
     alpha : α, weight of the region error in the reference [1/s per unit of Δe]
     lam : λ, attitude rows of the reference [1/s]
-    lam_p : λ_p, position rows (0: formulation §5; λ reproduces the printed Eq. 21) [1/s]
+    lam_p : λ_p, position rows (0: docs/formulation.md §5; λ reproduces the printed Eq. 21) [1/s]
     """
 
     kappa: float = 14.5

@@ -1,7 +1,7 @@
 """Conventional sliding-mode control, Eq. 34: τ = −K sgn(s) + k_s ∫ν_r dt, per body DOF.
 
 The integral term is the literal reading of the paper's "∫ k_s η̇_r" with ν_r its body-frame
-form (formulation §5); with k_s = 0.01 it is tiny, and kept. Table 2: K = 20, k_s = 0.01.
+form (docs/formulation.md §5); with k_s = 0.01 it is tiny, and kept. Table 2: K = 20, k_s = 0.01.
 """
 
 from __future__ import annotations

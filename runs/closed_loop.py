@@ -409,9 +409,8 @@ def run(
         _check_stable(simulator, name, first + count, schedule.dt_control)
         if progress is not None:
             progress(min(1.0, (first + chunk) / n))
-    region_radius = (
-        float(scenario.region.bounding_radius_m) if prepared.controller.tracks_region else np.nan
-    )
+    region = scenario.region if prepared.controller.tracks_region else None
+    region_radius = np.nan if region is None else float(region.bounding_radius_m)
     signals = RunSignals(
         time_s=schedule.time_s,
         eta=out.eta,
@@ -428,6 +427,7 @@ def run(
         perturbation_window_s=tuple(scenario.perturbation_window_s),
         eta_measured=out.eta_measured,
         nu_measured=out.nu_measured,
+        region=region,
     )
     return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
 

@@ -146,7 +146,8 @@ def test_region_controller_converges_to_r_plus_tolerance() -> None:
     point = compute_metrics(make_signals(t, position_error=err))
     expected = math.log(0.5 / 0.005)
     assert expected - 1e-9 <= region["convergence_time_s"] <= expected + 1 / 20
-    assert region["convergence_threshold_m"] == pytest.approx(0.21)
+    assert region["convergence_threshold_m"] == pytest.approx(0.01)  # on the distance to r
+    assert region["convergence_threshold_axis_m"]["z"] == pytest.approx(0.21)
     assert region["region_radius_m"] == pytest.approx(0.2)
     assert region["max_excess_m"] == pytest.approx(0.505)
     assert point["convergence_time_s"] is None
@@ -371,8 +372,9 @@ def test_comparison_table_renders_every_controller_and_the_ratios() -> None:
         assert paper_value in text
     smc_force_row = next(line for line in text.splitlines() if line.startswith("smc "))
     cells = smc_force_row.split()
-    # sim, paper, sim ratio, paper ratio (442.45 / 356.72 = 1.24), RMS, RMS ratio
-    assert cells[1] == f"{metrics['smc']['force_norm_N']:.2f}"
+    # sim, paper, sim ratio, paper ratio (442.45 / 356.72 = 1.24), RMS, RMS ratio; the sim
+    # two-norm of a constant 4 N over 101 samples at 10 Hz is 4 √101 = 40.20 N
+    assert cells[1] == "40.20"
     assert cells[2] == "442.45"
     assert cells[3] == "4.00"
     assert cells[4] == f"{442.45 / 356.72:.2f}" == "1.24"
