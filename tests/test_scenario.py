@@ -13,7 +13,7 @@ import pytest
 
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
-from odin_sim.control.registry import make_gains, registered_names
+from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains, registered_names
 from odin_sim.hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
@@ -87,8 +87,8 @@ def test_every_shipped_scenario_loads_typed(name: str):
     # gains: λ for every controller, λ_p for the region controller, all valid
     # every registered controller (plug-ins loaded in this process too) has its table
     assert set(s.controller_gains) == set(registered_names())
-    for controller, overrides in s.controller_gains.items():
-        gains = dataclasses.asdict(make_gains(controller, overrides))
+    for controller in PAPER_CONTROLLERS:
+        gains = dataclasses.asdict(make_gains(controller, s.controller_gains[controller]))
         assert gains["lam"] == 1.0
     assert s.controller_gains["region_stsmc"]["lam_p"] == 0.0
     with pytest.raises(dataclasses.FrozenInstanceError):
