@@ -1,6 +1,6 @@
 """Regenerate README's results: the paper's two comparisons under both velocity readings.
 
-``python -m runs.report [DIR]`` runs ``odin-sim compare`` on ``paper-constant`` and
+``python tools/report.py [DIR]`` runs ``odin-sim compare`` on ``paper-constant`` and
 ``paper-sine-noise`` with ``velocity_feedback`` = water and = ground (docs/formulation.md §7), keeps
 each ``metrics.json`` and its figures in ``DIR/<scenario>-<feedback>/`` (default
 ``docs/results``; the recordings are left out, they are large and remade in seconds) and
