@@ -11,9 +11,11 @@ with one job and a named record between it and the next:
    tick record (``control.interface.TICK_*``);
 4. **controller**: the plug-in's compiled kernel (``control.interface``), passed to the loop as
    a C function pointer: τ and s;
-5. **allocation** (``hydro.allocation.allocate``): τ to eight thrust commands;
-6. **thrusters** (:func:`thruster_stage`): commands to MuJoCo's actuators (identity today: the
-   slot for thruster faults);
+5. **allocation** (``hydro.fault_allocation.allocation_stage``): τ to eight thrust commands,
+   blind (the scaled pseudo-inverse, default) or fault-tolerant (box-constrained, ``box_qp``),
+   with the wrench it expects to realize and whether τ was attainable;
+6. **thrusters** (:func:`thruster_stage`): commands to MuJoCo's actuators, through the
+   scenario's thruster faults (``hydro.thruster_faults``);
 
 then the physics steps until the next tick, each with the hydrodynamic force
 (``hydro.forces``) and MuJoCo's C ``mj_step`` (``hydro.mjc``). ``run(..., compiled=False)``
@@ -51,13 +53,20 @@ from odin_sim.control.interface import (
 from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.control.registry import load_controller
-from odin_sim.hydro.allocation import allocate
+from odin_sim.hydro.fault_allocation import (
+    REPORT_SIZE,
+    AllocationSlot,
+    allocation_slot,
+    allocation_stage,
+)
 from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
 from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.simulator import Simulator
+from odin_sim.hydro.thruster_faults import apply_faults, fault_table
 from odin_sim.runs.errors import SimulationUnstableError
+from odin_sim.runs.fault_scenario import FaultSetup
 from odin_sim.runs.signals import RunSignals
 
 if TYPE_CHECKING:
@@ -130,7 +139,10 @@ class SensingSlot(NamedTuple):
 
 
 class ThrusterSlot(NamedTuple):
-    """The thruster stage's parameters and state (empty: every thruster healthy)."""
+    """The thruster stage's parameters, the (8, 4) fault table (``thruster_faults``), and state.
+
+    The state is empty: a fault's effect depends only on the time and the command.
+    """
 
     parameters: np.ndarray
     state: np.ndarray
@@ -148,6 +160,8 @@ class LoopOutputs(NamedTuple):
     thrust_command: np.ndarray  # (n, 8) [N]
     thrust: np.ndarray  # (n, 8) [N]
     sliding: np.ndarray  # (n, 6) [m/s, rad/s]
+    wrench_allocated: np.ndarray  # (n, 6) what the allocator expects to realize [N, N m]
+    allocation_attainable: np.ndarray  # (n,) 1: the demanded wrench was attainable, else 0
 
 
 # --------------------------------------------------------------------------- stages
@@ -207,9 +221,19 @@ def reference(
 def thruster_stage(
     time_s: float, thrust_command: np.ndarray, thrusters: ThrusterSlot, ctrl: np.ndarray
 ) -> None:
-    """Thrust commands [N] at ``time_s`` [s] to the actuators (identity: all healthy)."""
-    for k in range(8):
-        ctrl[k] = thrust_command[k]
+    """Thrust commands [N] at ``time_s`` [s] to the actuators: ctrl_k = g_k c_k + o_k.
+
+    (g, o) = (1, 0) for a healthy thruster or before its fault (``hydro.thruster_faults``).
+    """
+    apply_faults(time_s, thrust_command, thrusters.parameters, ctrl)
+
+
+@njit(cache=True)
+def record_allocation(row: int, report: np.ndarray, out: LoopOutputs) -> None:
+    """Row ``row`` of the allocation signals: expected wrench and the attainability flag."""
+    for i in range(6):
+        out.wrench_allocated[row, i] = report[i]
+    out.allocation_attainable[row] = report[6]
 
 
 @njit(cache=True)
@@ -261,6 +285,7 @@ def closed_loop_chunk(
     controller: ControllerSlot,
     sensing: SensingSlot,
     thrusters: ThrusterSlot,
+    allocation: AllocationSlot,
     mj: MuJoCoState,
     plant: Plant,
     schedule: Schedule,
@@ -277,6 +302,7 @@ def closed_loop_chunk(
     tick = np.empty(TICK_SIZE)
     control_out = np.zeros(OUT_SIZE)
     thrust_command = np.empty(8)
+    report = np.empty(REPORT_SIZE)
     force = np.empty(6)
     parameters, state = controller.parameters, controller.state
     for k in range(first_tick, first_tick + n_ticks):
@@ -293,9 +319,10 @@ def closed_loop_chunk(
         )  # fmt: skip
         if status != 0:
             return status, k
-        allocate(control_out[0:6], plant.allocation, plant.max_thrust, thrust_command)
+        allocation_stage(tick[TICK_TIME], control_out[0:6], allocation, thrust_command, report)
         thruster_stage(tick[TICK_TIME], thrust_command, thrusters, mj.ctrl)
         record(k, truth, tick, control_out, thrust_command, mj.act, plant.configuration, out)
+        record_allocation(k, report, out)
         physics_steps(mj, plant, schedule, step, force)
     return 0, -1
 
@@ -313,6 +340,7 @@ class PreparedRun:
     sensing: SensingSlot
     thrusters: ThrusterSlot
     schedule: Schedule
+    allocation: AllocationSlot
 
 
 def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulator) -> PreparedRun:
@@ -346,8 +374,20 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
     sensing = SensingSlot(np.array([mode]), np.zeros(0))
-    thrusters = ThrusterSlot(np.zeros(0), np.zeros(0))
-    return PreparedRun(plugin, gains, slot, sensing, thrusters, schedule)
+    setup = fault_setup(scenario)
+    faults = fault_table(setup.faults)
+    thrusters = ThrusterSlot(faults, np.zeros(0))
+    vehicle = simulator.vehicle
+    allocation = allocation_slot(
+        setup.allocator, vehicle.configuration_matrix, simulator.allocation,
+        vehicle.max_thrust, faults,
+    )  # fmt: skip
+    return PreparedRun(plugin, gains, slot, sensing, thrusters, schedule, allocation)
+
+
+def fault_setup(scenario: Scenario) -> FaultSetup:
+    """The scenario's allocator and faults; none (and the blind allocator) if it has no field."""
+    return getattr(scenario, "faults", None) or FaultSetup()
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -366,7 +406,9 @@ def allocate_outputs(n_ticks: int) -> LoopOutputs:
     """Zeroed signal arrays for ``n_ticks`` rows."""
     six = ("eta", "nu", "eta_measured", "nu_measured", "wrench_command", "wrench_realized")
     sizes = {name: 6 for name in six} | {"thrust_command": 8, "thrust": 8, "sliding": 6}
-    return LoopOutputs(**{name: np.zeros((n_ticks, sizes[name])) for name in LoopOutputs._fields})
+    sizes |= {"wrench_allocated": 6}
+    arrays = {name: np.zeros((n_ticks, sizes[name])) for name in sizes}
+    return LoopOutputs(**arrays, allocation_attainable=np.zeros(n_ticks))
 
 
 def run(
@@ -427,6 +469,9 @@ def run(
         perturbation_window_s=tuple(scenario.perturbation_window_s),
         eta_measured=out.eta_measured,
         nu_measured=out.nu_measured,
+        wrench_allocated=out.wrench_allocated,
+        allocation_attainable=out.allocation_attainable,
+        fault_onset_s=fault_setup(scenario).first_fault_s,
     )
     return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
 
@@ -481,8 +526,8 @@ def _compiled_chunk(
         simulator.coefficients,
     )  # fmt: skip
     return closed_loop_chunk(
-        prepared.controller.kernel, prepared.slot, prepared.sensing, prepared.thrusters, mj,
-        plant, prepared.schedule, first, count, out,
+        prepared.controller.kernel, prepared.slot, prepared.sensing, prepared.thrusters,
+        prepared.allocation, mj, plant, prepared.schedule, first, count, out,
     )  # fmt: skip
 
 
@@ -503,6 +548,7 @@ def _reference_chunk(
         tick = np.empty(TICK_SIZE)
         control_out = np.zeros(OUT_SIZE)
         thrust_command = np.empty(8)
+        report = np.empty(REPORT_SIZE)
         interpreted(true_state)(data.qpos, data.qvel, R, truth)
         interpreted(measure)(truth, R, schedule.current_velocity[step], prepared.sensing, tick)
         interpreted(reference)(
@@ -512,12 +558,13 @@ def _reference_chunk(
         status = tick_function(parameters, state, tick, control_out)
         if status != 0:
             return status, k
-        interpreted(allocate)(
-            control_out[0:6], simulator.allocation, simulator.vehicle.max_thrust, thrust_command
+        interpreted(allocation_stage)(
+            tick[TICK_TIME], control_out[0:6], prepared.allocation, thrust_command, report
         )
         interpreted(thruster_stage)(tick[TICK_TIME], thrust_command, prepared.thrusters, data.ctrl)
         interpreted(record)(
             k, truth, tick, control_out, thrust_command, data.act, configuration, out
         )
+        interpreted(record_allocation)(k, report, out)
         simulator.step(schedule.steps_per_tick)
     return 0, -1

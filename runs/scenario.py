@@ -44,6 +44,7 @@ Schema (every key, its unit and default; "required" has no default)::
     [controllers.common] gain overrides applied to every controller that has the gain
                          (e.g. lam, the sliding-surface gain λ [1/s])
     [controllers.<name>] gain overrides for one controller (e.g. region_stsmc.lam_p, λ_p)
+    [thrusters] allocator, [[faults]]: thruster faults and the allocator (``runs.fault_scenario``)
 
 Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
 was expected.
@@ -80,6 +81,7 @@ from odin_sim.hydro.currents import (
 )
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.fault_scenario import FaultSetup, read_fault_fields
 from odin_sim.runs.metrics import MetricSettings
 
 __all__ = [
@@ -91,6 +93,9 @@ __all__ = [
     "resolve_scenario",
     "scenario_names",
 ]
+
+NO_FAULTS = FaultSetup()
+"""The blind allocator and no faults: a scenario without ``[[faults]]``."""
 
 SCENARIO_DIR: Path = Path(__file__).resolve().parent / "scenarios"
 """Folder of the shipped scenario files (package data ``runs/scenarios/*.toml``)."""
@@ -157,6 +162,7 @@ class Scenario:
         ``control.registry.make_gains``; every controller name is present ({} when none)
     overrides : the ``--set`` strings applied, in order
     config : the TOML table after the overrides, as read (for the run's metadata)
+    faults : the allocator and the thruster faults (``runs.fault_scenario``)
     """
 
     name: str
@@ -183,6 +189,7 @@ class Scenario:
     controller_gains: Mapping[str, Mapping[str, object]]
     overrides: tuple[str, ...] = ()
     config: Mapping[str, object] | None = None
+    faults: FaultSetup = NO_FAULTS
 
     @property
     def control_period_s(self) -> float:
@@ -687,7 +694,8 @@ def load_scenario(
         raise ScenarioError(source, None, f"cannot read the file: {exc}") from None
     touched, applied = _apply_overrides(raw, overrides, source)
     ctx = _Context(source, touched)
-    top = _Table(ctx, raw, "")
+    fault_setup, rest = read_fault_fields(raw, ctx.error)
+    top = _Table(ctx, rest, "")
 
     description = top.string("description", "")
     duration_s = top.number("duration_s", minimum=0, strict=True)
@@ -815,6 +823,7 @@ def load_scenario(
         controller_gains=controller_gains,
         overrides=tuple(applied),
         config=raw,
+        faults=fault_setup,
     )
     if check_vehicle:
         _check_vehicle(ctx, scenario)

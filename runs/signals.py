@@ -35,6 +35,11 @@ class RunSignals:
     eta_measured, nu_measured : (N, 6) the pose and body velocity the controller was given
         (the measurement stage's output; ``eta`` and ``nu`` are the truth); None when not
         recorded
+    wrench_allocated : (N, 6) the wrench the allocator expected to realize [N, N m] in B (its
+        own model of the thrusters: B·u for the blind allocator); None when not recorded
+    allocation_attainable : (N,) 1 where the demanded wrench was attainable (blind: no
+        scaling), else 0; None when not recorded
+    fault_onset_s : onset of the first thruster fault [s]; nan without faults
     """
 
     time_s: np.ndarray
@@ -52,6 +57,9 @@ class RunSignals:
     perturbation_window_s: tuple[float, float]
     eta_measured: np.ndarray | None = None
     nu_measured: np.ndarray | None = None
+    wrench_allocated: np.ndarray | None = None
+    allocation_attainable: np.ndarray | None = None
+    fault_onset_s: float = float("nan")
 
     @property
     def n_samples(self) -> int:
