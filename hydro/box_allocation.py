@@ -132,7 +132,7 @@ def _active_set(
             step = max(step, abs(candidate[k] - u[k]))
         if step <= 1e-13 * scale:
             for k in range(n):
-                u[k] = candidate[k]
+                u[k] = min(hi[k], max(lo[k], candidate[k]))
             worst, release = 0.0, -1
             for k in range(n):
                 if status[k] != AT_LOWER and status[k] != AT_UPPER:
@@ -169,8 +169,8 @@ def _active_set(
             if a < alpha:
                 alpha, block = a, k
         for k in range(n):
-            if status[k] == FREE:
-                u[k] += alpha * (candidate[k] - u[k])
+            if status[k] == FREE:  # clamped: ties with the blocking bound round either way
+                u[k] = min(hi[k], max(lo[k], u[k] + alpha * (candidate[k] - u[k])))
         if block >= 0:
             if candidate[block] > hi[block]:
                 u[block], status[block] = hi[block], AT_UPPER

@@ -79,6 +79,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.runs.fault_metrics import fault_metrics
 from odin_sim.runs.signals import RunSignals
 
 AXES = ("x", "y", "z")
@@ -390,6 +391,7 @@ def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None)
         "settings": asdict(settings),
         "perturbation": perturbation,
         "whole_run": whole,
+        **fault_metrics(signals),
     }
 
 
