@@ -56,8 +56,11 @@ def least_norm_matrix(A: np.ndarray, w: np.ndarray) -> np.ndarray:
     P = np.linalg.pinv(scaled)
     for k in range(n):
         s = 1.0 / np.sqrt(w[k])
+        zero = True
         for i in range(A.shape[0]):
-            P[k, i] *= s
+            zero = zero and A[i, k] == 0.0
+        for i in range(A.shape[0]):
+            P[k, i] = 0.0 if zero else P[k, i] * s  # exactly 0, not the SVD's 1e-17
     return P
 
 

@@ -33,6 +33,7 @@ from odin_sim.hydro.thruster_faults import COL_KIND, COL_KNOWN, COL_VALUE, gain_
 
 ALLOCATORS: tuple[str, ...] = ("pseudo_inverse", "box_qp")
 PSEUDO_INVERSE, BOX_QP = 0.0, 1.0
+_WORK_ROWS = 10
 REPORT_SIZE = 7
 """Allocation report: the wrench the allocator expects [N, N m] (6), attainable (1) or not (0)."""
 
@@ -48,6 +49,7 @@ class AllocationSlot(NamedTuple):
     faults: np.ndarray  # (8, 4) hydro.thruster_faults.fault_table
     known: np.ndarray  # (8,) 1 where the fault is known; -1 before the first tick
     least_norm: np.ndarray  # (8, 6) least_norm_matrix of the known configuration
+    work: np.ndarray  # (10, 8) scratch: A (rows 0-5), b (row 6), lo, hi, offset (rows 7-9)
 
 
 def allocation_slot(
@@ -70,6 +72,7 @@ def allocation_slot(
         faults=np.ascontiguousarray(faults, dtype=float),
         known=np.full(8, -1.0),
         least_norm=np.zeros((8, 6)),
+        work=np.zeros((_WORK_ROWS, 8)),
     )
 
 
@@ -92,11 +95,11 @@ def allocation_stage(
             report[i] = realized
         report[6] = 1.0 if scale >= 1.0 else 0.0
         return
-    A = np.empty((6, 8))
-    b = tau.copy()
-    lo = np.empty(8)
-    hi = np.empty(8)
-    offset = np.zeros(8)
+    A = slot.work[0:6]
+    b = slot.work[6, 0:6]
+    lo, hi, offset = slot.work[7], slot.work[8], slot.work[9]
+    for i in range(6):
+        b[i] = tau[i]
     changed = False
     for k in range(8):
         g, o = 1.0, 0.0
