@@ -1,12 +1,13 @@
 """README's "Thruster faults" results: two fault scenarios, four controllers, two allocators.
 
-``python tools/fault_report.py [DIR]`` runs ``odin-sim compare`` on ``paper-constant-fault``
-and ``station-keeping-stuck`` with ``thrusters.allocator`` = ``pseudo_inverse`` (blind) and
-= ``box_qp`` (fault-tolerant), keeps each ``metrics.json`` in
+``python tools/fault_report.py [DIR] [--tables-only]`` runs ``odin-sim compare`` on
+``paper-constant-fault`` and ``station-keeping-stuck`` with ``thrusters.allocator`` =
+``pseudo_inverse`` (blind) and = ``box_qp`` (fault-tolerant), keeps each ``metrics.json`` in
 ``DIR/<scenario>-<allocator>/`` (default ``docs/results/faults``), draws the region
 controller's thrusts through the fault (``DIR/region_thrusts.png``) and prints the Markdown
 tables README quotes: the comparison, and each single fault's rank and attainable-wrench
-margin (``hydro.thruster_faults.single_fault_capability``).
+margin (``hydro.thruster_faults.single_fault_capability``). ``--tables-only`` prints the
+tables from the kept files and runs nothing.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ def comparison_table(results: dict[tuple[str, str], dict]) -> str:
     """One row per controller and allocator (window figures; recovery from the fault)."""
     lines = [
         "| controller | allocator | max error [m] | inside [-] | force 2-norm [N] "
-        "| force RMS [N] | effort [N s] | deviation by the fault [m] | recovery [s] "
+        "| force RMS [N] | effort [N s] | deviation by the fault [mm] | recovery [s] "
         "| unattainable [-] |",
         "|" + " --- |" * 10,
     ]
@@ -53,7 +54,7 @@ def comparison_table(results: dict[tuple[str, str], dict]) -> str:
                 f"| {controller} | {label} | {m['max_error_m']:.3f} "
                 f"| {m['inside_region_fraction']:.2f} | {m['force_norm_N']:.1f} "
                 f"| {m['force_rms_N']:.2f} | {m['thruster_effort']:.0f} "
-                f"| {m['fault_deviation_max_m']:.3f} | {_fmt(m['fault_recovery_time_s'], 1)} "
+                f"| {1e3 * m['fault_deviation_max_m']:.3f} | {_fmt(m['fault_recovery_time_s'], 1)} "
                 f"| {m['unattainable_fraction']:.4f} |"
             )
     return "\n".join(lines)
@@ -106,6 +107,8 @@ def thrust_figure(path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the eight comparisons, write the figure and print the tables; the exit status."""
     args = sys.argv[1:] if argv is None else argv
+    tables_only = "--tables-only" in args  # print from the kept metrics.json, run nothing
+    args = [a for a in args if a != "--tables-only"]
     root = Path(args[0]) if args else Path("docs/results/faults")
     root.mkdir(parents=True, exist_ok=True)
     for scenario in SCENARIOS:
@@ -114,15 +117,16 @@ def main(argv: list[str] | None = None) -> int:
             target = root / f"{scenario}-{allocator}"
             with tempfile.TemporaryDirectory() as scratch:
                 out = Path(scratch) / "out"
-                status = cli.main(
+                status = 0 if tables_only else cli.main(
                     ["compare", scenario, "--set", f"thrusters.allocator={allocator}", "--out",
                      str(out), "--quiet"]
                 )  # fmt: skip
                 if status != 0:
                     return status
-                shutil.rmtree(target, ignore_errors=True)
-                target.mkdir(parents=True)
-                shutil.copy2(out / "metrics.json", target / "metrics.json")
+                if not tables_only:
+                    shutil.rmtree(target, ignore_errors=True)
+                    target.mkdir(parents=True)
+                    shutil.copy2(out / "metrics.json", target / "metrics.json")
             runs = json.loads((target / "metrics.json").read_text())["runs"]
             for controller in PAPER_CONTROLLERS:
                 m = dict(runs[controller])
@@ -131,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         print(comparison_table(results))
     print("\n#### single faults: rank and attainable-wrench margin\n")
     print(capability_table())
-    thrust_figure(root / "region_thrusts.png")
+    if not tables_only:
+        thrust_figure(root / "region_thrusts.png")
     return 0
 
 
