@@ -8,7 +8,7 @@ Run by hand (not a timed test), from the repository root::
    rounds, the least disturbed round in brackets), for: the old ``allocate`` (scaled
    pseudo-inverse), the allocation stage in ``pseudo_inverse`` mode, and in ``box_qp`` mode
    with no fault, with thruster 1 dead and known, and on demands large enough that the
-   active set runs (|τ| ~ 100 N: most calls saturate). Ratios are against the old allocate.
+   active set runs (τ ~ N(0, 100²) N: most calls saturate). Ratios are against the old allocate.
 2. µs per simulated step of ``runs.closed_loop.run`` on ``paper-constant-fault`` (region
    STSMC, ``--duration`` s, the fault at 150 s moved to 10 s so it is known for most of the
    run) with each allocator, and their ratio.
@@ -75,10 +75,10 @@ def _per_call_items() -> dict[str, object]:
         "stage, pseudo_inverse": lambda: _loop_stage(small, slot("pseudo_inverse", healthy)),
         "stage, box_qp, no fault": lambda: _loop_stage(small, slot("box_qp", healthy)),
         "stage, box_qp, thruster 1 dead": lambda: _loop_stage(small, slot("box_qp", dead)),
-        "stage, box_qp, |τ| ~ 100 (active set)": lambda: _loop_stage(
+        "stage, box_qp, τ ~ N(0, 100²) (active set)": lambda: _loop_stage(
             large, slot("box_qp", healthy)
         ),
-        "old allocate, |τ| ~ 100": lambda: _loop_allocate(large, pinv, limit),
+        "old allocate, τ ~ N(0, 100²)": lambda: _loop_allocate(large, pinv, limit),
     }
 
 
