@@ -17,7 +17,7 @@ from odin_sim.hydro.box_allocation import box_allocate
 from odin_sim.hydro.fault_allocation import REPORT_SIZE, allocation_slot, allocation_stage
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import ThrusterFault, fault_table
-from scipy.optimize import lsq_linear
+from scipy.optimize import lsq_linear, minimize
 
 LIMIT_N = 50.0
 
@@ -158,3 +158,50 @@ def test_known_faults_are_modelled_stuck_degraded_reversed(vehicle) -> None:
     assert report[6] == 1.0
     assert np.abs(B @ actual - tau).max() <= 1e-9
     assert np.abs(report[:6] - tau).max() <= 1e-9
+
+
+def test_the_thruster_stage_applies_each_fault_from_its_onset() -> None:
+    """ctrl_k = g c_k + o: dead 0, stuck v, degraded e c, reversed −c; identity before onset."""
+    from odin_sim.hydro.thruster_faults import apply_faults
+
+    table = fault_table((
+        ThrusterFault(1, "dead", 2.0, 0.0),
+        ThrusterFault(2, "stuck", 2.0, 0.0, 7.5),
+        ThrusterFault(3, "degraded", 2.0, 0.0, 0.4),
+        ThrusterFault(4, "reversed", 2.0, 0.0),
+    ))  # fmt: skip
+    command = np.array([10.0, -20.0, 30.0, -40.0, 1.0, 2.0, 3.0, 4.0])
+    ctrl = np.empty(8)
+    apply_faults(1.999, command, table, ctrl)
+    assert np.array_equal(ctrl, command)
+    apply_faults(2.0, command, table, ctrl)
+    assert np.array_equal(ctrl, [0.0, 7.5, 0.4 * 30.0, 40.0, 1.0, 2.0, 3.0, 4.0])
+
+
+def test_stage_two_is_the_weighted_least_norm_optimum_in_general_position() -> None:
+    """Random A (6, 8) and weights, where stage 1's point is not always the least-norm one.
+
+    (For ODIN's B stage 1 already lands on the optimum in every case tried, 3000 of them;
+    here, with seed 5, 2 of the first 300 attainable cases need stage 2.) The reference is
+    SLSQP on min Σ w u² s.t. A u = τ, |u| ≤ 1.
+    """
+    rng = np.random.default_rng(5)
+    compared = 0
+    for _ in range(300):
+        A, w = rng.normal(size=(6, 8)), rng.uniform(0.5, 2.0, 8)
+        lo, hi = np.full(8, -1.0), np.full(8, 1.0)
+        tau = A @ np.clip(rng.normal(size=8) * 1.5, lo, hi)
+        u = np.empty(8)
+        attainable, _ = box_allocate(A, tau, w, lo, hi, u)
+        assert attainable and np.abs(A @ u - tau).max() <= 1e-9
+        qp = minimize(
+            lambda x, w=w: x @ (w * x), np.clip(np.linalg.pinv(A) @ tau, lo, hi),
+            jac=lambda x, w=w: 2 * w * x, method="SLSQP", bounds=list(zip(lo, hi, strict=True)),
+            constraints=[{"type": "eq", "fun": lambda x, A=A, t=tau: A @ x - t,
+                          "jac": lambda x, A=A: A}],
+            options={"ftol": 1e-15, "maxiter": 1000},
+        )  # fmt: skip
+        if qp.success and np.abs(A @ qp.x - tau).max() < 1e-8:
+            compared += 1
+            assert u @ (w * u) <= qp.x @ (w * qp.x) + 1e-8
+    assert compared > 250
