@@ -27,7 +27,14 @@ from odin_sim.runs.scenario import (
     scenario_names,
 )
 
-SHIPPED = ("helix", "paper-constant", "paper-sine-noise", "station-keeping")
+SHIPPED = (
+    "helix",
+    "paper-constant",
+    "paper-constant-fault",
+    "paper-sine-noise",
+    "station-keeping",
+    "station-keeping-stuck",
+)
 
 MINIMAL = """\
 duration_s = 10.0
