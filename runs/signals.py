@@ -43,6 +43,11 @@ class RunSignals:
     region : the objective region itself for the region controller (its inside test and
         distance give the metrics), None for point controllers; None with a finite
         ``region_radius_m`` means a sphere of that radius
+    wrench_allocated : (N, 6) the wrench the allocator expected to realize [N, N m] in B (its
+        own model of the thrusters: B·u for the blind allocator); None when not recorded
+    allocation_attainable : (N,) 1 where the demanded wrench was attainable (blind: no
+        scaling), else 0; None when not recorded
+    fault_onset_s : onset of the first thruster fault [s]; nan without faults
     """
 
     time_s: np.ndarray
@@ -61,6 +66,9 @@ class RunSignals:
     eta_measured: np.ndarray | None = None
     nu_measured: np.ndarray | None = None
     region: Region | None = None
+    wrench_allocated: np.ndarray | None = None
+    allocation_attainable: np.ndarray | None = None
+    fault_onset_s: float = float("nan")
 
     @property
     def n_samples(self) -> int:
