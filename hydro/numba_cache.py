@@ -16,7 +16,7 @@ from pathlib import Path
 import numba
 
 _ROOT = Path(__file__).resolve().parent.parent
-KERNEL_SOURCES = ("hydro", "control", "runs/closed_loop.py")
+KERNEL_SOURCES = ("hydro", "control", "sensing", "runs/closed_loop.py")
 """Files (or folders of ``*.py`` files) whose kernels may be compiled into one another."""
 
 

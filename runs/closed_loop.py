@@ -59,6 +59,15 @@ from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.signals import RunSignals
+from odin_sim.sensing.metrics import rotation_matrices
+from odin_sim.sensing.stage import (
+    SensorNoise,
+    draw_noise,
+    empty_noise,
+    parameter_vector,
+    sensed_measure,
+    state_vector,
+)
 
 if TYPE_CHECKING:
     from odin_sim.runs.scenario import Scenario
@@ -123,10 +132,15 @@ class ControllerSlot(NamedTuple):
 
 
 class SensingSlot(NamedTuple):
-    """The measurement stage's parameters and state: ``parameters[0]`` the velocity mode."""
+    """The measurement stage's parameters, state and pre-drawn noise (``sensing.layout``).
+
+    ``parameters[0]`` is the velocity mode, ``parameters[1]`` 0 (ideal: the exact state) or 1
+    (realistic: sensor models and the estimator of ``sensing.stage``).
+    """
 
     parameters: np.ndarray
     state: np.ndarray
+    noise: SensorNoise
 
 
 class ThrusterSlot(NamedTuple):
@@ -177,7 +191,18 @@ def measure(
 
     ``sensing.parameters[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or
     :data:`VELOCITY_WATER`); ``current_velocity`` (3,) [m/s] is the water's velocity in W.
+    With ``sensing.parameters[1] == 1`` the estimate of ``sensing.stage.sensed_measure``.
     """
+    if sensing.parameters[1] != 0.0:
+        estimate = np.empty(12)
+        sensed_measure(
+            truth, R, current_velocity, sensing.parameters, sensing.state, sensing.noise,
+            estimate,
+        )  # fmt: skip
+        for i in range(6):
+            tick[TICK_ETA + i] = estimate[i]
+            tick[TICK_NU + i] = estimate[6 + i]
+        return
     for i in range(6):
         tick[TICK_ETA + i] = truth[i]
         tick[TICK_NU + i] = truth[6 + i]
@@ -345,9 +370,19 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    sensing = SensingSlot(np.array([mode]), np.zeros(0))
+    sensing = sensing_slot(scenario, mode, n_ticks, simulator.vehicle.gravity)
     thrusters = ThrusterSlot(np.zeros(0), np.zeros(0))
     return PreparedRun(plugin, gains, slot, sensing, thrusters, schedule)
+
+
+def sensing_slot(scenario: Scenario, mode: float, n_ticks: int, gravity: float) -> SensingSlot:
+    """The measurement stage's slot: ideal (no noise drawn) or realistic (``scenario.sensing``)."""
+    config = scenario.sensing
+    rate = scenario.control_rate_hz
+    noise = draw_noise(config, scenario.seed, n_ticks, rate) if config.realistic else empty_noise()
+    return SensingSlot(
+        parameter_vector(config, mode, rate, gravity), state_vector(config), noise
+    )
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -427,8 +462,23 @@ def run(
         perturbation_window_s=tuple(scenario.perturbation_window_s),
         eta_measured=out.eta_measured,
         nu_measured=out.nu_measured,
+        nu_measured_truth=measured_truth(
+            out.eta, out.nu, schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
+            scenario.velocity_feedback == "water",
+        ),
     )
     return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
+
+
+def measured_truth(
+    eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: bool
+) -> np.ndarray:
+    """The true value of what the controller measures: ν, or ν − [Rᵀ V_c; 0] for "water"."""
+    truth = nu.copy()
+    if water:
+        R = rotation_matrices(eta[:, 3], eta[:, 4], eta[:, 5])
+        truth[:, :3] -= np.einsum("nji,nj->ni", R, current)
+    return truth
 
 
 def _kernel_error(prepared: PreparedRun, status: int, tick: int) -> ControllerError:

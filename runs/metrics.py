@@ -80,6 +80,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from odin_sim.control.registry import CONTROLLER_NAMES
 from odin_sim.runs.signals import RunSignals
+from odin_sim.sensing.metrics import estimation_errors
 
 AXES = ("x", "y", "z")
 REFERENCE_CONTROLLER = "region_stsmc"
@@ -380,6 +381,7 @@ def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None)
         recovery = _settling_after(t, e, window[1], threshold)
     return {
         **perturbation,
+        **estimation_errors(signals, slice(0, t.shape[0]) if no_window else rows),
         "settling_time_s": settling,
         "recovery_time_s": recovery,
         "signal_rate_hz": _num(signals.sample_rate_hz),

@@ -44,6 +44,8 @@ Schema (every key, its unit and default; "required" has no default)::
     [controllers.common] gain overrides applied to every controller that has the gain
                          (e.g. lam, the sliding-surface gain λ [1/s])
     [controllers.<name>] gain overrides for one controller (e.g. region_stsmc.lam_p, λ_p)
+    [sensing]            mode = "ideal" (default: the exact state) | "realistic" (sensors and
+                         an estimator); per-sensor tables, see ``sensing.config``
 
 Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
 was expected.
@@ -55,7 +57,7 @@ import math
 import re
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Literal
 
@@ -81,6 +83,7 @@ from odin_sim.hydro.currents import (
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
 from odin_sim.runs.metrics import MetricSettings
+from odin_sim.sensing.config import SensingConfig, read_sensing
 
 __all__ = [
     "SCENARIO_DIR",
@@ -157,6 +160,8 @@ class Scenario:
         ``control.registry.make_gains``; every controller name is present ({} when none)
     overrides : the ``--set`` strings applied, in order
     config : the TOML table after the overrides, as read (for the run's metadata)
+    sensing : what the controllers are given: exact state or sensors + estimator
+        (``[sensing]``, ``sensing.config``)
     """
 
     name: str
@@ -183,6 +188,7 @@ class Scenario:
     controller_gains: Mapping[str, Mapping[str, object]]
     overrides: tuple[str, ...] = ()
     config: Mapping[str, object] | None = None
+    sensing: SensingConfig = field(default_factory=SensingConfig)
 
     @property
     def control_period_s(self) -> float:
@@ -788,6 +794,9 @@ def load_scenario(
 
     metrics = _read_metrics(top.table("metrics"), control_rate_hz)
     controller_gains = _read_controllers(top.table("controllers"))
+    sensing_table = top.table("sensing")
+    sensing_data = None if sensing_table is None else sensing_table.data
+    sensing = read_sensing(sensing_data, ctx.error, control_rate_hz)
     top.finish()
 
     scenario = Scenario(
@@ -815,6 +824,7 @@ def load_scenario(
         controller_gains=controller_gains,
         overrides=tuple(applied),
         config=raw,
+        sensing=sensing,
     )
     if check_vehicle:
         _check_vehicle(ctx, scenario)

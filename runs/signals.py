@@ -35,6 +35,8 @@ class RunSignals:
     eta_measured, nu_measured : (N, 6) the pose and body velocity the controller was given
         (the measurement stage's output; ``eta`` and ``nu`` are the truth); None when not
         recorded
+    nu_measured_truth : (N, 6) the true value of what ``nu_measured`` measures: ν over ground,
+        or relative to the water with ``velocity_feedback = "water"``; None when not recorded
     """
 
     time_s: np.ndarray
@@ -52,6 +54,7 @@ class RunSignals:
     perturbation_window_s: tuple[float, float]
     eta_measured: np.ndarray | None = None
     nu_measured: np.ndarray | None = None
+    nu_measured_truth: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:

@@ -1,0 +1,1 @@
+"""Sensor models and the state estimator of the closed loop's measurement stage."""
