@@ -6,7 +6,7 @@ with R = R̂ Exp(δθ) (local attitude error), 18 states, covariance P.
 
 Propagation over the IMU period Δt with ω̂ = ω_m − b̂_g, f̂ = f_m − b̂_a, g = (0, 0, −g)::
 
-    p ← p + v Δt + ½ a Δt²,  v ← v + a Δt,  a = R̂ f̂ + g,  q ← q ⊗ Exp(ω̂ Δt)
+    q ← q ⊗ Exp(ω̂ Δt),  p ← p + v Δt + ½ a Δt²,  v ← v + a Δt,  a = R̂(q) f̂ + g
     P ← F P Fᵀ + Q,  F = I + A Δt,  A: δṗ = δv,  δv̇ = −R̂ [f̂]× δθ − R̂ δb_a,
                                        δθ̇ = −[ω̂]× δθ − δb_g
     Q = diag(0, N_a² Δt, N_g² Δt, W_g² Δt, W_a² Δt, W_c² Δt)
@@ -111,17 +111,19 @@ def propagate(
             P[i, j] = s
             P[j, i] = s
         P[i, i] += q_diag[i] * dt
-    # nominal state
-    for i in range(3):
-        a = Rh[i, 0] * f[0] + Rh[i, 1] * f[1] + Rh[i, 2] * f[2] - (gravity if i == 2 else 0.0)
-        x[X_P + i] += x[X_V + i] * dt + 0.5 * a * dt * dt
-        x[X_V + i] += a * dt
+    # nominal state: attitude first, then the velocity with the end-of-period R̂ (the IMU's
+    # mean specific force is resolved in the body frame at the end of its period)
     e = np.empty(4)
     quat_exp(w[0] * dt, w[1] * dt, w[2] * dt, e)
     q_new = np.empty(4)
     quat_multiply(x[X_Q : X_Q + 4], e, q_new)
     quat_normalize(q_new)
     x[X_Q : X_Q + 4] = q_new
+    quat_to_rotation(q_new, Rh)
+    for i in range(3):
+        a = Rh[i, 0] * f[0] + Rh[i, 1] * f[1] + Rh[i, 2] * f[2] - (gravity if i == 2 else 0.0)
+        x[X_P + i] += x[X_V + i] * dt + 0.5 * a * dt * dt
+        x[X_V + i] += a * dt
 
 
 @njit(cache=True)

@@ -67,7 +67,8 @@ S_COV = S_X + X_SIZE  # P (18 × 18), row-major
 S_PENDING = S_COV + N_ERR * N_ERR  # USBL in flight: flag, arrival tick, fix (3), p̂ then (3)
 S_COUNT = S_PENDING + 8  # samples used: IMU, AHRS, DVL-BT, DVL-WT, depth, USBL, BT lost, WT lost
 C_IMU, C_AHRS, C_BT, C_WT, C_DEPTH, C_USBL, C_BT_LOST, C_WT_LOST = range(8)
-S_SIZE = S_COUNT + 8
+S_OMEGA_SUM = S_COUNT + 8  # (3) Σ ω over the ticks since the last IMU sample [rad/s]
+S_SIZE = S_OMEGA_SUM + 3
 
 # Columns of the pre-drawn noise (standard normals N(0, 1), uniforms U[0, 1)).
 IMU_COLUMNS = 12  # gyro white (3), gyro walk (3), accel white (3), accel walk (3)

@@ -6,7 +6,7 @@ Over the rows ``rows`` (the perturbation window, or the whole run):
 - ``estimation_error_rms_mps`` = √mean ‖v̂ − v‖² [m/s] of the linear body velocity the
   controllers measure (over ground, or relative to the water: ``nu_measured_truth``);
 - ``estimation_error_rms_deg`` = √mean ϑ² [deg], ϑ the angle of R̂ᵀ R,
-  cos ϑ = (tr(R̂ᵀ R) − 1) / 2.
+  ϑ = atan2(‖vee(E − Eᵀ)‖/2, (tr E − 1)/2), E = R̂ᵀ R.
 
 In ideal mode all three are zero (up to rounding in the water-relative velocity).
 """
@@ -38,11 +38,14 @@ def rotation_matrices(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np
 
 
 def attitude_error_rad(eta_hat: np.ndarray, eta: np.ndarray) -> np.ndarray:
-    """(n,) angle [rad] of the rotation between estimated and true attitude."""
+    """(n,) angle ϑ [rad] of E = R̂ᵀ R: ϑ = atan2(‖vee(E − Eᵀ)‖ / 2, (tr E − 1) / 2)."""
     Rh = rotation_matrices(eta_hat[:, 3], eta_hat[:, 4], eta_hat[:, 5])
     R = rotation_matrices(eta[:, 3], eta[:, 4], eta[:, 5])
-    trace = np.einsum("nji,nji->n", Rh, R)
-    return np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0))
+    E = np.einsum("nji,njk->nik", Rh, R)
+    skew = np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]])
+    sin = 0.5 * np.linalg.norm(skew, axis=0)
+    cos = 0.5 * (E[:, 0, 0] + E[:, 1, 1] + E[:, 2, 2] - 1.0)
+    return np.arctan2(sin, cos)
 
 
 def _rms(x: np.ndarray) -> float | None:

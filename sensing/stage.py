@@ -2,10 +2,12 @@
 
 At control tick k (period Δt_c), with the truth η, ν and the water velocity V_c:
 
-1. every ``dec_imu`` ticks the IMU samples: the accelerometer reads the mean specific force
-   over the IMU period, f = R_kᵀ((v_W(k) − v_W(k − dec))/(dec Δt_c) − g), g = (0, 0, −g) in W
-   (a delta-velocity IMU at the body origin, where the MJCF's IMU site is; at rest f = (0, 0,
-   +g) in a level body), the gyro ω(k); the filter propagates over that period;
+1. every ``dec_imu`` ticks the IMU samples means over its period (a delta-velocity,
+   delta-angle IMU at the body origin, where the MJCF's IMU site is): the accelerometer the
+   specific force f = R_kᵀ((v_W(k) − v_W(k − dec))/(dec Δt_c) − g), g = (0, 0, −g) in W (at
+   rest f = (0, 0, +g) in a level body), the gyro the mean of ω over the ticks k − dec + 1 …
+   k (MuJoCo's semi-implicit step turns the body by the post-step ω); the filter propagates
+   over that period;
 2. AHRS, depth, DVL (bottom and water track, with dropouts) update when their tick comes;
 3. a USBL fix is taken every ``dec_usbl`` ticks from the true position and applied when it
    arrives ``latency`` ticks later (``sensing.ekf.update_position``);
@@ -97,6 +99,7 @@ from odin_sim.sensing.layout import (
     S_COUNT,
     S_COV,
     S_IMU,
+    S_OMEGA_SUM,
     S_PENDING,
     S_SIZE,
     S_TICK,
@@ -273,8 +276,14 @@ def sensed_measure(
     quat_from_euler(truth[3], truth[4], truth[5], q_true)
 
     dec = int(params[P_DEC_IMU])
+    omega = state[S_OMEGA_SUM : S_OMEGA_SUM + 3]
+    if k == 0:
+        omega[:] = dec * truth[9:12]  # at rest before the run: ω(0) over the first period
+    else:
+        omega += truth[9:12]
     if k % dec == 0:
         dt_imu = dec * dt
+        omega /= dec
         g = params[P_GRAVITY]
         f = np.empty(3)
         a = np.empty(3)
@@ -285,8 +294,9 @@ def sensed_measure(
         for i in range(3):
             f[i] = R[0, i] * a[0] + R[1, i] * a[1] + R[2, i] * a[2]
         imu = state[S_IMU : S_IMU + 6]
-        imu_sample(truth[9:12], f, state[S_BIAS : S_BIAS + 6], noise.imu[k // dec], params,
+        imu_sample(omega, f, state[S_BIAS : S_BIAS + 6], noise.imu[k // dec], params,
                    dt_imu, imu)  # fmt: skip
+        omega[:] = 0.0
         counts[C_IMU] += 1.0
         if k > 0:
             q_diag = np.zeros(N_ERR)
