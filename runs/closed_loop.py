@@ -59,6 +59,7 @@ from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.signals import RunSignals
+from odin_sim.sensing.config import SensingConfig
 from odin_sim.sensing.metrics import rotation_matrices
 from odin_sim.sensing.stage import (
     SensorNoise,
@@ -376,12 +377,16 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
 
 
 def sensing_slot(scenario: Scenario, mode: float, n_ticks: int, gravity: float) -> SensingSlot:
-    """The measurement stage's slot: ideal (no noise drawn) or realistic (``scenario.sensing``)."""
-    config = scenario.sensing
+    """The measurement stage's slot: ideal (no noise drawn) or realistic (``scenario.sensing``).
+
+    A scenario-like object without ``sensing`` (tests, benchmarks) is ideal.
+    """
+    config = getattr(scenario, "sensing", None) or SensingConfig()
     rate = scenario.control_rate_hz
     noise = draw_noise(config, scenario.seed, n_ticks, rate) if config.realistic else empty_noise()
     return SensingSlot(
-        parameter_vector(config, mode, rate, gravity), state_vector(config), noise
+        parameter_vector(config, mode, rate, gravity, scenario.timestep_s), state_vector(config),
+        noise,
     )
 
 

@@ -50,7 +50,8 @@ P_INIT_P = 32  # [m]
 P_INIT_V = 33  # [m/s]
 P_INIT_TH = 34  # [rad]
 P_INIT_C = 35  # [m/s]
-P_SIZE = 36
+P_STEP = 36  # physics step h [s] of the simulated truth (semi-implicit Euler)
+P_SIZE = 37
 
 N_ERR = 18
 """Error-state size: δp, δv (W), δθ (local), δb_g, δb_a, δV_c (W)."""

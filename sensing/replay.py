@@ -67,7 +67,7 @@ def replay(
     """Run the stage over the rows of η (n, 6), ν (n, 6), V_c (n, 3).
 
     Writes ``estimate`` (n, 12) = η̂, ν̂; ``errors`` (n, 18) = δx; ``nees`` (n,) at IMU ticks
-    (NaN elsewhere); ``variances`` (n, 18) = diag P.
+    (NaN elsewhere, and where P has a zero variance); ``variances`` (n, 18) = diag P.
     """
     R = np.empty((3, 3))
     truth = np.empty(12)
@@ -79,9 +79,11 @@ def replay(
         sensed_measure(truth, R, current[k], params, state, noise, estimate[k])
         error_state(eta[k], nu[k], current[k], R, state, errors[k])
         P = state[S_COV : S_COV + N_ERR * N_ERR].reshape((N_ERR, N_ERR))
+        smallest = np.inf
         for i in range(N_ERR):
             variances[k, i] = P[i, i]
-        if k % dec == 0:
+            smallest = min(smallest, P[i, i])
+        if k % dec == 0 and smallest > 0.0:
             y = np.linalg.solve(P, errors[k])
             nees[k] = np.dot(errors[k], y)
         else:

@@ -87,6 +87,7 @@ from odin_sim.sensing.layout import (
     P_INIT_V,
     P_REALISTIC,
     P_SIZE,
+    P_STEP,
     P_USBL_FLOOR,
     P_USBL_LATENCY,
     P_USBL_SCALE,
@@ -173,10 +174,15 @@ def draw_noise(config: SensingConfig, seed: int, n_ticks: int, control_rate_hz: 
 
 
 def parameter_vector(
-    config: SensingConfig, velocity_mode: float, control_rate_hz: float, gravity: float
+    config: SensingConfig,
+    velocity_mode: float,
+    control_rate_hz: float,
+    gravity: float,
+    physics_step_s: float = 0.001,
 ) -> np.ndarray:
     """The stage's parameter vector (``sensing.layout``), SI units, angles in rad."""
     p = np.zeros(P_SIZE)
+    p[P_STEP] = physics_step_s
     p[P_VELOCITY_MODE] = velocity_mode
     p[P_REALISTIC] = 1.0 if config.realistic else 0.0
     p[P_DT] = 1.0 / control_rate_hz
@@ -306,7 +312,7 @@ def sensed_measure(
                 q_diag[E_BG + i] = params[P_GYRO_WALK] ** 2
                 q_diag[E_BA + i] = params[P_ACCEL_WALK] ** 2
                 q_diag[E_C + i] = params[P_CURRENT_WALK] ** 2
-            propagate(x, P, imu, dt_imu, g, q_diag)
+            propagate(x, P, imu, dt_imu, g, q_diag, params[P_STEP])
 
     dec = int(params[P_DEC_AHRS])
     if k % dec == 0:
