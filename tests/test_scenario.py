@@ -27,7 +27,10 @@ from odin_sim.runs.scenario import (
     scenario_names,
 )
 
-SHIPPED = ("helix", "paper-constant", "paper-sine-noise", "station-keeping")
+SHIPPED = (
+    "helix", "paper-constant", "paper-constant-sensed", "paper-sine-noise",
+    "paper-sine-noise-sensed", "station-keeping",
+)  # fmt: skip
 
 MINIMAL = """\
 duration_s = 10.0
