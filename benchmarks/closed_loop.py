@@ -73,6 +73,7 @@ from odin_sim.runs.closed_loop import (  # noqa: E402
     true_state,
 )
 from odin_sim.runs.recording import RecordingInfo, write_run_recording  # noqa: E402
+from odin_sim.sensing.stage import empty_noise  # noqa: E402
 
 # Targets of the issue.
 RATIO_REGION_STSMC = 6.0  # (3) region STSMC: at most 6 × (1)
@@ -178,7 +179,7 @@ def bare_steps(model_address: int, data_address: int, n: int) -> None:
 def time_measure(n, qpos, qvel, current_velocity):
     """Stages 1-2: the true state and the (water-relative) measurement into the tick record."""
     R, truth, tick = np.empty((3, 3)), np.empty(12), np.empty(TICK_SIZE)
-    sensing = SensingSlot(np.array([VELOCITY_WATER]), np.zeros(0))
+    sensing = SensingSlot(np.array([VELOCITY_WATER, 0.0]), np.zeros(0), empty_noise())
     total = 0.0
     for _ in range(n):
         true_state(qpos, qvel, R, truth)
