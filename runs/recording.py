@@ -60,6 +60,7 @@ PLOT_SIGNALS: tuple[str, ...] = (
     "thrust",
     "current",
     "sliding",
+    "estimation_error",
 )
 """Signal groups logged under ``plots/``, one Scalars entity (per controller) each."""
 
@@ -71,6 +72,7 @@ _SERIES_NAMES: dict[str, list[str]] = {
     "thrust": [f"T{i + 1}" for i in range(N_THRUSTERS)],
     "current": ["V_cx", "V_cy", "V_cz"],
     "sliding": [f"s_{i + 1}" for i in range(6)],
+    "estimation_error": ["p̂_x − p_x", "p̂_y − p_y", "p̂_z − p_z"],
 }
 
 _HULL_RGBA = (242, 191, 26, 255)  # assets/odin.xml material hull_yellow (0.95 0.75 0.1)
@@ -328,6 +330,12 @@ def _plot_values(signals: RunSignals, rows: np.ndarray) -> dict[str, np.ndarray]
         "thrust": signals.thrust[rows],
         "current": signals.current[rows],
         "sliding": signals.sliding[rows],
+        # what the controller was given minus the truth (zero with ideal sensing)
+        "estimation_error": (
+            np.zeros((len(rows), 3))
+            if signals.eta_measured is None
+            else signals.eta_measured[rows, :3] - signals.eta[rows, :3]
+        ),
     }
 
 
@@ -434,6 +442,7 @@ def _blueprint(controllers: Sequence[str] | None) -> rrb.Blueprint:
                     per_controller("moment", "Body moment"),
                     per_controller("sliding", "Sliding variable"),
                     per_controller("current", "Current"),
+                    per_controller("estimation_error", "Estimate − truth (position)"),
                 ),
             ),
             column_shares=[3, 2],
