@@ -86,3 +86,22 @@ def test_without_noise_at_1_khz_the_estimate_converges_to_the_truth(truth) -> No
     assert position < 1e-9 and attitude < 1e-9 and velocity < 1e-9 and current < 1e-9, (
         position, attitude, velocity, current)
     assert math.isfinite(np.abs(errors).max())
+
+
+def test_the_late_usbl_fix_is_compared_with_the_estimate_of_its_own_time() -> None:
+    """At 0.5 m/s a 0.5 s late fix is 0.25 m behind: used as if current, it biases p̂ by that.
+
+    Straight run along x, level, at constant speed (the stage on this analytic truth): the
+    along-track error must average ~0 (measured 0.01 m), not −v·latency = −0.25 m.
+    """
+    speed, duration = 0.5, 60.0  # [m/s], [s]
+    t = np.arange(0.0, duration, 0.001)
+    eta = np.zeros((t.size, 6))
+    eta[:, 0], eta[:, 2] = speed * t, -2.0
+    nu = np.zeros((t.size, 6))
+    nu[:, 0] = speed
+    truth = type("Truth", (), {"eta": eta, "nu": nu, "current": np.zeros((t.size, 3)),
+                               "n_samples": t.size})  # fmt: skip
+    errors = [_replay(truth, [], seed)[1][t >= 30.0, 0] for seed in range(4)]
+    along = -float(np.mean(errors))  # p̂_x − p_x [m]
+    assert abs(along) < 0.08, along
