@@ -53,8 +53,8 @@ def test_nees_stays_within_its_chi_square_bounds(truth) -> None:
     mean = nees[:, rows].mean(axis=0)
     low, high = chi2.ppf([0.025, 0.975], 18 * SEEDS) / SEEDS
     inside = np.mean((mean > low) & (mean < high))
-    # measured: 0.97 inside, time average 16.7 (slightly conservative: the filter lets the
-    # current walk, the truth holds it constant)
+    # measured: 0.93 inside [15.2, 21.1], time average 16.9 (slightly conservative: the
+    # filter lets the current walk, the truth holds it constant)
     assert inside >= 0.90, (inside, mean.mean())
     assert 15.0 < mean.mean() < 21.0
 
