@@ -153,7 +153,9 @@ def decimations(config: SensingConfig, control_rate_hz: float) -> tuple[int, ...
     return (*decs, round(config.usbl.latency_s * control_rate_hz))
 
 
-def draw_noise(config: SensingConfig, seed: int, n_ticks: int, control_rate_hz: float):
+def draw_noise(
+    config: SensingConfig, seed: int, n_ticks: int, control_rate_hz: float
+) -> SensorNoise:
     """The run's noise from ``numpy.random.default_rng([seed, NOISE_STREAM])``, fixed order.
 
     Memory: about 8 B × (12 f_imu + 3 f_ahrs + 8 f_dvl + f_depth + 3 f_usbl) per second of
