@@ -29,7 +29,7 @@ from pathlib import Path
 import numba
 
 _ROOT = Path(__file__).resolve().parent.parent
-KERNEL_SOURCES = ("hydro", "control", "runs/closed_loop.py")
+KERNEL_SOURCES = ("hydro", "hydro/sensing", "control", "runs/closed_loop.py")
 """Files (or folders of ``*.py`` files) whose kernels may be compiled into one another."""
 DIGEST_LENGTH = 16
 """Hex digits of the source digest in the folder name."""

@@ -64,6 +64,16 @@ from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
 from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import VehicleModel
+from odin_sim.hydro.sensing.config import SensingConfig
+from odin_sim.hydro.sensing.metrics import rotation_matrices
+from odin_sim.hydro.sensing.stage import (
+    SensorNoise,
+    draw_noise,
+    empty_noise,
+    parameter_vector,
+    sensed_measure,
+    state_vector,
+)
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import apply_faults, fault_table
 from odin_sim.runs.errors import SimulationUnstableError
@@ -133,10 +143,15 @@ class ControllerSlot(NamedTuple):
 
 
 class SensingSlot(NamedTuple):
-    """The measurement stage's parameters and state: ``parameters[0]`` the velocity mode."""
+    """The measurement stage's parameters, state and pre-drawn noise (``sensing.layout``).
+
+    ``parameters[0]`` is the velocity mode, ``parameters[1]`` 0 (ideal: the exact state) or 1
+    (realistic: sensor models and the estimator of ``sensing.stage``).
+    """
 
     parameters: np.ndarray
     state: np.ndarray
+    noise: SensorNoise
 
 
 class ThrusterSlot(NamedTuple):
@@ -192,7 +207,18 @@ def measure(
 
     ``sensing.parameters[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or
     :data:`VELOCITY_WATER`); ``current_velocity`` (3,) [m/s] is the water's velocity in W.
+    With ``sensing.parameters[1] == 1`` the estimate of ``sensing.stage.sensed_measure``.
     """
+    if sensing.parameters[1] != 0.0:
+        estimate = np.empty(12)
+        sensed_measure(
+            truth, R, current_velocity, sensing.parameters, sensing.state, sensing.noise,
+            estimate,
+        )  # fmt: skip
+        for i in range(6):
+            tick[TICK_ETA + i] = estimate[i]
+            tick[TICK_NU + i] = estimate[6 + i]
+        return
     for i in range(6):
         tick[TICK_ETA + i] = truth[i]
         tick[TICK_NU + i] = truth[6 + i]
@@ -374,7 +400,7 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    sensing = SensingSlot(np.array([mode]), np.zeros(0))
+    sensing = sensing_slot(scenario, mode, n_ticks, simulator.vehicle.gravity)
     setup = fault_setup(scenario)
     faults = fault_table(setup.faults)
     thrusters = ThrusterSlot(faults, np.zeros(0))
@@ -389,6 +415,20 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
 def fault_setup(scenario: Scenario) -> FaultSetup:
     """The scenario's allocator and faults; none (and the blind allocator) if it has no field."""
     return getattr(scenario, "faults", None) or FaultSetup()
+
+
+def sensing_slot(scenario: Scenario, mode: float, n_ticks: int, gravity: float) -> SensingSlot:
+    """The measurement stage's slot: ideal (no noise drawn) or realistic (``scenario.sensing``).
+
+    A scenario-like object without ``sensing`` (tests, benchmarks) is ideal.
+    """
+    config = getattr(scenario, "sensing", None) or SensingConfig()
+    rate = scenario.control_rate_hz
+    noise = draw_noise(config, scenario.seed, n_ticks, rate) if config.realistic else empty_noise()
+    return SensingSlot(
+        parameter_vector(config, mode, rate, gravity, scenario.timestep_s), state_vector(config),
+        noise,
+    )
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -473,8 +513,23 @@ def run(
         wrench_allocated=out.wrench_allocated,
         allocation_attainable=out.allocation_attainable,
         fault_onset_s=fault_setup(scenario).first_fault_s,
+        nu_measured_truth=measured_truth(
+            out.eta, out.nu, schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
+            scenario.velocity_feedback == "water",
+        ),
     )
     return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
+
+
+def measured_truth(
+    eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: bool
+) -> np.ndarray:
+    """The true value of what the controller measures: ν, or ν − [Rᵀ V_c; 0] for "water"."""
+    truth = nu.copy()
+    if water:
+        R = rotation_matrices(eta[:, 3], eta[:, 4], eta[:, 5])
+        truth[:, :3] -= np.einsum("nji,nj->ni", R, current)
+    return truth
 
 
 def _kernel_error(prepared: PreparedRun, status: int, tick: int) -> ControllerError:

@@ -96,6 +96,7 @@ import numpy as np
 
 from odin_sim.control.regions import Region, SphereRegion
 from odin_sim.control.registry import CONTROLLER_NAMES
+from odin_sim.hydro.sensing.metrics import estimation_errors
 from odin_sim.runs.fault_metrics import fault_metrics
 from odin_sim.runs.signals import RunSignals
 
@@ -435,6 +436,7 @@ def compute_metrics(signals: RunSignals, settings: MetricSettings | None = None)
         recovery = _settling_after(t, d, window[1], tol)
     return {
         **perturbation,
+        **estimation_errors(signals, slice(0, t.shape[0]) if no_window else rows),
         "settling_time_s": settling,
         "recovery_time_s": recovery,
         "signal_rate_hz": _num(signals.sample_rate_hz),

@@ -48,6 +48,8 @@ Schema (every key, its unit and default; "required" has no default)::
                          (e.g. lam, the sliding-surface gain λ [1/s])
     [controllers.<name>] gain overrides for one controller (e.g. region_stsmc.lam_p, λ_p)
     [thrusters] allocator, [[faults]]: thruster faults and the allocator (``runs.fault_scenario``)
+    [sensing]            mode = "ideal" (default: the exact state) | "realistic" (sensors and
+                         an estimator); per-sensor tables, see ``sensing.config``
 
 Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
 was expected.
@@ -59,7 +61,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Literal, TypeVar
 
@@ -86,6 +88,7 @@ from odin_sim.hydro.currents import (
 )
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
+from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
 from odin_sim.runs.fault_scenario import FaultSetup, read_fault_fields
 from odin_sim.runs.metrics import MetricSettings
 
@@ -176,6 +179,8 @@ class Scenario:
     overrides : the ``--set`` strings applied, in order
     config : the TOML table after the overrides, as read (for the run's metadata)
     faults : the allocator and the thruster faults (``runs.fault_scenario``)
+    sensing : what the controllers are given: exact state or sensors + estimator
+        (``[sensing]``, ``sensing.config``)
     """
 
     name: str
@@ -203,6 +208,7 @@ class Scenario:
     overrides: tuple[str, ...] = ()
     config: Mapping[str, object] | None = None
     faults: FaultSetup = NO_FAULTS
+    sensing: SensingConfig = field(default_factory=SensingConfig)
 
     @property
     def control_period_s(self) -> float:
@@ -780,6 +786,9 @@ def load_scenario(
 
     metrics = _read_metrics(top.table("metrics"), control_rate_hz)
     controller_gains = _read_controllers(top.table("controllers"))
+    sensing_table = top.table("sensing")
+    sensing_data = None if sensing_table is None else sensing_table.data
+    sensing = read_sensing(sensing_data, ctx.error, control_rate_hz)
     top.finish()
 
     scenario = Scenario(
@@ -808,6 +817,7 @@ def load_scenario(
         overrides=tuple(applied),
         config=raw,
         faults=fault_setup,
+        sensing=sensing,
     )
     if check_vehicle:
         _check_vehicle(ctx, scenario)

@@ -48,6 +48,8 @@ class RunSignals:
     allocation_attainable : (N,) 1 where the demanded wrench was attainable (blind: no
         scaling), else 0; None when not recorded
     fault_onset_s : onset of the first thruster fault [s]; nan without faults
+    nu_measured_truth : (N, 6) the true value of what ``nu_measured`` measures: ν over ground,
+        or relative to the water with ``velocity_feedback = "water"``; None when not recorded
     """
 
     time_s: np.ndarray
@@ -69,6 +71,7 @@ class RunSignals:
     wrench_allocated: np.ndarray | None = None
     allocation_attainable: np.ndarray | None = None
     fault_onset_s: float = float("nan")
+    nu_measured_truth: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:

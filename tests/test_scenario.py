@@ -32,7 +32,9 @@ SHIPPED = (
     "helix",
     "paper-constant",
     "paper-constant-fault",
+    "paper-constant-sensed",
     "paper-sine-noise",
+    "paper-sine-noise-sensed",
     "station-keeping",
     "station-keeping-stuck",
 )
