@@ -5,6 +5,7 @@
     odin-sim list
     odin-sim run SCENARIO --controller NAME [--out DIR] [--seed N] [--set KEY=VALUE ...] [-q]
     odin-sim compare SCENARIO [--out DIR] [--jobs N] [--seed N] [--set KEY=VALUE ...] [-q]
+    odin-sim sweep CAMPAIGN [--out DIR] [--workers N | --scheduler ADDRESS] [--resume] [-q]
     odin-sim view PATH [--web] [--port P] [--web-viewer-port W]
 
 A user mistake (a bad scenario field, an unknown controller, a missing file, a malformed
@@ -628,6 +629,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write DIR/figures/{paths_3d,error,thrusters}.png (the paper's Fig. 4-6)",
     )
     p.set_defaults(func=_cmd_compare)
+
+    from odin_sim.runs.sweep_cli import add_parser as add_sweep_parser
+
+    add_sweep_parser(commands)  # odin-sim sweep: campaigns on Dask (runs/sweep_cli.py)
 
     p = commands.add_parser(
         "view",

@@ -1,0 +1,227 @@
+"""``odin-sim sweep``: its options, the Dask cluster's lifetime, signals and the summary.
+
+::
+
+    odin-sim sweep CAMPAIGN [--out DIR] [--workers N | --scheduler ADDRESS] [--resume]
+                   [--record worst=N,best=N] [-q]
+
+Without ``--scheduler`` a ``distributed.LocalCluster`` of N single-threaded worker processes
+(default: one per CPU) is started on 127.0.0.1 and stopped at the end; with it, the tasks go
+to that existing Dask cluster. SIGINT, SIGTERM and SIGHUP stop the campaign: the rows received
+are kept in ``DIR/partial`` for ``--resume``, the cluster this command started is closed, and
+the exit status is 128 + the signal's number. Exit status 0: every run ok; 1: a run was
+unstable or raised (its row says why); 2: a user mistake (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import re
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from odin_sim.runs.errors import PROG, UserError
+
+SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+class _Signalled(BaseException):
+    """A termination signal arrived (SIGINT stays KeyboardInterrupt)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise(signum: int, _frame: object) -> None:
+    raise _Signalled(signum)
+
+
+def add_parser(commands: Any) -> None:
+    """Register ``sweep`` on the CLI's sub-command parsers."""
+    p = commands.add_parser(
+        "sweep",
+        help="run a campaign (Monte Carlo, parameter sweep) on a Dask cluster",
+        description="Run every run of a campaign file on a Dask cluster (a local one by "
+        "default); write DIR/runs.parquet (one row per run), DIR/summary.json and "
+        "DIR/figures/, and print the summary per controller and condition.",
+    )
+    p.add_argument(
+        "campaign",
+        metavar="CAMPAIGN",
+        help="a shipped campaign name (runs/campaigns/) or a campaign .toml path",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/<campaign>)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes, one thread each (default: one per CPU)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the runs to an existing Dask cluster, e.g. tcp://127.0.0.1:8786",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted campaign in DIR: run only the missing rows",
+    )
+    p.add_argument(
+        "--record",
+        metavar="worst=N,best=N",
+        help="rerun the N worst and N best runs of each controller (by the window's "
+        "max error) and write their recordings to DIR/recordings/",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line and no summary")
+    p.set_defaults(func=command)
+
+
+def parse_record(text: str | None) -> dict[str, int]:
+    """``worst=N,best=N`` (either part optional) as {"worst": N, "best": N}."""
+    if text is None:
+        return {}
+    if not re.fullmatch(r"(worst|best)=\d+(,(worst|best)=\d+)?", text.strip()):
+        raise UserError(f"--record {text!r}: expected worst=N,best=N (N an integer >= 0)")
+    pairs = dict(part.split("=") for part in text.strip().split(","))
+    return {k: int(v) for k, v in pairs.items()}
+
+
+def _start_cluster(workers: int) -> tuple[Any, Any]:
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        host="127.0.0.1",
+        silence_logs=logging.CRITICAL,
+    )
+    return cluster, Client(cluster)
+
+
+def _connect(address: str) -> Any:
+    from distributed import Client
+
+    try:
+        return Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UserError(f"--scheduler {address}: cannot connect ({exc})") from None
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run the ``sweep`` command; returns the exit status."""
+    from odin_sim.runs.campaign import load_campaign
+    from odin_sim.runs.cli import _check_out_dir
+    from odin_sim.runs.sweep_store import PartialStore
+
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise UserError("--workers: the workers are the cluster's with --scheduler (give one)")
+    record = parse_record(args.record)
+    campaign = load_campaign(args.campaign)
+    out = Path(args.out) if args.out is not None else Path("out") / campaign.name
+    _check_out_dir(out)
+    _check_partial(PartialStore(out), args.resume, campaign, out)
+
+    previous = {s: signal.getsignal(s) for s in (*SIGNALS, signal.SIGINT)}
+    main_thread = threading.current_thread() is threading.main_thread()
+    for s in SIGNALS if main_thread else ():
+        signal.signal(s, _raise)
+    cluster = client = None
+    try:
+        try:
+            if args.scheduler is not None:
+                client = _connect(args.scheduler)
+                engine = {"engine": "dask", "scheduler": args.scheduler}
+            else:
+                workers = args.workers or os.cpu_count() or 1
+                cluster, client = _start_cluster(workers)
+                engine = {"engine": "dask LocalCluster", "workers": workers}
+            return _run(campaign, out, client, args, record, engine)
+        finally:
+            for s in previous if main_thread else ():  # no second interruption of clean-up
+                signal.signal(s, signal.SIG_IGN)
+            _close(client, cluster)
+    except (_Signalled, KeyboardInterrupt) as exc:
+        signum = exc.signum if isinstance(exc, _Signalled) else int(signal.SIGINT)
+        name = signal.Signals(signum).name
+        partial = out / "partial"
+        kept = ""
+        with contextlib.suppress(Exception):
+            kept = f"{len(PartialStore(out).done_keys())} runs kept in {partial}; "
+        print(
+            f"{PROG}: interrupted ({name}): {kept}continue with: {PROG} sweep "
+            f"{args.campaign} --out {out} --resume",
+            file=sys.stderr,
+        )
+        return 128 + signum
+    finally:
+        for s, handler in previous.items() if main_thread else ():
+            signal.signal(s, handler)
+
+
+def _check_partial(store: Any, resume: bool, campaign: Any, out: Path) -> None:
+    """The partial folder's checks of ``PartialStore.open``, before a cluster starts."""
+    from odin_sim.runs.sweep_store import PartialStore
+
+    if resume or store.folder.exists():
+        PartialStore.open(out, campaign, 0, resume)  # raises the user error, writes nothing
+
+
+def _close(client: Any, cluster: Any) -> None:
+    with contextlib.suppress(Exception):
+        if client is not None:
+            client.close(timeout=10)
+    with contextlib.suppress(Exception):
+        if cluster is not None:
+            cluster.close(timeout=10)
+
+
+def _run(
+    campaign: Any,
+    out: Path,
+    client: Any,
+    args: argparse.Namespace,
+    record: dict[str, int],
+    engine: dict[str, object],
+) -> int:
+    from odin_sim.runs.sweep import run_campaign
+    from odin_sim.runs.sweep_stats import summary_table
+
+    stream = None if args.quiet else sys.stderr
+    start = time.perf_counter()
+    result = run_campaign(
+        campaign,
+        out,
+        client,
+        resume=args.resume,
+        stream=stream,
+        info={**engine, "cpu_count": os.cpu_count()},
+    )
+    written = list(result.written)
+    if record:
+        from odin_sim.runs.sweep_record import record_runs
+
+        written += record_runs(campaign, result.table, out / "recordings", record)
+    if not args.quiet:
+        print(
+            f"{campaign.name}: {result.table.num_rows} runs ({result.executed} run now, "
+            f"{result.reused} from the partial run), {result.failed} failed, "
+            f"{time.perf_counter() - start:.1f} s wall"
+        )
+        print(summary_table(result.summary))
+        for path in written:
+            print(f"wrote {path}")
+    return 1 if result.failed else 0
