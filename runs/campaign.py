@@ -439,8 +439,8 @@ class _Reader:
         if not isinstance(table, dict):
             raise self.error("sample", f"expected a table, got {_describe(table)}")
 
-        def is_leaf(v: dict) -> bool:
-            return any(k in v for k in DISTRIBUTIONS)
+        def is_leaf(v: dict) -> bool:  # a distribution holds no table
+            return not any(isinstance(x, dict) for x in v.values())
 
         flat = _flatten({k: v for k, v in table.items() if k != "n"}, leaf=is_leaf)
         n = table.get("n")

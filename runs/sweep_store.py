@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import time
 import uuid
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -109,7 +110,7 @@ class PartialStore:
         if not rows:
             return
         table = pa.Table.from_pylist(list(rows))
-        name = f"part-{uuid.uuid4().hex}.parquet"
+        name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"  # sorts by time
         _replace_into(self.parts / name, lambda tmp: pq.write_table(table, tmp))
 
     def _part_files(self) -> list[Path]:
@@ -123,7 +124,8 @@ class PartialStore:
         return keys
 
     def read_all(self, key_columns: Sequence[str]) -> pa.Table:
-        """Every stored row once (first copy of a run key), sorted by index, canonical columns."""
+        """Every stored row once (the first written copy of a run key), sorted by index (a
+        stable sort), in canonical column order."""
         tables = [pq.read_table(p) for p in self._part_files()]
         if not tables:
             return pa.table({})
