@@ -106,6 +106,8 @@ def _start_cluster(workers: int) -> tuple[Any, Any]:
         dashboard_address=None,
         host="127.0.0.1",
         silence_logs=logging.CRITICAL,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP server: any free port
+        worker_dashboard_address="127.0.0.1:0",
     )
     return cluster, Client(cluster)
 
