@@ -80,8 +80,9 @@ def test_controllers_and_grid_share_a_seeds_draws(tmp_path: Path):
         by_draw.setdefault((t.columns["seed"], t.columns["sample"]), set()).add(repr(value))
     assert all(len(v) == 1 for v in by_draw.values())
     # and one seed's design is the same whatever other seeds the campaign lists
-    fewer = load_campaign(write(tmp_path, BASE.replace("start = 3, count = 4", "start = 5, "
-                                                        "count = 1"), "c.toml"))
+    fewer = load_campaign(
+        write(tmp_path, BASE.replace("start = 3, count = 4", "start = 5, count = 1"), "c.toml")
+    )
     assert np.array_equal(fewer.design(5), campaign.design(5))
 
 
@@ -129,8 +130,19 @@ n = 3
 
 @pytest.mark.parametrize(
     "value",
-    [0.1, 1e-300, 123456789.123, -0.0, 3, True, "water", 'a "quoted" \\ text', [0.1, -2.0, 3.5],
-     math.inf, -math.inf],
+    [
+        0.1,
+        1e-300,
+        123456789.123,
+        -0.0,
+        3,
+        True,
+        "water",
+        'a "quoted" \\ text',
+        [0.1, -2.0, 3.5],
+        math.inf,
+        -math.inf,
+    ],
 )
 def test_toml_literals_read_back_equal(value):
     assert tomllib.loads(f"v = {toml_value(value)}")["v"] == value
@@ -222,8 +234,12 @@ def test_summary_counts_and_groups_by_controller_and_condition():
 
 
 def test_flattened_metrics_keep_every_leaf_but_the_duplicate_section():
-    metrics = {"max_error_m": 1.0, "whole_run": {"max_error_m": 2.0, "axis": {"x": 3.0}},
-               "perturbation": {"max_error_m": 1.0}, "window": [1, 2]}
+    metrics = {
+        "max_error_m": 1.0,
+        "whole_run": {"max_error_m": 2.0, "axis": {"x": 3.0}},
+        "perturbation": {"max_error_m": 1.0},
+        "window": [1, 2],
+    }
     assert flatten_metrics(metrics) == {
         "metrics.max_error_m": 1.0,
         "metrics.whole_run.max_error_m": 2.0,
@@ -242,3 +258,18 @@ def test_stored_rows_are_read_once_per_run_key(tmp_path: Path):
     assert table.column("run").to_pylist() == ["b", "a"]
     assert table.column("metrics.x").to_pylist() == [None, 1.0]
     assert store.done_keys() == {"a", "b"}
+
+
+def test_resume_refuses_a_changed_campaign_file_and_writes_nothing(tmp_path: Path):
+    from odin_sim.runs.errors import UserError
+
+    campaign = load_campaign(write(tmp_path, BASE))
+    PartialStore.open(tmp_path / "out", campaign, 3, resume=False)
+    before = sorted(p.name for p in (tmp_path / "out").rglob("*"))
+    with pytest.raises(UserError, match="holds a partial campaign"):
+        PartialStore.open(tmp_path / "out", campaign, 3, resume=False)
+    PartialStore.open(tmp_path / "out", campaign, 3, resume=True)  # the same file: fine
+    changed = load_campaign(write(tmp_path, BASE.replace("seed = 11", "seed = 12")))
+    with pytest.raises(UserError, match="the campaign file changed since the partial run"):
+        PartialStore.open(tmp_path / "out", changed, 3, resume=True)
+    assert sorted(p.name for p in (tmp_path / "out").rglob("*")) == before

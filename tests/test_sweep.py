@@ -123,8 +123,9 @@ def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
                 os.kill(victim, signal.SIGKILL)
                 killed.append(victim)
 
-        result = run_campaign(load_campaign(campaign_file), out, client, on_row=kill_one,
-                              figures=False)
+        result = run_campaign(
+            load_campaign(campaign_file), out, client, on_row=kill_one, figures=False
+        )
         assert killed
         assert victim not in client.run(os.getpid).values()  # its nanny started a new one
     assert_same_table(pq.read_table(out / "runs.parquet"), reference)
@@ -146,8 +147,14 @@ def test_resume_after_an_interruption_runs_only_the_missing_rows(
     with local_client(2) as client:
         # rows are buffered (no flush before the end): the interruption itself must save them
         with pytest.raises(KeyboardInterrupt):
-            run_campaign(campaign, out, client, on_row=interrupt_at_five, flush_rows=10**6,
-                         flush_interval_s=1e9)
+            run_campaign(
+                campaign,
+                out,
+                client,
+                on_row=interrupt_at_five,
+                flush_rows=10**6,
+                flush_interval_s=1e9,
+            )
         assert not (out / "runs.parquet").exists()
         assert (out / "partial" / "manifest.json").is_file()
         result = run_campaign(campaign, out, client, resume=True, figures=False)
@@ -174,8 +181,18 @@ def stop(processes) -> None:
 
 def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tmp_path):
     out = tmp_path / "out"
-    argv = [sys.executable, "-m", "odin_sim.runs.cli", "sweep", str(campaign_file), "--out",
-            str(out), "--workers", "2", "-q"]
+    argv = [
+        sys.executable,
+        "-m",
+        "odin_sim.runs.cli",
+        "sweep",
+        str(campaign_file),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "-q",
+    ]
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     children: list[psutil.Process] = []
     try:
@@ -190,7 +207,7 @@ def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tm
         assert process.returncode == 128 + signal.SIGTERM, err
         assert "interrupted (SIGTERM)" in err and "--resume" in err
         assert not (out / "runs.parquet").exists()
-        gone, alive = psutil.wait_procs(children, timeout=15)
+        _gone, alive = psutil.wait_procs(children, timeout=15)
         assert not alive, f"worker processes left running: {alive}"
     finally:
         if process.poll() is None:
@@ -210,8 +227,12 @@ def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tm
         os.replace(campaign_file.with_name("original.toml"), campaign_file)
     assert sorted(p.name for p in (out / "partial" / "parts").iterdir()) == parts
 
-    assert cli.main(["sweep", str(campaign_file), "--out", str(out), "--resume", "--workers",
-                     "2", "-q"]) == 0
+    assert (
+        cli.main(
+            ["sweep", str(campaign_file), "--out", str(out), "--resume", "--workers", "2", "-q"]
+        )
+        == 0
+    )
     info = json.loads((out / "campaign.json").read_text())
     assert 0 < info["reused_from_partial"] < RUNS
     assert info["executed_this_session"] == RUNS - info["reused_from_partial"]
@@ -232,23 +253,51 @@ def dask_command() -> list[str]:
 def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference, tmp_path):
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
-    logs = open(tmp_path / "dask.log", "w")  # noqa: SIM115 (closed in finally)
+    logs = open(tmp_path / "dask.log", "w")  # closed in finally
     started: list[subprocess.Popen] = []
     try:
-        started.append(subprocess.Popen(
-            [*dask_command(), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-             "--no-dashboard"], stdout=logs, stderr=logs))
+        started.append(
+            subprocess.Popen(
+                [
+                    *dask_command(),
+                    "scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(port),
+                    "--no-dashboard",
+                ],
+                stdout=logs,
+                stderr=logs,
+            )
+        )
         for _ in range(2):
-            started.append(subprocess.Popen(
-                [*dask_command(), "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
-                 "--no-dashboard", "--no-nanny"], stdout=logs, stderr=logs))
+            started.append(
+                subprocess.Popen(
+                    [
+                        *dask_command(),
+                        "worker",
+                        address,
+                        "--nthreads",
+                        "1",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                        "--no-nanny",
+                    ],
+                    stdout=logs,
+                    stderr=logs,
+                )
+            )
         from distributed import Client
 
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(2, timeout=120)
         out = tmp_path / "out"
-        assert cli.main(["sweep", str(campaign_file), "--out", str(out), "--scheduler", address,
-                         "-q"]) == 0
+        assert (
+            cli.main(["sweep", str(campaign_file), "--out", str(out), "--scheduler", address, "-q"])
+            == 0
+        )
         table = pq.read_table(out / "runs.parquet")
         assert_same_table(table, reference)
         assert len(set(table.column("worker").to_pylist())) == 2
@@ -267,15 +316,27 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
     monkeypatch.setattr(sweep_cli, "_start_cluster", no_cluster)
     monkeypatch.setattr(sweep_cli, "_connect", no_cluster)
     cases = [
-        (CAMPAIGN.replace('"stsmc", "region_stsmc"', '"stsmc", "nope"'), [],
-         "bad.toml: controllers: expected one of"),
+        (
+            CAMPAIGN.replace('"stsmc", "region_stsmc"', '"stsmc", "nope"'),
+            [],
+            "bad.toml: controllers: expected one of",
+        ),
         (CAMPAIGN.replace("count = 3", "count = -3"), [], "bad.toml: seeds.count"),
-        (CAMPAIGN.replace("[0.5, 2.0]", "[0.5, -2.0]"), [],
-         "bad.toml: grid.current.window.ramp_s: gives an invalid scenario"),
-        (CAMPAIGN.replace("duration_s = 30.0", "duration_s = 30.0\nbogus.key = 1"), [],
-         "bad.toml: set.bogus: gives an invalid scenario"),
-        (CAMPAIGN.replace("{ direction = 0.0866 }", "{ direction = -1 }"), [],
-         "bad.toml: sample.current.velocity_mps.direction: expected a norm >= 0"),
+        (
+            CAMPAIGN.replace("[0.5, 2.0]", "[0.5, -2.0]"),
+            [],
+            "bad.toml: grid.current.window.ramp_s: gives an invalid scenario",
+        ),
+        (
+            CAMPAIGN.replace("duration_s = 30.0", "duration_s = 30.0\nbogus.key = 1"),
+            [],
+            "bad.toml: set.bogus: gives an invalid scenario",
+        ),
+        (
+            CAMPAIGN.replace("{ direction = 0.0866 }", "{ direction = -1 }"),
+            [],
+            "bad.toml: sample.current.velocity_mps.direction: expected a norm >= 0",
+        ),
         (CAMPAIGN + "oops = 1\n", [], "bad.toml: sample.oops: expected"),
         (CAMPAIGN.replace("[grid]", "[grid"), [], "bad.toml: invalid TOML"),
         (CAMPAIGN, ["--workers", "0"], "--workers: expected an integer >= 1"),
@@ -294,3 +355,22 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
         assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == before
     assert cli.main(["sweep", "no-such-campaign"]) == 2
     assert "unknown campaign" in capsys.readouterr().err
+
+
+def test_record_reruns_the_worst_and_best_run_of_each_controller(
+    campaign_file, reference, tmp_path
+):
+    from odin_sim.runs.sweep_record import record_runs
+
+    written = record_runs(
+        load_campaign(campaign_file), reference, tmp_path, {"worst": 1, "best": 1}
+    )
+    rows = reference.to_pylist()
+    expected = set()
+    for controller in ("stsmc", "region_stsmc"):
+        mine = sorted(
+            (r["metrics.max_error_m"], r["index"]) for r in rows if r["controller"] == controller
+        )
+        expected |= {f"{controller}-best-{mine[0][1]}.rrd", f"{controller}-worst-{mine[-1][1]}.rrd"}
+    assert {p.name for p in written} == expected
+    assert all(p.stat().st_size > 10_000 for p in written)
