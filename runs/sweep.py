@@ -35,7 +35,8 @@ class CampaignResult:
     table: pa.Table
     summary: Mapping[str, object]
     written: list[Path]
-    executed: int  # runs executed in this session [-]
+    executed: int  # new rows stored in this session [-]
+    submitted: int  # tasks sent to the cluster in this session [-]
     reused: int  # rows read back from an earlier, interrupted session [-]
     failed: int  # rows whose status is not ok, over the whole table [-]
     wall_time_s: float  # this session [s]
@@ -65,8 +66,8 @@ def execute(
     on_row: Callable[[Mapping[str, object]], None] | None = None,
     flush_rows: int = 64,
     flush_interval_s: float = 1.0,
-) -> tuple[int, int]:
-    """Run every run missing from ``store``; return (executed, reused) row counts."""
+) -> tuple[int, int, int]:
+    """Run every run missing from ``store``; return (executed, reused, submitted) counts."""
     from distributed import as_completed
 
     done = store.done_keys()
@@ -79,14 +80,16 @@ def execute(
     futures = as_completed()
     buffer: list[Mapping[str, object]] = []
     last_flush = time.monotonic()
-    executed = 0
+    executed = submitted = 0
 
     def submit_next() -> None:
+        nonlocal submitted
         task = next(missing, None)
         if task is not None:
             future = client.submit(run_task, task, key=task_key(campaign, task), pure=False)
             pending[future] = task
             futures.add(future)
+            submitted += 1
 
     try:
         for _ in range(window):
@@ -116,7 +119,7 @@ def execute(
         progress.close()
         for future in pending:
             future.cancel()
-    return executed, reused
+    return executed, reused, submitted
 
 
 def run_campaign(
@@ -153,7 +156,7 @@ def run_campaign(
     out.mkdir(parents=True, exist_ok=True)
     total = campaign.size()
     store = PartialStore.open(out, campaign, total, resume)
-    executed, reused = execute(
+    executed, reused, submitted = execute(
         campaign,
         store,
         client,
@@ -181,6 +184,7 @@ def run_campaign(
         "failed": failed,
         "executed_this_session": executed,
         "reused_from_partial": reused,
+        "submitted_this_session": submitted,
         "wall_time_s_this_session": wall,
         **dict(info or {}),
     }
@@ -204,5 +208,5 @@ def run_campaign(
         store,
     )
     return CampaignResult(
-        table, summary, written, executed, reused, failed, time.perf_counter() - start
+        table, summary, written, executed, submitted, reused, failed, time.perf_counter() - start
     )

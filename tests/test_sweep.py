@@ -158,7 +158,7 @@ def test_resume_after_an_interruption_runs_only_the_missing_rows(
         assert not (out / "runs.parquet").exists()
         assert (out / "partial" / "manifest.json").is_file()
         result = run_campaign(campaign, out, client, resume=True, figures=False)
-    assert result.reused == 5 and result.executed == RUNS - 5
+    assert result.reused == 5 and result.executed == result.submitted == RUNS - 5
     assert_same_table(pq.read_table(out / "runs.parquet"), reference)
     assert not (out / "partial").exists()
 
@@ -235,7 +235,7 @@ def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tm
     )
     info = json.loads((out / "campaign.json").read_text())
     assert 0 < info["reused_from_partial"] < RUNS
-    assert info["executed_this_session"] == RUNS - info["reused_from_partial"]
+    assert info["submitted_this_session"] == RUNS - info["reused_from_partial"]
     assert_same_table(pq.read_table(out / "runs.parquet"), reference)
 
 
