@@ -1,0 +1,174 @@
+"""Campaign results for the README: copy a finished campaign and write its tables in Markdown.
+
+    python tools/campaign_report.py OUT_DIR [OUT_DIR ...]
+
+For each finished campaign folder (``odin-sim sweep ... --out OUT_DIR``) this writes
+``docs/results/campaigns/<campaign>/``: ``runs.parquet``, ``summary.json``,
+``campaign.json`` and ``figures/`` copied, and ``summary.md``: per scenario, velocity reading
+and controller, mean [95 % bootstrap CI of the mean] of the paper's metrics over the window,
+and the paired verdicts: the share of matched runs (same seed, draw and condition) in which
+each controller is lowest on a metric, with a 95 % Wilson interval.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+REPO = Path(__file__).resolve().parents[1]
+DOCS = REPO / "docs" / "results" / "campaigns"
+SHOWN = {
+    "metrics.force_norm_N": ("force 2-norm", "N"),
+    "metrics.moment_norm_Nm": ("moment 2-norm", "N m"),
+    "metrics.max_error_m": ("max error", "m"),
+    "metrics.max_excess_m": ("beyond r", "m"),
+    "metrics.inside_region_fraction": ("inside", "-"),
+    "metrics.chattering": ("chattering", "N/s"),
+    "metrics.thruster_effort": ("effort", "N s"),
+}
+LOWEST = (
+    "metrics.force_norm_N",
+    "metrics.moment_norm_Nm",
+    "metrics.max_error_m",
+    "metrics.chattering",
+)
+
+
+def _num(x: float | None) -> str:
+    if x is None:
+        return "n/a"
+    if x == 0:
+        return "0"
+    digits = max(0, 2 - math.floor(math.log10(abs(x))))
+    return f"{x:.{min(digits, 3)}f}"
+
+
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion k/n [-]."""
+    if n == 0:
+        return (math.nan, math.nan)
+    z, p = 1.959963984540054, k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def markdown(folder: Path) -> str:
+    summary = json.loads((folder / "summary.json").read_text())
+    info = json.loads((folder / "campaign.json").read_text())
+    table = pq.read_table(folder / "runs.parquet")
+    lines = [
+        f"# {summary['campaign']}",
+        "",
+        info.get("description", ""),
+        "",
+        f"{info['runs']} runs, {info['failed']} failed; {summary['statistics']}.",
+        "",
+    ]
+    lines += [
+        "| controller | condition | runs | "
+        + " | ".join(f"{name} [{unit}]" for name, unit in SHOWN.values())
+        + " |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in SHOWN) + " |",
+    ]
+    for g in summary["groups"]:
+        cells = []
+        for m in SHOWN:
+            s = g["metrics"].get(m) or {}
+            cells.append(
+                "n/a"
+                if not s.get("count")
+                else f"{_num(s['mean'])} [{_num(s['ci95'][0])}, {_num(s['ci95'][1])}]"
+            )
+        lines.append(
+            f"| {g['controller']} | {g['label']} | {g['runs']} | " + " | ".join(cells) + " |"
+        )
+    lines += ["", "mean [95 % bootstrap CI of the mean] over the runs with status ok.", ""]
+
+    rows = table.to_pylist()
+    grid = [k for k in ("scenario", "velocity_feedback") if k in table.column_names]
+    matched: dict[tuple, dict[str, dict]] = defaultdict(dict)
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        other = tuple(
+            r[k] if not isinstance(r[k], list) else tuple(r[k])
+            for k in table.column_names
+            if k not in ("run", "index", "controller")
+            and not k.startswith("metrics.")
+            and k
+            not in (
+                "status",
+                "message",
+                "wall_time_s",
+                "load_time_s",
+                "run_time_s",
+                "metrics_time_s",
+                "worker",
+            )
+        )
+        matched[other][r["controller"]] = r
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    lines += [
+        "Paired verdicts: share of matched runs in which the controller is the lowest "
+        "[95 % Wilson interval].",
+        "",
+    ]
+    lines += [
+        "| condition | metric | " + " | ".join(controllers) + " |",
+        "| --- | --- | " + " | ".join("---" for _ in controllers) + " |",
+    ]
+    conditions = sorted({tuple(next(iter(m.values()))[k] for k in grid) for m in matched.values()})
+    for cond in conditions:
+        groups = [
+            m
+            for m in matched.values()
+            if len(m) == len(controllers) and tuple(next(iter(m.values()))[k] for k in grid) == cond
+        ]
+        for metric in LOWEST:
+            wins = dict.fromkeys(controllers, 0)
+            n = 0
+            for m in groups:
+                values = {c: m[c][metric] for c in controllers}
+                if any(v is None for v in values.values()):
+                    continue
+                n += 1
+                wins[min(values, key=values.get)] += 1
+            cells = []
+            for c in controllers:
+                lo, hi = wilson(wins[c], n)
+                cells.append(f"{wins[c] / n:.2f} [{lo:.2f}, {hi:.2f}]" if n else "n/a")
+            label = ", ".join(str(v) for v in cond) or "all"
+            lines.append(f"| {label} (n = {n}) | {SHOWN[metric][0]} | " + " | ".join(cells) + " |")
+    lines.append("")
+    wall = info.get("wall_time_s_this_session")
+    lines.append(
+        f"Wall time: {wall:.0f} s on {info.get('engine')} with "
+        f"{info.get('workers', '?')} workers ({info.get('cpu_count')} CPUs)."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def main(folders: list[str]) -> int:
+    for name in folders:
+        folder = Path(name)
+        info = json.loads((folder / "campaign.json").read_text())
+        target = DOCS / info["campaign"]
+        shutil.rmtree(target, ignore_errors=True)
+        target.mkdir(parents=True)
+        for file in ("runs.parquet", "summary.json", "campaign.json"):
+            shutil.copy2(folder / file, target / file)
+        shutil.copytree(folder / "figures", target / "figures")
+        (target / "summary.md").write_text(markdown(folder))
+        print(f"wrote {target}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
