@@ -179,7 +179,10 @@ def stop(processes) -> None:
             p.wait(timeout=10)
 
 
-def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_an_interrupted_client_leaves_a_resumable_partial_campaign(
+    signum, campaign_file, reference, tmp_path
+):
     out = tmp_path / "out"
     argv = [
         sys.executable,
@@ -202,10 +205,13 @@ def test_sigterm_keeps_a_resumable_partial_campaign(campaign_file, reference, tm
             assert time.monotonic() < deadline
             time.sleep(0.02)
         children = descendants(process.pid)
-        process.send_signal(signal.SIGTERM)
+        process.send_signal(signum)
         _, err = process.communicate(timeout=60)
-        assert process.returncode == 128 + signal.SIGTERM, err
-        assert "interrupted (SIGTERM)" in err and "--resume" in err
+        if signum == signal.SIGKILL:  # no clean-up at all: the parts on disk are what is left
+            assert process.returncode == -signal.SIGKILL
+        else:
+            assert process.returncode == 128 + signum, err
+            assert "interrupted (SIGTERM)" in err and "--resume" in err
         assert not (out / "runs.parquet").exists()
         _gone, alive = psutil.wait_procs(children, timeout=15)
         assert not alive, f"worker processes left running: {alive}"
