@@ -3,8 +3,9 @@
 - ``box_<metric>.png``: one box per controller in each condition (grid combination);
 - ``pareto.png``: thruster energy (∫Σu² dt [N² s]) against the window's maximum error [m],
   every ok run a dot, each controller's Pareto front a line (both minimized);
-- ``vs_<sampled key>.png``: maximum error and force two-norm against each sampled key (its
-  norm for a vector, e.g. the current's speed [m/s]), per controller: the envelope.
+- ``vs_<sampled key>.png``: maximum error [m] and force two-norm [N] (log scale) against each
+  sampled key (its norm for a vector, e.g. the current's speed [m/s]), one row per condition,
+  one line per controller: the envelope.
 """
 
 from __future__ import annotations
@@ -114,30 +115,51 @@ def write_campaign_figures(
     plt.close(fig)
     written.append(path)
 
+    conditions = list(dict.fromkeys(repr(cond) for _, cond, _ in parts))
+    condition_rows = {c: [] for c in conditions}
+    for _, cond, rows in parts:
+        condition_rows[repr(cond)].extend(rows.tolist())
+    names = {repr(cond): ", ".join(f"{k}={v}" for k, v in cond.items()) for _, cond, _ in parts}
+    controller_of = table.column("controller").to_pylist()
     for key in sample_keys:
         values = table.column(key).to_pylist()
         x_all = np.array([np.nan if v is None else float(np.linalg.norm(v)) for v in values])
-        fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0))
-        for ax, metric in zip(axes, ("metrics.max_error_m", "metrics.force_norm_N"), strict=True):
-            y_all = table.column(metric).to_pylist() if metric in table.column_names else []
-            for controller in controllers:
-                sel = [
-                    i
-                    for i in range(table.num_rows)
-                    if ok[i]
-                    and y_all[i] is not None
-                    and np.isfinite(x_all[i])
-                    and table.column("controller")[i].as_py() == controller
-                ]
-                if not sel:
-                    continue
-                x, y = x_all[sel], np.array([y_all[i] for i in sel], dtype=float)
-                ax.scatter(x, y, s=8, alpha=0.5, color=colour[controller], label=controller)
-                order = np.argsort(x)
-                ax.plot(x[order], _running_median(y[order]), color=colour[controller], lw=1.2)
-            ax.set_xlabel(f"{key} ({'norm' if isinstance(values[0], list) else 'value'})")
-            ax.set_ylabel(f"{metric.removeprefix('metrics.')} [{MAIN_METRICS[metric]}]")
-        axes[0].legend(fontsize=7)
+        metrics = ("metrics.max_error_m", "metrics.force_norm_N")
+        fig, axes = plt.subplots(
+            len(conditions), 2, figsize=(10.0, 3.2 * len(conditions)), squeeze=False
+        )
+        for ax_row, cond in zip(axes, conditions, strict=True):
+            for ax, metric in zip(ax_row, metrics, strict=True):
+                y_all = table.column(metric).to_pylist() if metric in table.column_names else []
+                for controller in controllers:
+                    sel = [
+                        i
+                        for i in condition_rows[cond]
+                        if ok[i]
+                        and y_all[i] is not None
+                        and np.isfinite(x_all[i])
+                        and controller_of[i] == controller
+                    ]
+                    if not sel:
+                        continue
+                    x, y = x_all[sel], np.array([y_all[i] for i in sel], dtype=float)
+                    order = np.argsort(x)
+                    ax.plot(
+                        x[order],
+                        y[order],
+                        ".-",
+                        ms=5,
+                        lw=1.0,
+                        alpha=0.8,
+                        color=colour[controller],
+                        label=controller,
+                    )
+                what = "norm" if isinstance(values[0], list) else "value"
+                ax.set_xlabel(f"{key} ({what})")
+                ax.set_ylabel(f"{metric.removeprefix('metrics.')} [{MAIN_METRICS[metric]}]")
+                ax.set_title(names[cond] or "all runs", fontsize=8)
+                ax.set_yscale("log")
+        axes[0][0].legend(fontsize=7)
         fig.suptitle(f"{title}: against {key}", fontsize=9)
         fig.tight_layout()
         path = folder / f"vs_{_safe(key)}.png"
@@ -153,9 +175,3 @@ def _pairs(table: pa.Table, rows: np.ndarray, ok: np.ndarray, a: str, b: str) ->
     xa, xb = table.column(a).to_pylist(), table.column(b).to_pylist()
     pts = [(xa[i], xb[i]) for i in rows if ok[i] and xa[i] is not None and xb[i] is not None]
     return np.asarray(pts, dtype=float).reshape(-1, 2)
-
-
-def _running_median(y: np.ndarray) -> np.ndarray:
-    """Median of a sliding window of about a fifth of the points (at least 3)."""
-    half = max(1, y.size // 10)
-    return np.array([np.median(y[max(0, i - half) : i + half + 1]) for i in range(y.size)])

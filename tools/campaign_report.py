@@ -4,10 +4,11 @@
 
 For each finished campaign folder (``odin-sim sweep ... --out OUT_DIR``) this writes
 ``docs/results/campaigns/<campaign>/``: ``runs.parquet``, ``summary.json``,
-``campaign.json`` and ``figures/`` copied, and ``summary.md``: per scenario, velocity reading
-and controller, mean [95 % bootstrap CI of the mean] of the paper's metrics over the window,
-and the paired verdicts: the share of matched runs (same seed, draw and condition) in which
-each controller is lowest on a metric, with a 95 % Wilson interval.
+``campaign.json`` copied, ``figures/`` drawn again from the table, and ``summary.md``: per
+scenario, velocity reading and controller, mean [95 % bootstrap CI of the mean] of the
+paper's metrics over the window, and the paired verdicts: the share of matched runs (same
+seed, draw and condition) in which each controller is lowest on a metric, with a 95 % Wilson
+interval.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from collections import defaultdict
 from pathlib import Path
 
 import pyarrow.parquet as pq
+from odin_sim.runs.campaign import load_campaign
+from odin_sim.runs.sweep_figures import write_campaign_figures
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs" / "results" / "campaigns"
@@ -164,7 +167,16 @@ def main(folders: list[str]) -> int:
         target.mkdir(parents=True)
         for file in ("runs.parquet", "summary.json", "campaign.json"):
             shutil.copy2(folder / file, target / file)
-        shutil.copytree(folder / "figures", target / "figures")
+        # figures from the table with the current code (the same as the campaign's, or newer)
+        campaign = load_campaign(info["campaign_file"], check_scenarios=False)
+        write_campaign_figures(
+            target / "figures",
+            pq.read_table(folder / "runs.parquet"),
+            list(campaign.controllers),
+            campaign.grid_keys,
+            campaign.sample_keys,
+            campaign.name,
+        )
         (target / "summary.md").write_text(markdown(folder))
         print(f"wrote {target}")
     return 0
