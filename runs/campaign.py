@@ -48,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from odin_sim.hydro.validation import describe, is_real
 from odin_sim.runs.errors import UserError
 
 CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
@@ -287,36 +288,22 @@ def _flatten(table: Mapping, prefix: str = "", leaf=lambda _v: False) -> dict[st
     return flat
 
 
-def _is_number(v: object) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _describe(v: object) -> str:
-    if isinstance(v, bool):
-        return f"{str(v).lower()} (a boolean)"
-    if isinstance(v, str):
-        return f"{v!r} (a string)"
-    if isinstance(v, dict):
-        return "a table"
-    return repr(v)
-
-
 def _value_kind(v: object) -> str | None:
     """The column type a grid value makes: number, string, boolean or vector; None: invalid."""
     if isinstance(v, bool):
         return "boolean"
-    if _is_number(v):
+    if is_real(v):
         return "number"
     if isinstance(v, str):
         return "string"
-    if isinstance(v, list) and v and all(_is_number(x) for x in v):
+    if isinstance(v, list) and v and all(is_real(x) for x in v):
         return f"vector{len(v)}"
     return None
 
 
 def _normalized(v: object) -> object:
     """Numbers as floats (one column type), vectors as lists of floats."""
-    if _is_number(v):
+    if is_real(v):
         return float(v)  # type: ignore[arg-type]
     if isinstance(v, list):
         return [float(x) for x in v]
@@ -334,7 +321,7 @@ class _Reader:
         from odin_sim.runs.scenario import SCENARIO_DIR, ScenarioError, resolve_scenario
 
         if not isinstance(value, str) or not value:
-            raise self.error(field, f"expected a scenario name or path, got {_describe(value)}")
+            raise self.error(field, f"expected a scenario name or path, got {describe(value)}")
         text = value
         if "/" in text or "\\" in text or text.endswith(".toml"):
             relative = (self.source.parent / text).expanduser()
@@ -352,11 +339,11 @@ class _Reader:
         if not isinstance(value, list) or not value:
             raise self.error(
                 "controllers",
-                f"expected a non-empty list of controller names, got {_describe(value)}",
+                f"expected a non-empty list of controller names, got {describe(value)}",
             )
         for name in value:
             if not isinstance(name, str):
-                raise self.error("controllers", f"expected controller names, got {_describe(name)}")
+                raise self.error("controllers", f"expected controller names, got {describe(name)}")
             try:
                 check_name(name)
             except ValueError as exc:
@@ -377,15 +364,15 @@ class _Reader:
                 )
             start, count = value["start"], value["count"]
             if not integer(start):
-                raise self.error("seeds.start", f"expected an integer >= 0, got {_describe(start)}")
+                raise self.error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
             if not integer(count) or count < 1:
-                raise self.error("seeds.count", f"expected an integer >= 1, got {_describe(count)}")
+                raise self.error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
             return tuple(range(start, start + count))
         if not isinstance(value, list) or not value or not all(integer(v) for v in value):
             raise self.error(
                 "seeds",
                 f"expected {{ start = N, count = M }} or a non-empty list "
-                f"of integers >= 0, got {_describe(value)}",
+                f"of integers >= 0, got {describe(value)}",
             )
         if len(set(value)) != len(value):
             raise self.error("seeds", f"expected each seed once, got {value!r}")
@@ -393,7 +380,7 @@ class _Reader:
 
     def fixed(self, table: object) -> dict[str, object]:
         if not isinstance(table, dict):
-            raise self.error("set", f"expected a table of overrides, got {_describe(table)}")
+            raise self.error("set", f"expected a table of overrides, got {describe(table)}")
         flat = _flatten(table)
         for key, value in flat.items():
             self._check_key("set", key)
@@ -403,13 +390,13 @@ class _Reader:
                 raise self.error(
                     f"set.{key}",
                     f"expected a TOML value (number, string, boolean "
-                    f"or array), got {_describe(value)}",
+                    f"or array), got {describe(value)}",
                 ) from None
         return flat
 
     def grid(self, table: object) -> dict[str, tuple[object, ...]]:
         if not isinstance(table, dict):
-            raise self.error("grid", f"expected a table of value lists, got {_describe(table)}")
+            raise self.error("grid", f"expected a table of value lists, got {describe(table)}")
         grid: dict[str, tuple[object, ...]] = {}
         for key, values in _flatten(table).items():
             self._check_key("grid", key)
@@ -421,7 +408,7 @@ class _Reader:
                 )
             if not isinstance(values, list) or not values:
                 raise self.error(
-                    f"grid.{key}", f"expected a non-empty list of values, got {_describe(values)}"
+                    f"grid.{key}", f"expected a non-empty list of values, got {describe(values)}"
                 )
             kinds = {_value_kind(v) for v in values}
             if None in kinds or len(kinds) != 1:
@@ -438,7 +425,7 @@ class _Reader:
 
     def sample(self, table: object, labels: Sequence[str]) -> tuple[int, dict[str, Distribution]]:
         if not isinstance(table, dict):
-            raise self.error("sample", f"expected a table, got {_describe(table)}")
+            raise self.error("sample", f"expected a table, got {describe(table)}")
 
         def is_leaf(v: dict) -> bool:  # a distribution holds no table
             return not any(isinstance(x, dict) for x in v.values())
@@ -449,7 +436,7 @@ class _Reader:
             raise self.error(
                 "sample.n",
                 f"expected an integer >= 1 (draws per seed), got "
-                f"{_describe(n) if 'n' in table else 'nothing (required)'}",
+                f"{describe(n) if 'n' in table else 'nothing (required)'}",
             )
         if not flat and "n" in table:
             raise self.error("sample", "expected at least one sampled key beside n")
@@ -464,7 +451,7 @@ class _Reader:
             raise self.error(
                 field,
                 f"expected {{ uniform = [lo, hi] }}, {{ direction = S }} or "
-                f"{{ speed = [lo, hi] }}, got {_describe(spec)}",
+                f"{{ speed = [lo, hi] }}, got {describe(spec)}",
             )
         kinds = [k for k in DISTRIBUTIONS if k in spec]
         unknown = sorted(set(spec) - {*DISTRIBUTIONS, "only"})
@@ -479,7 +466,7 @@ class _Reader:
         if only is not None:
             if not isinstance(only, list) or not all(isinstance(s, str) for s in only) or not only:
                 raise self.error(
-                    f"{field}.only", f"expected a list of scenario names, got {_describe(only)}"
+                    f"{field}.only", f"expected a list of scenario names, got {describe(only)}"
                 )
             missing = [s for s in only if s not in labels]
             if missing:
@@ -491,14 +478,14 @@ class _Reader:
             only = tuple(only)
         where = f"{field}.{kind}"
         if kind == "direction":
-            if not _is_number(arg) or not math.isfinite(arg) or arg < 0:
-                raise self.error(where, f"expected a norm >= 0, got {_describe(arg)}")
+            if not is_real(arg) or not math.isfinite(arg) or arg < 0:
+                raise self.error(where, f"expected a norm >= 0, got {describe(arg)}")
             return Distribution(kind, (float(arg),), (float(arg),), only, True)
         if not isinstance(arg, list) or len(arg) != 2:
-            raise self.error(where, f"expected [lo, hi], got {_describe(arg)}")
+            raise self.error(where, f"expected [lo, hi], got {describe(arg)}")
         lo, hi = arg
-        if kind == "speed" or _is_number(lo):
-            if not (_is_number(lo) and _is_number(hi)):
+        if kind == "speed" or is_real(lo):
+            if not (is_real(lo) and is_real(hi)):
                 raise self.error(where, f"expected two numbers [lo, hi], got {arg!r}")
             lo_t, hi_t, vector = (float(lo),), (float(hi),), kind == "speed"
         else:
@@ -506,7 +493,7 @@ class _Reader:
                 isinstance(lo, list)
                 and isinstance(hi, list)
                 and len(lo) == len(hi) >= 1
-                and all(_is_number(v) for v in [*lo, *hi])
+                and all(is_real(v) for v in [*lo, *hi])
             )
             if not ok:
                 raise self.error(
@@ -560,7 +547,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
             raise reader.error(key, "missing (required)")
     description = raw.get("description", "")
     if not isinstance(description, str):
-        raise reader.error("description", f"expected a string, got {_describe(description)}")
+        raise reader.error("description", f"expected a string, got {describe(description)}")
     scenario_value = raw["scenario"]
     if isinstance(scenario_value, list):
         if not scenario_value:
@@ -576,7 +563,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     seeds = reader.seeds(raw["seeds"])
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise reader.error("seed", f"expected an integer >= 0, got {_describe(seed)}")
+        raise reader.error("seed", f"expected an integer >= 0, got {describe(seed)}")
     fixed = reader.fixed(raw.get("set", {}))
     grid = reader.grid(raw.get("grid", {}))
     labels = [_label(s) for s in scenarios]

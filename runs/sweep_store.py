@@ -24,6 +24,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from odin_sim.hydro import atomic
 from odin_sim.runs.campaign import Campaign
 from odin_sim.runs.errors import UserError
 from odin_sim.runs.sweep_task import VOLATILE_COLUMNS
@@ -33,20 +34,15 @@ RESULT_FILES = ("runs.parquet", "summary.json", "campaign.json")
 
 
 def _write_json(path: Path, data: object) -> None:
-    from odin_sim.runs.cli import _write_json as write  # the CLI's atomic JSON writer
+    from odin_sim.runs.cli import _write_json as write  # the CLI's JSON, through hydro.atomic
 
     write(path, data)
 
 
 def _replace_into(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through ``write(tmp)`` beside ``path``, then ``os.replace`` (the CLI's pattern)."""
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.part")
-    try:
+    """Write through ``write(tmp)`` beside ``path``, renamed into place (``hydro.atomic``)."""
+    with atomic.atomic_path(path) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def manifest(campaign: Campaign, total: int) -> dict[str, object]:
@@ -169,17 +165,13 @@ def finish(
     store: PartialStore,
 ) -> list[Path]:
     """Stage the finished campaign, move it into ``out``, then remove the partial folder."""
-    staging = out / f".odin-sim-staging-{uuid.uuid4().hex}"
-    staging.mkdir()
+    staging = atomic.make_staging(out)  # named after this process: cleanable if abandoned
     try:
         pq.write_table(table, staging / "runs.parquet")
         _write_json(staging / "summary.json", summary)
         _write_json(staging / "campaign.json", info)
         figures = write_figures(staging / "figures")
-        written = []
-        for name in RESULT_FILES:
-            os.replace(staging / name, out / name)
-            written.append(out / name)
+        written = atomic.commit_staging(staging, out, RESULT_FILES)
         if figures:
             old = out / "figures"
             aside = staging / "old-figures"

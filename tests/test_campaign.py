@@ -158,7 +158,7 @@ def test_shipped_campaigns_load():
 
 BAD = [
     ("controllers = [\"stsmc\", \"region_stsmc\"]", "controllers = [\"nope\"]",
-     "camp.toml: controllers: expected one of"),
+     "camp.toml: controllers: unknown controller 'nope' (expected one of: smc"),
     ("seeds = { start = 3, count = 4 }", "seeds = { start = 3, count = 0 }",
      "camp.toml: seeds.count: expected an integer >= 1"),
     ("seeds = { start = 3, count = 4 }", "seeds = [1, 1]", "camp.toml: seeds: expected each"),
