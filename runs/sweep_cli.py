@@ -19,28 +19,14 @@ import argparse
 import contextlib
 import os
 import re
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
+from odin_sim.hydro import atomic
+from odin_sim.runs import stopping
 from odin_sim.runs.errors import PROG, UserError
-
-SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
-class _Signalled(BaseException):
-    """A termination signal arrived (SIGINT stays KeyboardInterrupt)."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _raise(signum: int, _frame: object) -> None:
-    raise _Signalled(signum)
 
 
 def add_parser(commands: Any) -> None:
@@ -137,41 +123,35 @@ def command(args: argparse.Namespace) -> int:
     _check_out_dir(out)
     _check_partial(PartialStore(out), args.resume, campaign, out)
 
-    previous = {s: signal.getsignal(s) for s in (*SIGNALS, signal.SIGINT)}
-    main_thread = threading.current_thread() is threading.main_thread()
-    for s in SIGNALS if main_thread else ():
-        signal.signal(s, _raise)
+    out.mkdir(parents=True, exist_ok=True)
     cluster = client = None
     try:
-        try:
-            if args.scheduler is not None:
-                client = _connect(args.scheduler)
-                engine = {"engine": "dask", "scheduler": args.scheduler}
-            else:
-                workers = args.workers or os.cpu_count() or 1
-                cluster, client = _start_cluster(workers)
-                engine = {"engine": "dask LocalCluster", "workers": workers}
-            return _run(campaign, out, client, args, record, engine)
-        finally:
-            for s in previous if main_thread else ():  # no second interruption of clean-up
-                signal.signal(s, signal.SIG_IGN)
-            _close(client, cluster)
-    except (_Signalled, KeyboardInterrupt) as exc:
-        signum = exc.signum if isinstance(exc, _Signalled) else int(signal.SIGINT)
-        name = signal.Signals(signum).name
+        # SIGINT, SIGTERM and SIGHUP alike (runs.stopping); one writer per folder (hydro.atomic)
+        with stopping.handling(), atomic.output_lock(out):
+            try:
+                if args.scheduler is not None:
+                    client = _connect(args.scheduler)
+                    engine = {"engine": "dask", "scheduler": args.scheduler}
+                else:
+                    workers = args.workers or os.cpu_count() or 1
+                    cluster, client = _start_cluster(workers)
+                    engine = {"engine": "dask LocalCluster", "workers": workers}
+                return _run(campaign, out, client, args, record, engine)
+            finally:
+                _close(client, cluster)  # a second signal here is ignored (runs.stopping)
+    except atomic.FolderBusyError as exc:
+        raise UserError(f"--out {exc}; wait for it or choose another --out") from None
+    except KeyboardInterrupt as exc:
         partial = out / "partial"
         kept = ""
         with contextlib.suppress(Exception):
             kept = f"{len(PartialStore(out).done_keys())} runs kept in {partial}; "
         print(
-            f"{PROG}: interrupted ({name}): {kept}continue with: {PROG} sweep "
-            f"{args.campaign} --out {out} --resume",
+            f"{PROG}: interrupted ({stopping.signal_name(exc)}): {kept}continue with: {PROG} "
+            f"sweep {args.campaign} --out {out} --resume",
             file=sys.stderr,
         )
-        return 128 + signum
-    finally:
-        for s, handler in previous.items() if main_thread else ():
-            signal.signal(s, handler)
+        return stopping.exit_status(exc)
 
 
 def _check_partial(store: Any, resume: bool, campaign: Any, out: Path) -> None:

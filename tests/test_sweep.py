@@ -326,7 +326,7 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
         (
             CAMPAIGN.replace('"stsmc", "region_stsmc"', '"stsmc", "nope"'),
             [],
-            "bad.toml: controllers: expected one of",
+            "bad.toml: controllers: unknown controller 'nope' (expected one of: smc",
         ),
         (CAMPAIGN.replace("count = 3", "count = -3"), [], "bad.toml: seeds.count"),
         (
@@ -381,3 +381,17 @@ def test_record_reruns_the_worst_and_best_run_of_each_controller(
         expected |= {f"{controller}-best-{mine[0][1]}.rrd", f"{controller}-worst-{mine[-1][1]}.rrd"}
     assert {p.name for p in written} == expected
     assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_second_writer_to_one_folder_is_refused(tmp_path: Path, capsys) -> None:
+    """One writer per output folder: a held lock makes a sweep exit 2 before any cluster."""
+    from odin_sim.hydro import atomic
+
+    (tmp_path / "camp.toml").write_text(CAMPAIGN)
+    out = tmp_path / "out"
+    out.mkdir()
+    with atomic.output_lock(out):
+        assert cli.main(["sweep", str(tmp_path / "camp.toml"), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "another --out" in err[0], err
+    assert sorted(p.name for p in out.iterdir()) == []  # nothing written, the lock file gone
