@@ -114,10 +114,9 @@ class MuJoCoState(NamedTuple):
 
 
 class Plant(NamedTuple):
-    """The vehicle's constant arrays: allocation (8, 6), limits (8,) [N], B (6, 8), hydro."""
+    """The vehicle's constant arrays the physics and the records read: B (6, 8) and the hydro
+    coefficients (``hydro.forces``); the allocation's own are in its slot."""
 
-    allocation: np.ndarray
-    max_thrust: np.ndarray
     configuration: np.ndarray
     hydro_coefficients: np.ndarray
 
@@ -577,10 +576,7 @@ def _compiled_chunk(
         model_address, data_address, data.qpos, data.qvel, data.qfrc_applied, data.ctrl, data.act
     )
     vehicle = simulator.vehicle
-    plant = Plant(
-        simulator.allocation, vehicle.max_thrust, vehicle.configuration_matrix,
-        simulator.coefficients,
-    )  # fmt: skip
+    plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
     return closed_loop_chunk(
         prepared.controller.kernel, prepared.slot, prepared.sensing, prepared.thrusters,
         prepared.allocation, mj, plant, prepared.schedule, first, count, out,
