@@ -1,10 +1,10 @@
 """End-to-end regression of the paper comparisons against the committed ``docs/results``.
 
-Every ``docs/results/*/metrics.json`` (the four cases under both velocity readings, and the
-region controller with the printed Eq. 21) is rerun here from its own ``scenario`` and
-``meta.overrides``, every controller it holds, full length, and every number of its metrics
-compared. Runs go to two worker processes (the machine has two cores); about 20 paper-length
-runs of about 1.5 s each.
+Every ``docs/results/*/metrics.json`` (the four cases under both velocity readings, the
+region controller with the printed Eq. 21, and the four cases with realistic sensing) is
+rerun here from its own ``scenario`` and ``meta.overrides``, every controller it holds, full
+length, and every number of its metrics compared. Runs go to two worker processes (the
+machine has two cores); 36 paper-length runs of about 1.5–2 s each.
 
 Tolerance: the runs are deterministic (same seed, same code, same machine: bit-identical, which
 was checked by running this file twice), but another machine's libm or CPU may round
@@ -89,11 +89,14 @@ def fresh_metrics() -> dict[tuple[str, str], dict]:
 
 
 def test_every_committed_comparison_is_there() -> None:
+    """tools/report.py's comparisons (4 cases, and λ_p = 1), and the sensed comparisons."""
     folders = {folder for folder, _, _ in _committed()}
     expected = {f"paper-{case}-{feedback}{suffix}" for case in ("constant", "sine-noise")
                 for feedback in ("water", "ground") for suffix in ("", "-lam_p1")}  # fmt: skip
+    expected |= {f"paper-{case}-sensed-{feedback}" for case in ("constant", "sine-noise")
+                 for feedback in ("water", "ground")}  # fmt: skip
     assert folders == expected
-    assert len(_committed()) == 4 * 4 + 4
+    assert len(_committed()) == 4 * 4 + 4 + 4 * 4
 
 
 @pytest.mark.parametrize(
