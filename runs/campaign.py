@@ -8,6 +8,8 @@ A campaign is a TOML file (shipped ones in ``runs/campaigns/<name>.toml``)::
     controllers = ["stsmc", "region_stsmc"]  # registered controller names
     seeds = { start = 0, count = 50 }        # or a list of integers >= 0
     seed = 1                                 # campaign seed [-] (default 0)
+    overrides = "best.toml"                  # optional: an overrides file (odin-sim tune's
+                                             # best.toml), relative to this file; before [set]
     [set]                                    # fixed overrides, the keys of --set
     duration_s = 270.0
     [grid]                                   # every combination of these values
@@ -55,7 +57,17 @@ CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
 
 DISTRIBUTIONS = ("uniform", "direction", "speed")
 RESERVED_KEYS = ("seed",)  # set by the campaign from `seeds`
-_TOP_KEYS = ("description", "scenario", "controllers", "seeds", "seed", "set", "grid", "sample")
+_TOP_KEYS = (
+    "description",
+    "scenario",
+    "controllers",
+    "seeds",
+    "seed",
+    "overrides",
+    "set",
+    "grid",
+    "sample",
+)
 
 
 class CampaignError(UserError):
@@ -391,6 +403,20 @@ class _Reader:
             raise self.error("seeds", f"expected each seed once, got {value!r}")
         return tuple(value)
 
+    def overrides_file(self, value: object) -> dict[str, object]:
+        """``overrides = "file.toml"`` (relative: to this file), applied before ``[set]``."""
+        from odin_sim.runs.overrides_file import read_overrides_file
+        from odin_sim.runs.scenario import parse_override
+
+        if value is None:
+            return {}
+        if not isinstance(value, str) or not value:
+            raise self.error("overrides", f"expected a TOML file path, got {_describe(value)}")
+        path = Path(value).expanduser()
+        path = path if path.is_absolute() else self.source.parent / path
+        texts = read_overrides_file(path)
+        return self.fixed({".".join(k): v for k, v in map(parse_override, texts)})
+
     def fixed(self, table: object) -> dict[str, object]:
         if not isinstance(table, dict):
             raise self.error("set", f"expected a table of overrides, got {_describe(table)}")
@@ -577,7 +603,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise reader.error("seed", f"expected an integer >= 0, got {_describe(seed)}")
-    fixed = reader.fixed(raw.get("set", {}))
+    fixed = {**reader.overrides_file(raw.get("overrides")), **reader.fixed(raw.get("set", {}))}
     grid = reader.grid(raw.get("grid", {}))
     labels = [_label(s) for s in scenarios]
     n_samples, samples = reader.sample(raw.get("sample", {}), labels)

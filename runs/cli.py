@@ -3,9 +3,13 @@
 ::
 
     odin-sim list
-    odin-sim run SCENARIO --controller NAME [--out DIR] [--seed N] [--set KEY=VALUE ...] [-q]
-    odin-sim compare SCENARIO [--out DIR] [--jobs N] [--seed N] [--set KEY=VALUE ...] [-q]
+    odin-sim run SCENARIO --controller NAME [--out DIR] [--seed N] [--overrides FILE]
+                 [--set KEY=VALUE ...] [-q]
+    odin-sim compare SCENARIO [--out DIR] [--jobs N] [--seed N] [--overrides FILE]
+                     [--set KEY=VALUE ...] [-q]
     odin-sim sweep CAMPAIGN [--out DIR] [--workers N | --scheduler ADDRESS] [--resume] [-q]
+    odin-sim tune TUNING [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
+                  [--resume] [-q]
     odin-sim view PATH [--web] [--port P] [--web-viewer-port W]
 
 A user mistake (a bad scenario field, an unknown controller, a missing file, a malformed
@@ -183,7 +187,10 @@ def _check_output_size(scenario: Scenario, runs: int, comparison: bool, out: Pat
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
-    overrides = list(args.set or [])
+    from odin_sim.runs.overrides_file import read_overrides_file
+
+    overrides = read_overrides_file(args.overrides) if args.overrides else []
+    overrides += list(args.set or [])
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     return overrides
@@ -657,6 +664,12 @@ def build_parser() -> argparse.ArgumentParser:
             "a seed of its own)",
         )
         p.add_argument(
+            "--overrides",
+            metavar="FILE",
+            help="a TOML file of scenario overrides (the keys of --set, e.g. "
+            "odin-sim tune's best.toml), applied before --set",
+        )
+        p.add_argument(
             "--set",
             action="append",
             metavar="KEY=VALUE",
@@ -716,6 +729,9 @@ def build_parser() -> argparse.ArgumentParser:
     from odin_sim.runs.sweep_cli import add_parser as add_sweep_parser
 
     add_sweep_parser(commands)  # odin-sim sweep: campaigns on Dask (runs/sweep_cli.py)
+    from odin_sim.runs.tune_cli import add_parser as add_tune_parser
+
+    add_tune_parser(commands)  # odin-sim tune: gain tuning on the same engine (runs/tune_cli.py)
 
     p = commands.add_parser(
         "view",

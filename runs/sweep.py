@@ -58,6 +58,22 @@ def _threads(client: Any) -> int:
     return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
 
+def submit_task(client: Any, task: Task, key: str) -> Any:
+    """Send one run to the cluster (``sweep`` and ``tune``): a future of its row."""
+    return client.submit(run_task, task, key=key, pure=False)
+
+
+def take_row(future: Any, task: Task) -> dict[str, object]:
+    """The row of a completed future (an error row if the task failed), the future released."""
+    if future.status == "finished":
+        row = future.result()
+    else:
+        error = future.exception()
+        row = failed_row(task, f"{type(error).__name__}: {error}")
+    future.release()
+    return row
+
+
 def execute(
     campaign: Campaign,
     store: PartialStore,
@@ -87,7 +103,7 @@ def execute(
         nonlocal submitted
         task = next(missing, None)
         if task is not None:
-            future = client.submit(run_task, task, key=task_key(campaign, task), pure=False)
+            future = submit_task(client, task, task_key(campaign, task))
             pending[future] = task
             futures.add(future)
             submitted += 1
@@ -96,13 +112,7 @@ def execute(
         for _ in range(window):
             submit_next()
         for future in futures:
-            task = pending.pop(future)
-            if future.status == "finished":
-                row = future.result()
-            else:
-                error = future.exception()
-                row = failed_row(task, f"{type(error).__name__}: {error}")
-            future.release()
+            row = take_row(future, pending.pop(future))
             submit_next()
             if row["run"] in done:  # a duplicated completion: the first one counts
                 continue

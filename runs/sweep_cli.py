@@ -23,6 +23,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -121,16 +122,50 @@ def _connect(address: str) -> Any:
         raise UserError(f"--scheduler {address}: cannot connect ({exc})") from None
 
 
+def check_engine_options(workers: int | None, scheduler: str | None) -> None:
+    """``--workers`` and ``--scheduler`` (of ``sweep`` and ``tune``): UserError if wrong."""
+    if workers is not None and workers < 1:
+        raise UserError(f"--workers: expected an integer >= 1, got {workers}")
+    if workers is not None and scheduler is not None:
+        raise UserError("--workers: the workers are the cluster's with --scheduler (give one)")
+
+
+@contextlib.contextmanager
+def dask_client(
+    workers: int | None,
+    scheduler: str | None,
+    *,
+    before_close: Callable[[], None] | None = None,
+) -> Iterator[tuple[Any, dict[str, object]]]:
+    """The Dask client of ``sweep`` and ``tune``: yields (client, engine description).
+
+    With ``scheduler`` a client of that cluster; otherwise a LocalCluster of ``workers``
+    single-threaded processes on 127.0.0.1 (default: one per CPU), closed at the end.
+    ``before_close`` runs first when the block ends (e.g. ignore a second signal).
+    """
+    cluster = client = None
+    try:
+        if scheduler is not None:
+            client = _connect(scheduler)
+            engine: dict[str, object] = {"engine": "dask", "scheduler": scheduler}
+        else:
+            n = workers or os.cpu_count() or 1
+            cluster, client = _start_cluster(n)
+            engine = {"engine": "dask LocalCluster", "workers": n}
+        yield client, engine
+    finally:
+        if before_close is not None:
+            before_close()
+        _close(client, cluster)
+
+
 def command(args: argparse.Namespace) -> int:
     """Run the ``sweep`` command; returns the exit status."""
     from odin_sim.runs.campaign import load_campaign
     from odin_sim.runs.cli import _check_out_dir
     from odin_sim.runs.sweep_store import PartialStore
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers: expected an integer >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler is not None:
-        raise UserError("--workers: the workers are the cluster's with --scheduler (give one)")
+    check_engine_options(args.workers, args.scheduler)
     record = parse_record(args.record)
     campaign = load_campaign(args.campaign)
     out = Path(args.out) if args.out is not None else Path("out") / campaign.name
@@ -141,21 +176,14 @@ def command(args: argparse.Namespace) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     for s in SIGNALS if main_thread else ():
         signal.signal(s, _raise)
-    cluster = client = None
+
+    def quiet() -> None:
+        for s in previous if main_thread else ():  # no second interruption of clean-up
+            signal.signal(s, signal.SIG_IGN)
+
     try:
-        try:
-            if args.scheduler is not None:
-                client = _connect(args.scheduler)
-                engine = {"engine": "dask", "scheduler": args.scheduler}
-            else:
-                workers = args.workers or os.cpu_count() or 1
-                cluster, client = _start_cluster(workers)
-                engine = {"engine": "dask LocalCluster", "workers": workers}
+        with dask_client(args.workers, args.scheduler, before_close=quiet) as (client, engine):
             return _run(campaign, out, client, args, record, engine)
-        finally:
-            for s in previous if main_thread else ():  # no second interruption of clean-up
-                signal.signal(s, signal.SIG_IGN)
-            _close(client, cluster)
     except (_Signalled, KeyboardInterrupt) as exc:
         signum = exc.signum if isinstance(exc, _Signalled) else int(signal.SIGINT)
         name = signal.Signals(signum).name
