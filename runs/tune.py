@@ -6,8 +6,10 @@ budget is spent: ask ``tuning.batch`` trials (each gain from its float distribut
 linear), send one run per trial and seed to the cluster with the sweep's own
 :func:`odin_sim.runs.sweep.submit_task` / :func:`~odin_sim.runs.sweep.take_row` (so each run is
 :func:`odin_sim.runs.sweep_task.run_task`, one row of metrics), wait for the whole batch, then
-tell the trials back in trial-number order. The batch is fixed and told in order, so the same
-tuning file and sampler seed give the same trials whatever the number of workers.
+tell the trials back in trial-number order. The batch is fixed and told in order, and each
+batch's sampler is seeded from (the tuning's seed, the trials asked before it), so the same
+tuning file and seed give the same trials whatever the number of workers, in one session or
+resumed.
 
 Scores: each objective's metric is aggregated over the seeds, ``mean`` or ``worst`` (the
 largest of a minimized metric, the smallest of a maximized one, the largest violation of a
@@ -67,12 +69,17 @@ def check_study_file(out: Path, resume: bool) -> None:
         )
 
 
-def _sampler(tuning: Tuning) -> Any:
+def _sampler(tuning: Tuning, asked: int = 0) -> Any:
+    """The sampler of the batch that starts after ``asked`` trials: seeded from (the tuning's
+    seed, ``asked``), so that a resumed session neither replays the first session's random
+    draws (repeated gains) nor differs from an uninterrupted one."""
+    import numpy as np
     import optuna
 
+    seed = int(np.random.SeedSequence([tuning.seed, asked]).generate_state(1)[0])
     if tuning.sampler == "nsga2":
-        return optuna.samplers.NSGAIISampler(population_size=tuning.batch, seed=tuning.seed)
-    return optuna.samplers.TPESampler(seed=tuning.seed, multivariate=True)
+        return optuna.samplers.NSGAIISampler(population_size=tuning.batch, seed=seed)
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True)
 
 
 def open_study(tuning: Tuning, out: Path, resume: bool) -> Any:
@@ -272,6 +279,7 @@ def run_tuning(
             if n <= 0:
                 break
             space = distributions(tuning)
+            study.sampler = _sampler(tuning, len(study.trials))
             batch = [study.ask(space) for _ in range(n)]
         t0 = time.perf_counter()
         rows = evaluate_batch(client, tuning, [(t.number, t.params) for t in batch])
