@@ -143,6 +143,9 @@ def test_a_resumed_study_continues_without_repeating_trials(
     study = _study(out)
     assert {t.number: t.datetime_start for t in study.trials if t.number < 2} == first
     assert params(out) == params(finished)  # the same trials as one uninterrupted session
+    # no gains asked twice (a sampler re-seeded as at the start would replay its draws; with one
+    # gain NSGA-II mutates every child, so a repeat can only be a replay)
+    assert len({k for _, k, _ in params(out)}) == 4
     assert cli.main([*base, "--resume"]) == 0  # budget spent: nothing more runs
     assert len(_study(out).trials) == 4
 
