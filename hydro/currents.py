@@ -2,7 +2,17 @@
 
 A current is a frozen description; ``realize(dt, n)`` turns it into the velocities and
 accelerations at the times k·dt, k = 0 … n−1, the values the physics reads at the start of
-step k. Kinds:
+step k. ``sampler(dt)`` gives the same samples piece by piece: a stateful
+:class:`CurrentSampler` whose ``next(n)`` returns the next n samples, so that a long run
+realizes its current one chunk at a time (``runs.closed_loop``) in memory that does not grow
+with its duration. The pieces concatenate to ``realize(dt, n)`` bit for bit, whatever their
+sizes (``realize`` is itself ``sampler(dt).next(n)``).
+
+Every kind implements both. A kind that is a pure function of time (no state, no random
+draws) implements ``at_times(t) -> (V_c, V̇_c)`` for an (n,) array of times and inherits
+``realize`` and ``sampler`` from :class:`TimeFunctionCurrent`; a kind with state (a filter,
+a random generator) writes its own sampler that carries the state across calls, as
+``SineNoiseCurrent`` does. Kinds:
 
 - ``NoCurrent``, ``ConstantCurrent``;
 - ``WindowedCurrent``: another current switched on and off with raised-cosine ramps, the
@@ -20,12 +30,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 from numba import njit
 
 from odin_sim.hydro import validation as check
+
+
+class CurrentSampler(Protocol):
+    """The samples of one current on the grid k·dt, handed out in order, piece by piece."""
+
+    def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """V_c and V̇_c (n, 3) [m/s, m/s²] at the next n grid times (k = taken … taken + n − 1)."""
+        ...
 
 
 class Current(Protocol):
@@ -35,13 +54,18 @@ class Current(Protocol):
         """Velocity V_c (n, 3) [m/s] and acceleration V̇_c (n, 3) [m/s^2] at t = k dt."""
         ...
 
+    def sampler(self, dt: float) -> CurrentSampler:
+        """A sampler of the grid k·dt from k = 0: its pieces concatenate to ``realize``."""
+        ...
+
 
 def require_current(name: str, value: object) -> Current:
-    """``value`` if it is a current (has ``realize``); otherwise a ValueError naming ``name``."""
-    if not callable(getattr(value, "realize", None)):
+    """``value`` if it is a current (``realize`` and ``sampler``); else a ValueError naming
+    ``name``."""
+    if not all(callable(getattr(value, m, None)) for m in ("realize", "sampler")):
         raise ValueError(
             f"{name}: expected a current (NoCurrent, ConstantCurrent, WindowedCurrent, "
-            f"SineNoiseCurrent or PerAxisCurrent), got {value!r}"
+            f"SineNoiseCurrent or PerAxisCurrent: realize(dt, n) and sampler(dt)), got {value!r}"
         )
     return value  # type: ignore[return-value]
 
@@ -52,23 +76,63 @@ def _vector3(name: str, value: object) -> tuple[float, float, float]:
     return (x, y, z)
 
 
-def _times(dt: float, n: int) -> np.ndarray:
-    """The sample times k·dt [s], k = 0 … n−1."""
-    dt = check.positive("dt", dt)
-    return np.arange(check.integer("n", n, ge=0)) * dt
+class TimeGridSampler:
+    """The grid times k·dt [s] of a sampler, handed out in order (the shared clock of the
+    samplers below): ``next(n)`` gives k = taken … taken + n − 1, computed as
+    ``np.arange(k0, k0 + n) * dt``, the same floats as ``np.arange(N) * dt`` at those k."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = check.positive("dt", dt)
+        self.taken = 0
+
+    def next(self, n: int) -> np.ndarray:
+        n = check.integer("n", n, ge=0)
+        t = np.arange(self.taken, self.taken + n) * self.dt
+        self.taken += n
+        return t
+
+
+class _TimeFunctionSampler:
+    """Sampler of a current that is a pure function of time (``at_times``)."""
+
+    def __init__(self, at_times: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                 dt: float) -> None:  # fmt: skip
+        self._at_times = at_times
+        self._clock = TimeGridSampler(dt)
+
+    def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self._at_times(self._clock.next(n))
+
+
+class TimeFunctionCurrent:
+    """Base of the kinds that are pure functions of time: ``at_times`` is all they write.
+
+    ``realize(dt, n)`` is ``at_times`` on the grid k·dt, k = 0 … n − 1, and ``sampler(dt)``
+    the same grid piece by piece (each piece the grid's own floats: bit-identical).
+    """
+
+    def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        """V_c and V̇_c (n, 3) [m/s, m/s²] at the times ``t`` (n,) [s]."""
+        raise NotImplementedError
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.sampler(dt).next(n)
+
+    def sampler(self, dt: float) -> CurrentSampler:
+        return _TimeFunctionSampler(self.at_times, dt)
 
 
 @dataclass(frozen=True)
-class NoCurrent:
+class NoCurrent(TimeFunctionCurrent):
     """Still water."""
 
-    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-        _times(dt, n)
+    def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = t.shape[0]
         return np.zeros((n, 3)), np.zeros((n, 3))
 
 
 @dataclass(frozen=True)
-class ConstantCurrent:
+class ConstantCurrent(TimeFunctionCurrent):
     """A uniform current of constant velocity ``velocity_mps`` [m/s] in W."""
 
     velocity_mps: tuple[float, float, float]
@@ -76,8 +140,8 @@ class ConstantCurrent:
     def __post_init__(self) -> None:
         object.__setattr__(self, "velocity_mps", _vector3("velocity_mps", self.velocity_mps))
 
-    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-        _times(dt, n)
+    def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = t.shape[0]
         return np.tile(np.asarray(self.velocity_mps), (n, 1)), np.zeros((n, 3))
 
 
@@ -123,9 +187,24 @@ class WindowedCurrent:
         return w, w_dot
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-        t = _times(dt, n)
-        velocity, acceleration = self.inner.realize(dt, n)
-        w, w_dot = self.envelope(t)
+        return self.sampler(dt).next(n)
+
+    def sampler(self, dt: float) -> CurrentSampler:
+        return _WindowedSampler(self, dt)
+
+
+class _WindowedSampler:
+    """The inner current's sampler times the window's envelope on the same grid."""
+
+    def __init__(self, current: WindowedCurrent, dt: float) -> None:
+        self._current = current
+        self._inner = current.inner.sampler(dt)
+        self._clock = TimeGridSampler(dt)
+
+    def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        t = self._clock.next(n)
+        velocity, acceleration = self._inner.next(n)
+        w, w_dot = self._current.envelope(t)
         return w[:, None] * velocity, w[:, None] * acceleration + w_dot[:, None] * velocity
 
 
@@ -169,28 +248,55 @@ class SineNoiseCurrent:
         check.integer("seed", self.seed, ge=0)
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-        t = _times(dt, n)
-        omega = 2.0 * np.pi * self.frequency_hz
-        amplitude = np.asarray(self.amplitude_mps)
-        velocity = (
-            np.asarray(self.mean_mps) + np.sin(omega * t + self.phase_rad)[:, None] * amplitude
-        )
-        acceleration = omega * np.cos(omega * t + self.phase_rad)[:, None] * amplitude
-        noise, noise_rate = self._filtered_noise(dt, n)
+        return self.sampler(dt).next(n)
+
+    def sampler(self, dt: float) -> CurrentSampler:
+        return _SineNoiseSampler(self, dt)
+
+
+class _SineNoiseSampler:
+    """The sine on the grid, and the noise with its generator and filter state carried over.
+
+    The white noise is drawn from one ``Generator(PCG64(seed))``, (n, 3) per call: NumPy's
+    Generator keeps no cached draw, so successive draws concatenate to one draw of the total.
+    The Gauss–Markov process and its filter continue from the last sample of the previous
+    call (:func:`_gauss_markov_filtered`).
+    """
+
+    def __init__(self, current: SineNoiseCurrent, dt: float) -> None:
+        self._current = current
+        self._clock = TimeGridSampler(dt)
+        self._std = np.asarray(current.noise_std_mps)
+        self._noisy = bool(np.any(self._std > 0))
+        self._rng = np.random.Generator(np.random.PCG64(current.seed))
+        self._decay = math.exp(-dt / current.noise_correlation_time_s)
+        self._innovation_std = self._std * math.sqrt(1.0 - self._decay * self._decay)
+        self._alpha = 1.0 - math.exp(-dt / current.noise_filter_time_s)
+        self._last = np.zeros((2, 3))  # the previous sample's (n, n_f) [m/s]
+        self._started = False
+
+    def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        c = self._current
+        t = self._clock.next(n)
+        omega = 2.0 * np.pi * c.frequency_hz
+        amplitude = np.asarray(c.amplitude_mps)
+        velocity = np.asarray(c.mean_mps) + np.sin(omega * t + c.phase_rad)[:, None] * amplitude
+        acceleration = omega * np.cos(omega * t + c.phase_rad)[:, None] * amplitude
+        noise, noise_rate = self._filtered_noise(n)
         return velocity + noise, acceleration + noise_rate
 
-    def _filtered_noise(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def _filtered_noise(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Filtered Gauss–Markov noise (n, 3) [m/s] and its exact derivative [m/s^2]."""
-        std = np.asarray(self.noise_std_mps)
-        if n == 0 or not np.any(std > 0):
+        if n == 0 or not self._noisy:
             return np.zeros((n, 3)), np.zeros((n, 3))
-        rng = np.random.Generator(np.random.PCG64(self.seed))
-        decay = math.exp(-dt / self.noise_correlation_time_s)
-        innovation_std = std * math.sqrt(1.0 - decay * decay)
-        white = rng.standard_normal((n, 3))
-        alpha = 1.0 - math.exp(-dt / self.noise_filter_time_s)
-        gauss_markov, filtered = _gauss_markov_filtered(white, std, decay, innovation_std, alpha)
-        rate = (gauss_markov - filtered) / self.noise_filter_time_s
+        white = self._rng.standard_normal((n, 3))
+        gauss_markov, filtered = _gauss_markov_filtered(
+            white, self._std, self._decay, self._innovation_std, self._alpha, self._last,
+            self._started,
+        )  # fmt: skip
+        self._last[0], self._last[1] = gauss_markov[-1], filtered[-1]
+        self._started = True
+        rate = (gauss_markov - filtered) / self._current.noise_filter_time_s
         return filtered, rate
 
 
@@ -207,10 +313,23 @@ class PerAxisCurrent:
             require_current(axis, getattr(self, axis))
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.sampler(dt).next(n)
+
+    def sampler(self, dt: float) -> CurrentSampler:
+        return _PerAxisSampler((self.x.sampler(dt), self.y.sampler(dt), self.z.sampler(dt)))
+
+
+class _PerAxisSampler:
+    """Three samplers, one component of each."""
+
+    def __init__(self, samplers: tuple[CurrentSampler, CurrentSampler, CurrentSampler]) -> None:
+        self._samplers = samplers
+
+    def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         velocity = np.zeros((n, 3))
         acceleration = np.zeros((n, 3))
-        for axis, current in enumerate((self.x, self.y, self.z)):
-            v, a = current.realize(dt, n)
+        for axis, sampler in enumerate(self._samplers):
+            v, a = sampler.next(n)
             velocity[:, axis] = v[:, axis]
             acceleration[:, axis] = a[:, axis]
         return velocity, acceleration
@@ -218,19 +337,26 @@ class PerAxisCurrent:
 
 @njit(cache=True)
 def _gauss_markov_filtered(
-    white: np.ndarray, std: np.ndarray, decay: float, innovation_std: np.ndarray, alpha: float
-) -> tuple[np.ndarray, np.ndarray]:
+    white: np.ndarray, std: np.ndarray, decay: float, innovation_std: np.ndarray, alpha: float,
+    last: np.ndarray, started: bool,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Exact discretizations of the Gauss–Markov process n and its low-pass filtered n_f.
 
     n[k] = e^{−dt/T_c} n[k−1] + σ √(1 − e^{−2dt/T_c}) w[k], started in the stationary law;
-    n_f[k] = n_f[k−1] + (1 − e^{−dt/T_f}) (n[k−1] − n_f[k−1]), started at n[0].
+    n_f[k] = n_f[k−1] + (1 − e^{−dt/T_f}) (n[k−1] − n_f[k−1]), started at n[0]. ``white``
+    holds w for the samples of this call; with ``started``, ``last`` (2, 3) = (n, n_f) of the
+    sample before them, which the first row continues from (else the first row starts both).
     """
     n = white.shape[0]
     gauss_markov = np.empty((n, 3))
     filtered = np.empty((n, 3))
     for i in range(3):
-        gauss_markov[0, i] = std[i] * white[0, i]
-        filtered[0, i] = gauss_markov[0, i]
+        if started:
+            gauss_markov[0, i] = decay * last[0, i] + innovation_std[i] * white[0, i]
+            filtered[0, i] = last[1, i] + alpha * (last[0, i] - last[1, i])
+        else:
+            gauss_markov[0, i] = std[i] * white[0, i]
+            filtered[0, i] = gauss_markov[0, i]
     for k in range(1, n):
         for i in range(3):
             gauss_markov[k, i] = decay * gauss_markov[k - 1, i] + innovation_std[i] * white[k, i]

@@ -1,0 +1,99 @@
+"""Currents realized chunk by chunk (``sampler(dt).next(n)``) equal the whole-run realization.
+
+A long run realizes its current one chunk at a time (runs.closed_loop); the pieces must be the
+samples of one whole-run realization bit for bit, for every kind, whatever the chunk sizes
+(including empty and one-sample chunks). The whole-run values are also checked against an
+independent computation here (the documented formulas, the Gauss–Markov recursion in plain
+Python from one draw of the white noise), which is what ``realize`` computed before chunking.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from odin_sim.hydro.currents import (
+    ConstantCurrent,
+    NoCurrent,
+    PerAxisCurrent,
+    SineNoiseCurrent,
+    WindowedCurrent,
+    require_current,
+)
+
+DT = 0.001
+NOISY_SINE = SineNoiseCurrent(
+    amplitude_mps=(0.05, 0.02, -0.03), frequency_hz=0.5, mean_mps=(0.01, 0.0, 0.0),
+    phase_rad=0.3, noise_std_mps=(0.01, 0.02, 0.0), noise_correlation_time_s=0.2,
+    noise_filter_time_s=0.05, seed=42,
+)  # fmt: skip
+CURRENTS = {
+    "none": NoCurrent(),
+    "constant": ConstantCurrent((0.1, -0.2, 0.05)),
+    "sine_noise": NOISY_SINE,
+    "windowed": WindowedCurrent(NOISY_SINE, start_s=0.5, end_s=2.0, ramp_s=0.3),
+    "windowed_constant": WindowedCurrent(ConstantCurrent((0.05, 0.05, 0.05)), 0.2, 1.5, 0.1),
+    "per_axis": PerAxisCurrent(x=NOISY_SINE, z=ConstantCurrent((0.0, 0.0, 0.1))),
+    "per_axis_windowed": PerAxisCurrent(
+        y=WindowedCurrent(NOISY_SINE, 0.1, 2.5, 0.5), z=NOISY_SINE
+    ),
+}
+CHUNKINGS = [[3000], [1, 2999], [0, 7, 0, 1000, 1, 1992], [333] * 9 + [3], [1024, 1024, 952]]
+
+
+@pytest.mark.parametrize("name", list(CURRENTS))
+@pytest.mark.parametrize("sizes", CHUNKINGS, ids=lambda s: f"{len(s)}-chunks")
+def test_chunks_concatenate_to_the_whole_realization_bit_for_bit(name, sizes) -> None:
+    current = CURRENTS[name]
+    whole_v, whole_a = current.realize(DT, sum(sizes))
+    sampler = current.sampler(DT)
+    pieces = [sampler.next(n) for n in sizes]
+    assert all(v.shape == (n, 3) and a.shape == (n, 3) for (v, a), n in zip(pieces, sizes, strict=True))
+    assert np.concatenate([v for v, _ in pieces]).tobytes() == whole_v.tobytes()
+    assert np.concatenate([a for _, a in pieces]).tobytes() == whole_a.tobytes()
+
+
+def _sine_noise_reference(c: SineNoiseCurrent, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The documented sine plus filtered Gauss–Markov noise, written out independently."""
+    t = np.arange(n) * dt
+    omega = 2.0 * np.pi * c.frequency_hz
+    amp = np.asarray(c.amplitude_mps)
+    v = np.asarray(c.mean_mps) + np.sin(omega * t + c.phase_rad)[:, None] * amp
+    a = omega * np.cos(omega * t + c.phase_rad)[:, None] * amp
+    std = np.asarray(c.noise_std_mps)
+    white = np.random.Generator(np.random.PCG64(c.seed)).standard_normal((n, 3))
+    decay = math.exp(-dt / c.noise_correlation_time_s)
+    innovation = std * math.sqrt(1.0 - decay * decay)
+    alpha = 1.0 - math.exp(-dt / c.noise_filter_time_s)
+    gm = np.empty((n, 3))
+    nf = np.empty((n, 3))
+    for i in range(3):
+        gm[0, i] = std[i] * white[0, i]
+        nf[0, i] = gm[0, i]
+        for k in range(1, n):
+            gm[k, i] = decay * gm[k - 1, i] + innovation[i] * white[k, i]
+            nf[k, i] = nf[k - 1, i] + alpha * (gm[k - 1, i] - nf[k - 1, i])
+    return v + nf, a + (gm - nf) / c.noise_filter_time_s
+
+
+def test_whole_realization_is_the_documented_process() -> None:
+    v, a = NOISY_SINE.realize(DT, 2500)
+    v_ref, a_ref = _sine_noise_reference(NOISY_SINE, DT, 2500)
+    assert v.tobytes() == v_ref.tobytes()
+    assert a.tobytes() == a_ref.tobytes()
+    windowed = CURRENTS["windowed"]
+    w, w_dot = windowed.envelope(np.arange(2500) * DT)
+    v_w, a_w = windowed.realize(DT, 2500)
+    assert v_w.tobytes() == (w[:, None] * v_ref).tobytes()
+    assert a_w.tobytes() == (w[:, None] * a_ref + w_dot[:, None] * v_ref).tobytes()
+
+
+def test_a_current_without_a_sampler_is_refused() -> None:
+    class RealizeOnly:
+        def realize(self, dt: float, n: int):
+            return np.zeros((n, 3)), np.zeros((n, 3))
+
+    with pytest.raises(ValueError, match="sampler"):
+        require_current("current", RealizeOnly())
