@@ -97,3 +97,54 @@ def test_a_current_without_a_sampler_is_refused() -> None:
 
     with pytest.raises(ValueError, match="sampler"):
         require_current("current", RealizeOnly())
+
+
+# --------------------------------------------------------------------------- sensing noise
+
+
+def _sensing_config(*overrides: str):
+    from odin_sim.runs.scenario import load_scenario
+
+    scenario = load_scenario("station-keeping", ["sensing.mode=realistic", *overrides],
+                             check_vehicle=False)  # fmt: skip
+    return scenario.sensing, scenario.control_rate_hz
+
+
+@pytest.mark.parametrize("sizes", [[12345], [1, 7, 5000, 3, 2000, 5334], [997] * 12 + [381]])
+def test_sensor_noise_in_chunks_is_the_whole_run_draw(sizes) -> None:
+    """NoiseStream's chunks hold draw_noise's rows, bit for bit, at the offsets they state."""
+    from odin_sim.hydro.sensing.stage import NoiseStream, decimations, draw_noise
+
+    config, rate = _sensing_config("sensing.dvl.dropout_probability=0.3")
+    n_ticks = sum(sizes)
+    whole = draw_noise(config, 11, n_ticks, rate)
+    stream = NoiseStream(config, 11, n_ticks, rate)
+    dec = decimations(config, rate)[:5]
+    names = ("imu", "ahrs", "dvl", "depth", "usbl")
+    seen = dict.fromkeys(names, 0)
+    first = 0
+    for size in sizes:
+        chunk = stream.chunk(first, size)
+        assert chunk.init.tobytes() == whole.init.tobytes()
+        for j, name in enumerate(names):
+            rows = getattr(chunk, name)
+            offset = int(chunk.offsets[j])
+            # every sample the chunk's ticks read (ticks k ≡ 0 mod d) is there, at k // d − offset
+            for k in range(first, first + size):
+                if k % dec[j] == 0:
+                    assert rows[k // dec[j] - offset].tobytes() == getattr(whole, name)[k // dec[j]].tobytes()
+            assert rows.tobytes() == getattr(whole, name)[offset : offset + rows.shape[0]].tobytes()
+            seen[name] += rows.shape[0]
+        first += size
+    for j, name in enumerate(names):  # every sample of the run once, none skipped or repeated
+        assert seen[name] == (n_ticks - 1) // dec[j] + 1
+
+
+def test_sensor_noise_chunks_must_follow_each_other() -> None:
+    from odin_sim.hydro.sensing.stage import NoiseStream
+
+    config, rate = _sensing_config()
+    stream = NoiseStream(config, 1, 1000, rate)
+    stream.chunk(0, 100)
+    with pytest.raises(ValueError, match="follow"):
+        stream.chunk(150, 100)

@@ -16,8 +16,12 @@ At control tick k (period Δt_c), with the truth η, ν and the water velocity V
    water.
 
 The estimate is that of tick k (propagated to it, updated with the samples taken at it) and
-is held between IMU samples. Noise comes pre-drawn per run from the scenario's seed
-(:func:`draw_noise`), so the compiled and the interpreted stage see the same numbers.
+is held between IMU samples. Noise comes pre-drawn from the scenario's seed, so the compiled
+and the interpreted stage see the same numbers: for the whole run (:func:`draw_noise`, the
+definition), or one chunk of ticks at a time (:class:`NoiseStream`, what a run uses: its
+memory does not grow with the run's duration). Both give the same numbers bit for bit; a
+chunk's arrays hold only its rows, and ``SensorNoise.offsets`` says which (the stage reads
+sample j of a sensor at row j − offset).
 
 Start (k = 0): the true biases are drawn from N(0, σ_b0²); the estimate starts at the truth
 plus a draw from N(0, P₀) in position, velocity and attitude, at zero biases and zero current,
@@ -131,7 +135,11 @@ NOISE_STREAM = 0x5E45
 
 
 class SensorNoise(NamedTuple):
-    """Pre-drawn noise of one run, one row per sample (N(0, 1) normals, U[0, 1) uniforms)."""
+    """Pre-drawn noise, one row per sample (N(0, 1) normals, U[0, 1) uniforms).
+
+    ``offsets`` (5,): the sample index of row 0 of imu, ahrs, dvl, depth and usbl (all 0 for
+    a whole run's noise, :func:`draw_noise`; a chunk's first sample for :class:`NoiseStream`).
+    """
 
     imu: np.ndarray  # (n_imu, 12)
     ahrs: np.ndarray  # (n_ahrs, 3)
@@ -139,12 +147,17 @@ class SensorNoise(NamedTuple):
     depth: np.ndarray  # (n_depth, 1)
     usbl: np.ndarray  # (n_usbl, 3)
     init: np.ndarray  # (1, 21)
+    offsets: np.ndarray  # (5,) int64
+
+
+NOISE_COLUMNS = (IMU_COLUMNS, 3, DVL_COLUMNS, 1, 3)
+"""Columns of the imu, ahrs, dvl, depth and usbl arrays."""
 
 
 def empty_noise() -> SensorNoise:
     """No noise (ideal mode): zero rows of each array."""
-    cols = (IMU_COLUMNS, 3, DVL_COLUMNS, 1, 3, INIT_COLUMNS)
-    return SensorNoise(*(np.zeros((0, c)) for c in cols))
+    cols = (*NOISE_COLUMNS, INIT_COLUMNS)
+    return SensorNoise(*(np.zeros((0, c)) for c in cols), np.zeros(5, dtype=np.int64))
 
 
 def decimations(config: SensingConfig, control_rate_hz: float) -> tuple[int, ...]:
@@ -173,7 +186,79 @@ def draw_noise(
     depth = rng.standard_normal((n[3], 1))
     usbl = rng.standard_normal((n[4], 3))
     init = rng.standard_normal((1, INIT_COLUMNS))
-    return SensorNoise(imu, ahrs, dvl, depth, usbl, init)
+    return SensorNoise(imu, ahrs, dvl, depth, usbl, init, np.zeros(5, dtype=np.int64))
+
+
+_DRAW_BLOCK_VALUES = 1 << 20
+"""Values drawn per call when :class:`NoiseStream` skips through a block (8 MB)."""
+
+
+class NoiseStream:
+    """:func:`draw_noise`'s numbers, handed out one chunk of ticks at a time.
+
+    ``draw_noise`` draws its blocks one after the other from one generator (all the IMU rows,
+    then the AHRS rows, the DVL normals, the DVL uniforms, depth, USBL, and the initial draw).
+    Here, at construction, the generator is run through those blocks once, a bounded number
+    of values at a time and discarding them, to record its state at the start of each block
+    (≈ 0.3 s of drawing for 4 h at the default rates); each block then gets a generator of
+    its own restored to that state. A chunk draws the rows its ticks need from each: draws of
+    a ``Generator`` concatenate (it keeps no cached value), so the rows are those of the
+    whole-run draw bit for bit. :meth:`chunk` must be called for consecutive chunks.
+    """
+
+    def __init__(
+        self, config: SensingConfig, seed: int, n_ticks: int, control_rate_hz: float
+    ) -> None:
+        rng = np.random.default_rng([seed, NOISE_STREAM])
+        dec = decimations(config, control_rate_hz)
+        self._decimations = dec[:5]
+        rows = [n_ticks // d + 1 for d in dec[:5]]
+        blocks = [  # (rows, columns, uniform) in draw_noise's order
+            (rows[0], IMU_COLUMNS, False), (rows[1], 3, False), (rows[2], 6, False),
+            (rows[2], 2, True), (rows[3], 1, False), (rows[4], 3, False),
+        ]  # fmt: skip
+        self._generators = []
+        for n_rows, columns, uniform in blocks:
+            self._generators.append(_generator_at(rng.bit_generator.state))
+            step = max(1, _DRAW_BLOCK_VALUES // columns)
+            for start in range(0, n_rows, step):
+                shape = (min(step, n_rows - start), columns)
+                rng.random(shape) if uniform else rng.standard_normal(shape)
+        self._init = rng.standard_normal((1, INIT_COLUMNS))
+        self._next_row = [0] * 5
+
+    def chunk(self, first_tick: int, n_ticks: int) -> SensorNoise:
+        """The noise of ticks ``first_tick`` … ``first_tick + n_ticks − 1`` (consecutive)."""
+        arrays, offsets = [], np.zeros(5, dtype=np.int64)
+        for j, d in enumerate(self._decimations):
+            first = -(-first_tick // d)  # samples j·d within the chunk's ticks
+            last = (first_tick + n_ticks - 1) // d
+            if first != self._next_row[j]:
+                raise ValueError(
+                    f"NoiseStream.chunk: ticks from {first_tick} do not follow the last chunk"
+                )
+            count = max(0, last - first + 1)
+            self._next_row[j] = first + count
+            offsets[j] = first
+            arrays.append(self._draw(j, count))
+        imu, ahrs, dvl, depth, usbl = arrays
+        return SensorNoise(imu, ahrs, dvl, depth, usbl, self._init, offsets)
+
+    def _draw(self, sensor: int, count: int) -> np.ndarray:
+        if sensor != 2:
+            index = sensor if sensor < 2 else sensor + 1
+            return self._generators[index].standard_normal((count, NOISE_COLUMNS[sensor]))
+        dvl = np.empty((count, DVL_COLUMNS))
+        dvl[:, :6] = self._generators[2].standard_normal((count, 6))
+        dvl[:, 6:] = self._generators[3].random((count, 2))
+        return dvl
+
+
+def _generator_at(state: dict) -> np.random.Generator:
+    """A PCG64 generator restored to ``state`` (``bit_generator.state``)."""
+    bit_generator = np.random.PCG64()
+    bit_generator.state = state
+    return np.random.Generator(bit_generator)
 
 
 def parameter_vector(
@@ -303,8 +388,8 @@ def sensed_measure(
         for i in range(3):
             f[i] = R[0, i] * a[0] + R[1, i] * a[1] + R[2, i] * a[2]
         imu = state[S_IMU : S_IMU + 6]
-        imu_sample(omega, f, state[S_BIAS : S_BIAS + 6], noise.imu[k // dec], params,
-                   dt_imu, imu)  # fmt: skip
+        imu_sample(omega, f, state[S_BIAS : S_BIAS + 6], noise.imu[k // dec - noise.offsets[0]],
+                   params, dt_imu, imu)  # fmt: skip
         omega[:] = 0.0
         counts[C_IMU] += 1.0
         if k > 0:
@@ -320,14 +405,14 @@ def sensed_measure(
     dec = int(params[P_DEC_AHRS])
     if k % dec == 0:
         q_m = np.empty(4)
-        ahrs_sample(q_true, noise.ahrs[k // dec], params, q_m)
+        ahrs_sample(q_true, noise.ahrs[k // dec - noise.offsets[1]], params, q_m)
         std = np.array([params[P_AHRS_RP], params[P_AHRS_RP], params[P_AHRS_HEADING]])
         update_attitude(x, P, dx, q_m, std)
         counts[C_AHRS] += 1.0
 
     dec = int(params[P_DEC_DEPTH])
     if k % dec == 0:
-        z = depth_sample(truth[2], noise.depth[k // dec], params)
+        z = depth_sample(truth[2], noise.depth[k // dec - noise.offsets[3]], params)
         update_depth(x, P, dx, z, params[P_DEPTH_STD])
         counts[C_DEPTH] += 1.0
 
@@ -335,7 +420,8 @@ def sensed_measure(
     if k % dec == 0:
         dvl = np.empty(6)
         valid = np.empty(2)
-        dvl_sample(R, v_world, current_velocity, noise.dvl[k // dec], params, dvl, valid)
+        dvl_sample(R, v_world, current_velocity, noise.dvl[k // dec - noise.offsets[2]], params,
+                   dvl, valid)  # fmt: skip
         if params[P_BT_ON] != 0.0:
             if valid[0] != 0.0:
                 speed = math.sqrt(dvl[0] ** 2 + dvl[1] ** 2 + dvl[2] ** 2)
@@ -356,7 +442,7 @@ def sensed_measure(
     dec = int(params[P_DEC_USBL])
     pending = state[S_PENDING : S_PENDING + 8]
     if k % dec == 0:
-        usbl_sample(truth[0:3], noise.usbl[k // dec], params, pending[2:5])
+        usbl_sample(truth[0:3], noise.usbl[k // dec - noise.offsets[4]], params, pending[2:5])
         pending[0] = 1.0
         pending[1] = k + params[P_USBL_LATENCY]
         for i in range(3):
