@@ -50,7 +50,8 @@ def test_chunks_concatenate_to_the_whole_realization_bit_for_bit(name, sizes) ->
     whole_v, whole_a = current.realize(DT, sum(sizes))
     sampler = current.sampler(DT)
     pieces = [sampler.next(n) for n in sizes]
-    assert all(v.shape == (n, 3) and a.shape == (n, 3) for (v, a), n in zip(pieces, sizes, strict=True))
+    for (v, a), n in zip(pieces, sizes, strict=True):
+        assert v.shape == (n, 3) and a.shape == (n, 3)
     assert np.concatenate([v for v, _ in pieces]).tobytes() == whole_v.tobytes()
     assert np.concatenate([a for _, a in pieces]).tobytes() == whole_a.tobytes()
 
@@ -127,13 +128,13 @@ def test_sensor_noise_in_chunks_is_the_whole_run_draw(sizes) -> None:
         chunk = stream.chunk(first, size)
         assert chunk.init.tobytes() == whole.init.tobytes()
         for j, name in enumerate(names):
-            rows = getattr(chunk, name)
+            rows, all_rows = getattr(chunk, name), getattr(whole, name)
             offset = int(chunk.offsets[j])
             # every sample the chunk's ticks read (ticks k ≡ 0 mod d) is there, at k // d − offset
             for k in range(first, first + size):
                 if k % dec[j] == 0:
-                    assert rows[k // dec[j] - offset].tobytes() == getattr(whole, name)[k // dec[j]].tobytes()
-            assert rows.tobytes() == getattr(whole, name)[offset : offset + rows.shape[0]].tobytes()
+                    assert rows[k // dec[j] - offset].tobytes() == all_rows[k // dec[j]].tobytes()
+            assert rows.tobytes() == all_rows[offset : offset + rows.shape[0]].tobytes()
             seen[name] += rows.shape[0]
         first += size
     for j, name in enumerate(names):  # every sample of the run once, none skipped or repeated
