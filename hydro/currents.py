@@ -29,8 +29,8 @@ a random generator) writes its own sampler that carries the state across calls, 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np

@@ -25,7 +25,7 @@ from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_eul
 from odin_sim.hydro import mujoco_log
 from odin_sim.hydro import validation as check
 from odin_sim.hydro.allocation import allocate, allocation_matrix
-from odin_sim.hydro.currents import Current, NoCurrent, require_current
+from odin_sim.hydro.currents import Current, CurrentSampler, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
 from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.mjc import addresses, mj_step
@@ -274,6 +274,13 @@ class Simulator:
             raise ValueError("current_samples: the current is sampled per step with 'euler' only")
         self._ensure_current(n_steps)
         return self._current_velocity[:n_steps], self._current_acceleration[:n_steps]
+
+    def current_sampler(self) -> CurrentSampler:
+        """The current at the starts of steps 0, 1, … in pieces (``hydro.currents``): the
+        values ``current_samples`` gives, for a loop that realizes its current chunk by chunk."""
+        if self._current_subdivision != 1:
+            raise ValueError("current_sampler: the current is sampled per step with 'euler' only")
+        return self.current.sampler(self.timestep)
 
     def _ensure_current(self, n_samples: int) -> None:
         """Realize the current on the grid at least ``n_samples`` long (prefix-consistent)."""

@@ -22,12 +22,30 @@ then the physics steps until the next tick, each with the hydrodynamic force
 runs the same stages as plain Python over ``hydro.simulator.Simulator``'s callback path; with
 ``NUMBA_DISABLE_JIT=1`` every kernel below them is interpreted too, which is the independent
 reference the tests compare the compiled loop against.
+
+Chunks: memory that does not grow with the run's duration
+-----------------------------------------------------------
+A run goes in chunks of :data:`CHUNK_TICKS` control ticks (50 s at 1 kHz). For each chunk the
+inputs are made for its ticks only — the reference path sampled at its times, the current
+realized by the current's sampler (``hydro.currents``: its state carried from the previous
+chunk), the sensor noise drawn by ``hydro.sensing.stage.NoiseStream`` — and the compiled loop
+writes its rows into one :class:`LoopOutputs` buffer of ``CHUNK_TICKS`` rows, reused for every
+chunk (row indices are chunk-relative; the loop does the same work per step as a whole-run
+loop). Each chunk is then handed to the run's sinks as a ``RunSignals`` of its rows
+(``runs.signals``: ``first_row`` says where it lies in the run). The inputs and the signals
+are bit-identical to those of one whole-run chunk, whatever the chunk size (tested).
+
+Two entry points: :func:`run_streaming` (what ``odin-sim run``/``compare``, ``sweep`` and
+``tune`` use) computes the metrics as the run goes (``runs.metric_stream``) and feeds any
+other sinks (the recording's spool, ``runs.record_spool``); its memory is bounded whatever the
+duration. :func:`run` collects every row and returns the whole run's signals (the Python
+API), which costs memory in proportion to the duration (≈ 0.9 kB per control tick).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -67,8 +85,8 @@ from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.metrics import rotation_matrices
 from odin_sim.hydro.sensing.stage import (
+    NoiseStream,
     SensorNoise,
-    draw_noise,
     empty_noise,
     parameter_vector,
     sensed_measure,
@@ -78,12 +96,18 @@ from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import apply_faults, fault_table
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.fault_scenario import FaultSetup
-from odin_sim.runs.signals import RunSignals
+from odin_sim.runs.signals import ChunkSink, RunSignals, SignalCollector, TimeGrid
 
 if TYPE_CHECKING:
+    from odin_sim.hydro.currents import CurrentSampler
     from odin_sim.runs.scenario import Scenario
 
 PROGRESS_CHUNKS = 50
+"""The compiled loop is called in about this many pieces per run (progress, stability checks)."""
+CHUNK_TICKS = 50_000
+"""Control ticks per chunk (50 s at 1 kHz): the rows of the reused signal buffer (≈ 40 MB with
+its inputs at one physics step per tick). Our choice: large enough that the per-chunk work
+(inputs, sinks) is a small part of the run, small enough to bound memory."""
 
 VELOCITY_GROUND = 0.0
 """Measurement mode: the controller is given ν over ground (an INS, a bottom-tracking DVL)."""
@@ -98,6 +122,19 @@ class RunResult:
     signals: RunSignals
     gains: object
     vehicle: VehicleModel
+    wall_time_s: float
+
+
+@dataclass(frozen=True)
+class StreamedRun:
+    """A finished :func:`run_streaming`: its metrics (``runs.metric_stream``), the gains, the
+    vehicle model, the controller's name, the time grid, and its cost [s]."""
+
+    metrics: dict
+    gains: object
+    vehicle: VehicleModel
+    controller: str
+    grid: TimeGrid
     wall_time_s: float
 
 
@@ -122,16 +159,17 @@ class Plant(NamedTuple):
 
 
 class Schedule(NamedTuple):
-    """The run's timing and its precomputed inputs (one row per tick, resp. per step)."""
+    """A chunk's timing and its precomputed inputs (one row per tick, resp. per physics step,
+    of the chunk: row 0 is the chunk's first tick, resp. its first step)."""
 
     steps_per_tick: int
     dt_control: float
-    time_s: np.ndarray  # (n_ticks,) [s]
+    time_s: np.ndarray  # (n_ticks,) [s], the run's times of the chunk's ticks
     p_d: np.ndarray  # (n_ticks, 3) [m]
     v_d: np.ndarray  # (n_ticks, 3) [m/s]
     a_d: np.ndarray  # (n_ticks, 3) [m/s²]
-    current_velocity: np.ndarray  # (n_steps + 1, 3) [m/s] in W
-    current_acceleration: np.ndarray  # (n_steps + 1, 3) [m/s²] in W
+    current_velocity: np.ndarray  # (n_ticks · steps_per_tick, 3) [m/s] in W
+    current_acceleration: np.ndarray  # (n_ticks · steps_per_tick, 3) [m/s²] in W
 
 
 class ControllerSlot(NamedTuple):
@@ -142,7 +180,8 @@ class ControllerSlot(NamedTuple):
 
 
 class SensingSlot(NamedTuple):
-    """The measurement stage's parameters, state and pre-drawn noise (``sensing.layout``).
+    """The measurement stage's parameters, state and pre-drawn noise of the chunk
+    (``sensing.layout``; ``noise.offsets`` say which samples it holds).
 
     ``parameters[0]`` is the velocity mode, ``parameters[1]`` 0 (ideal: the exact state) or 1
     (realistic: sensor models and the estimator of ``sensing.stage``).
@@ -164,7 +203,7 @@ class ThrusterSlot(NamedTuple):
 
 
 class LoopOutputs(NamedTuple):
-    """Signals written by the loop, one row per tick."""
+    """Signals written by the loop, one row per tick of the chunk (row 0: its first tick)."""
 
     eta: np.ndarray  # (n, 6) true pose [m, rad]
     nu: np.ndarray  # (n, 6) true body velocity over ground [m/s, rad/s]
@@ -315,13 +354,14 @@ def closed_loop_chunk(
     mj: MuJoCoState,
     plant: Plant,
     schedule: Schedule,
-    first_tick: int,
-    n_ticks: int,
+    first_row: int,
+    n_rows: int,
     out: LoopOutputs,
 ) -> tuple[int, int]:
-    """Ticks ``first_tick`` … ``first_tick + n_ticks − 1``, each followed by its physics steps.
+    """Ticks of rows ``first_row`` … ``first_row + n_rows − 1`` of the chunk's ``schedule`` and
+    ``out``, each followed by its physics steps.
 
-    Returns (0, -1), or the controller's non-zero status and the tick it was returned at.
+    Returns (0, -1), or the controller's non-zero status and the row it was returned at.
     """
     R = np.empty((3, 3))
     truth = np.empty(12)
@@ -331,7 +371,7 @@ def closed_loop_chunk(
     report = np.empty(REPORT_SIZE)
     force = np.empty(6)
     parameters, state = controller.parameters, controller.state
-    for k in range(first_tick, first_tick + n_ticks):
+    for k in range(first_row, first_row + n_rows):
         step = k * schedule.steps_per_tick
         true_state(mj.qpos, mj.qvel, R, truth)
         measure(truth, R, schedule.current_velocity[step], sensing, tick)
@@ -358,48 +398,70 @@ def closed_loop_chunk(
 
 @dataclass(frozen=True)
 class PreparedRun:
-    """Everything one run's loop reads, built once by :func:`prepare`."""
+    """What one run's loop reads: built once by :func:`prepare`; the inputs of each chunk come
+    from :meth:`inputs`, in order (the current's sampler and the noise stream carry state)."""
 
     controller: Controller
     gains: object
     slot: ControllerSlot
-    sensing: SensingSlot
+    sensing_parameters: np.ndarray
+    sensing_state: np.ndarray
     thrusters: ThrusterSlot
-    schedule: Schedule
     allocation: AllocationSlot
+    grid: TimeGrid
+    steps_per_tick: int
+    path: object  # the scenario's desired path (``control.reference``: ``sample(t)``)
+    current: CurrentSampler
+    noise: NoiseStream | None
+
+    def inputs(self, first_tick: int, n_ticks: int) -> tuple[Schedule, SensingSlot]:
+        """The schedule and the sensing slot of ticks ``first_tick`` … ``+ n_ticks − 1`` (each
+        call must follow the previous one's ticks)."""
+        time_s = self.grid.times(first_tick, n_ticks)
+        p_d, v_d, a_d = self.path.sample(time_s)  # type: ignore[attr-defined]
+        velocity, acceleration = self.current.next(n_ticks * self.steps_per_tick)
+        schedule = Schedule(
+            steps_per_tick=self.steps_per_tick,
+            dt_control=self.grid.dt_s,
+            time_s=time_s,
+            p_d=np.ascontiguousarray(p_d),
+            v_d=np.ascontiguousarray(v_d),
+            a_d=np.ascontiguousarray(a_d),
+            current_velocity=np.ascontiguousarray(velocity),
+            current_acceleration=np.ascontiguousarray(acceleration),
+        )
+        noise = empty_noise() if self.noise is None else self.noise.chunk(first_tick, n_ticks)
+        return schedule, SensingSlot(self.sensing_parameters, self.sensing_state, noise)
+
+
+def time_grid(scenario: Scenario) -> TimeGrid:
+    """The run's control ticks (known before it runs: what sinks are built with)."""
+    return _timing(scenario, float(scenario.timestep_s))[1]
+
+
+def _timing(scenario: Scenario, dt_physics: float) -> tuple[int, TimeGrid]:
+    """Physics steps per tick, and the ticks: n = round(duration / Δt_c), Δt_c = steps × dt."""
+    steps_per_tick = round(1.0 / (scenario.control_rate_hz * dt_physics))
+    dt_control = steps_per_tick * dt_physics
+    return steps_per_tick, TimeGrid(round(scenario.duration_s / dt_control), dt_control)
 
 
 def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulator) -> PreparedRun:
     """The loop's inputs for ``controller`` (a Controller or its name) on ``scenario``."""
     plugin = load_controller(controller) if isinstance(controller, str) else controller
     gains = plugin.make_gains(scenario.controller_gains.get(plugin.name, {}))
-    dt_physics = simulator.timestep
-    steps_per_tick = round(1.0 / (scenario.control_rate_hz * dt_physics))
-    dt_control = steps_per_tick * dt_physics
-    n_ticks = round(scenario.duration_s / dt_control)
-    time_s = np.arange(n_ticks) * dt_control
-    p_d, v_d, a_d = scenario.path.sample(time_s)
+    steps_per_tick, grid = _timing(scenario, simulator.timestep)
+    dt_control = grid.dt_s
     context = ControllerContext(
         nominal=nominal_model(simulator.vehicle, scenario.model_error),
         region=scenario.region.arrays(),
         dt_control=dt_control,
     )
-    current_velocity, current_acceleration = simulator.current_samples(
-        n_ticks * steps_per_tick + 1
-    )
-    schedule = Schedule(
-        steps_per_tick=steps_per_tick,
-        dt_control=dt_control,
-        time_s=time_s,
-        p_d=np.ascontiguousarray(p_d),
-        v_d=np.ascontiguousarray(v_d),
-        a_d=np.ascontiguousarray(a_d),
-        current_velocity=np.ascontiguousarray(current_velocity),
-        current_acceleration=np.ascontiguousarray(current_acceleration),
-    )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    sensing = sensing_slot(scenario, mode, n_ticks, simulator.vehicle.gravity)
+    config = getattr(scenario, "sensing", None) or SensingConfig()  # tests: no [sensing]
+    rate = scenario.control_rate_hz
+    noise = NoiseStream(config, scenario.seed, grid.n_samples, rate) if config.realistic else None
     setup = fault_setup(scenario)
     faults = fault_table(setup.faults)
     thrusters = ThrusterSlot(faults, np.zeros(0))
@@ -408,26 +470,17 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
         setup.allocator, vehicle.configuration_matrix, simulator.allocation,
         vehicle.max_thrust, faults,
     )  # fmt: skip
-    return PreparedRun(plugin, gains, slot, sensing, thrusters, schedule, allocation)
+    return PreparedRun(
+        plugin, gains, slot,
+        parameter_vector(config, mode, rate, vehicle.gravity, scenario.timestep_s),
+        state_vector(config), thrusters, allocation, grid, steps_per_tick, scenario.path,
+        simulator.current_sampler(), noise,
+    )  # fmt: skip
 
 
 def fault_setup(scenario: Scenario) -> FaultSetup:
     """The scenario's allocator and faults; none (and the blind allocator) if it has no field."""
     return getattr(scenario, "faults", None) or FaultSetup()
-
-
-def sensing_slot(scenario: Scenario, mode: float, n_ticks: int, gravity: float) -> SensingSlot:
-    """The measurement stage's slot: ideal (no noise drawn) or realistic (``scenario.sensing``).
-
-    A scenario-like object without ``sensing`` (tests, benchmarks) is ideal.
-    """
-    config = getattr(scenario, "sensing", None) or SensingConfig()
-    rate = scenario.control_rate_hz
-    noise = draw_noise(config, scenario.seed, n_ticks, rate) if config.realistic else empty_noise()
-    return SensingSlot(
-        parameter_vector(config, mode, rate, gravity, scenario.timestep_s), state_vector(config),
-        noise,
-    )
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -456,8 +509,12 @@ def run(
     controller: Controller | str,
     progress: Callable[[float], None] | None = None,
     compiled: bool = True,
+    chunk_ticks: int = CHUNK_TICKS,
 ) -> RunResult:
     """Run ``controller`` on ``scenario`` and return its full-rate signals.
+
+    The run goes in chunks (module docstring) and every row is kept: memory grows with the
+    duration. :func:`run_streaming` computes the metrics in bounded memory instead.
 
     Parameters
     ----------
@@ -466,6 +523,7 @@ def run(
         ``control.registry.load_controller`` (installed name or ``path/file.py:NAME``)
     progress : called with the fraction done, about every 2 % of the run
     compiled : the compiled loop (True) or the plain-Python reference loop (False)
+    chunk_ticks : control ticks per chunk (the signals do not depend on it)
 
     Raises
     ------
@@ -476,48 +534,115 @@ def run(
     start = time.perf_counter()
     simulator = make_simulator(scenario, compiled=compiled)
     prepared = prepare(scenario, controller, simulator)
-    schedule = prepared.schedule
-    n = schedule.time_s.shape[0]
-    out = allocate_outputs(n)
+    collector = SignalCollector(prepared.grid)
+    drive(scenario, simulator, prepared, [collector], progress, compiled, chunk_ticks)
+    return RunResult(
+        collector.signals(), prepared.gains, simulator.vehicle, time.perf_counter() - start
+    )
+
+
+def run_streaming(
+    scenario: Scenario,
+    controller: Controller | str,
+    sinks: Sequence[ChunkSink] = (),
+    progress: Callable[[float], None] | None = None,
+    compiled: bool = True,
+    chunk_ticks: int = CHUNK_TICKS,
+) -> StreamedRun:
+    """Run ``controller`` on ``scenario`` in bounded memory: the metrics as the run goes.
+
+    The metrics are those of ``runs.metrics.compute_metrics`` on the whole run's signals,
+    computed chunk by chunk by ``runs.metric_stream.metric_accumulators`` (equal to them to
+    1e-12 relative, bit for bit where a figure is a max, a count or a crossing time). Every
+    chunk also goes to ``sinks`` (e.g. ``runs.record_spool.RecordSpool`` for the recording),
+    after the metric accumulators. Parameters and errors as :func:`run`.
+    """
+    from odin_sim.runs.metric_stream import merged_results, metric_accumulators
+
+    start = time.perf_counter()
+    simulator = make_simulator(scenario, compiled=compiled)
+    prepared = prepare(scenario, controller, simulator)
+    accumulators = metric_accumulators(scenario, prepared.grid)
+    drive(
+        scenario, simulator, prepared, [*accumulators, *sinks], progress, compiled, chunk_ticks
+    )
+    return StreamedRun(
+        merged_results(accumulators), prepared.gains, simulator.vehicle,
+        prepared.controller.name, prepared.grid, time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def drive(
+    scenario: Scenario,
+    simulator: Simulator,
+    prepared: PreparedRun,
+    sinks: Sequence[ChunkSink],
+    progress: Callable[[float], None] | None,
+    compiled: bool,
+    chunk_ticks: int,
+) -> None:
+    """The run, chunk by chunk: inputs, the loop over the chunk's ticks, the chunk to ``sinks``."""
+    n = prepared.grid.n_samples
+    chunk_ticks = max(1, min(int(chunk_ticks), n))
+    out = allocate_outputs(chunk_ticks)
     loop = _compiled_chunk if compiled else _reference_chunk
-    chunk = max(1, -(-n // PROGRESS_CHUNKS))
+    piece = max(1, -(-n // PROGRESS_CHUNKS))  # ticks per call of the loop
     name = prepared.controller.name
-    for first in range(0, n, chunk):
-        count = min(chunk, n - first)
-        status, at = loop(simulator, prepared, first, count, out)
-        if status != 0:
-            raise _kernel_error(prepared, status, at)
-        _check_stable(simulator, name, first + count, schedule.dt_control)
-        if progress is not None:
-            progress(min(1.0, (first + chunk) / n))
+    for first in range(0, n, chunk_ticks):
+        count = min(chunk_ticks, n - first)
+        schedule, sensing = prepared.inputs(first, count)
+        for row in range(0, count, piece):
+            rows = min(piece, count - row)
+            status, at = loop(simulator, prepared, schedule, sensing, row, rows, out)
+            if status != 0:
+                raise _kernel_error(prepared, status, first + at)
+            _check_stable(simulator, name, first + row + rows, schedule.dt_control)
+            if progress is not None:
+                progress(min(1.0, (first + row + rows) / n))
+        chunk = chunk_signals(scenario, prepared, schedule, out, first, count)
+        for sink in sinks:
+            sink.update(chunk)
+
+
+def chunk_signals(
+    scenario: Scenario,
+    prepared: PreparedRun,
+    schedule: Schedule,
+    out: LoopOutputs,
+    first: int,
+    count: int,
+) -> RunSignals:
+    """The chunk's rows as RunSignals (views of ``out``'s first ``count`` rows)."""
     region = scenario.region if prepared.controller.tracks_region else None
     region_radius = np.nan if region is None else float(region.bounding_radius_m)
-    signals = RunSignals(
+    rows = slice(0, count)
+    eta = out.eta[rows]
+    current = schedule.current_velocity[np.arange(count) * schedule.steps_per_tick]
+    return RunSignals(
         time_s=schedule.time_s,
-        eta=out.eta,
-        nu=out.nu,
+        eta=eta,
+        nu=out.nu[rows],
         position_desired=schedule.p_d,
-        position_error=out.eta[:, :3] - schedule.p_d,
-        wrench_command=out.wrench_command,
-        wrench_realized=out.wrench_realized,
-        thrust_command=out.thrust_command,
-        thrust=out.thrust,
-        current=schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
-        sliding=out.sliding,
+        position_error=eta[:, :3] - schedule.p_d,
+        wrench_command=out.wrench_command[rows],
+        wrench_realized=out.wrench_realized[rows],
+        thrust_command=out.thrust_command[rows],
+        thrust=out.thrust[rows],
+        current=current,
+        sliding=out.sliding[rows],
         region_radius_m=region_radius,
         perturbation_window_s=tuple(scenario.perturbation_window_s),
-        eta_measured=out.eta_measured,
-        nu_measured=out.nu_measured,
+        eta_measured=out.eta_measured[rows],
+        nu_measured=out.nu_measured[rows],
         region=region,
-        wrench_allocated=out.wrench_allocated,
-        allocation_attainable=out.allocation_attainable,
+        wrench_allocated=out.wrench_allocated[rows],
+        allocation_attainable=out.allocation_attainable[rows],
         fault_onset_s=fault_setup(scenario).first_fault_s,
         nu_measured_truth=measured_truth(
-            out.eta, out.nu, schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
-            scenario.velocity_feedback == "water",
+            eta, out.nu[rows], current, scenario.velocity_feedback == "water"
         ),
+        first_row=first,
     )
-    return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
 
 
 def measured_truth(
@@ -568,7 +693,13 @@ def _check_stable(simulator: Simulator, controller: str, ticks_done: int, dt: fl
 
 
 def _compiled_chunk(
-    simulator: Simulator, prepared: PreparedRun, first: int, count: int, out: LoopOutputs
+    simulator: Simulator,
+    prepared: PreparedRun,
+    schedule: Schedule,
+    sensing: SensingSlot,
+    first: int,
+    count: int,
+    out: LoopOutputs,
 ) -> tuple[int, int]:
     model_address, data_address = addresses(simulator.model, simulator.data)
     data = simulator.data
@@ -578,23 +709,29 @@ def _compiled_chunk(
     vehicle = simulator.vehicle
     plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
     return closed_loop_chunk(
-        prepared.controller.kernel, prepared.slot, prepared.sensing, prepared.thrusters,
-        prepared.allocation, mj, plant, prepared.schedule, first, count, out,
+        prepared.controller.kernel, prepared.slot, sensing, prepared.thrusters,
+        prepared.allocation, mj, plant, schedule, first, count, out,
     )  # fmt: skip
 
 
 def _reference_chunk(
-    simulator: Simulator, prepared: PreparedRun, first: int, count: int, out: LoopOutputs
+    simulator: Simulator,
+    prepared: PreparedRun,
+    schedule: Schedule,
+    sensing: SensingSlot,
+    first: int,
+    count: int,
+    out: LoopOutputs,
 ) -> tuple[int, int]:
     """The same stages as plain Python over the simulator's callback path."""
     data = simulator.data
-    schedule = prepared.schedule
+    first_step = simulator.steps_taken - first * schedule.steps_per_tick  # the chunk's step 0
     configuration = simulator.vehicle.configuration_matrix
     tick_function = interpreted(prepared.controller.tick)
     parameters, state = prepared.slot
     for k in range(first, first + count):
         step = k * schedule.steps_per_tick
-        assert simulator.steps_taken == step
+        assert simulator.steps_taken == first_step + step
         R = np.empty((3, 3))
         truth = np.empty(12)
         tick = np.empty(TICK_SIZE)
@@ -602,7 +739,7 @@ def _reference_chunk(
         thrust_command = np.empty(8)
         report = np.empty(REPORT_SIZE)
         interpreted(true_state)(data.qpos, data.qvel, R, truth)
-        interpreted(measure)(truth, R, schedule.current_velocity[step], prepared.sensing, tick)
+        interpreted(measure)(truth, R, schedule.current_velocity[step], sensing, tick)
         interpreted(reference)(
             schedule.time_s[k], schedule.dt_control, schedule.p_d[k], schedule.v_d[k],
             schedule.a_d[k], tick,

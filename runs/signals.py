@@ -2,12 +2,21 @@
 
 Every array has one row per control step; rows are in time order. Frames follow
 ``docs/formulation.md`` §1: W is the world frame (z up), B the body frame.
+
+A run is handed out in *chunks* (``runs.closed_loop.run_streaming``): each chunk is a
+:class:`RunSignals` of consecutive rows, ``first_row`` its first row's index in the run, and
+the run's time grid (:class:`TimeGrid`) tells a consumer the whole run's length and rate
+before the first chunk arrives. A consumer of chunks is a :class:`ChunkSink`; one that turns
+them into metrics also has ``result()`` (:class:`MetricAccumulator`). The arrays of a chunk
+are views of the loop's reused buffers, valid only during ``update``: a sink copies what it
+keeps.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -50,6 +59,7 @@ class RunSignals:
     fault_onset_s : onset of the first thruster fault [s]; nan without faults
     nu_measured_truth : (N, 6) the true value of what ``nu_measured`` measures: ν over ground,
         or relative to the water with ``velocity_feedback = "water"``; None when not recorded
+    first_row : index in the run of row 0 (0 for a whole run; a chunk's first row)
     """
 
     time_s: np.ndarray
@@ -72,6 +82,7 @@ class RunSignals:
     allocation_attainable: np.ndarray | None = None
     fault_onset_s: float = float("nan")
     nu_measured_truth: np.ndarray | None = None
+    first_row: int = 0
 
     @property
     def n_samples(self) -> int:
@@ -82,6 +93,125 @@ class RunSignals:
     def sample_rate_hz(self) -> float:
         """Rate of the rows [Hz] (uniform sampling is assumed)."""
         return float((self.n_samples - 1) / (self.time_s[-1] - self.time_s[0]))
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """A run's sample times t_k = k·dt, k = 0 … n − 1 [s], without holding them.
+
+    Every value is the float the run's ``time_s`` array (``np.arange(n) * dt``) holds, so that
+    what is computed from the grid equals what is computed from the array, bit for bit.
+
+    Attributes
+    ----------
+    n_samples : number of rows n of the run
+    dt_s : the sample period dt [s] (the control period)
+    """
+
+    n_samples: int
+    dt_s: float
+
+    def time(self, k: int) -> float:
+        """t_k [s] (``np.arange(n)[k] * dt``: the same product)."""
+        return float(k) * self.dt_s
+
+    def times(self, first: int, count: int) -> np.ndarray:
+        """t_first … t_{first + count − 1} [s] as an array."""
+        return np.arange(first, first + count) * self.dt_s
+
+    @property
+    def t_last(self) -> float:
+        """t_{n−1} [s]."""
+        return self.time(self.n_samples - 1)
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """``RunSignals.sample_rate_hz`` of the whole run: (n − 1) / (t_{n−1} − t_0) [Hz]."""
+        return float((self.n_samples - 1) / (self.t_last - self.time(0)))
+
+    def searchsorted(self, value: float, side: str = "left") -> int:
+        """``np.searchsorted(np.arange(n) * dt, value, side)``: the first k with t_k ≥ value
+        ("left") or t_k > value ("right"); n if none."""
+        n = self.n_samples
+        if math.isnan(value):
+            return n  # NumPy sorts NaN last
+
+        def before(k: int) -> bool:  # t_k sorts before value
+            return self.time(k) < value if side == "left" else self.time(k) <= value
+
+        guess = value / self.dt_s
+        k = 0 if not guess > 0 else n if guess >= n else math.ceil(guess)
+        while k > 0 and not before(k - 1):
+            k -= 1
+        while k < n and before(k):
+            k += 1
+        return k
+
+
+class ChunkSink(Protocol):
+    """What a run hands its chunks to, in order (``runs.closed_loop.run_streaming``)."""
+
+    def update(self, chunk: RunSignals) -> None:
+        """Take the next chunk (copy what is kept: its arrays are reused afterwards)."""
+        ...
+
+
+class MetricAccumulator(ChunkSink, Protocol):
+    """A sink that computes metrics as the run goes: ``result()`` once the last chunk is in."""
+
+    def result(self) -> dict:
+        """The metrics, JSON-ready (keys merged into the run's metrics)."""
+        ...
+
+
+class SignalCollector:
+    """A sink that keeps every row: the whole run's :class:`RunSignals` (``run()``'s result).
+
+    Its memory grows with the run (about 0.9 kB per row); use it for runs you want whole.
+    """
+
+    def __init__(self, grid: TimeGrid) -> None:
+        self._n = grid.n_samples
+        self._arrays: dict[str, np.ndarray | None] | None = None
+        self._scalars: dict[str, object] = {}
+        self._rows = 0
+
+    def update(self, chunk: RunSignals) -> None:
+        if self._arrays is None:
+            self._arrays = {}
+            for f in fields(chunk):
+                value = getattr(chunk, f.name)
+                if isinstance(value, np.ndarray):
+                    self._arrays[f.name] = np.zeros((self._n, *value.shape[1:]), value.dtype)
+                elif value is None and f.name in _ARRAY_FIELDS:
+                    self._arrays[f.name] = None
+                else:
+                    self._scalars[f.name] = value
+        first, count = chunk.first_row, chunk.n_samples
+        if first != self._rows:
+            raise ValueError(f"SignalCollector: chunk at row {first}, expected row {self._rows}")
+        for name, array in self._arrays.items():
+            if array is not None:
+                array[first : first + count] = getattr(chunk, name)
+        self._rows += count
+
+    def signals(self) -> RunSignals:
+        """The whole run (every row must have arrived)."""
+        if self._arrays is None or self._rows != self._n:
+            raise ValueError(f"SignalCollector: {self._rows} of {self._n} rows received")
+        return RunSignals(**self._arrays, **{**self._scalars, "first_row": 0})  # type: ignore[arg-type]
+
+
+_ARRAY_FIELDS = frozenset(
+    {
+        "eta_measured",
+        "nu_measured",
+        "wrench_allocated",
+        "allocation_attainable",
+        "nu_measured_truth",
+    }
+)
+"""The optional array fields of RunSignals (None when not recorded)."""
 
 
 def downsample_indices(signals: RunSignals, rate_hz: float) -> np.ndarray:
