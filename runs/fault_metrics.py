@@ -15,7 +15,9 @@ already caused):
 * ``fault_recovery_time_s`` [s]: from t_f until d ≤ ``FAULT_TOLERANCE_M`` for the rest of
   the horizon (0 if it never left; None if it is still outside at the horizon's end).
 
-All three fault keys are None without a fault.
+All three fault keys are None without a fault. :func:`fault_metrics` computes them from a
+run's whole signals; ``runs.metric_stream`` from its chunks, with the same per-row terms
+(:func:`allocation_gap`, :func:`fault_horizon_s`).
 """
 
 from __future__ import annotations
@@ -32,11 +34,22 @@ FAULT_TOLERANCE_M = 0.005
 """Deviation from the pre-fault error counted as recovered [m]: our choice (5 mm)."""
 
 
+def allocation_gap(signals: RunSignals) -> np.ndarray:
+    """(N,) ‖τ_allocated − τ_demanded‖₂ per row [N and N m together]."""
+    assert signals.wrench_allocated is not None
+    return np.linalg.norm(signals.wrench_allocated - signals.wrench_command, axis=1)
+
+
+def fault_horizon_s(onset_s: float) -> float:
+    """End of the horizon the fault is measured over, t_f + ``FAULT_HORIZON_S`` [s]."""
+    return onset_s + FAULT_HORIZON_S
+
+
 def fault_metrics(signals: RunSignals) -> dict[str, float | None]:
     """The keys above; empty when the run recorded no allocation signals."""
     if signals.allocation_attainable is None or signals.wrench_allocated is None:
         return {}
-    gap = np.linalg.norm(signals.wrench_allocated - signals.wrench_command, axis=1)
+    gap = allocation_gap(signals)
     result: dict[str, float | None] = {
         "unattainable_fraction": float(np.mean(signals.allocation_attainable < 0.5)),
         "allocation_error_max": float(gap.max(initial=0.0)),
@@ -47,7 +60,7 @@ def fault_metrics(signals: RunSignals) -> dict[str, float | None]:
     t = np.asarray(signals.time_s, dtype=float)
     if not math.isfinite(onset) or onset > t[-1]:
         return result
-    rows = (t >= onset) & (t <= onset + FAULT_HORIZON_S)
+    rows = (t >= onset) & (t <= fault_horizon_s(onset))
     e = np.linalg.norm(np.asarray(signals.position_error, dtype=float)[rows], axis=1)
     d = np.abs(e - e[0])
     outside = np.flatnonzero(d > FAULT_TOLERANCE_M)

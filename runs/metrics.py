@@ -91,6 +91,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from typing import Protocol
 
 import numpy as np
 
@@ -204,13 +205,23 @@ def decimation_indices(n_samples: int, signal_rate_hz: float, rate_hz: float) ->
 
     An exact stride of f_s/f_n when f_n divides f_s. Raises ValueError when f_n > f_s.
     """
+    ratio, m_max = decimation_plan(n_samples, signal_rate_hz, rate_hz)
+    return decimation_range(n_samples, ratio, 0, m_max + 1)
+
+
+def decimation_plan(n_samples: int, signal_rate_hz: float, rate_hz: float) -> tuple[float, int]:
+    """(f_s / f_n, m_max) of :func:`decimation_indices`; ValueError when f_n > f_s."""
     if rate_hz > signal_rate_hz * (1.0 + 1e-9):
         raise ValueError(
             f"norm_sample_rate_hz = {rate_hz} Hz exceeds the signal rate {signal_rate_hz:.6g} Hz"
         )
     ratio = signal_rate_hz / rate_hz
-    m_max = math.floor((n_samples - 1) / ratio + 1e-9)
-    idx = np.rint(np.arange(m_max + 1) * ratio).astype(int)
+    return ratio, math.floor((n_samples - 1) / ratio + 1e-9)
+
+
+def decimation_range(n_samples: int, ratio: float, m_first: int, m_stop: int) -> np.ndarray:
+    """Entries m_first … m_stop − 1 of :func:`decimation_indices` (the same integers)."""
+    idx = np.rint(np.arange(m_first, m_stop) * ratio).astype(int)
     return np.minimum(idx, n_samples - 1)
 
 
@@ -255,13 +266,45 @@ def inside_fraction(error: np.ndarray, threshold: float) -> float:
     return float(np.mean(e <= threshold))
 
 
+class SampleTimes(Protocol):
+    """The run's sample times, as an array or as a grid (``runs.signals.TimeGrid``)."""
+
+    n_samples: int
+
+    def time(self, k: int) -> float: ...
+
+    def searchsorted(self, value: float, side: str = "left") -> int: ...
+
+
+@dataclass(frozen=True)
+class ArrayTimes:
+    """:class:`SampleTimes` of a ``time_s`` array."""
+
+    time_s: np.ndarray
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.time_s.shape[0])
+
+    def time(self, k: int) -> float:
+        return float(self.time_s[k])
+
+    def searchsorted(self, value: float, side: str = "left") -> int:
+        return int(np.searchsorted(self.time_s, value, side=side))  # type: ignore[call-overload]
+
+
 def window_slice(time_s: np.ndarray, window_s: tuple[float, float]) -> slice:
     """Rows of ``time_s`` inside ``window_s`` = (start, end) [s], inclusive; whole run if NaN.
 
     Raises ValueError on a half-NaN window, start > end, or fewer than two samples inside.
     """
+    return window_rows(ArrayTimes(np.asarray(time_s)), window_s)
+
+
+def window_rows(times: SampleTimes, window_s: tuple[float, float]) -> slice:
+    """:func:`window_slice` of the run's times as an array or a grid (the same rows)."""
     start, end = (float(w) for w in window_s)
-    n = time_s.shape[0]
+    n = times.n_samples
     if math.isnan(start) and math.isnan(end):
         return slice(0, n)
     if math.isnan(start) or math.isnan(end) or start > end:
@@ -269,13 +312,14 @@ def window_slice(time_s: np.ndarray, window_s: tuple[float, float]) -> slice:
             f"perturbation_window_s must be (start, end) with start ≤ end or (nan, nan), "
             f"got {window_s!r}"
         )
-    eps = 1e-6 * (time_s[-1] - time_s[0]) / max(n - 1, 1)
-    i0 = int(np.searchsorted(time_s, start - eps, side="left"))
-    i1 = int(np.searchsorted(time_s, end + eps, side="right"))
+    t_first, t_last = times.time(0), times.time(n - 1)
+    eps = 1e-6 * (t_last - t_first) / max(n - 1, 1)
+    i0 = times.searchsorted(start - eps, side="left")
+    i1 = times.searchsorted(end + eps, side="right")
     if i1 - i0 < 2:
         raise ValueError(
             f"perturbation_window_s = {window_s!r} holds {max(i1 - i0, 0)} samples of the run "
-            f"[{time_s[0]:.6g}, {time_s[-1]:.6g}] s; at least 2 are needed"
+            f"[{t_first:.6g}, {t_last:.6g}] s; at least 2 are needed"
         )
     return slice(i0, i1)
 
@@ -292,10 +336,12 @@ def _num(x: float | None) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _check_signals(signals: RunSignals) -> None:
+def _check_signals(signals: RunSignals, min_rows: int = 2) -> None:
     t = np.asarray(signals.time_s)
-    if t.ndim != 1 or t.shape[0] < 2:
-        raise ValueError(f"RunSignals.time_s: expected shape (N,) with N ≥ 2, got {t.shape}")
+    if t.ndim != 1 or t.shape[0] < min_rows:
+        raise ValueError(
+            f"RunSignals.time_s: expected shape (N,) with N ≥ {min_rows}, got {t.shape}"
+        )
     n = t.shape[0]
     for name, width in (
         ("position_error", 3),
@@ -312,6 +358,38 @@ def _check_signals(signals: RunSignals) -> None:
         raise ValueError(f"RunSignals.region_radius_m must be ≥ 0, inf or NaN, got {r!r}")
     if signals.region is None and math.isinf(r):
         raise ValueError("RunSignals.region is needed for an unbounded region (radius inf)")
+
+
+@dataclass(frozen=True)
+class Target:
+    """What the inside tests measure against: the region (or the set point) and τ, ρ_i."""
+
+    region: Region | None
+    """The region d_k is the distance to; None: d_k = e_k."""
+    tolerance: float
+    """τ [m]: inside when d_k ≤ τ."""
+    axis_threshold: np.ndarray
+    """(3,) ρ_i [m]: inside on axis i when |e_k,i| ≤ ρ_i."""
+    is_region: bool
+
+    def distance(self, position_error: np.ndarray) -> np.ndarray:
+        """(N,) d_k [m] of (N, 3) errors, row by row (NaN where the error is NaN)."""
+        err = np.asarray(position_error, dtype=float)
+        if self.region is None:
+            return error_norm(err)
+        distance = np.asarray(self.region.distance(np.nan_to_num(err, nan=0.0)), dtype=float)
+        return np.where(np.isnan(err).any(axis=1), np.nan, distance)
+
+
+def target_of(signals: RunSignals, settings: MetricSettings) -> Target:
+    """The run's :class:`Target` (its region, tolerance and axis thresholds)."""
+    region = _region_of(signals)
+    is_region = not math.isnan(float(signals.region_radius_m)) or signals.region is not None
+    if region is None:
+        tol = settings.region_tolerance_m if is_region else settings.convergence_tolerance_m
+        return Target(None, tol, np.full(3, tol), is_region)
+    tol = settings.region_tolerance_m
+    return Target(region, tol, np.asarray(region.half_extent_m, dtype=float) + tol, True)
 
 
 @dataclass(frozen=True)
@@ -338,16 +416,9 @@ def _region_of(signals: RunSignals) -> Region | None:
 
 
 def _geometry(signals: RunSignals, settings: MetricSettings) -> _Geometry:
-    err = np.asarray(signals.position_error, dtype=float)
-    region = _region_of(signals)
-    is_region = not math.isnan(float(signals.region_radius_m)) or signals.region is not None
-    if region is None:
-        tol = settings.region_tolerance_m if is_region else settings.convergence_tolerance_m
-        return _Geometry(error_norm(err), tol, np.full(3, tol), is_region)
-    tol = settings.region_tolerance_m
-    distance = np.asarray(region.distance(np.nan_to_num(err, nan=0.0)), dtype=float)
-    distance = np.where(np.isnan(err).any(axis=1), np.nan, distance)
-    return _Geometry(distance, tol, np.asarray(region.half_extent_m, dtype=float) + tol, True)
+    target = target_of(signals, settings)
+    distance = target.distance(signals.position_error)
+    return _Geometry(distance, target.tolerance, target.axis_threshold, target.is_region)
 
 
 def _section(signals: RunSignals, rows: slice, geometry: _Geometry, norm_rate_hz: float) -> dict:

@@ -15,6 +15,7 @@ keeps.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Protocol
 
@@ -212,6 +213,27 @@ _ARRAY_FIELDS = frozenset(
     }
 )
 """The optional array fields of RunSignals (None when not recorded)."""
+
+
+def row_slice(signals: RunSignals, rows: slice) -> RunSignals:
+    """The rows ``rows`` (a step-1 slice) of ``signals`` as a chunk (``first_row`` set)."""
+    start, stop, _ = rows.indices(signals.n_samples)
+    return RunSignals(
+        **{
+            f.name: value[start:stop] if isinstance(value, np.ndarray) else value
+            for f in fields(signals)
+            for value in (getattr(signals, f.name),)
+            if f.name != "first_row"
+        },
+        first_row=signals.first_row + start,
+    )
+
+
+def iter_chunks(signals: RunSignals, rows_per_chunk: int) -> Iterator[RunSignals]:
+    """``signals`` as consecutive chunks of at most ``rows_per_chunk`` rows."""
+    step = max(1, int(rows_per_chunk))
+    for start in range(0, signals.n_samples, step):
+        yield row_slice(signals, slice(start, start + step))
 
 
 def downsample_indices(signals: RunSignals, rate_hz: float) -> np.ndarray:

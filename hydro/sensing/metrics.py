@@ -9,6 +9,9 @@ Over the rows ``rows`` (the perturbation window, or the whole run):
   ϑ = atan2(‖vee(E − Eᵀ)‖/2, (tr E − 1)/2), E = R̂ᵀ R.
 
 In ideal mode all three are zero (up to rounding in the water-relative velocity).
+
+:func:`estimation_errors` computes them from a run's whole signals; ``runs.metric_stream``
+from its chunks, with the same per-row terms (:func:`squared_errors`) summed as they arrive.
 """
 
 from __future__ import annotations
@@ -49,22 +52,37 @@ def attitude_error_rad(eta_hat: np.ndarray, eta: np.ndarray) -> np.ndarray:
     return np.arctan2(sin, cos)
 
 
+KEYS = ("estimation_error_rms_m", "estimation_error_rms_mps", "estimation_error_rms_deg")
+
+
 def _rms(x: np.ndarray) -> float | None:
     return float(math.sqrt(np.mean(x))) if x.size else None
 
 
-def estimation_errors(signals: RunSignals, rows: slice | np.ndarray) -> dict[str, float | None]:
-    """The three RMS estimation errors over ``rows`` (None when no estimate was recorded)."""
-    keys = ("estimation_error_rms_m", "estimation_error_rms_mps", "estimation_error_rms_deg")
+def squared_errors(
+    signals: RunSignals, rows: slice | np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Per row of ``rows``: ‖p̂ − p‖² [m²], ‖v̂ − v‖² [m²/s²], ϑ² [rad²]; None without an
+    estimate."""
     if signals.eta_measured is None or signals.nu_measured is None:
-        return dict.fromkeys(keys)
+        return None
     eta, eta_hat = signals.eta[rows], signals.eta_measured[rows]
     truth = signals.nu if signals.nu_measured_truth is None else signals.nu_measured_truth
     dv = signals.nu_measured[rows, :3] - truth[rows, :3]
     dp = eta_hat[:, :3] - eta[:, :3]
     angle = attitude_error_rad(eta_hat, eta)
+    return np.sum(dp * dp, axis=1), np.sum(dv * dv, axis=1), angle**2
+
+
+def estimation_errors(signals: RunSignals, rows: slice | np.ndarray) -> dict[str, float | None]:
+    """The three RMS estimation errors over ``rows`` (None when no estimate was recorded)."""
+    terms = squared_errors(signals, rows)
+    if terms is None:
+        return dict.fromkeys(KEYS)
+    dp2, dv2, angle2 = terms
     return {
-        keys[0]: _rms(np.sum(dp * dp, axis=1)),
-        keys[1]: _rms(np.sum(dv * dv, axis=1)),
-        keys[2]: None if angle.size == 0 else math.degrees(math.sqrt(np.mean(angle**2))),
+        KEYS[0]: _rms(dp2),
+        KEYS[1]: _rms(dv2),
+        KEYS[2]: None if angle2.size == 0 else math.degrees(math.sqrt(np.mean(angle2))),
     }
+
