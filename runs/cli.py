@@ -23,8 +23,11 @@ is refused before it starts.
 
 Parallel runs use processes started with "spawn" (never "fork" of a process holding MuJoCo
 and numba state); each worker ends itself if this process dies. Each worker runs one
-simulation at a time; the workers hand back metrics and
-decimated signals, and this process writes the recordings.
+simulation at a time in bounded memory (``runs.closed_loop.run_streaming``): the metrics are
+computed as the run goes, and the rows at the record rate are written as it goes to a spool
+file in the staging folder (``runs.record_spool``). The workers hand back the metrics, the
+spool's handle and a bounded overview; this process then writes the recordings from the
+spools, chunk by chunk, and the figures from the overviews. No step holds a whole run.
 """
 
 from __future__ import annotations
@@ -162,17 +165,20 @@ def _check_out_dir(out: Path) -> None:
 RECORDING_BYTES_PER_SAMPLE = 450
 """Size of one recorded sample of one run in a .rrd file [bytes] (measured: 435 per run and
 sample at 50 Hz, in a run's own file and again in comparison.rrd), rounded up."""
-RECORDING_BYTES_FIXED = 300_000
-"""Size of a recording without samples (hull and pod meshes, blueprint, info) [bytes]."""
+RECORDING_BYTES_FIXED = 1_500_000
+"""Size of a recording without samples (hull and pod meshes, blueprint, info, the static
+paths of up to 20 000 points) [bytes]."""
 
 
 def _check_output_size(scenario: Scenario, runs: int, comparison: bool, out: Path) -> None:
-    """Fail now if the recordings would not fit on ``out``'s file system (free space)."""
+    """Fail now if the recordings, and the spools they are written from (in the staging
+    folder until the end), would not fit on ``out``'s file system (free space)."""
+    from odin_sim.runs.record_spool import SPOOL_BYTES_PER_ROW
+
     samples = math.floor(scenario.duration_s * scenario.record_rate_hz) + 1
     files = runs + (1 if comparison else 0)
-    size = files * RECORDING_BYTES_FIXED + (2 if comparison else 1) * runs * samples * (
-        RECORDING_BYTES_PER_SAMPLE
-    )
+    per_sample = (2 if comparison else 1) * RECORDING_BYTES_PER_SAMPLE + SPOOL_BYTES_PER_ROW
+    size = files * RECORDING_BYTES_FIXED + runs * samples * per_sample
     existing = out
     while not existing.exists():
         existing = existing.parent
@@ -180,9 +186,9 @@ def _check_output_size(scenario: Scenario, runs: int, comparison: bool, out: Pat
     if size > free:
         raise UserError(
             f"{scenario.source}: duration_s: the recordings would take about {size / 1e9:.3g} GB "
-            f"({RECORDING_BYTES_PER_SAMPLE} bytes per sample at record_rate_hz = "
-            f"{scenario.record_rate_hz:g} Hz), more than the {free / 1e9:.3g} GB free on "
-            f"{existing}"
+            f"({per_sample} bytes per sample and run at record_rate_hz = "
+            f"{scenario.record_rate_hz:g} Hz, with their spools), more than the "
+            f"{free / 1e9:.3g} GB free on {existing}"
         )
 
 
@@ -199,11 +205,13 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 # --------------------------------------------------------------------------- one run
 
 
-def _run_closed_loop(scenario: Scenario, controller: str, progress: Callable[[float], None]):
-    """``runs.closed_loop.run`` (a seam for tests)."""
+def _run_closed_loop(
+    scenario: Scenario, controller: str, progress: Callable[[float], None], sinks: Sequence[Any]
+):
+    """``runs.closed_loop.run_streaming`` (a seam for tests)."""
     from odin_sim.runs import closed_loop
 
-    return closed_loop.run(scenario, controller, progress=progress)
+    return closed_loop.run_streaming(scenario, controller, sinks, progress=progress)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -212,7 +220,7 @@ class _Outcome:
 
     controller: str
     metrics: dict
-    signals: Any  # RunSignals at the recording rate (for the recordings)
+    recorded: Any  # runs.record_spool.RecordedRun: the spool file and the overview
     thruster_positions: np.ndarray  # (8, 3) [m], body frame
     thruster_directions: np.ndarray  # (8, 3), body frame
     gains: dict
@@ -232,22 +240,29 @@ def _numeric_gains(gains: object) -> dict:
 def _execute(
     scenario: Scenario,
     controller: str,
+    spool: Path,
     progress: Callable[[float], None] | None = None,
 ) -> _Outcome:
-    """Run one controller and compute its metrics from the full-rate signals.
+    """Run one controller in bounded memory: its metrics as it goes, its recorded rows into
+    the spool file ``spool`` (removed if the run fails; else the caller's to remove).
 
-    The signals handed back are cut down to the recording rate; the recordings are written by
-    the parent process, so that a worker never loads the Rerun SDK (memory per run).
+    The recordings are written by the parent process from the spool, so that a worker never
+    loads the Rerun SDK (memory per run).
     """
-    from odin_sim.runs.metrics import compute_metrics
-    from odin_sim.runs.signals import downsampled
+    from odin_sim.runs.closed_loop import time_grid
+    from odin_sim.runs.record_spool import RecordSpool
 
-    result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
-    metrics = compute_metrics(result.signals, scenario.metrics)
+    sink = RecordSpool(spool, time_grid(scenario), scenario.record_rate_hz)
+    try:
+        result = _run_closed_loop(scenario, controller, progress or (lambda _f: None), [sink])
+        recorded = sink.close()
+    except BaseException:
+        sink.discard()
+        raise
     return _Outcome(
-        _registry().load_controller(controller).name,
-        metrics,
-        downsampled(result.signals, scenario.record_rate_hz),
+        result.controller,
+        result.metrics,
+        recorded,
         np.asarray(result.vehicle.thruster_positions, dtype=float),
         np.asarray(result.vehicle.thruster_directions, dtype=float),
         _numeric_gains(result.gains),
@@ -259,7 +274,7 @@ def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
     """The ``RecordingInfo`` of one run."""
     from odin_sim.runs.recording import RecordingInfo
 
-    is_region = outcome.signals.region is not None
+    is_region = outcome.recorded.region is not None
     return RecordingInfo(
         scenario=scenario.name,
         controller=outcome.controller,
@@ -284,14 +299,14 @@ def _init_worker(queue: Any, parent: int) -> None:
     stopping.watch_parent(parent)
 
 
-def _pool_task(scenario: Scenario, spec: str, name: str) -> _Outcome:
+def _pool_task(scenario: Scenario, spec: str, name: str, spool: Path) -> _Outcome:
     """``_execute`` in a worker process, reporting progress under ``name`` through the queue."""
 
     def report(fraction: float) -> None:
         if _WORKER_QUEUE is not None:
             _WORKER_QUEUE.put((name, fraction))
 
-    return _execute(scenario, spec, report)
+    return _execute(scenario, spec, spool, report)
 
 
 class _RunFailedError(Exception):
@@ -305,16 +320,20 @@ class _RunFailedError(Exception):
 
 
 def _run_all(
-    scenario: Scenario, controllers: Mapping[str, str], jobs: int, bar: Progress
+    scenario: Scenario, controllers: Mapping[str, str], jobs: int, bar: Progress, spools: Path
 ) -> dict[str, _Outcome]:
     """Every controller's run (name -> spec): in this process if jobs == 1, else in a spawn
-    process pool (each worker loads the controller from its spec)."""
+    process pool (each worker loads the controller from its spec). Run i spools its recorded
+    rows into ``spools/run-<i>.f64``."""
     outcomes: dict[str, _Outcome] = {}
+    spool = {name: spools / f"run-{i}.f64" for i, name in enumerate(controllers)}
     bar.update(next(iter(controllers)), 0.0)  # show the bar while the workers start
     if jobs == 1:
         for name, spec in controllers.items():
             try:
-                outcomes[name] = _execute(scenario, spec, lambda f, n=name: bar.update(n, f))
+                outcomes[name] = _execute(
+                    scenario, spec, spool[name], lambda f, n=name: bar.update(n, f)
+                )
             except (KeyboardInterrupt, ScenarioError):
                 raise
             except ControllerError as exc:  # a malformed plug-in: the user's to fix
@@ -335,7 +354,9 @@ def _run_all(
     )
     futures: dict[cf.Future, str] = {}
     try:
-        futures = {pool.submit(_pool_task, scenario, s, n): n for n, s in controllers.items()}
+        futures = {
+            pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()
+        }
         pending = set(futures)
         while pending:
             done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
@@ -446,10 +467,12 @@ def _write_staged(
     """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held)."""
     atomic.clean_abandoned_staging(out)
     staging = atomic.make_staging(out)
+    spools = staging / ".spools"  # scratch: never listed for the commit, removed with staging
+    spools.mkdir()
     bar = Progress(list(controllers), None if quiet else sys.stderr, scenario.duration_s)
     try:
         try:
-            outcomes = _run_all(scenario, controllers, jobs, bar)
+            outcomes = _run_all(scenario, controllers, jobs, bar, spools)
         finally:
             bar.close()
         from odin_sim.runs.recording import write_comparison_recording, write_run_recording
@@ -457,21 +480,22 @@ def _write_staged(
         infos = {name: _recording_info(scenario, o) for name, o in outcomes.items()}
         names = []
         for name, outcome in outcomes.items():
-            write_run_recording(staging / f"{name}.rrd", outcome.signals, infos[name])
+            write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
             names.append(f"{name}.rrd")
         if comparison:
             write_comparison_recording(
                 staging / "comparison.rrd",
-                {name: (o.signals, infos[name]) for name, o in outcomes.items()},
+                {name: (o.recorded, infos[name]) for name, o in outcomes.items()},
             )
             names.append("comparison.rrd")
+        for outcome in outcomes.values():
+            outcome.recorded.remove()
         if figures:
             from odin_sim.runs.figures import write_comparison_figures
 
             title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
-            for path in write_comparison_figures(
-                staging / "figures", {n: o.signals for n, o in outcomes.items()}, title
-            ):
+            overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
+            for path in write_comparison_figures(staging / "figures", overviews, title):
                 names.append(f"figures/{path.name}")
             (out / "figures").mkdir(exist_ok=True)
         _write_json(

@@ -19,7 +19,12 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
 
 from odin_sim.hydro.atomic import atomic_path
+from odin_sim.runs.record_spool import RecordRows
 from odin_sim.runs.signals import RunSignals
+
+Drawn = RunSignals | RecordRows
+"""What a figure draws: a run's signals, or its recorded overview (``runs.record_spool``:
+bounded, what ``odin-sim compare --figures`` passes)."""
 
 FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
 
@@ -36,9 +41,10 @@ def _title(name: str) -> str:
 
 
 def write_comparison_figures(
-    directory: Path, runs: Mapping[str, RunSignals], title: str
+    directory: Path, runs: Mapping[str, Drawn], title: str
 ) -> list[Path]:
-    """Write the three figures of ``runs`` (controller name → signals) into ``directory``.
+    """Write the three figures of ``runs`` (controller name → signals or overview) into
+    ``directory`` (the rows as given: the caller bounds them).
 
     Each file is written to a temporary name and renamed, so a failure leaves no partial PNG.
     """
@@ -61,13 +67,13 @@ def _grid(n: int) -> tuple[int, int]:
     return math.ceil(n / columns), columns
 
 
-def _shade_window(axis: Axes, signals: RunSignals) -> None:
+def _shade_window(axis: Axes, signals: Drawn) -> None:
     start, end = signals.perturbation_window_s
     if math.isfinite(start) and math.isfinite(end):
         axis.axvspan(start, end, color="tab:orange", alpha=0.12, label="perturbation")
 
 
-def _paths_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+def _paths_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
     rows, columns = _grid(len(runs))
     figure = Figure(figsize=(5.2 * columns, 4.4 * rows))
     for k, (name, signals) in enumerate(runs.items()):
@@ -89,10 +95,10 @@ def _paths_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
 
 
 def _time_series_figure(
-    runs: Mapping[str, RunSignals],
+    runs: Mapping[str, Drawn],
     suptitle: str,
     ylabel: str,
-    draw: Callable[[Axes, RunSignals], None],
+    draw: Callable[[Axes, Drawn], None],
     legend_columns: int,
 ) -> Figure:
     """One panel per controller against time [s], the perturbation window shaded."""
@@ -116,7 +122,7 @@ def _time_series_figure(
     return figure
 
 
-def _draw_error(axis: Axes, signals: RunSignals) -> None:
+def _draw_error(axis: Axes, signals: Drawn) -> None:
     t = signals.time_s
     for i, label in enumerate("xyz"):
         axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
@@ -127,16 +133,16 @@ def _draw_error(axis: Axes, signals: RunSignals) -> None:
         axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
 
 
-def _draw_thrust(axis: Axes, signals: RunSignals) -> None:
+def _draw_thrust(axis: Axes, signals: Drawn) -> None:
     for k in range(signals.thrust.shape[1]):
         axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
 
 
-def _error_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+def _error_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
     suptitle = f"{title}: position error (cf. the paper's Fig. 5)"
     return _time_series_figure(runs, suptitle, "position error [m]", _draw_error, 3)
 
 
-def _thruster_figure(runs: Mapping[str, RunSignals], title: str) -> Figure:
+def _thruster_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
     suptitle = f"{title}: thruster forces (cf. the paper's Fig. 6)"
     return _time_series_figure(runs, suptitle, "thrust [N]", _draw_thrust, 5)

@@ -7,8 +7,16 @@ current, sliding variable), the run's metadata as recording properties and a tex
 and a blueprint laid out like the paper's Figs. 4-6.
 
 Everything is logged in columns (``send_columns``) at ``RecordingInfo.recording_rate_hz``,
-taken from the full-rate :class:`~runs.signals.RunSignals` by index stride. Files are written
-atomically: a failed write leaves neither the ``.rrd`` nor its temporary file.
+taken from the full-rate :class:`~runs.signals.RunSignals` by index stride, in chunks of
+``runs.record_spool.READ_ROWS`` rows (60 s at 50 Hz): a recording is written from a
+``runs.record_spool.RecordSource`` — a run's spool file (what ``odin-sim`` writes, the rows
+kept as the run went) or whole signals in memory — one chunk at a time into the file sink, so
+that writing it takes memory independent of the run's duration and its size grows with
+record_rate_hz × duration only. The static 3-D paths (``desired_path``, ``trajectory``) are
+drawn from the source's overview (every recorded row for runs up to
+``OVERVIEW_ROWS`` recorded rows, else evenly thinned to that many). Files are written
+atomically: a failed write leaves neither the ``.rrd`` nor its temporary file, and a file
+exists only once it is complete.
 
 Entity paths, for a single run (``write_run_recording``)::
 
@@ -44,6 +52,7 @@ import trimesh
 from odin_sim.assets import HULL_MESH, POD_MESH
 from odin_sim.hydro import validation as check
 from odin_sim.hydro.atomic import atomic_path
+from odin_sim.runs.record_spool import InMemoryRecord, RecordRows, RecordSource
 from odin_sim.runs.signals import RunSignals, downsample_indices
 
 APPLICATION_ID: str = "odin-sim"
@@ -201,6 +210,33 @@ def _check_signals(signals: RunSignals, label: str) -> None:
         raise ValueError(f"{label}: RunSignals.time_s must be strictly increasing")
 
 
+_ROW_WIDTHS = {
+    "eta": 6,
+    "position_desired": 3,
+    "position_error": 3,
+    "wrench_realized": 6,
+    "thrust": N_THRUSTERS,
+    "current": 3,
+    "sliding": 6,
+}
+
+
+def _check_rows(rows: RecordRows, label: str, after_s: float) -> None:
+    """Raise ValueError naming the field when a chunk of recorded rows is malformed."""
+    n = rows.n_samples
+    if rows.time_s.ndim != 1 or n < 1:
+        raise ValueError(f"{label}: time_s must be a non-empty (N,) array, got {rows.time_s.shape}")
+    for name, width in _ROW_WIDTHS.items():
+        shape = np.shape(getattr(rows, name))
+        if shape != (n, width):
+            raise ValueError(
+                f"{label}: RunSignals.{name} must have shape ({n}, {width}) to match time_s,"
+                f" got {shape}"
+            )
+    if not (rows.time_s[0] > after_s and np.all(np.diff(rows.time_s) > 0)):
+        raise ValueError(f"{label}: RunSignals.time_s must be strictly increasing")
+
+
 def _check_info(info: RecordingInfo, label: str) -> None:
     for name in ("thruster_positions_body", "thruster_directions_body"):
         shape = np.shape(getattr(info, name))
@@ -237,35 +273,24 @@ def _pods_mesh(positions: np.ndarray, directions: np.ndarray) -> rr.Mesh3D:
     )
 
 
-def _log_world(
+def _log_world_static(
     rec: rr.RecordingStream,
     prefix: str,
-    signals: RunSignals,
+    overview: RecordRows,
     info: RecordingInfo,
-    rows: np.ndarray,
-    time: rr.TimeColumn,
     hull: rr.Mesh3D,
     color: tuple[int, int, int] | None,
 ) -> None:
-    """3-D scene of one run under ``prefix`` (``world`` or ``world/<controller>``)."""
-    eta = signals.eta[rows]
-    rec.send_columns(
-        f"{prefix}/vehicle",
-        indexes=[time],
-        columns=rr.Transform3D.columns(
-            translation=eta[:, :3], quaternion=euler_zyx_to_quat_xyzw(eta[:, 3:])
-        ),
-        strict=True,
-    )
+    """The static part of one run's 3-D scene under ``prefix`` (``world`` or
+    ``world/<controller>``): meshes, arrow origins, the paths (from the overview), region style."""
     rec.log(f"{prefix}/vehicle/hull", hull, static=True, strict=True)
     positions = np.asarray(info.thruster_positions_body, dtype=np.float64)
-    directions = np.asarray(info.thruster_directions_body, dtype=np.float64)
-    directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-    rec.log(f"{prefix}/vehicle/pods", _pods_mesh(positions, directions), static=True, strict=True)
-
-    thrust_path = f"{prefix}/vehicle/thrust"
     rec.log(
-        thrust_path,
+        f"{prefix}/vehicle/pods", _pods_mesh(positions, _directions(info)), static=True,
+        strict=True,
+    )  # fmt: skip
+    rec.log(
+        f"{prefix}/vehicle/thrust",
         rr.Arrows3D.from_fields(
             origins=positions,
             colors=_EIGHT_RGB,
@@ -275,31 +300,19 @@ def _log_world(
         static=True,
         strict=True,
     )
-    vectors = signals.thrust[rows, :, None] * directions[None, :, :] * info.arrow_scale
-    rec.send_columns(
-        thrust_path,
-        indexes=[time],
-        columns=rr.Arrows3D.columns(vectors=vectors.reshape(-1, 3)).partition(
-            np.full(len(rows), N_THRUSTERS)
-        ),
-        strict=True,
-    )
-
     rec.log(
         f"{prefix}/desired_path",
-        rr.LineStrips3D([signals.position_desired[rows]], colors=[(200, 200, 200)], radii=0.005),
+        rr.LineStrips3D([overview.position_desired], colors=[(200, 200, 200)], radii=0.005),
         static=True,
         strict=True,
     )
     rec.log(
         f"{prefix}/trajectory",
-        rr.LineStrips3D([eta[:, :3]], colors=[color or (242, 191, 26)], radii=0.008),
+        rr.LineStrips3D([overview.eta[:, :3]], colors=[color or (242, 191, 26)], radii=0.008),
         static=True,
         strict=True,
     )
-
-    radius = float(signals.region_radius_m)
-    if math.isfinite(radius):
+    if math.isfinite(float(overview.region_radius_m)):
         rec.log(
             f"{prefix}/region",
             rr.Ellipsoids3D.from_fields(
@@ -309,63 +322,114 @@ def _log_world(
             static=True,
             strict=True,
         )
+
+
+def _directions(info: RecordingInfo) -> np.ndarray:
+    directions = np.asarray(info.thruster_directions_body, dtype=np.float64)
+    return directions / np.linalg.norm(directions, axis=1, keepdims=True)
+
+
+def _log_world(
+    rec: rr.RecordingStream,
+    prefix: str,
+    rows: RecordRows,
+    info: RecordingInfo,
+    time: rr.TimeColumn,
+) -> None:
+    """One chunk of the run's moving 3-D scene: pose, thrust arrows, region centre."""
+    eta = rows.eta
+    rec.send_columns(
+        f"{prefix}/vehicle",
+        indexes=[time],
+        columns=rr.Transform3D.columns(
+            translation=eta[:, :3], quaternion=euler_zyx_to_quat_xyzw(eta[:, 3:])
+        ),
+        strict=True,
+    )
+    n = rows.n_samples
+    vectors = rows.thrust[:, :, None] * _directions(info)[None, :, :] * info.arrow_scale
+    rec.send_columns(
+        f"{prefix}/vehicle/thrust",
+        indexes=[time],
+        columns=rr.Arrows3D.columns(vectors=vectors.reshape(-1, 3)).partition(
+            np.full(n, N_THRUSTERS)
+        ),
+        strict=True,
+    )
+    radius = float(rows.region_radius_m)
+    if math.isfinite(radius):
         rec.send_columns(
             f"{prefix}/region",
             indexes=[time],
             columns=rr.Ellipsoids3D.columns(
-                centers=signals.position_desired[rows],
-                half_sizes=np.full((len(rows), 3), radius),
+                centers=rows.position_desired, half_sizes=np.full((n, 3), radius)
             ),
             strict=True,
         )
 
 
-def _plot_values(signals: RunSignals, rows: np.ndarray) -> dict[str, np.ndarray]:
-    e = signals.position_error[rows]
-    w = signals.wrench_realized[rows]
+_SERIES_WIDTHS = {"error_norm": 1, "thrust": N_THRUSTERS, "sliding": 6}
+
+
+def _plot_values(rows: RecordRows) -> dict[str, np.ndarray]:
+    e = rows.position_error
+    w = rows.wrench_realized
     return {
         "position_error": e,
         "error_norm": np.linalg.norm(e, axis=1)[:, None],
         "force": w[:, :3],
         "moment": w[:, 3:],
-        "thrust": signals.thrust[rows],
-        "current": signals.current[rows],
-        "sliding": signals.sliding[rows],
+        "thrust": rows.thrust,
+        "current": rows.current,
+        "sliding": rows.sliding,
         # what the controller was given minus the truth (zero with ideal sensing)
         "estimation_error": (
-            np.zeros((len(rows), 3))
-            if signals.eta_measured is None
-            else signals.eta_measured[rows, :3] - signals.eta[rows, :3]
+            np.zeros((rows.n_samples, 3))
+            if rows.eta_measured is None
+            else rows.eta_measured[:, :3] - rows.eta[:, :3]
         ),
     }
 
 
-def _log_plots(
-    rec: rr.RecordingStream,
-    signals: RunSignals,
-    rows: np.ndarray,
-    time: rr.TimeColumn,
-    controller: str | None,
-    color: tuple[int, int, int] | None,
+def _plot_path(signal: str, controller: str | None) -> str:
+    return f"plots/{signal}" if controller is None else f"plots/{signal}/{controller}"
+
+
+def _log_plot_styles(
+    rec: rr.RecordingStream, controller: str | None, color: tuple[int, int, int] | None
 ) -> None:
-    """Time series of one run under ``plots/<signal>`` or ``plots/<signal>/<controller>``."""
-    for signal, values in _plot_values(signals, rows).items():
-        path = f"plots/{signal}" if controller is None else f"plots/{signal}/{controller}"
+    """The static series names and colours of one run's plots."""
+    for signal in PLOT_SIGNALS:
         names = _SERIES_NAMES[signal]
+        width = len(names)
         if controller is not None:
             names = [f"{controller} {n}" for n in names]
-        if values.shape[1] == 1 and color is not None:
+        if width == 1 and color is not None:
             colors = [color]
-        elif values.shape[1] == 3:
+        elif width == 3:
             colors = _AXIS_RGB
-        elif values.shape[1] == N_THRUSTERS:
+        elif width == N_THRUSTERS:
             colors = _EIGHT_RGB
         else:
-            colors = _PALETTE_RGB[: values.shape[1]]
-        rec.log(path, rr.SeriesLines(names=names, colors=colors), static=True, strict=True)
+            colors = _PALETTE_RGB[:width]
+        rec.log(
+            _plot_path(signal, controller), rr.SeriesLines(names=names, colors=colors),
+            static=True, strict=True,
+        )  # fmt: skip
+
+
+def _log_plots(
+    rec: rr.RecordingStream,
+    rows: RecordRows,
+    time: rr.TimeColumn,
+    controller: str | None,
+) -> None:
+    """One chunk of one run's time series under ``plots/<signal>[/<controller>]``."""
+    for signal, values in _plot_values(rows).items():
         rec.send_columns(
-            path, indexes=[time], columns=rr.Scalars.columns(scalars=values), strict=True
-        )
+            _plot_path(signal, controller), indexes=[time],
+            columns=rr.Scalars.columns(scalars=values), strict=True,
+        )  # fmt: skip
 
 
 def _info_markdown(runs: Mapping[str, RecordingInfo]) -> str:
@@ -452,21 +516,34 @@ def _blueprint(controllers: Sequence[str] | None) -> rrb.Blueprint:
     )
 
 
+Recorded = RunSignals | RecordSource
+"""What a recording is written from: a run's whole signals, or a record source."""
+
+
+def _source(recorded: Recorded, info: RecordingInfo, label: str) -> RecordSource:
+    """``recorded`` as a record source (whole signals are checked first, as a whole)."""
+    if isinstance(recorded, RunSignals):
+        _check_signals(recorded, label)
+        return InMemoryRecord(recorded, info.recording_rate_hz)
+    return recorded
+
+
 def _write_atomically(
     path: Path,
-    runs: Mapping[str, tuple[RunSignals, RecordingInfo]],
+    runs: Mapping[str, tuple[Recorded, RecordingInfo]],
     comparison: bool,
 ) -> None:
     """Validate, then record ``runs`` into a temporary file beside ``path`` and rename it."""
     if not runs:
         raise ValueError("no runs to record")
-    for key, (signals, info) in runs.items():
+    sources: dict[str, tuple[RecordSource, RecordingInfo]] = {}
+    for key, (recorded, info) in runs.items():
         if comparison and not _CONTROLLER_KEY.match(key):
             raise ValueError(
                 f"controller key {key!r} must match {_CONTROLLER_KEY.pattern} (entity path part)"
             )
-        _check_signals(signals, key)
         _check_info(info, key)
+        sources[key] = (_source(recorded, info, key), info)
 
     path = Path(path)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
@@ -496,14 +573,23 @@ def _write_atomically(
                 vertex_normals=hull_mesh.vertex_normals,
                 albedo_factor=_HULL_RGBA,
             )
-            for n, (key, (signals, info)) in enumerate(runs.items()):
+            for n, (key, (source, info)) in enumerate(sources.items()):
                 color = _PALETTE_RGB[n % len(_PALETTE_RGB)] if comparison else None
-                rows = downsample_indices(signals, info.recording_rate_hz)
-                time = rr.TimeColumn(TIMELINE, duration=signals.time_s[rows])
                 prefix = f"world/{key}" if comparison else "world"
-                _send_properties(rec, key if comparison else None, info)
-                _log_world(rec, prefix, signals, info, rows, time, hull, color)
-                _log_plots(rec, signals, rows, time, key if comparison else None, color)
+                controller = key if comparison else None
+                overview = source.overview()
+                _check_rows(overview, key, -math.inf)
+                _send_properties(rec, controller, info)
+                _log_world_static(rec, prefix, overview, info, hull, color)
+                _log_plot_styles(rec, controller, color)
+                last = -math.inf
+                for rows in source.chunks():
+                    _check_rows(rows, key, last)
+                    time = rr.TimeColumn(TIMELINE, duration=rows.time_s)
+                    _log_world(rec, prefix, rows, info, time)
+                    _log_plots(rec, rows, time, controller)
+                    rec.flush()  # this chunk goes to the file before the next is read
+                    last = float(rows.time_s[-1])
             rec.flush()
             rec.disconnect()
     except BaseException:
@@ -511,13 +597,14 @@ def _write_atomically(
         raise
 
 
-def write_run_recording(path: Path, signals: RunSignals, info: RecordingInfo) -> None:
+def write_run_recording(path: Path, signals: Recorded, info: RecordingInfo) -> None:
     """Record one run into the Rerun file ``path`` (replaced atomically).
 
     Parameters
     ----------
     path : destination ``.rrd`` file; its folder must exist
-    signals : full-rate signals of the run
+    signals : full-rate signals of the run, or its record source (a spool,
+        ``runs.record_spool.RecordedRun``, read in chunks)
     info : metadata and drawing parameters of the run
 
     Raises
@@ -528,14 +615,14 @@ def write_run_recording(path: Path, signals: RunSignals, info: RecordingInfo) ->
 
 
 def write_comparison_recording(
-    path: Path, runs: Mapping[str, tuple[RunSignals, RecordingInfo]]
+    path: Path, runs: Mapping[str, tuple[Recorded, RecordingInfo]]
 ) -> None:
     """Record several runs (one per controller) into one Rerun file, overlaid in the same plots.
 
     Parameters
     ----------
     path : destination ``.rrd`` file; its folder must exist
-    runs : controller key -> (signals, info); the key names the entities
+    runs : controller key -> (signals or record source, info); the key names the entities
         (``world/<key>/...``, ``plots/<signal>/<key>``) and must match ``[A-Za-z0-9_-]+``
 
     Raises

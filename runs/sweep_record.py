@@ -58,8 +58,9 @@ def record_runs(
         if task.index not in chosen:
             continue
         scenario = load_scenario(task.scenario, list(task.overrides))
-        outcome = cli._execute(scenario, task.controller)
         path = folder / f"{task.controller}-{chosen[task.index]}-{task.index}.rrd"
-        write_run_recording(path, outcome.signals, cli._recording_info(scenario, outcome))
+        outcome = cli._execute(scenario, task.controller, path.with_name(f".{path.name}.spool"))
+        write_run_recording(path, outcome.recorded, cli._recording_info(scenario, outcome))
+        outcome.recorded.remove()
         written.append(path)
     return written

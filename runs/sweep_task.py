@@ -53,9 +53,8 @@ def _worker_name() -> str:
 
 def run_task(task: Task) -> dict[str, object]:
     """Run one task and return its row; a failing run is a row too (status and message)."""
-    from odin_sim.runs.closed_loop import run
+    from odin_sim.runs.closed_loop import run_streaming
     from odin_sim.runs.errors import SimulationUnstableError
-    from odin_sim.runs.metrics import compute_metrics
     from odin_sim.runs.scenario import load_scenario
 
     row: dict[str, object] = {"run": task.key, "index": task.index, **task.columns}
@@ -65,9 +64,9 @@ def run_task(task: Task) -> dict[str, object]:
     try:
         scenario = load_scenario(task.scenario, list(task.overrides))
         times["load_time_s"] = time.perf_counter() - start
-        result = run(scenario, task.controller)
+        result = run_streaming(scenario, task.controller)  # bounded memory, metrics included
         times["run_time_s"] = time.perf_counter() - start - times["load_time_s"]
-        metrics = compute_metrics(result.signals, scenario.metrics)
+        metrics = result.metrics
         del result  # the signals: one run's worth at most on a worker
         times["metrics_time_s"] = (
             time.perf_counter() - start - times["load_time_s"] - times["run_time_s"]

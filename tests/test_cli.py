@@ -219,14 +219,14 @@ def test_list_names_every_scenario_and_controller(capsys):
 def test_a_failing_run_leaves_no_output(tmp_path: Path, monkeypatch, capsys):
     calls = []
 
-    def failing(scenario, controller, progress):
+    def failing(scenario, controller, progress, sinks):
         calls.append(controller)
         progress(0.5)
         if controller == "stsmc":
             raise RuntimeError("diverged")
         from odin_sim.runs import closed_loop
 
-        return closed_loop.run(scenario, controller, progress)
+        return closed_loop.run_streaming(scenario, controller, sinks, progress)
 
     monkeypatch.setattr(cli, "_run_closed_loop", failing)
     out = tmp_path / "out"

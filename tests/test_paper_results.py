@@ -6,6 +6,13 @@ rerun here from its own ``scenario`` and ``meta.overrides``, every controller it
 length, and every number of its metrics compared. Runs go to two worker processes (the
 machine has two cores); 36 paper-length runs of about 1.5–2 s each.
 
+Each run is one simulation in chunks of 7.3 s (7300 ticks: boundaries fall inside the
+window, the ramps and the convergence) whose chunks go both to a collector of the whole
+signals and to the streaming metrics (``runs.metric_stream``, what ``odin-sim`` reports):
+``compute_metrics`` of the whole signals is compared with the committed figures, and the
+streaming metrics with ``compute_metrics`` — bit for bit for maxima, counts and crossing
+times, 1e-12 relative for sums (tests/test_metric_stream.py) — and with the committed ones.
+
 Tolerance: the runs are deterministic (same seed, same code, same machine: bit-identical, which
 was checked by running this file twice), but another machine's libm or CPU may round
 transcendental functions differently, and a closed loop amplifies a last-bit difference
@@ -25,6 +32,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.test_metric_stream import metric_differences
+
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 REL_TOL = 1e-6
 ABS_TOL = 1e-9
@@ -42,15 +51,26 @@ def _committed() -> list[tuple[str, str, dict]]:
     return cases
 
 
-def _metrics_of(job: tuple[str, list[str], str]) -> dict:
-    """Worker: run one controller on a shipped scenario with overrides; its metrics."""
-    from odin_sim.runs.closed_loop import run
+STREAM_CHUNK_TICKS = 7300
+"""Ticks per chunk of the runs here: 7.3 s at 1 kHz, an odd size against the scenario's times."""
+
+
+def _metrics_of(job: tuple[str, list[str], str]) -> tuple[dict, dict]:
+    """Worker: run one controller on a shipped scenario with overrides, in chunks; its
+    metrics from the whole signals (compute_metrics) and streamed (RunMetrics)."""
+    from odin_sim.runs.closed_loop import drive, make_simulator, prepare
+    from odin_sim.runs.metric_stream import RunMetrics
     from odin_sim.runs.metrics import compute_metrics
     from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.signals import SignalCollector
 
     scenario_name, overrides, controller = job
     scenario = load_scenario(scenario_name, overrides)
-    return compute_metrics(run(scenario, controller).signals, scenario.metrics)
+    simulator = make_simulator(scenario)
+    prepared = prepare(scenario, controller, simulator)
+    collector, stream = SignalCollector(prepared.grid), RunMetrics(prepared.grid, scenario.metrics)
+    drive(scenario, simulator, prepared, [collector, stream], None, True, STREAM_CHUNK_TICKS)
+    return compute_metrics(collector.signals(), scenario.metrics), stream.result()
 
 
 def _differences(committed: object, fresh: object, where: str) -> list[str]:
@@ -107,8 +127,23 @@ def test_every_committed_comparison_is_there() -> None:
 def test_paper_comparison_reproduces_the_committed_metrics(
     fresh_metrics: dict, folder: str, controller: str, committed: dict
 ) -> None:
-    differences = _differences(committed, fresh_metrics[(folder, controller)], "metrics")
-    assert not differences, (
-        f"docs/results/{folder}/metrics.json, {controller}: {len(differences)} figure(s) "
-        f"changed ({REGENERATE}):\n  " + "\n  ".join(differences[:15])
-    )
+    whole, streamed = fresh_metrics[(folder, controller)]
+    for label, fresh in (("whole signals", whole), ("streamed", streamed)):
+        differences = _differences(committed, fresh, "metrics")
+        assert not differences, (
+            f"docs/results/{folder}/metrics.json, {controller} ({label}): {len(differences)} "
+            f"figure(s) changed ({REGENERATE}):\n  " + "\n  ".join(differences[:15])
+        )
+
+
+@pytest.mark.parametrize(
+    ("folder", "controller"),
+    [(folder, controller) for folder, controller, _ in _committed()],
+    ids=[f"{folder}-{controller}" for folder, controller, _ in _committed()],
+)
+def test_streamed_metrics_equal_the_whole_run_metrics(
+    fresh_metrics: dict, folder: str, controller: str
+) -> None:
+    whole, streamed = fresh_metrics[(folder, controller)]
+    differences = metric_differences(whole, streamed)
+    assert not differences, "\n  ".join(differences[:15])
