@@ -25,7 +25,7 @@ reference the tests compare the compiled loop against.
 
 Chunks: memory that does not grow with the run's duration
 -----------------------------------------------------------
-A run goes in chunks of :data:`CHUNK_TICKS` control ticks (50 s at 1 kHz). For each chunk the
+A run goes in chunks of :data:`CHUNK_TICKS` control ticks (30 s at 1 kHz). For each chunk the
 inputs are made for its ticks only — the reference path sampled at its times, the current
 realized by the current's sampler (``hydro.currents``: its state carried from the previous
 chunk), the sensor noise drawn by ``hydro.sensing.stage.NoiseStream`` — and the compiled loop
@@ -104,8 +104,8 @@ if TYPE_CHECKING:
 
 PROGRESS_CHUNKS = 50
 """The compiled loop is called in about this many pieces per run (progress, stability checks)."""
-CHUNK_TICKS = 50_000
-"""Control ticks per chunk (50 s at 1 kHz): the rows of the reused signal buffer (≈ 40 MB with
+CHUNK_TICKS = 30_000
+"""Control ticks per chunk (30 s at 1 kHz): the rows of the reused signal buffer (≈ 25 MB with
 its inputs at one physics step per tick). Our choice: large enough that the per-chunk work
 (inputs, sinks) is a small part of the run, small enough to bound memory."""
 
