@@ -492,6 +492,7 @@ def run(
             progress(min(1.0, (first + chunk) / n))
     region = scenario.region if prepared.controller.tracks_region else None
     region_radius = np.nan if region is None else float(region.bounding_radius_m)
+    current = schedule.current_velocity[:: schedule.steps_per_tick][:n]
     signals = RunSignals(
         time_s=schedule.time_s,
         eta=out.eta,
@@ -502,7 +503,7 @@ def run(
         wrench_realized=out.wrench_realized,
         thrust_command=out.thrust_command,
         thrust=out.thrust,
-        current=schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
+        current=current,
         sliding=out.sliding,
         region_radius_m=region_radius,
         perturbation_window_s=tuple(scenario.perturbation_window_s),
@@ -512,9 +513,10 @@ def run(
         wrench_allocated=out.wrench_allocated,
         allocation_attainable=out.allocation_attainable,
         fault_onset_s=fault_setup(scenario).first_fault_s,
-        nu_measured_truth=measured_truth(
-            out.eta, out.nu, schedule.current_velocity[np.arange(n) * schedule.steps_per_tick],
-            scenario.velocity_feedback == "water",
+        nu_measured_truth=(
+            out.nu_measured  # ideal sensing: the measurement is its own truth
+            if prepared.sensing.parameters[1] == 0.0
+            else measured_truth(out.eta, out.nu, current, scenario.velocity_feedback == "water")
         ),
     )
     return RunResult(signals, prepared.gains, simulator.vehicle, time.perf_counter() - start)
