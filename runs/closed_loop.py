@@ -616,8 +616,8 @@ def chunk_signals(
     region = scenario.region if prepared.controller.tracks_region else None
     region_radius = np.nan if region is None else float(region.bounding_radius_m)
     rows = slice(0, count)
-    eta = out.eta[rows]
-    current = schedule.current_velocity[np.arange(count) * schedule.steps_per_tick]
+    eta, nu_measured = out.eta[rows], out.nu_measured[rows]
+    current = schedule.current_velocity[:: schedule.steps_per_tick][:count]
     return RunSignals(
         time_s=schedule.time_s,
         eta=eta,
@@ -633,13 +633,15 @@ def chunk_signals(
         region_radius_m=region_radius,
         perturbation_window_s=tuple(scenario.perturbation_window_s),
         eta_measured=out.eta_measured[rows],
-        nu_measured=out.nu_measured[rows],
+        nu_measured=nu_measured,
         region=region,
         wrench_allocated=out.wrench_allocated[rows],
         allocation_attainable=out.allocation_attainable[rows],
         fault_onset_s=fault_setup(scenario).first_fault_s,
-        nu_measured_truth=measured_truth(
-            eta, out.nu[rows], current, scenario.velocity_feedback == "water"
+        nu_measured_truth=(
+            nu_measured  # ideal sensing: the measurement is its own truth
+            if prepared.sensing_parameters[1] == 0.0
+            else measured_truth(eta, out.nu[rows], current, scenario.velocity_feedback == "water")
         ),
         first_row=first,
     )

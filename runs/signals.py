@@ -180,9 +180,13 @@ class SignalCollector:
     def update(self, chunk: RunSignals) -> None:
         if self._arrays is None:
             self._arrays = {}
+            self._aliases: dict[str, str] = {}  # a field that is another's array (kept once)
             for f in fields(chunk):
                 value = getattr(chunk, f.name)
-                if isinstance(value, np.ndarray):
+                same = [n for n in self._arrays if getattr(chunk, n) is value]
+                if isinstance(value, np.ndarray) and same:
+                    self._aliases[f.name] = same[0]
+                elif isinstance(value, np.ndarray):
                     self._arrays[f.name] = np.zeros((self._n, *value.shape[1:]), value.dtype)
                 elif value is None and f.name in _ARRAY_FIELDS:
                     self._arrays[f.name] = None
@@ -200,7 +204,10 @@ class SignalCollector:
         """The whole run (every row must have arrived)."""
         if self._arrays is None or self._rows != self._n:
             raise ValueError(f"SignalCollector: {self._rows} of {self._n} rows received")
-        return RunSignals(**self._arrays, **{**self._scalars, "first_row": 0})  # type: ignore[arg-type]
+        aliased = {name: self._arrays[of] for name, of in self._aliases.items()}
+        return RunSignals(  # type: ignore[arg-type]
+            **self._arrays, **aliased, **{**self._scalars, "first_row": 0}
+        )
 
 
 _ARRAY_FIELDS = frozenset(
