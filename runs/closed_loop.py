@@ -39,7 +39,7 @@ Two entry points: :func:`run_streaming` (what ``odin-sim run``/``compare``, ``sw
 ``tune`` use) computes the metrics as the run goes (``runs.metric_stream``) and feeds any
 other sinks (the recording's spool, ``runs.record_spool``); its memory is bounded whatever the
 duration. :func:`run` collects every row and returns the whole run's signals (the Python
-API), which costs memory in proportion to the duration (≈ 0.9 kB per control tick).
+API), which costs memory in proportion to the duration (81 float64 columns, ≈ 0.65 kB per tick).
 """
 
 from __future__ import annotations

@@ -168,7 +168,7 @@ class MetricAccumulator(ChunkSink, Protocol):
 class SignalCollector:
     """A sink that keeps every row: the whole run's :class:`RunSignals` (``run()``'s result).
 
-    Its memory grows with the run (about 0.9 kB per row); use it for runs you want whole.
+    Its memory grows with the run (81 float64 columns of a closed loop: ≈ 0.65 kB per row).
     """
 
     def __init__(self, grid: TimeGrid) -> None:
