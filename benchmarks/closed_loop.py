@@ -547,7 +547,7 @@ def profile(scenario: object) -> None:
     }
     for controller in PAPER_CONTROLLERS:
         prepared = prepare(scenario, controller, simulator)
-        sched = prepared.schedule
+        sched, _ = prepared.inputs(0, k + 1)  # ticks 0 … k (one chunk)
         tick = np.concatenate(
             [[sched.time_s[k], sched.dt_control], eta, nu, sched.p_d[k], sched.v_d[k],
              sched.a_d[k]]

@@ -172,8 +172,9 @@ def draw_noise(
 ) -> SensorNoise:
     """The run's noise from ``numpy.random.default_rng([seed, NOISE_STREAM])``, fixed order.
 
-    Memory: about 8 B × (12 f_imu + 3 f_ahrs + 8 f_dvl + f_depth + 3 f_usbl) per second of
-    run (≈ 20 kB/s with the defaults: 20 MB for 270 s … 4 h ≈ 290 MB).
+    The definition of the run's noise. Memory: about 8 B × (12 f_imu + 3 f_ahrs + 8 f_dvl +
+    f_depth + 3 f_usbl) per second of run (≈ 20 kB/s with the defaults: 20 MB for 270 s … 4 h
+    ≈ 290 MB); a run draws the same numbers one chunk at a time (:class:`NoiseStream`).
     """
     rng = np.random.default_rng([seed, NOISE_STREAM])
     dec = decimations(config, control_rate_hz)
