@@ -2,7 +2,10 @@
 
 Pure NumPy functions on arrays, one entry point :func:`compute_metrics` that turns a
 :class:`~runs.signals.RunSignals` into a JSON-ready dict, and :func:`comparison_table`, which
-sets the measured figures beside the paper's (:data:`PAPER_TABLE`).
+sets the measured figures beside the paper's (:data:`PAPER_TABLE`). ``compute_metrics`` on a
+whole run's signals is the definition; ``runs.metric_stream.RunMetrics`` computes the same
+dict from the run's chunks as it goes (what ``odin-sim`` reports), with the per-row terms
+defined here (:class:`Target`, :func:`error_norm`, :func:`decimation_range`, :func:`window_rows`).
 
 Notation
 --------

@@ -180,36 +180,6 @@ def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
-def _check_signals(signals: RunSignals, label: str) -> None:
-    """Raise ValueError naming the field when a RunSignals array has the wrong shape."""
-    n = signals.n_samples
-    if signals.time_s.ndim != 1 or n < 1:
-        raise ValueError(
-            f"{label}: time_s must be a non-empty (N,) array, got {signals.time_s.shape}"
-        )
-    widths = {
-        "eta": 6,
-        "nu": 6,
-        "position_desired": 3,
-        "position_error": 3,
-        "wrench_command": 6,
-        "wrench_realized": 6,
-        "thrust_command": N_THRUSTERS,
-        "thrust": N_THRUSTERS,
-        "current": 3,
-        "sliding": 6,
-    }
-    for name, width in widths.items():
-        shape = np.shape(getattr(signals, name))
-        if shape != (n, width):
-            raise ValueError(
-                f"{label}: RunSignals.{name} must have shape ({n}, {width}) to match time_s,"
-                f" got {shape}"
-            )
-    if n > 1 and not np.all(np.diff(signals.time_s) > 0):
-        raise ValueError(f"{label}: RunSignals.time_s must be strictly increasing")
-
-
 _ROW_WIDTHS = {
     "eta": 6,
     "position_desired": 3,
@@ -219,14 +189,20 @@ _ROW_WIDTHS = {
     "current": 3,
     "sliding": 6,
 }
+"""Columns of the arrays a recording logs."""
+_SIGNAL_WIDTHS = {**_ROW_WIDTHS, "nu": 6, "wrench_command": 6, "thrust_command": N_THRUSTERS}
+"""Columns of the RunSignals arrays checked before recording whole signals."""
 
 
-def _check_rows(rows: RecordRows, label: str, after_s: float) -> None:
-    """Raise ValueError naming the field when a chunk of recorded rows is malformed."""
+def _check_shapes(
+    rows: RunSignals | RecordRows, widths: dict[str, int], label: str, after_s: float
+) -> None:
+    """Raise ValueError naming the field when an array has the wrong shape, or the times do
+    not increase strictly (from ``after_s``, the previous chunk's last time)."""
     n = rows.n_samples
     if rows.time_s.ndim != 1 or n < 1:
         raise ValueError(f"{label}: time_s must be a non-empty (N,) array, got {rows.time_s.shape}")
-    for name, width in _ROW_WIDTHS.items():
+    for name, width in widths.items():
         shape = np.shape(getattr(rows, name))
         if shape != (n, width):
             raise ValueError(
@@ -235,6 +211,16 @@ def _check_rows(rows: RecordRows, label: str, after_s: float) -> None:
             )
     if not (rows.time_s[0] > after_s and np.all(np.diff(rows.time_s) > 0)):
         raise ValueError(f"{label}: RunSignals.time_s must be strictly increasing")
+
+
+def _check_signals(signals: RunSignals, label: str) -> None:
+    """Raise ValueError naming the field when a RunSignals array has the wrong shape."""
+    _check_shapes(signals, _SIGNAL_WIDTHS, label, -math.inf)
+
+
+def _check_rows(rows: RecordRows, label: str, after_s: float) -> None:
+    """Raise ValueError naming the field when a chunk of recorded rows is malformed."""
+    _check_shapes(rows, _ROW_WIDTHS, label, after_s)
 
 
 def _check_info(info: RecordingInfo, label: str) -> None:
