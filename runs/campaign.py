@@ -43,6 +43,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import math
+import re
 import tomllib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -57,6 +58,7 @@ CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
 """Folder of the shipped campaign files (package data ``runs/campaigns/*.toml``)."""
 
 DISTRIBUTIONS = ("uniform", "direction", "speed")
+_SET_PREFIX = re.compile(r"^--set '[^']*': ")  # the loader quotes the override; we name the key
 RESERVED_KEYS = ("seed",)  # set by the campaign from `seeds`
 _TOP_KEYS = (
     "description",
@@ -313,10 +315,11 @@ def _value_kind(v: object) -> str | None:
     return None
 
 
-def _normalized(v: object) -> object:
-    """Numbers as floats (one column type), vectors as lists of floats."""
+def _normalized(v: object, integers: bool = False) -> object:
+    """Numbers as floats (one column type), or as ints when the whole axis is integers (a
+    thruster's number, ``faults.0.thruster``, must stay one); vectors as lists of floats."""
     if is_real(v):
-        return float(v)  # type: ignore[arg-type]
+        return int(v) if integers else float(v)  # type: ignore[arg-type]
     if isinstance(v, list):
         return [float(x) for x in v]
     return v
@@ -443,7 +446,8 @@ class _Reader:
                     "expected values of one type (numbers, strings, "
                     f"booleans or equal-length number arrays), got {values!r}",
                 )
-            normalized = tuple(_normalized(v) for v in values)
+            integers = all(isinstance(v, int) and not isinstance(v, bool) for v in values)
+            normalized = tuple(_normalized(v, integers) for v in values)
             if len({toml_value(v) for v in normalized}) != len(normalized):
                 raise self.error(f"grid.{key}", f"expected each value once, got {values!r}")
             grid[key] = normalized
@@ -634,7 +638,7 @@ def _scenario_path(ref: str) -> Path:
 
 def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
     """Load every grid combination (sampled keys at both ends): a bad value fails before runs."""
-    from odin_sim.runs.scenario import ScenarioError, load_scenario
+    from odin_sim.runs.scenario import ScenarioError, dotted_key, load_scenario
 
     for combo in campaign.combinations():
         scenario = str(combo.get("scenario", campaign.scenarios[0]))
@@ -647,8 +651,10 @@ def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
             try:
                 load_scenario(scenario, overrides)
             except ScenarioError as exc:
-                section = _section_of(exc.field, campaign)
-                field = f"{section}.{exc.field}" if section else exc.field
+                # the scenario names an entry faults[0].at_s; the campaign's key is faults.0.at_s
+                key = dotted_key(exc.field) if exc.field else None
+                section = _section_of(key, campaign)
+                field = f"{section}.{key}" if section else exc.field
                 values = ", ".join(
                     f"{k}={toml_value(_label_value(k, v))}" for k, v in combo.items()
                 )
@@ -656,7 +662,7 @@ def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
                 raise reader.error(
                     field,
                     f"gives an invalid scenario{where}: "
-                    f"{exc.reason.removesuffix(' (from --set)')} "
+                    f"{_SET_PREFIX.sub('', exc.reason).removesuffix(' (from --set)')} "
                     f"({_label(scenario)})",
                 ) from None
 

@@ -15,7 +15,9 @@ Schema (read by :func:`read_fault_fields`, called once by ``runs.scenario.load_s
         efficiency        float [-] in [0, 1]            degraded only, required
 
 Errors are the scenario's own (``error(field, reason)`` returns a ``ScenarioError``), with the
-dotted path, e.g. ``faults[1].efficiency``.
+dotted path, e.g. ``faults[1].efficiency``; the rules for numbers, integers and choices are
+``hydro.validation``'s. The loader reads these fields after the ``--set`` overrides, so
+``--set faults.0.at_s=60`` and a campaign's ``"faults.0.at_s" = [...]`` are checked here too.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from odin_sim.hydro import validation as check
 from odin_sim.hydro.fault_allocation import ALLOCATORS
 from odin_sim.hydro.thruster_faults import KINDS, N_THRUSTERS, ThrusterFault
 
@@ -44,17 +47,26 @@ class FaultSetup:
         return min((f.at_s for f in self.faults), default=math.nan)
 
 
-def _number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _finite(entry: Mapping, key: str, path: str, error: ErrorFactory) -> float:
+def _finite(
+    entry: Mapping, key: str, path: str, error: ErrorFactory, expected: str = "", **bounds: float
+) -> float:
+    """A required finite number (``bounds``: ge, le, ...: hydro.validation.real); ``expected``
+    says it in words instead of the rule's phrase."""
     if key not in entry:
         raise error(f"{path}.{key}", "missing (required)")
-    value = entry[key]
-    if not _number(value) or not math.isfinite(value):
-        raise error(f"{path}.{key}", f"expected a finite number, got {value!r}")
-    return float(value)
+    try:
+        return check.real(key, entry[key], **bounds)
+    except check.InvalidValueError as exc:
+        reason = f"expected {expected}, got {check.describe(exc.got)}" if expected else exc.reason
+        raise error(f"{path}.{key}", reason) from None
+
+
+def _limit(value: object) -> float | None:
+    """A bound taken from another field when it is a usable number (else the loader reports it)."""
+    try:
+        return check.real("limit", value, gt=0)
+    except check.InvalidValueError:
+        return None
 
 
 def _read_fault(
@@ -63,15 +75,15 @@ def _read_fault(
 ) -> ThrusterFault:  # fmt: skip
     if not isinstance(entry, dict):
         raise error(path, f"expected a table ([[faults]]), got {entry!r}")
-    thruster = entry.get("thruster")
     if "thruster" not in entry:
         raise error(f"{path}.thruster", "missing (required)")
-    if isinstance(thruster, bool) or not isinstance(thruster, int) or not 1 <= thruster <= 8:
-        raise error(f"{path}.thruster", f"expected an integer 1–{N_THRUSTERS}, got {thruster!r}")
-    kind = entry.get("kind")
-    if kind not in KINDS:
-        options = " | ".join(f'"{k}"' for k in KINDS)
-        raise error(f"{path}.kind", f"expected one of {options}, got {kind!r}")
+    try:
+        thruster = check.integer("thruster", entry["thruster"], ge=1, le=N_THRUSTERS)
+        kind = check.choice("kind", entry.get("kind"), KINDS)
+    except check.InvalidValueError as exc:
+        expected = f"an integer 1–{N_THRUSTERS}" if exc.field == "thruster" else exc.expected
+        reason = f"expected {expected}, got {check.describe(exc.got)}"
+        raise error(f"{path}.{exc.field}", reason) from None
     at_s = _finite(entry, "at_s", path, error)
     if at_s < 0 or (duration_s is not None and at_s >= duration_s):
         limit = f" and < duration_s = {duration_s:g} s" if duration_s is not None else ""
@@ -81,12 +93,14 @@ def _read_fault(
     delay = entry["detected_after_s"]
     if delay == "never":
         detected_after_s = math.inf
-    elif _number(delay) and math.isfinite(delay) and delay >= 0:
-        detected_after_s = float(delay)
     else:
-        raise error(
-            f"{path}.detected_after_s", f'expected a delay >= 0 s or "never", got {delay!r}'
-        )
+        try:
+            detected_after_s = check.real("detected_after_s", delay, ge=0)
+        except check.InvalidValueError:
+            raise error(
+                f"{path}.detected_after_s",
+                f'expected a delay >= 0 s or "never", got {check.describe(delay)}',
+            ) from None
     value = 0.0
     if kind == "stuck":
         value = _finite(entry, "value_N", path, error)
@@ -97,9 +111,7 @@ def _read_fault(
                 f"{value!r}",
             )
     elif kind == "degraded":
-        value = _finite(entry, "efficiency", path, error)
-        if not 0.0 <= value <= 1.0:
-            raise error(f"{path}.efficiency", f"expected a number in [0, 1], got {value!r}")
+        value = _finite(entry, "efficiency", path, error, "a number in [0, 1]", ge=0.0, le=1.0)
     allowed = {"thruster", "kind", "at_s", "detected_after_s"} | (
         {_EXTRA[kind]} if kind in _EXTRA else set()
     )
@@ -126,15 +138,13 @@ def read_fault_fields(raw: Mapping, error: ErrorFactory) -> tuple[FaultSetup, di
     max_thrust_N = None
     if isinstance(thrusters, dict):
         thrusters = dict(thrusters)
-        allocator = thrusters.pop("allocator", allocator)
-        if allocator not in ALLOCATORS:
-            options = " | ".join(f'"{a}"' for a in ALLOCATORS)
-            raise error("thrusters.allocator", f"expected one of {options}, got {allocator!r}")
+        try:
+            allocator = check.choice("allocator", thrusters.pop("allocator", allocator), ALLOCATORS)
+        except check.InvalidValueError as exc:
+            raise error("thrusters.allocator", exc.reason) from None
         rest["thrusters"] = thrusters
-        limit = thrusters.get("max_thrust_N")
-        max_thrust_N = float(limit) if _number(limit) and limit > 0 else None
-    duration = raw.get("duration_s")
-    duration_s = float(duration) if _number(duration) and math.isfinite(duration) else None
+        max_thrust_N = _limit(thrusters.get("max_thrust_N"))
+    duration_s = _limit(raw.get("duration_s"))
     entries = rest.pop("faults", [])
     if not isinstance(entries, list):
         raise error("faults", f"expected an array of tables ([[faults]]), got {entries!r}")

@@ -96,6 +96,7 @@ __all__ = [
     "SCENARIO_DIR",
     "Scenario",
     "ScenarioError",
+    "dotted_key",
     "load_scenario",
     "parse_override",
     "resolve_scenario",
@@ -113,6 +114,8 @@ PATH_KINDS = ("paper", "point", "helix")
 REGION_SHAPES = ("sphere", "box", "ellipsoid")
 CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis")
 _KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
+_INDEX = re.compile(r"^[0-9]+$")
+_BRACKET_INDEX = re.compile(r"\[([0-9]+)\]")
 _REQUIRED = object()
 
 MAX_PHYSICS_STEPS = 10**9
@@ -302,27 +305,72 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
         return parts, value
 
 
+def dotted_key(field: str) -> str:
+    """The ``--set`` key of a field as the loader's errors name it: ``faults[0].at_s`` ->
+    ``faults.0.at_s`` (an entry of an array of tables is the part after the array's name)."""
+    return _BRACKET_INDEX.sub(r".\1", field)
+
+
+def _is_table_array(value: object) -> bool:
+    """An array of tables (``[[faults]]``), or an empty array that can become one."""
+    return isinstance(value, list) and all(isinstance(v, dict) for v in value)
+
+
 def _apply_overrides(
     raw: dict, overrides: Iterable[str], source: Path
 ) -> tuple[set[str], list[str]]:
-    """Apply ``--set`` strings to the raw table in order; return the dotted keys set."""
+    """Apply ``--set`` strings to the raw table in order; return the fields set.
+
+    A part of digits after an array of tables is an entry's index, counted from 0 like the
+    loader's messages (``faults.0.at_s`` is ``faults[0].at_s``); the index one past the last
+    entry appends one (an absent array is created), so ``faults.0.thruster=3`` … adds a fault
+    to a scenario without one. The fields are returned as the errors name them (brackets).
+    """
     touched: set[str] = set()
     applied: list[str] = []
     for text in overrides:
         parts, value = parse_override(text, source)
-        table = raw
-        for depth, part in enumerate(parts[:-1]):
-            inner = table.setdefault(part, {})
-            if not isinstance(inner, dict):
-                prefix = ".".join(parts[: depth + 1])
+        container: dict | list = raw
+        name = ""
+        for depth, part in enumerate(parts):
+            last = depth == len(parts) - 1
+            if isinstance(container, list):
+                size = len(container)
+                if not _INDEX.match(part) or int(part) > size:
+                    raise ScenarioError(
+                        source,
+                        f"{name}[{part}]" if _INDEX.match(part) else name,
+                        f"--set {text!r}: expected an entry index 0–{size} after {name} (an "
+                        f"array of {size} table{'s' if size != 1 else ''}, counted from 0; "
+                        f"{size} appends one), got {part!r}",
+                    )
+                index = int(part)
+                name = f"{name}[{index}]"
+                if index == size:
+                    container.append({} if not last else value)
+                    touched.add(name)  # an entry this override created
+                elif last:
+                    container[index] = value
+                if last:
+                    break
+                inner = container[index]
+            else:
+                name = f"{name}.{part}" if name else part
+                if last:
+                    container[part] = value
+                    break
+                if part not in container:
+                    container[part] = [] if _INDEX.match(parts[depth + 1]) else {}
+                inner = container[part]
+            if not isinstance(inner, dict) and not _is_table_array(inner):
                 raise ScenarioError(
                     source,
-                    prefix,
-                    f"--set {text!r}: {prefix} is {check.describe(inner)}, not a table",
+                    name,
+                    f"--set {text!r}: {name} is {check.describe(inner)}, not a table"
+                    + (" or an array of tables" if _INDEX.match(parts[depth + 1]) else ""),
                 )
-            table = inner
-        table[parts[-1]] = value
-        touched.add(".".join(parts))
+            container = inner
+        touched.add(name)
         applied.append(text)
     return touched, applied
 
@@ -339,8 +387,9 @@ class _Context:
 
     def error(self, field: str | None, reason: str) -> ScenarioError:
         if field is not None:
-            parts = field.split(".")
-            if any(".".join(parts[: i + 1]) in self.touched for i in range(len(parts))):
+            # every enclosing field: "faults[0].at_s" is inside "faults[0]" and "faults"
+            ends = [m.start() for m in re.finditer(r"[.\[]", field)] + [len(field)]
+            if any(field[:end] in self.touched for end in ends):
                 reason += " (from --set)"
         return ScenarioError(self.source, field, reason)
 
