@@ -26,6 +26,8 @@ BOXED = (
     "metrics.thruster_effort",
     "metrics.inside_region_fraction",
 )
+MAX_BOX_WIDTH_IN = 24.0
+"""Widest box figure [in] (110 dpi): a large grid packs its boxes instead of growing without end."""
 COLOURS = ("#4E79A7", "#F28E2B", "#E15759", "#76B7B2", "#59A14F", "#EDC948", "#B07AA1")
 
 
@@ -66,7 +68,8 @@ def write_campaign_figures(
         )
     )
     for metric in BOXED:
-        fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(parts)), 4.0))
+        width = min(MAX_BOX_WIDTH_IN, max(6.0, 1.2 * len(parts)))
+        fig, ax = plt.subplots(figsize=(width, 4.0 if len(labels) <= 16 else 5.5))
         positions, data, colours = [], [], []
         for controller, condition, rows in parts:
             values = column_values(table, metric, rows, ok)
@@ -84,7 +87,11 @@ def write_campaign_figures(
         centres = [
             i * (len(controllers) + 1) + (len(controllers) - 1) / 2 for i in range(len(labels))
         ]
-        ax.set_xticks(centres, labels, rotation=20, ha="right", fontsize=8)
+        crowded = len(labels) > 16  # e.g. 48 fault conditions: upright labels
+        ax.set_xticks(
+            centres, labels, rotation=90 if crowded else 20, ha="center" if crowded else "right",
+            fontsize=6 if crowded else 8,
+        )  # fmt: skip
         ax.set_ylabel(f"{metric.removeprefix('metrics.')} [{MAIN_METRICS[metric]}]")
         ax.set_title(title, fontsize=9)
         for controller in controllers:

@@ -8,7 +8,8 @@ For each finished campaign folder (``odin-sim sweep ... --out OUT_DIR``) this wr
 scenario, velocity reading and controller, mean [95 % bootstrap CI of the mean] of the
 paper's metrics over the window, and the paired verdicts: the share of matched runs (same
 seed, draw and condition) in which each controller is lowest on a metric, with a 95 % Wilson
-interval.
+interval. A campaign over which thruster fails and when (``thruster-faults``) also gets
+``faults.md`` and ``figures/faults_by_thruster.png`` (``tools/fault_campaign_report.py``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ SHOWN = {
     "metrics.chattering": ("chattering", "N/s"),
     "metrics.thruster_effort": ("effort", "N s"),
 }
+FAULT_AXES = {"faults.0.thruster", "faults.0.at_s", "thrusters.allocator"}
+"""A campaign with these grid keys also gets ``faults.md`` (tools/fault_campaign_report.py)."""
 LOWEST = (
     "metrics.force_norm_N",
     "metrics.moment_norm_Nm",
@@ -179,6 +182,10 @@ def main(folders: list[str]) -> int:
             campaign.name,
         )
         (target / "summary.md").write_text(markdown(folder))
+        if FAULT_AXES <= set(campaign.grid_keys):  # which thruster fails and when
+            from fault_campaign_report import write_fault_report  # tools/, beside this file
+
+            print(write_fault_report(target))
         print(f"wrote {target}")
     return 0
 
