@@ -61,19 +61,19 @@ def by_key(rows: list[dict]) -> dict[tuple, dict]:
     return {(r["controller"], r[ALLOCATOR], r[THRUSTER], r[ONSET]): r for r in rows}
 
 
+def header(lead: list[str], columns: list[str]) -> list[str]:
+    """A Markdown table's two header lines: ``lead`` headings, then the columns with units."""
+    names = lead + [f"{COLUMNS[c][0]} [{COLUMNS[c][1]}]" if c in COLUMNS else c for c in columns]
+    return ["| " + " | ".join(names) + " |", "|" + " --- |" * len(names)]
+
+
 def full_table(rows: list[dict]) -> str:
     """Every controller × allocator × thruster; each cell the onsets' values, "a / b / c"."""
     controllers, thrusters, onsets = axes(rows)
     table = by_key(rows)
     when = " / ".join(f"{t:g}" for t in onsets)
-    lines = [
-        f"Each cell: the values with the fault at {when} s.",
-        "",
-        "| controller | allocator | thruster | "
-        + " | ".join(f"{h} [{u}]" for h, u, _, _ in COLUMNS.values())
-        + " |",
-        "|" + " --- |" * (3 + len(COLUMNS)),
-    ]
+    lines = [f"Each cell: the values with the fault at {when} s.", ""]
+    lines += header(["controller", "allocator", "thruster"], list(COLUMNS))
     for controller in controllers:
         for allocator, label in ALLOCATORS.items():
             for k in thrusters:
@@ -110,12 +110,10 @@ def verdicts(rows: list[dict]) -> dict[tuple[str, float], dict[str, object]]:
 
 
 def verdict_table(rows: list[dict]) -> str:
-    lines = [
-        "| allocator | fault at [s] | "
-        + " | ".join(f"{COLUMNS[c][0]}: region lowest [of 8]; next best / region" for c in ENERGY)
-        + " |",
-        "|" + " --- |" * (2 + len(ENERGY)),
-    ]
+    lines = header(
+        ["allocator", "fault at [s]"],
+        [f"{COLUMNS[c][0]}: region lowest [of 8]; next best / region" for c in ENERGY],
+    )
     for (allocator, t), entry in verdicts(rows).items():
         cells = []
         for column in ENERGY:
@@ -131,12 +129,7 @@ def readme_table(rows: list[dict]) -> str:
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in rows:
         groups[(r["controller"], r[ALLOCATOR])].append(r)
-    lines = [
-        "| controller | allocator | "
-        + " | ".join(f"{h} [{u}]" for h, u, _, _ in COLUMNS.values())
-        + " |",
-        "|" + " --- |" * (2 + len(COLUMNS)),
-    ]
+    lines = header(["controller", "allocator"], list(COLUMNS))
     for controller in controllers:
         for allocator, label in ALLOCATORS.items():
             cells = []
@@ -187,12 +180,8 @@ def fault_free_table(rows: list[dict], reference: dict[tuple[str, str], dict]) -
     controllers, _, onsets = axes(rows)
     when = " / ".join(f"{t:g}" for t in onsets)
     shown = [c for c in COLUMNS if "fault_" not in c]
-    lines = [
-        "| controller | allocator | "
-        + " | ".join(f"{COLUMNS[c][0]} [{COLUMNS[c][1]}]" for c in shown)
-        + f" | deviation from t = {when} s [mm] | recovery [s] |",
-        "|" + " --- |" * (4 + len(shown)),
-    ]
+    extra = [f"deviation from t = {when} s [mm]", "recovery [s]"]
+    lines = header(["controller", "allocator"], shown + extra)
     for controller in controllers:
         for allocator, label in ALLOCATORS.items():
             m = reference[(controller, allocator)]
