@@ -19,6 +19,11 @@ A campaign is a TOML file (shipped ones in ``runs/campaigns/<name>.toml``)::
     n = 20
     "current.velocity_mps" = { uniform = [[-0.1, -0.1, -0.1], [0.1, 0.1, 0.1]] }
 
+Keys are the keys of ``--set`` (``runs.scenario``), entries of ``[[faults]]`` too:
+``"faults.0.thruster" = [1, 2, 3]``, ``"faults.0.at_s" = [60.0, 150.0]``,
+``"thrusters.allocator" = ["pseudo_inverse", "box_qp"]``. A grid axis of numbers is a float
+column unless every value is an integer (then integers: a thruster's number).
+
 Sampled distributions: ``uniform = [lo, hi]`` (numbers or equal-length arrays, each
 component one dimension of the hypercube), ``direction = S`` (a 3-vector of norm S [its
 unit], direction uniform on the sphere: 2 dimensions), ``speed = [lo, hi]`` (a 3-vector of

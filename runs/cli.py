@@ -674,7 +674,8 @@ def build_parser() -> argparse.ArgumentParser:
             action="append",
             metavar="KEY=VALUE",
             help="override a scenario field, e.g. --set duration_s=20 --set "
-            "velocity_feedback=ground --set current.window.start_s=5; VALUE is a TOML value "
+            "velocity_feedback=ground --set current.window.start_s=5; an entry of [[faults]] "
+            "by its index from 0: --set faults.0.at_s=60; VALUE is a TOML value "
             "(a bare word is a string); repeatable",
         )
         p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
