@@ -13,7 +13,10 @@ step k. Kinds:
   current's derivative stays bounded (the Gauss–Markov process alone is not differentiable).
   Both are discretized exactly at the step dt; the same seed gives the same samples, bit for
   bit;
-- ``PerAxisCurrent``: the x, y and z components each from a current of its own.
+- ``PerAxisCurrent``: the x, y and z components each from a current of its own;
+- ``TidalCurrent``: a horizontal current turning on a tidal ellipse once per M2 period, a pure
+  function of time (``realize_range`` gives any sub-range of steps, equal bit for bit to the
+  same rows of ``realize``).
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ def require_current(name: str, value: object) -> Current:
     if not callable(getattr(value, "realize", None)):
         raise ValueError(
             f"{name}: expected a current (NoCurrent, ConstantCurrent, WindowedCurrent, "
-            f"SineNoiseCurrent or PerAxisCurrent), got {value!r}"
+            f"SineNoiseCurrent, PerAxisCurrent or TidalCurrent), got {value!r}"
         )
     return value  # type: ignore[return-value]
 
@@ -238,3 +241,91 @@ def _gauss_markov_filtered(
                 gauss_markov[k - 1, i] - filtered[k - 1, i]
             )
     return gauss_markov, filtered
+
+
+M2_PERIOD_S = 12.42 * 3600.0
+"""Period of the principal lunar semidiurnal tide M2, 12.42 h = 44712 s [s] (the constituent's
+period is 12.4206 h = 44714.2 s; 12.42 h is the rounding the survey mission is specified with)."""
+
+
+@dataclass(frozen=True)
+class TidalCurrent:
+    """A horizontal tidal current on an ellipse, turning once per ``period_s`` (M2 by default).
+
+    .. math::
+
+        V_c(t) = R(\\theta) \\begin{bmatrix} a \\cos(\\omega t - \\varphi) \\\\
+            \\sigma b \\sin(\\omega t - \\varphi) \\\\ 0 \\end{bmatrix}, \\qquad
+        \\dot V_c(t) = \\omega R(\\theta) \\begin{bmatrix} -a \\sin(\\omega t - \\varphi)
+            \\\\ \\sigma b \\cos(\\omega t - \\varphi) \\\\ 0 \\end{bmatrix},
+        \\qquad \\omega = 2\\pi / T
+
+    in W (z up), R(θ) the rotation by θ about +z. The tip of V_c runs along the tidal ellipse of
+    semi-axes a (major) and b (minor): at full strength a along the major axis (direction θ from
+    +x, counterclockwise seen from above) at t = φ/ω (+ kT), b along the minor axis (θ + 90°
+    times σ) a quarter period later. σ = +1 turns counterclockwise seen from above (+z), −1
+    clockwise; b = 0 is a rectilinear (reversing) tide. V̇_c is the exact derivative, no
+    random state: the value at step k depends on k·dt alone.
+
+    Attributes
+    ----------
+    major_mps : a, current speed along the major axis at full strength [m/s], >= 0
+    minor_mps : b, along the minor axis [m/s], 0 <= b <= a
+    orientation_rad : θ, direction of the major axis from +x, counterclockwise seen from above
+        [rad]
+    phase_rad : φ, the phase at t = 0 is −φ [rad]
+    period_s : T [s], > 0; default :data:`M2_PERIOD_S`
+    counterclockwise : σ = +1 if true, −1 if false
+    """
+
+    major_mps: float
+    minor_mps: float = 0.0
+    orientation_rad: float = 0.0
+    phase_rad: float = 0.0
+    period_s: float = M2_PERIOD_S
+    counterclockwise: bool = True
+
+    def __post_init__(self) -> None:
+        major = check.nonnegative("major_mps", self.major_mps)
+        object.__setattr__(self, "major_mps", major)
+        object.__setattr__(
+            self, "minor_mps", check.real("minor_mps", self.minor_mps, ge=0.0, le=major)
+        )
+        object.__setattr__(
+            self, "orientation_rad", check.real("orientation_rad", self.orientation_rad)
+        )
+        object.__setattr__(self, "phase_rad", check.real("phase_rad", self.phase_rad))
+        object.__setattr__(self, "period_s", check.positive("period_s", self.period_s))
+        check.boolean("counterclockwise", self.counterclockwise)
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] at the times ``t`` (n,) [s]."""
+        t = np.asarray(t, dtype=np.float64)
+        omega = 2.0 * math.pi / self.period_s
+        angle = omega * t - self.phase_rad
+        cos, sin = np.cos(angle), np.sin(angle)
+        sigma_b = self.minor_mps if self.counterclockwise else -self.minor_mps
+        c, s = math.cos(self.orientation_rad), math.sin(self.orientation_rad)
+        along, across = self.major_mps * cos, sigma_b * sin  # in the ellipse's axes [m/s]
+        along_rate, across_rate = -omega * self.major_mps * sin, omega * sigma_b * cos
+        velocity = np.zeros((t.shape[0], 3))
+        acceleration = np.zeros((t.shape[0], 3))
+        velocity[:, 0] = c * along - s * across
+        velocity[:, 1] = s * along + c * across
+        acceleration[:, 0] = c * along_rate - s * across_rate
+        acceleration[:, 1] = s * along_rate + c * across_rate
+        return velocity, acceleration
+
+    def realize_range(self, dt: float, first: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows ``first`` … ``first + n − 1`` of ``realize(dt, ·)``: the values at k·dt [s].
+
+        Each row is computed from its own k alone, so any split of a run into ranges gives
+        the whole run's rows bit for bit.
+        """
+        check.positive("dt", dt)
+        first = check.integer("first", first, ge=0)
+        n = check.integer("n", n, ge=0)
+        return self.at(np.arange(first, first + n) * dt)
+
+    def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.realize_range(dt, 0, n)

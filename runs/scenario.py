@@ -29,8 +29,13 @@ Schema (every key, its unit and default; "required" has no default)::
              kind = "helix": center_m [m], radius_m [m], rise_per_turn_m [m], period_s [s]
                       (required), ramp_duration_s [s] (period_s), phase0_deg [deg] (0),
                       counterclockwise (true)
+             kind = "lawnmower": origin_m [m] (x, y of the first leg's start), depth_m [m]
+                      (z = -depth_m), leg_length_m [m], spacing_m [m], legs, speed_mps [m/s],
+                      ramp_duration_s [s] (all required), heading_deg [deg] (0),
+                      side ("left" | "right", "left"); ``control.lawnmower``
     [initial]            position_m [m] (paper: the path's initial point [0, 1, 0]; point:
-                         the set point; helix: p_d(0)), euler_deg [deg] roll, pitch, yaw (0)
+                         the set point; helix, lawnmower: p_d(0)), euler_deg [deg] roll,
+                         pitch, yaw (0)
     [region] shape = "sphere": radius_m [m]; "box": half_sizes_m [m] (inf leaves an axis
              free); "ellipsoid": semi_axes_m [m]; kp (1; [1/m^2] for sphere and box, [m^2]
              for ellipsoid; a box takes one number or three)
@@ -38,7 +43,10 @@ Schema (every key, its unit and default; "required" has no default)::
              [m/s], frequency_hz [Hz] required; mean_mps [m/s] (0), phase_deg [deg] (0),
              noise_std_mps [m/s] (0), noise_correlation_time_s [s] (5),
              noise_filter_time_s [s] (0.5), seed (the scenario's))
-             | "per_axis" (tables [current.x], [current.y], [current.z], each a current);
+             | "per_axis" (tables [current.x], [current.y], [current.z], each a current)
+             | "tidal" (major_mps [m/s] required; minor_mps [m/s] (0, <= major_mps),
+             orientation_deg [deg] (0), phase_deg [deg] (0), period_s [s] (M2: 44712),
+             counterclockwise (true); ``hydro.currents.TidalCurrent``);
              optional [current.window]: start_s, end_s [s] (required, inside the run),
              ramp_s [s] (1.0, <= end_s - start_s): makes it a WindowedCurrent. The window of the
              metrics is (start_s, end_s), or (nan, nan) without a window.
@@ -68,6 +76,7 @@ from typing import Literal, TypeVar
 import numpy as np
 
 from odin_sim.control.kinematics import PITCH_LIMIT_RAD
+from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.control.reference import (
     PAPER_FINISH_M,
     PAPER_INITIAL_M,
@@ -79,11 +88,13 @@ from odin_sim.control.reference import (
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
 from odin_sim.hydro import validation as check
 from odin_sim.hydro.currents import (
+    M2_PERIOD_S,
     ConstantCurrent,
     Current,
     NoCurrent,
     PerAxisCurrent,
     SineNoiseCurrent,
+    TidalCurrent,
     WindowedCurrent,
 )
 from odin_sim.hydro.model import ThrusterParams
@@ -109,9 +120,9 @@ SCENARIO_DIR: Path = Path(__file__).resolve().parent / "scenarios"
 """Folder of the shipped scenario files (package data ``runs/scenarios/*.toml``)."""
 
 VELOCITY_FEEDBACK = ("ground", "water")
-PATH_KINDS = ("paper", "point", "helix")
+PATH_KINDS = ("paper", "point", "helix", "lawnmower")
 REGION_SHAPES = ("sphere", "box", "ellipsoid")
-CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis")
+CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis", "tidal")
 _KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
 _REQUIRED = object()
 
@@ -123,7 +134,7 @@ of 1e9 steps costs 1-2 hours of CPU per controller. Longer runs are rejected bef
 is allocated."""
 T = TypeVar("T")
 
-DesiredPath = PaperPath | PointPath | HelixPath
+DesiredPath = PaperPath | PointPath | HelixPath | LawnmowerPath
 RegionShape = SphereRegion | BoxRegion | EllipsoidRegion
 
 
@@ -165,8 +176,8 @@ class Scenario:
         and damping
     hydro : hydro parameters of the simulated vehicle
     thrusters : thrust limit [N] and lag [s] of the eight thrusters
-    path : desired position path (PaperPath, PointPath or HelixPath)
-    path_kind : "paper", "point" or "helix"
+    path : desired position path (PaperPath, PointPath, HelixPath or LawnmowerPath)
+    path_kind : "paper", "point", "helix" or "lawnmower"
     initial_eta : (6,) initial pose [x, y, z (m); φ, θ, ψ (rad)], read-only
     region : objective region of the region controller (SphereRegion, BoxRegion, Ellipsoid…)
     region_shape : "sphere", "box" or "ellipsoid"
@@ -196,7 +207,7 @@ class Scenario:
     hydro: HydroParams
     thrusters: ThrusterParams
     path: DesiredPath
-    path_kind: Literal["paper", "point", "helix"]
+    path_kind: Literal["paper", "point", "helix", "lawnmower"]
     initial_eta: np.ndarray
     region: RegionShape
     region_shape: Literal["sphere", "box", "ellipsoid"]
@@ -466,6 +477,17 @@ def _read_path(table: _Table) -> tuple[str, dict]:
         args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M)
     elif kind == "point":
         args["position_m"] = table.vector3("position_m")
+    elif kind == "lawnmower":
+        origin = table._get("origin_m", _REQUIRED)
+        args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2)
+        args["depth_m"] = table.number("depth_m", ge=0)
+        args["heading_rad"] = math.radians(table.number("heading_deg", 0.0))
+        for key in ("leg_length_m", "spacing_m"):
+            args[key] = table.number(key, gt=0)
+        args["legs"] = table.integer("legs", ge=1)
+        args["speed_mps"] = table.number("speed_mps", gt=0)
+        args["ramp_duration_s"] = table.number("ramp_duration_s", gt=0)
+        args["side"] = table.choice("side", ("left", "right"), "left")
     else:
         args["center_m"] = table.vector3("center_m")
         args["radius_m"] = table.number("radius_m", gt=0)
@@ -528,6 +550,18 @@ def _read_current(
             if table.has(key):
                 args[key] = table.number(key, gt=0)
         current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
+    elif kind == "tidal":
+        major = table.number("major_mps", ge=0)
+        current = TidalCurrent(
+            major_mps=major,
+            minor_mps=table.number(
+                "minor_mps", 0.0, ge=0, le=major, note=f"a speed <= major_mps = {major:g} m/s"
+            ),
+            orientation_rad=math.radians(table.number("orientation_deg", 0.0)),
+            phase_rad=math.radians(table.number("phase_deg", 0.0)),
+            period_s=table.number("period_s", M2_PERIOD_S, gt=0),
+            counterclockwise=table.boolean("counterclockwise", True),
+        )
     else:
         axes = {}
         for axis in ("x", "y", "z"):
@@ -760,6 +794,8 @@ def load_scenario(
         path = PaperPath(initial_m=np.array(initial), **_arrays(path_args))
     elif path_kind == "point":
         path = PointPath(**_arrays(path_args))
+    elif path_kind == "lawnmower":
+        path = LawnmowerPath(**path_args)
     else:
         path = HelixPath(**_arrays(path_args))
     if initial_position is None:
