@@ -241,9 +241,11 @@ def _execute(
     """
     from odin_sim.runs.metrics import compute_metrics
     from odin_sim.runs.signals import downsampled
+    from odin_sim.runs.survey_metrics import survey_section
 
     result = _run_closed_loop(scenario, controller, progress or (lambda _f: None))
     metrics = compute_metrics(result.signals, scenario.metrics)
+    metrics.update(survey_section(scenario, result.signals))  # {} unless a lawnmower path
     return _Outcome(
         _registry().load_controller(controller).name,
         metrics,

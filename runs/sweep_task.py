@@ -57,6 +57,7 @@ def run_task(task: Task) -> dict[str, object]:
     from odin_sim.runs.errors import SimulationUnstableError
     from odin_sim.runs.metrics import compute_metrics
     from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.survey_metrics import survey_section
 
     row: dict[str, object] = {"run": task.key, "index": task.index, **task.columns}
     times = {"load_time_s": 0.0, "run_time_s": 0.0, "metrics_time_s": 0.0}
@@ -68,6 +69,7 @@ def run_task(task: Task) -> dict[str, object]:
         result = run(scenario, task.controller)
         times["run_time_s"] = time.perf_counter() - start - times["load_time_s"]
         metrics = compute_metrics(result.signals, scenario.metrics)
+        metrics.update(survey_section(scenario, result.signals))  # {} unless a lawnmower path
         del result  # the signals: one run's worth at most on a worker
         times["metrics_time_s"] = (
             time.perf_counter() - start - times["load_time_s"] - times["run_time_s"]

@@ -210,7 +210,7 @@ def test_list_names_every_scenario_and_controller(capsys):
             ln.split() and ln.split()[0] == name and load_controller(name).description in ln
             for ln in lines
         )
-    assert len(scenario_names()) == 8 and len(PAPER_CONTROLLERS) == 4
+    assert len(scenario_names()) == 9 and len(PAPER_CONTROLLERS) == 4
 
 
 # --------------------------------------------------------------------------- failures at run time

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
 from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains, registered_names
@@ -37,6 +38,7 @@ SHIPPED = (
     "paper-sine-noise-sensed",
     "station-keeping",
     "station-keeping-stuck",
+    "survey",
 )
 
 MINIMAL = """\
@@ -84,15 +86,17 @@ def test_every_shipped_scenario_loads_typed(name: str):
     assert s.description and "\n" not in s.description
     assert isinstance(s.hydro, HydroParams) and isinstance(s.thrusters, ThrusterParams)
     assert isinstance(s.metrics, MetricSettings)
-    assert isinstance(s.path, PaperPath | PointPath | HelixPath)
+    assert isinstance(s.path, PaperPath | PointPath | HelixPath | LawnmowerPath)
     assert isinstance(s.region, SphereRegion | BoxRegion | EllipsoidRegion)
     assert s.initial_eta.shape == (6,) and not s.initial_eta.flags.writeable
-    assert s.velocity_feedback == "water"
+    # the survey is fixed on the ground and under a tide from t = 0 (test_lawnmower.py)
+    survey = name == "survey"
+    assert s.velocity_feedback == ("ground" if survey else "water")
     assert s.physics_steps_per_control == 1 and s.control_rate_hz == 1000.0
     assert s.thrusters == ThrusterParams(max_thrust=50.0, time_constant=0.05)
     # a window inside the run, which the metrics use as the perturbed period
     start, end = s.perturbation_window_s
-    assert 0 < start < end <= s.duration_s
+    assert (math.isnan(start) and math.isnan(end)) if survey else 0 < start < end <= s.duration_s
     # gains: λ for every controller, λ_p for the region controller, all valid
     # every registered controller (plug-ins loaded in this process too) has its table
     assert set(s.controller_gains) == set(registered_names())
