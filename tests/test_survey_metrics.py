@@ -131,15 +131,15 @@ def test_a_known_offset_is_measured_on_every_leg():
     def behind_and_shallow(t, p_d, v_d):
         speed = np.linalg.norm(v_d, axis=1, keepdims=True)
         out = -0.2 * np.divide(v_d, speed, out=np.zeros_like(v_d), where=speed > 0)
-        out[:, 2] = 0.1
+        out[:, 2] = 0.07  # [m] shallower
         return out
 
     m = metrics_of(synthetic_signals(path, behind_and_shallow), path)
     legs = m["per_leg"]
     np.testing.assert_allclose(legs["along_track_rms_m"], 0.2, rtol=1e-12)
     np.testing.assert_allclose(legs["cross_track_rms_m"], 0.0, atol=1e-12)
-    np.testing.assert_allclose(legs["depth_error_rms_m"], 0.1, rtol=1e-12)
-    assert m["depth_error_rms_m"] == pytest.approx(0.1, rel=1e-12)
+    np.testing.assert_allclose(legs["depth_error_rms_m"], 0.07, rtol=1e-12)
+    assert m["depth_error_rms_m"] == pytest.approx(0.07, rel=1e-12)
     assert m["turn_error_max_m"] == pytest.approx(math.hypot(0.2, 0.0), rel=1e-9)
 
 
