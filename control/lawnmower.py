@@ -36,7 +36,7 @@ from typing import Literal
 
 import numpy as np
 
-from odin_sim.control.reference import PathSample, minimum_jerk
+from odin_sim.control.reference import PathSample, _time_grid, minimum_jerk
 from odin_sim.hydro import validation as check
 
 __all__ = ["SEGMENT_KINDS", "LawnmowerPath", "PathSegment"]
@@ -231,7 +231,7 @@ class LawnmowerPath:
         T_p = L_pattern / V; s is its exact integral, s = 0 for t <= 0 and s = L_total for
         t >= end_s.
         """
-        t = _times(t)
+        t = _time_grid("LawnmowerPath", t)
         ramp, speed = self.ramp_duration_s, self.speed_mps
         pattern = self.pattern_length_m / speed
         up, up_rate, _ = minimum_jerk(t, ramp)
@@ -273,7 +273,7 @@ class LawnmowerPath:
         p, v, a : ndarray, shape (N, 3)
             [m], [m/s], [m/s²] in W.
         """
-        t = _times(t)
+        t = _time_grid("LawnmowerPath", t)
         n = t.shape[0]
         p, v, a = np.empty((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         p[:, 2] = self.depth_z_m
@@ -307,14 +307,6 @@ class LawnmowerPath:
             v[turning] = w * tangent
             a[turning] = w_dot * tangent - (w * w / r) * radial
         return p, v, a
-
-
-def _times(t: np.ndarray) -> np.ndarray:
-    """t as a 1-D finite float64 array (a scalar becomes length 1), or ValueError."""
-    arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"LawnmowerPath: t must be a finite scalar or 1-D array, got {t!r}")
-    return arr
 
 
 def _ramp_integral(tau: np.ndarray) -> np.ndarray:

@@ -469,12 +469,16 @@ def _write_staged(
             names.append("comparison.rrd")
         if figures:
             from odin_sim.runs.figures import write_comparison_figures
+            from odin_sim.runs.survey_figures import write_survey_figures
 
             title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
             for path in write_comparison_figures(
                 staging / "figures", {n: o.signals for n, o in outcomes.items()}, title
             ):
                 names.append(f"figures/{path.name}")
+            survey_runs = {n: (o.signals, o.metrics) for n, o in outcomes.items()}
+            for path in write_survey_figures(staging / "figures", scenario, survey_runs):
+                names.append(f"figures/{path.name}")  # none unless a lawnmower path
             (out / "figures").mkdir(exist_ok=True)
         _write_json(
             staging / "metrics.json",
@@ -501,8 +505,9 @@ def _write_staged(
 def _remove_stale_figures(folder: Path) -> None:
     """Delete an earlier comparison's figures, which would no longer match metrics.json."""
     from odin_sim.runs.figures import FIGURE_NAMES
+    from odin_sim.runs.survey_figures import SURVEY_FIGURE_NAME
 
-    for name in FIGURE_NAMES:
+    for name in (*FIGURE_NAMES, SURVEY_FIGURE_NAME):
         (folder / name).unlink(missing_ok=True)
     with contextlib.suppress(OSError):
         folder.rmdir()  # only if nothing else is in it
@@ -544,6 +549,15 @@ def _summary(scenario: Scenario, outcome: _Outcome) -> str:
         f"  thruster effort      {_fmt(m.get('thruster_effort'), 'N s', 1)}",
         f"  time within {_fmt(threshold, 'm')}  {_fmt(percent, '%', 1)} of the window",
     ]
+    survey = m.get("survey")  # runs.survey_metrics, on a lawnmower path
+    if survey:
+        energy = survey["energy_per_km_J"]
+        lines += [
+            f"  cross-track RMS      {_fmt(survey['cross_track_rms_m'], 'm', 4)}, max "
+            f"{_fmt(survey['cross_track_max_m'], 'm', 4)}  (on the survey legs flown)",
+            f"  energy per km        {_fmt(None if energy is None else energy / 1e3, 'kJ/km', 1)}"
+            f"  (ideal actuator disk; {_fmt(survey['distance_m'], 'm', 1)} travelled)",
+        ]
     return "\n".join(lines)
 
 

@@ -5,13 +5,13 @@ known lateral, longitudinal or vertical offset gives that offset on every leg (w
 of the side it lies on); a constant thrust gives energy P · t with P = 8 |T|^{3/2} / √(2ρA);
 the distance is the path's length; updating in several chunks, of a synthetic run or of a
 real closed-loop run, gives the one-update figures bit for bit; a run cut short leaves the
-legs it never reached undefined; metrics.json (``odin-sim run``) and a campaign's rows
-(``odin-sim sweep``'s engine) carry the survey section, and only for lawnmower scenarios.
+legs it never reached undefined; metrics.json and the summary (``odin-sim run``) and a
+campaign's rows (``odin-sim sweep``'s engine) carry the survey section, and only for
+lawnmower scenarios; the survey figure is drawn for lawnmower scenarios only.
 """
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 import math
@@ -23,13 +23,15 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.control.lawnmower import LawnmowerPath
-from odin_sim.runs import cli, survey_metrics, sweep_cli
+from odin_sim.runs import cli, survey_metrics
 from odin_sim.runs.campaign import load_campaign
 from odin_sim.runs.closed_loop import run
 from odin_sim.runs.scenario import load_scenario
 from odin_sim.runs.signals import RunSignals
+from odin_sim.runs.survey_figures import write_survey_figures
 from odin_sim.runs.survey_metrics import PROPELLER_DIAMETER_M, SurveyMetrics, survey_section
 from odin_sim.runs.sweep import run_campaign
+from tests.test_sweep import local_client  # the sweep tests' Dask cluster on 127.0.0.1
 
 RHO = 1025.0
 DT = 0.01  # [s]: the synthetic runs' sample period
@@ -215,13 +217,29 @@ def test_survey_section_only_for_lawnmower_scenarios():
     assert survey_section(station, signals) == {}
 
 
-def test_metrics_json_has_the_survey_section(tmp_path: Path):
+def test_metrics_json_and_the_summary_have_the_survey_section(tmp_path: Path, capsys):
     out = tmp_path / "out"
-    argv = ["run", "survey", "-c", "stsmc", "--out", str(out), "-q", "--set", *SHORT_SURVEY]
+    argv = ["run", "survey", "-c", "stsmc", "--out", str(out), "--set", *SHORT_SURVEY]
     assert cli.main(argv) == 0
     survey = json.loads((out / "metrics.json").read_text())["runs"]["stsmc"]["survey"]
     assert survey["legs"] == 11 and len(survey["per_leg"]["cross_track_rms_m"]) == 11
     assert survey["per_leg"]["samples"][0] == 10_000 and survey["energy_per_km_J"] > 0
+    printed = capsys.readouterr().out
+    assert f"energy per km        {survey['energy_per_km_J'] / 1e3:.1f} kJ/km" in printed
+    assert f"cross-track RMS      {survey['cross_track_rms_m']:.4f} m" in printed
+
+
+def test_the_survey_figure_is_written_for_lawnmower_scenarios_only(tmp_path: Path):
+    scenario = load_scenario("survey")
+    signals = synthetic_signals(scenario.path, thrust=3.0, noise=0.01)
+    runs = {"stsmc": (signals, {"survey": metrics_of(signals, scenario.path)})}
+    (written,) = write_survey_figures(tmp_path / "figures", scenario, runs)
+    assert written == tmp_path / "figures" / "survey.png"
+    data = written.read_bytes()
+    assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000
+    station = load_scenario("station-keeping")
+    assert write_survey_figures(tmp_path / "other", station, runs) == []
+    assert not (tmp_path / "other").exists()
 
 
 CAMPAIGN = """
@@ -233,15 +251,6 @@ seed = 1
 [set]
 duration_s = 30.0
 """
-
-
-@contextlib.contextmanager
-def local_client(workers: int):
-    cluster, client = sweep_cli._start_cluster(workers)
-    try:
-        yield client
-    finally:
-        sweep_cli._close(client, cluster)
 
 
 def test_the_survey_runs_in_a_campaign_with_its_metrics_as_columns(tmp_path: Path):
