@@ -148,7 +148,11 @@ class SurveyMetrics:
         return np.sum(u * np.sqrt(u), axis=1) * self._power_scale
 
     def update(self, chunk: RunSignals) -> None:
-        """Add the next consecutive rows of the run."""
+        """Add the next consecutive rows of the run.
+
+        Reads ``time_s``, ``eta`` (its position), ``position_error`` and ``thrust``; keeps the
+        last row (copied) for the interval to the next chunk, nothing else of the chunk.
+        """
         t = np.asarray(chunk.time_s, dtype=float)
         if t.shape[0] == 0:
             return
