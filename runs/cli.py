@@ -492,11 +492,15 @@ def _write_staged(
             outcome.recorded.remove()
         if figures:
             from odin_sim.runs.figures import write_comparison_figures
+            from odin_sim.runs.survey_figures import write_survey_figures
 
             title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
             overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
             for path in write_comparison_figures(staging / "figures", overviews, title):
                 names.append(f"figures/{path.name}")
+            survey_runs = {n: (overviews[n], o.metrics) for n, o in outcomes.items()}
+            for path in write_survey_figures(staging / "figures", scenario, survey_runs):
+                names.append(f"figures/{path.name}")  # none unless a lawnmower path
             (out / "figures").mkdir(exist_ok=True)
         _write_json(
             staging / "metrics.json",
@@ -523,8 +527,9 @@ def _write_staged(
 def _remove_stale_figures(folder: Path) -> None:
     """Delete an earlier comparison's figures, which would no longer match metrics.json."""
     from odin_sim.runs.figures import FIGURE_NAMES
+    from odin_sim.runs.survey_figures import SURVEY_FIGURE_NAME
 
-    for name in FIGURE_NAMES:
+    for name in (*FIGURE_NAMES, SURVEY_FIGURE_NAME):
         (folder / name).unlink(missing_ok=True)
     with contextlib.suppress(OSError):
         folder.rmdir()  # only if nothing else is in it
@@ -566,6 +571,15 @@ def _summary(scenario: Scenario, outcome: _Outcome) -> str:
         f"  thruster effort      {_fmt(m.get('thruster_effort'), 'N s', 1)}",
         f"  time within {_fmt(threshold, 'm')}  {_fmt(percent, '%', 1)} of the window",
     ]
+    survey = m.get("survey")  # runs.survey_metrics, on a lawnmower path
+    if survey:
+        energy = survey["energy_per_km_J"]
+        lines += [
+            f"  cross-track RMS      {_fmt(survey['cross_track_rms_m'], 'm', 4)}, max "
+            f"{_fmt(survey['cross_track_max_m'], 'm', 4)}  (on the survey legs flown)",
+            f"  energy per km        {_fmt(None if energy is None else energy / 1e3, 'kJ/km', 1)}"
+            f"  (ideal actuator disk; {_fmt(survey['distance_m'], 'm', 1)} travelled)",
+        ]
     return "\n".join(lines)
 
 
@@ -698,7 +712,8 @@ def build_parser() -> argparse.ArgumentParser:
             action="append",
             metavar="KEY=VALUE",
             help="override a scenario field, e.g. --set duration_s=20 --set "
-            "velocity_feedback=ground --set current.window.start_s=5; VALUE is a TOML value "
+            "velocity_feedback=ground --set current.window.start_s=5; an entry of [[faults]] "
+            "by its index from 0: --set faults.0.at_s=60; VALUE is a TOML value "
             "(a bare word is a string); repeatable",
         )
         p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")

@@ -426,10 +426,34 @@ class RunMetrics:
         }
 
 
+class Keyed:
+    """An accumulator whose result goes under one key of the metrics: {key: result()}."""
+
+    def __init__(self, key: str, accumulator: MetricAccumulator) -> None:
+        self.key, self._accumulator = key, accumulator
+
+    def update(self, chunk: RunSignals) -> None:
+        self._accumulator.update(chunk)
+
+    def result(self) -> dict:
+        return {self.key: self._accumulator.result()}
+
+
+def _survey(scenario: Scenario, grid: TimeGrid) -> MetricAccumulator | None:
+    """``runs.survey_metrics.SurveyMetrics`` under "survey", for a lawnmower path only."""
+    from odin_sim.control.lawnmower import LawnmowerPath
+    from odin_sim.runs.survey_metrics import SurveyMetrics
+
+    if not isinstance(scenario.path, LawnmowerPath):
+        return None
+    return Keyed("survey", SurveyMetrics(scenario.path, scenario.hydro.water_density))
+
+
 MetricFactory = Callable[["Scenario", TimeGrid], MetricAccumulator | None]
 
 METRIC_FACTORIES: tuple[MetricFactory, ...] = (
     lambda scenario, grid: RunMetrics(grid, scenario.metrics),
+    _survey,
 )
 """The accumulators every run computes, in the order their results are merged."""
 

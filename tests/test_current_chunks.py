@@ -19,6 +19,7 @@ from odin_sim.hydro.currents import (
     NoCurrent,
     PerAxisCurrent,
     SineNoiseCurrent,
+    TidalCurrent,
     WindowedCurrent,
     require_current,
 )
@@ -39,6 +40,8 @@ CURRENTS = {
     "per_axis_windowed": PerAxisCurrent(
         y=WindowedCurrent(NOISY_SINE, 0.1, 2.5, 0.5), z=NOISY_SINE
     ),
+    "tidal": TidalCurrent(0.4, 0.1, orientation_rad=0.3, phase_rad=1.0, period_s=2.0),
+    "per_axis_tidal": PerAxisCurrent(x=TidalCurrent(0.3, period_s=1.5), y=NOISY_SINE),
 }
 CHUNKINGS = [[3000], [1, 2999], [0, 7, 0, 1000, 1, 1992], [333] * 9 + [3], [1024, 1024, 952]]
 
@@ -89,6 +92,15 @@ def test_whole_realization_is_the_documented_process() -> None:
     v_w, a_w = windowed.realize(DT, 2500)
     assert v_w.tobytes() == (w[:, None] * v_ref).tobytes()
     assert a_w.tobytes() == (w[:, None] * a_ref + w_dot[:, None] * v_ref).tobytes()
+
+
+def test_tidal_current_sampler_is_its_realize_range() -> None:
+    tidal = CURRENTS["tidal"]
+    sampler = tidal.sampler(DT)
+    sampler.next(1234)
+    v, a = sampler.next(777)
+    v_ref, a_ref = tidal.realize_range(DT, 1234, 777)
+    assert v.tobytes() == v_ref.tobytes() and a.tobytes() == a_ref.tobytes()
 
 
 def test_a_current_without_a_sampler_is_refused() -> None:

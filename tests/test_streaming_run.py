@@ -88,6 +88,19 @@ def test_run_streaming_reports_the_whole_run_metrics() -> None:
     assert not metric_differences(whole, streamed.metrics)
 
 
+def test_the_survey_metrics_stream_like_the_whole_run_section() -> None:
+    """The survey accumulator plugged into run_streaming: the whole-run section bit for bit."""
+    from odin_sim.runs.survey_metrics import survey_section
+
+    scenario = load_scenario("survey", ["duration_s=70"])  # lead-in and the first leg
+    streamed = run_streaming(scenario, "stsmc", chunk_ticks=7300).metrics
+    signals = run(scenario, "stsmc").signals
+    whole = {**compute_metrics(signals, scenario.metrics), **survey_section(scenario, signals)}
+    assert streamed["survey"]["per_leg"]["samples"][0] > 0
+    assert streamed["survey"] == whole["survey"]
+    assert not metric_differences(whole, streamed)
+
+
 def test_the_spool_holds_the_recorded_rows_and_a_bounded_overview(tmp_path: Path) -> None:
     scenario = load_scenario(*SENSED_SINE)
     rate = 47.0  # not a divisor of 1 kHz: stride round(1000 / 47) = 21
