@@ -509,12 +509,13 @@ def run(
     controller: Controller | str,
     progress: Callable[[float], None] | None = None,
     compiled: bool = True,
-    chunk_ticks: int = CHUNK_TICKS,
+    chunk_ticks: int | None = None,
 ) -> RunResult:
     """Run ``controller`` on ``scenario`` and return its full-rate signals.
 
-    The run goes in chunks (module docstring) and every row is kept: memory grows with the
-    duration. :func:`run_streaming` computes the metrics in bounded memory instead.
+    Every row is kept, so memory grows with the duration: by default the run is one chunk
+    whose buffer becomes the signals (no copy); :func:`run_streaming` computes the metrics in
+    bounded memory instead.
 
     Parameters
     ----------
@@ -523,7 +524,8 @@ def run(
         ``control.registry.load_controller`` (installed name or ``path/file.py:NAME``)
     progress : called with the fraction done, about every 2 % of the run
     compiled : the compiled loop (True) or the plain-Python reference loop (False)
-    chunk_ticks : control ticks per chunk (the signals do not depend on it)
+    chunk_ticks : control ticks per chunk (the signals do not depend on it); None: the
+        whole run in one chunk
 
     Raises
     ------
@@ -535,7 +537,8 @@ def run(
     simulator = make_simulator(scenario, compiled=compiled)
     prepared = prepare(scenario, controller, simulator)
     collector = SignalCollector(prepared.grid)
-    drive(scenario, simulator, prepared, [collector], progress, compiled, chunk_ticks)
+    n = prepared.grid.n_samples
+    drive(scenario, simulator, prepared, [collector], progress, compiled, chunk_ticks or n)
     return RunResult(
         collector.signals(), prepared.gains, simulator.vehicle, time.perf_counter() - start
     )

@@ -169,6 +169,8 @@ class SignalCollector:
     """A sink that keeps every row: the whole run's :class:`RunSignals` (``run()``'s result).
 
     Its memory grows with the run (81 float64 columns of a closed loop: ≈ 0.65 kB per row).
+    A chunk that is the whole run (``run()``'s default) is kept as it is, without a copy: the
+    driver hands out no later chunk that could reuse its arrays.
     """
 
     def __init__(self, grid: TimeGrid) -> None:
@@ -176,8 +178,13 @@ class SignalCollector:
         self._arrays: dict[str, np.ndarray | None] | None = None
         self._scalars: dict[str, object] = {}
         self._rows = 0
+        self._whole: RunSignals | None = None
 
     def update(self, chunk: RunSignals) -> None:
+        if self._rows == 0 and chunk.first_row == 0 and chunk.n_samples == self._n:
+            self._whole = chunk
+            self._rows = self._n
+            return
         if self._arrays is None:
             self._arrays = {}
             self._aliases: dict[str, str] = {}  # a field that is another's array (kept once)
@@ -202,6 +209,8 @@ class SignalCollector:
 
     def signals(self) -> RunSignals:
         """The whole run (every row must have arrived)."""
+        if self._whole is not None:
+            return self._whole
         if self._arrays is None or self._rows != self._n:
             raise ValueError(f"SignalCollector: {self._rows} of {self._n} rows received")
         aliased = {name: self._arrays[of] for name, of in self._aliases.items()}
