@@ -82,21 +82,32 @@ def parse_record(text: str | None) -> dict[str, int]:
 
 
 def _start_cluster(workers: int) -> tuple[Any, Any]:
+    """A LocalCluster of ``workers`` single-threaded processes on 127.0.0.1, and its client.
+
+    With ``runs.sweep_workers``' settings (no ``MALLOC_TRIM_THRESHOLD_`` in the workers'
+    environment, even if this process has one; no profiler; slower monitors).
+    """
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        host="127.0.0.1",
-        silence_logs=logging.CRITICAL,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP server: any free port
-        worker_dashboard_address="127.0.0.1:0",
-    )
-    return cluster, Client(cluster)
+    from odin_sim.runs.sweep_workers import CLUSTER_CONFIG, TRIM_VARIABLE, worker_config
+
+    os.environ.pop(TRIM_VARIABLE, None)  # the worker processes inherit this environment
+    with dask.config.set(CLUSTER_CONFIG):  # read by the scheduler, nannies and client as made
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+            silence_logs=logging.CRITICAL,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # HTTP server: a free port
+            worker_dashboard_address="127.0.0.1:0",
+            config=worker_config(),  # each nanny's own copy, for its worker (and restarts)
+        )
+        return cluster, Client(cluster)
 
 
 def _connect(address: str) -> Any:
@@ -106,6 +117,29 @@ def _connect(address: str) -> Any:
         return Client(address, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise UserError(f"--scheduler {address}: cannot connect ({exc})") from None
+
+
+def settings_note(client: Any) -> str | None:
+    """A line about the workers of ``client``'s cluster without ``runs.sweep_workers``' settings.
+
+    None when every worker has them (or the cluster cannot say: no workers yet, or odin-sim is
+    not importable there, which the first run will report).
+    """
+    from odin_sim.runs.sweep_workers import differences, settings_here
+
+    try:
+        found = {address: differences(s) for address, s in client.run(settings_here).items()}
+    except Exception:
+        return None
+    other = sorted({d for ds in found.values() for d in ds})
+    if not other:
+        return None
+    count = sum(1 for ds in found.values() if ds)
+    return (
+        f"{PROG}: note: {count} of {len(found)} workers run without odin-sim's cluster settings "
+        f"({', '.join(other)}), which makes each run slower there: start them with "
+        "--preload-nanny odin_sim.runs.sweep_workers (README, Campaigns)"
+    )
 
 
 def check_engine_options(workers: int | None, scheduler: str | None) -> None:
@@ -134,6 +168,9 @@ def dask_client(
         if scheduler is not None:
             client = _connect(scheduler)
             engine: dict[str, object] = {"engine": "dask", "scheduler": scheduler}
+            note = settings_note(client)
+            if note:
+                print(note, file=sys.stderr)
         else:
             n = workers or os.cpu_count() or 1
             cluster, client = _start_cluster(n)

@@ -29,6 +29,12 @@ from odin_sim.runs import cli, sweep_cli
 from odin_sim.runs.campaign import load_campaign
 from odin_sim.runs.sweep import run_campaign
 from odin_sim.runs.sweep_task import VOLATILE_COLUMNS
+from odin_sim.runs.sweep_workers import (
+    CLUSTER_CONFIG,
+    TRIM_VARIABLE,
+    differences,
+    settings_here,
+)
 
 CAMPAIGN = """
 description = "CI: 2 controllers x 3 seeds x 2 ramps"
@@ -63,6 +69,13 @@ def assert_same_table(table: pa.Table, reference: pa.Table) -> None:
     for name in a.column_names:
         assert a.column(name).equals(b.column(name)), name
     assert a.equals(b)
+
+
+def assert_campaign_settings(client) -> None:
+    """Every worker runs with runs.sweep_workers' settings (no trim threshold, no profiler)."""
+    settings = client.run(settings_here)
+    assert settings
+    assert {a: differences(s) for a, s in settings.items()} == {a: [] for a in settings}
 
 
 @contextlib.contextmanager
@@ -111,10 +124,12 @@ def test_two_workers_give_the_complete_one_worker_table(campaign_file, reference
 
 
 def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
-    campaign_file, reference, tmp_path
+    campaign_file, reference, tmp_path, monkeypatch
 ):
     out = tmp_path / "out"
+    monkeypatch.setenv(TRIM_VARIABLE, "65536")  # as a nanny of Dask's defaults leaves it here
     with local_client(2) as client:
+        assert_campaign_settings(client)
         pids = client.run(os.getpid)
         victim = sorted(pids.values())[0]
         killed: list[int] = []
@@ -129,6 +144,7 @@ def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
         )
         assert killed
         assert victim not in client.run(os.getpid).values()  # its nanny started a new one
+        assert_campaign_settings(client)  # the new one too
     assert_same_table(pq.read_table(out / "runs.parquet"), reference)
     assert result.executed == RUNS
 
@@ -257,7 +273,9 @@ def dask_command() -> list[str]:
     return [str(dask)] if dask.is_file() else [sys.executable, "-m", "dask"]
 
 
-def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference, tmp_path):
+def test_an_existing_dask_cluster_gives_the_same_table(
+    campaign_file, reference, tmp_path, capsys
+):
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     logs = open(tmp_path / "dask.log", "w")  # closed in finally
@@ -273,6 +291,8 @@ def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference,
                     "--port",
                     str(port),
                     "--no-dashboard",
+                    "--preload",
+                    "odin_sim.runs.sweep_workers",
                 ],
                 stdout=logs,
                 stderr=logs,
@@ -290,30 +310,68 @@ def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference,
                         "--host",
                         "127.0.0.1",
                         "--no-dashboard",
-                        "--no-nanny",
+                        "--preload-nanny",  # as README starts them
+                        "odin_sim.runs.sweep_workers",
                     ],
                     stdout=logs,
                     stderr=logs,
+                    env={**os.environ, TRIM_VARIABLE: "65536"},  # a shell that sets it
                 )
             )
         from distributed import Client
 
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(2, timeout=120)
+            assert_campaign_settings(client)
         out = tmp_path / "out"
         assert (
             cli.main(["sweep", str(campaign_file), "--out", str(out), "--scheduler", address, "-q"])
             == 0
         )
+        assert "cluster settings" not in capsys.readouterr().err  # no note: all are set
         table = pq.read_table(out / "runs.parquet")
         assert_same_table(table, reference)
         assert len(set(table.column("worker").to_pylist())) == 2
     finally:
+        workers = [c for p in started for c in descendants(p.pid)]  # the nannies' workers
         for p in started:
             p.kill()
         for p in started:
             p.wait(timeout=30)
+        stop(workers)
         logs.close()
+
+
+class FakeClient:
+    """``client.run(settings_here)`` of a cluster whose workers report ``settings``."""
+
+    def __init__(self, settings: dict[str, dict[str, object]]):
+        self.settings = settings
+
+    def run(self, function):
+        assert function is settings_here
+        return self.settings
+
+
+def test_the_settings_note_names_what_differs_on_which_workers() -> None:
+    import dask
+    import distributed  # noqa: F401  (its defaults: Dask's own configuration)
+
+    campaign = {TRIM_VARIABLE: None} | {
+        k: v for k, v in CLUSTER_CONFIG.items() if not k.endswith(TRIM_VARIABLE)
+    }
+    defaults = {key: dask.config.get(key) for key in campaign if key != TRIM_VARIABLE}
+    defaults[TRIM_VARIABLE] = str(
+        dask.config.get("distributed.nanny.pre-spawn-environ")[TRIM_VARIABLE]
+    )
+    assert differences(campaign) == []
+    assert f"{TRIM_VARIABLE}=65536" in differences(defaults)
+    assert "distributed.worker.profile.enabled=True" in differences(defaults)
+    assert differences({**campaign, "distributed.admin.tick.interval": "1000ms"}) == []
+    assert sweep_cli.settings_note(FakeClient({"a": campaign, "b": campaign})) is None
+    note = sweep_cli.settings_note(FakeClient({"a": campaign, "b": defaults}))
+    assert note is not None and "1 of 2 workers" in note and f"{TRIM_VARIABLE}=65536" in note
+    assert "--preload-nanny odin_sim.runs.sweep_workers" in note
 
 
 def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, monkeypatch):
