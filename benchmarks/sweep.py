@@ -3,31 +3,56 @@
 Run by hand (not a timed test), from the repository root::
 
     python benchmarks/sweep.py [--runs 8] [--repeats 3] [--scenario paper-constant]
+                               [--skip-defaults] [--skip-ceiling]
 
-Each round, on the same machine and in this order: (1) the baseline, the single-run loop in
-this process (``run_task`` of each run one after the other: scenario load, model build, run,
-metrics) [s per run]; (2) the same runs as a campaign on a ``LocalCluster`` of 1 worker and
-(3) of 2 workers, each cluster started and warmed up (one run per worker, so the numba
-kernels are loaded) before the clock starts; the clock covers submission to the last row
-stored (``runs.sweep.execute``: scheduling, transfer, Parquet parts). Printed: medians over
-the rounds of throughput [runs/min] and efficiency = throughput / (workers / loop time per
-run), and the per-run split: scheduling and transfer (the campaign's wall time × workers
-minus the workers' time in the task, per run), scenario load, model build (the simulator's
-construction, timed apart), run (the closed loop without the build) and metrics. The load
-average is printed at the start and the end: the machine is shared.
+Each round, on the same machine and in this order:
+
+1. the baseline: the single-run loop in this process (``run_task`` of each run one after the
+   other: scenario load, model build, run, metrics) [s per run], with its minor page faults;
+2. the same runs as a campaign on a ``LocalCluster`` of 1 and of 2 workers as ``odin-sim
+   sweep`` starts it (``runs.sweep_cli._start_cluster``: ``runs.sweep_workers``' settings),
+   each cluster started and warmed up (one run per worker, so the numba kernels are loaded)
+   before the clock starts; the clock covers submission to the last row stored
+   (``runs.sweep.execute``: scheduling, transfer, Parquet parts);
+3. unless ``--skip-defaults``: the same on a LocalCluster with Dask's default settings (same
+   arguments, no ``runs.sweep_workers``), which is what the settings are worth;
+4. unless ``--skip-ceiling``: the ceiling of any scheduler on this machine, without Dask: two
+   plain processes, each running half the runs in-process, started together, against one
+   such process alone (``--plain-child``: this script as that process); and that one process
+   again with Dask's ``MALLOC_TRIM_THRESHOLD_=65536`` in its environment (what the variable
+   alone costs, no Dask involved).
+
+Printed: medians over the rounds of throughput [runs/min] and efficiency = throughput /
+(workers / loop time per run); the wall and CPU time a worker's task thread takes per run
+against the loop's (the CPU ratio is the one other jobs on the machine disturb least); per run,
+the workers' minor page faults, the CPU time of each worker's other threads (its event loop:
+heartbeats, monitors, the profiler) and the CPU time of this process (client, scheduler and
+nannies of a LocalCluster); the per-run split: scheduling and transfer (the campaign's wall
+time × workers minus the workers' time in the task, per run), scenario load, model build (the
+simulator's construction, timed apart), run (the closed loop without the build) and metrics;
+and the plain two-process ceiling. The load average is printed at the start and the end: the
+machine may be shared, so compare ratios measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import logging
 import os
+import resource
 import statistics
+import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
+TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
 
 CAMPAIGN = """
 scenario = "{scenario}"
@@ -44,17 +69,25 @@ def load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
+def minor_faults() -> int:
+    """Minor page faults of this process so far [-]."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+
 def loop_time(tasks) -> tuple[float, dict[str, float]]:
-    """Median wall time of one run in this process [s], and the median split [s]."""
+    """Median wall time of one run in this process [s], and the median split [s] / faults."""
     from odin_sim.runs.closed_loop import make_simulator
     from odin_sim.runs.scenario import load_scenario
     from odin_sim.runs.sweep_task import run_task
 
-    walls, split = [], {"load": [], "build": [], "run": [], "metrics": []}
+    walls, split = [], {"load": [], "build": [], "run": [], "metrics": [], "faults": [], "cpu": []}
     for task in tasks:
+        faults, cpu = minor_faults(), time.thread_time()
         start = time.perf_counter()
         row = run_task(task)
         walls.append(time.perf_counter() - start)
+        split["cpu"].append(time.thread_time() - cpu)
+        split["faults"].append(minor_faults() - faults)
         assert row["status"] == "ok", row["message"]
         scenario = load_scenario(task.scenario, list(task.overrides))
         t0 = time.perf_counter()
@@ -67,29 +100,141 @@ def loop_time(tasks) -> tuple[float, dict[str, float]]:
     return statistics.median(walls), {k: statistics.median(v) for k, v in split.items()}
 
 
-def campaign_time(campaign, workers: int, folder: Path) -> tuple[float, float]:
-    """(wall time of the campaign [s], total time the workers spent in tasks [s])."""
+def worker_counters() -> dict[str, float]:
+    """In a worker: its minor page faults [-], its CPU time [s] and its task threads' [s]."""
+    tick = os.sysconf("SC_CLK_TCK")
+    task_threads = {
+        t.native_id for t in threading.enumerate() if "Dask-Default-Threads" in t.name
+    }
+    task_cpu = 0.0
+    for tid in task_threads:
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        task_cpu += (int(fields[11]) + int(fields[12])) / tick  # utime + stime
+    times = os.times()
+    return {
+        "faults": float(minor_faults()),
+        "cpu": times.user + times.system,
+        "task_cpu": task_cpu,
+        "trim": float(os.environ.get(TRIM_VARIABLE) or 0),
+    }
+
+
+def dask_defaults_cluster(workers: int) -> tuple[Any, Any]:
+    """``runs.sweep_cli._start_cluster``'s LocalCluster without ``runs.sweep_workers``."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        host="127.0.0.1",
+        silence_logs=logging.CRITICAL,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        worker_dashboard_address="127.0.0.1:0",
+    )
+    return cluster, Client(cluster)
+
+
+def campaign_time(
+    campaign, start_cluster: Callable[[int], tuple[Any, Any]], workers: int, folder: Path
+) -> dict[str, float]:
+    """One campaign on a fresh cluster: wall [s], busy [s] and per-run counters."""
     from odin_sim.runs.sweep import execute
-    from odin_sim.runs.sweep_cli import _close, _start_cluster
+    from odin_sim.runs.sweep_cli import _close
     from odin_sim.runs.sweep_store import PartialStore
     from odin_sim.runs.sweep_task import run_task
 
-    cluster, client = _start_cluster(workers)
+    cluster, client = start_cluster(workers)
     try:
         warm = next(iter(campaign.tasks()))
         addresses = list(client.scheduler_info()["workers"])
         client.gather([client.submit(run_task, warm, workers=[a], pure=False) for a in addresses])
         store = PartialStore.open(folder, campaign, campaign.size(), resume=False)
+        before, here = client.run(worker_counters), os.times()
         start = time.perf_counter()
         execute(campaign, store, client)
         wall = time.perf_counter() - start
+        after, there = client.run(worker_counters), os.times()
         table = store.read_all([])
         busy = sum(table.column("wall_time_s").to_pylist())
         assert table.num_rows == campaign.size()
         assert set(table.column("status").to_pylist()) == {"ok"}
-        return wall, busy
+        runs = table.num_rows
+        delta = {
+            k: sum(after[a][k] - before[a][k] for a in after if a in before)
+            for k in ("faults", "cpu", "task_cpu")
+        }
+        return {
+            "wall": wall,
+            "busy": busy,
+            "faults": delta["faults"] / runs,
+            "task_cpu": delta["task_cpu"] / runs,
+            "loop_cpu": (delta["cpu"] - delta["task_cpu"]) / runs,
+            "client_cpu": (there.user + there.system - here.user - here.system) / runs,
+            "trim": max(a["trim"] for a in after.values()),
+        }
     finally:
         _close(client, cluster)
+
+
+def plain_child(campaign_path: str, indices: str) -> int:
+    """``--plain-child``: warm up, say ready, wait for a line on stdin, run, print times."""
+    from odin_sim.runs.campaign import load_campaign
+    from odin_sim.runs.sweep_task import run_task
+
+    tasks = list(load_campaign(campaign_path).tasks())
+    chosen = [tasks[int(i)] for i in indices.split(",")]
+    run_task(chosen[0])  # numba kernels from the on-disk cache, scenario files
+    print("ready", flush=True)
+    sys.stdin.readline()
+    start = time.monotonic()  # system-wide clock: comparable between processes
+    for task in chosen:
+        assert run_task(task)["status"] == "ok"
+    print(json.dumps({"start": start, "end": time.monotonic()}), flush=True)
+    return 0
+
+
+def plain_processes(
+    campaign_path: Path, groups: list[list[int]], extra_env: dict[str, str] | None = None
+) -> float:
+    """Wall time [s] of plain processes running their groups of runs at the same moment."""
+    env = {k: v for k, v in os.environ.items() if k != TRIM_VARIABLE}  # as a shell would
+    env.update(extra_env or {})
+    children = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                str(Path(__file__).resolve()),
+                "--plain-child",
+                str(campaign_path),
+                ",".join(str(i) for i in group),
+            ],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for group in groups
+    ]
+    try:
+        for child in children:
+            assert child.stdout.readline().strip() == "ready"
+        for child in children:
+            child.stdin.write("go\n")
+            child.stdin.flush()
+        times = [json.loads(child.stdout.readline()) for child in children]
+        for child in children:
+            child.wait(timeout=60)
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+    return max(t["end"] for t in times) - min(t["start"] for t in times)
 
 
 def main() -> int:
@@ -98,11 +243,28 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3, help="rounds (medians are over them)")
     parser.add_argument("--scenario", default="paper-constant")
     parser.add_argument("--duration", type=float, default=270.0, help="simulated time [s]")
+    parser.add_argument("--skip-defaults", action="store_true", help="no Dask-defaults cluster")
+    parser.add_argument("--skip-ceiling", action="store_true", help="no plain two-process run")
+    parser.add_argument(
+        "--plain-child", nargs=2, metavar=("CAMPAIGN", "INDICES"), help=argparse.SUPPRESS
+    )
     args = parser.parse_args()
+    if args.plain_child:
+        return plain_child(*args.plain_child)
 
     from odin_sim.runs.campaign import load_campaign
+    from odin_sim.runs.sweep_cli import _start_cluster
 
+    settings: dict[str, Callable[[int], tuple[Any, Any]]] = {"odin": _start_cluster}
+    if not args.skip_defaults:
+        settings["dask"] = dask_defaults_cluster
+    label = {"odin": "odin-sim settings", "dask": "Dask defaults"}
     print(f"start: {load()}; python {sys.version.split()[0]}")
+    results: dict[str, list[float]] = {}
+
+    def note(key: str, value: float) -> None:
+        results.setdefault(key, []).append(value)
+
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.toml"
         path.write_text(
@@ -112,32 +274,38 @@ def main() -> int:
         )
         campaign = load_campaign(path)
         tasks = list(campaign.tasks())
+        half = len(tasks) // 2
         loop_time(tasks[:1])  # warm-up: numba kernels from the on-disk cache
-        results: dict[str, list[float]] = {
-            "loop": [],
-            "tp1": [],
-            "tp2": [],
-            "eff1": [],
-            "eff2": [],
-            "sched1": [],
-            "sched2": [],
-        }
         splits = []
         for r in range(args.repeats):
             per_run, split = loop_time(tasks)
             splits.append(split)
-            results["loop"].append(per_run)
-            for workers in (1, 2):
-                wall, busy = campaign_time(campaign, workers, Path(tmp) / f"r{r}w{workers}")
-                throughput = 60.0 * len(tasks) / wall  # [runs/min]
-                results[f"tp{workers}"].append(throughput)
-                results[f"eff{workers}"].append(throughput / (60.0 * workers / per_run))
-                results[f"sched{workers}"].append((wall * workers - busy) / len(tasks))
-            print(
-                f"round {r + 1}: loop {per_run:.3f} s/run, 1 worker "
-                f"{results['tp1'][-1]:.1f} runs/min (eff {results['eff1'][-1]:.2f}), 2 workers "
-                f"{results['tp2'][-1]:.1f} runs/min (eff {results['eff2'][-1]:.2f})"
-            )
+            note("loop", per_run)
+            line = [f"round {r + 1}: loop {per_run:.3f} s/run"]
+            for name, start_cluster in settings.items():
+                for workers in (1, 2):
+                    c = campaign_time(
+                        campaign, start_cluster, workers, Path(tmp) / f"r{r}{name}{workers}"
+                    )
+                    throughput = 60.0 * len(tasks) / c["wall"]  # [runs/min]
+                    key = f"{name}{workers}"
+                    note(f"tp_{key}", throughput)
+                    note(f"eff_{key}", throughput / (60.0 * workers / per_run))
+                    note(f"sched_{key}", (c["wall"] * workers - c["busy"]) / len(tasks))
+                    note(f"task_{key}", c["busy"] / len(tasks) / per_run)
+                    note(f"taskcpu_{key}", c["task_cpu"] / split["cpu"])
+                    for k in ("faults", "loop_cpu", "client_cpu", "trim"):
+                        note(f"{k}_{key}", c[k])
+                    line.append(f"{key} eff {results[f'eff_{key}'][-1]:.2f}")
+            if not args.skip_ceiling:
+                alone = plain_processes(path, [list(range(half))])
+                together = plain_processes(path, [list(range(half)), list(range(half, 2 * half))])
+                trimmed = plain_processes(path, [list(range(half))], {TRIM_VARIABLE: "65536"})
+                note("ceiling", alone / together)
+                note("trimmed", trimmed / alone)
+                line.append(f"plain 2 processes eff {results['ceiling'][-1]:.2f}")
+                line.append(f"plain with {TRIM_VARIABLE} {results['trimmed'][-1]:.2f} x")
+            print(", ".join(line), flush=True)
     med = {k: statistics.median(v) for k, v in results.items()}
     split = {k: statistics.median(s[k] for s in splits) for k in splits[0]}
     loop = med["loop"]
@@ -145,18 +313,50 @@ def main() -> int:
         f"\n{len(tasks)} runs of {args.scenario}, {args.duration:g} s simulated each "
         f"(stsmc and region_stsmc); medians of {args.repeats} rounds"
     )
-    print("| item | value | ratio |")
-    print("| --- | --- | --- |")
-    print(f"| single-run loop (baseline) | {loop:.3f} s per run, {60 / loop:.1f} runs/min | 1.00 |")
-    for w in (1, 2):
+    print("| item | throughput | efficiency | task time / loop's | task CPU / loop's |")
+    print("| --- | --- | --- | --- | --- |")
+    print(f"| single-run loop in this process (baseline) | {60 / loop:.1f} runs/min "
+          f"({loop:.3f} s per run) | 1.00 | 1.00 | 1.00 |")  # fmt: skip
+    for name in settings:
+        for w in (1, 2):
+            key = f"{name}{w}"
+            print(
+                f"| LocalCluster, {w} worker{'s' if w > 1 else ''}, {label[name]} | "
+                f"{med[f'tp_{key}']:.1f} runs/min | {med[f'eff_{key}']:.3f} | "
+                f"{med[f'task_{key}']:.3f} | {med[f'taskcpu_{key}']:.3f} |"
+            )
+    if "ceiling" in med:
+        rounds = ", ".join(f"{v:.2f}" for v in results["ceiling"])
         print(
-            f"| campaign, {w} worker{'s' if w > 1 else ''} | {med[f'tp{w}']:.1f} runs/min | "
-            f"efficiency {med[f'eff{w}']:.3f} (target >= 0.85 on 2) |"
+            f"| 2 plain processes, no Dask (the ceiling on this machine) | | "
+            f"{med['ceiling']:.3f} (rounds: {rounds}) | | |"
         )
-    print("\nper-run split [s] (fraction of the loop time per run)")
+    if "trimmed" in med:
+        rounds = ", ".join(f"{v:.2f}" for v in results["trimmed"])
+        print(
+            f"| 1 plain process with {TRIM_VARIABLE}=65536, no Dask: its time / without | | | "
+            f"{med['trimmed']:.3f} (rounds: {rounds}) | |"
+        )
+    print("\nper run: minor page faults [-], CPU of the workers' other threads [s], CPU of "
+          "this process (client, scheduler, nannies) [s]")  # fmt: skip
+    print("| item | page faults | worker event loops | this process |")
+    print("| --- | --- | --- | --- |")
+    print(f"| single-run loop in this process | {split['faults']:.0f} | | |")
+    for name in settings:
+        for w in (1, 2):
+            key = f"{name}{w}"
+            trim = f", {TRIM_VARIABLE}={med[f'trim_{key}']:.0f}" if med[f"trim_{key}"] else ""
+            print(
+                f"| {w} worker{'s' if w > 1 else ''}, {label[name]}{trim} | "
+                f"{med[f'faults_{key}']:.0f} | {med[f'loop_cpu_{key}']:.4f} | "
+                f"{med[f'client_cpu_{key}']:.4f} |"
+            )
+    print("\nper-run split [s] (fraction of the loop time per run), odin-sim settings")
+    print("| part | time [s] | fraction |")
+    print("| --- | --- | --- |")
     rows = [
-        ("scheduling and transfer, 1 worker", med["sched1"]),
-        ("scheduling and transfer, 2 workers", med["sched2"]),
+        ("scheduling and transfer, 1 worker", med["sched_odin1"]),
+        ("scheduling and transfer, 2 workers", med["sched_odin2"]),
         ("scenario load", split["load"]),
         ("model build", split["build"]),
         ("run (closed loop without the build)", split["run"]),
@@ -164,12 +364,13 @@ def main() -> int:
     ]
     for name, value in rows:
         print(f"| {name} | {value:.4f} | {value / loop:.3f} |")
-    overhead = max(med["sched2"], 0.0) + split["load"] + split["build"]
+    overhead = max(med["sched_odin2"], 0.0) + split["load"] + split["build"]
     print(
         f"\noverhead per run (scheduling + scenario load + model build): {overhead:.4f} s = "
         f"{overhead / loop:.3f} of a run (target <= 0.10); with the metrics: "
         f"{(overhead + split['metrics']) / loop:.3f}"
     )
+    print(f"efficiency target >= 0.85 on 2 workers: {med['eff_odin2']:.3f}")
     print(f"end: {load()}")
     return 0
 
