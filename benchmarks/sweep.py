@@ -16,11 +16,12 @@ Each round, on the same machine and in this order:
    (``runs.sweep.execute``: scheduling, transfer, Parquet parts);
 3. unless ``--skip-defaults``: the same on a LocalCluster with Dask's default settings (same
    arguments, no ``runs.sweep_workers``), which is what the settings are worth;
-4. unless ``--skip-ceiling``: the ceiling of any scheduler on this machine, without Dask: two
-   plain processes, each running half the runs in-process, started together, against one
-   such process alone (``--plain-child``: this script as that process); and that one process
-   again with Dask's ``MALLOC_TRIM_THRESHOLD_=65536`` in its environment (what the variable
-   alone costs, no Dask involved).
+4. unless ``--skip-ceiling``, right after the 2-worker campaign of (2): the ceiling of any
+   scheduler on this machine, without Dask: two plain processes started together, each
+   running the same half of the runs (both controllers alike) one after the other, against
+   one such process alone (``--plain-child``: this script as that process); and, at the end
+   of the round, that one process again with Dask's ``MALLOC_TRIM_THRESHOLD_=65536`` in its
+   environment (what the variable alone costs, no Dask involved).
 
 Printed: medians over the rounds of throughput [runs/min] and efficiency = throughput /
 (workers / loop time per run); the wall and CPU time a worker's task thread takes per run
@@ -30,8 +31,10 @@ heartbeats, monitors, the profiler) and the CPU time of this process (client, sc
 nannies of a LocalCluster); the per-run split: scheduling and transfer (the campaign's wall
 time × workers minus the workers' time in the task, per run), scenario load, model build (the
 simulator's construction, timed apart), run (the closed loop without the build) and metrics;
-and the plain two-process ceiling. The load average is printed at the start and the end: the
-machine may be shared, so compare ratios measured in the same run.
+and the plain two-process ceiling (and the 2-worker efficiency as a fraction of it, round by
+round). The load average is printed at the start, after each round and at the end, with the
+steal time the hypervisor reports: the machine may be shared, so compare ratios measured in
+the same run.
 """
 
 from __future__ import annotations
@@ -67,6 +70,13 @@ duration_s = {duration}
 def load() -> str:
     one, five, _ = os.getloadavg()
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
+
+
+def steal_s() -> float:
+    """CPU time the hypervisor gave to others while this VM wanted it, all CPUs [s]."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
 
 
 def minor_faults() -> int:
@@ -192,17 +202,21 @@ def plain_child(campaign_path: str, indices: str) -> int:
     run_task(chosen[0])  # numba kernels from the on-disk cache, scenario files
     print("ready", flush=True)
     sys.stdin.readline()
+    faults, cpu = minor_faults(), time.process_time()
     start = time.monotonic()  # system-wide clock: comparable between processes
     for task in chosen:
         assert run_task(task)["status"] == "ok"
-    print(json.dumps({"start": start, "end": time.monotonic()}), flush=True)
+    end = time.monotonic()
+    cpu, faults = time.process_time() - cpu, minor_faults() - faults
+    print(json.dumps({"start": start, "end": end, "cpu": cpu, "faults": faults}), flush=True)
     return 0
 
 
 def plain_processes(
     campaign_path: Path, groups: list[list[int]], extra_env: dict[str, str] | None = None
-) -> float:
-    """Wall time [s] of plain processes running their groups of runs at the same moment."""
+) -> dict[str, float]:
+    """Plain processes running their groups of runs at the same moment: the wall time from
+    the first start to the last end [s], their CPU time [s] and minor page faults [-]."""
     env = {k: v for k, v in os.environ.items() if k != TRIM_VARIABLE}  # as a shell would
     env.update(extra_env or {})
     children = [
@@ -234,7 +248,11 @@ def plain_processes(
         for child in children:
             if child.poll() is None:
                 child.kill()
-    return max(t["end"] for t in times) - min(t["start"] for t in times)
+    return {
+        "wall": max(t["end"] for t in times) - min(t["start"] for t in times),
+        "cpu": sum(t["cpu"] for t in times),
+        "faults": sum(t["faults"] for t in times),
+    }
 
 
 def main() -> int:
@@ -260,6 +278,7 @@ def main() -> int:
         settings["dask"] = dask_defaults_cluster
     label = {"odin": "odin-sim settings", "dask": "Dask defaults"}
     print(f"start: {load()}; python {sys.version.split()[0]}")
+    steal_start = steal_s()
     results: dict[str, list[float]] = {}
 
     def note(key: str, value: float) -> None:
@@ -275,6 +294,9 @@ def main() -> int:
         campaign = load_campaign(path)
         tasks = list(campaign.tasks())
         half = len(tasks) // 2
+        # half the runs, both controllers alike (the campaign lists one controller's first)
+        pairs = zip(range(half), range(half, 2 * half), strict=True)
+        sample = [i for pair in pairs for i in pair][:half]
         loop_time(tasks[:1])  # warm-up: numba kernels from the on-disk cache
         splits = []
         for r in range(args.repeats):
@@ -297,14 +319,19 @@ def main() -> int:
                     for k in ("faults", "loop_cpu", "client_cpu", "trim"):
                         note(f"{k}_{key}", c[k])
                     line.append(f"{key} eff {results[f'eff_{key}'][-1]:.2f}")
+                if name == "odin" and not args.skip_ceiling:  # right after the 2 workers
+                    together = plain_processes(path, [sample, sample])
+                    alone = plain_processes(path, [sample])
+                    note("ceiling", alone["wall"] / together["wall"])
+                    note("of_ceiling", results["eff_odin2"][-1] / results["ceiling"][-1])
+                    line.append(f"plain 2 processes eff {results['ceiling'][-1]:.2f}")
             if not args.skip_ceiling:
-                alone = plain_processes(path, [list(range(half))])
-                together = plain_processes(path, [list(range(half)), list(range(half, 2 * half))])
-                trimmed = plain_processes(path, [list(range(half))], {TRIM_VARIABLE: "65536"})
-                note("ceiling", alone / together)
-                note("trimmed", trimmed / alone)
-                line.append(f"plain 2 processes eff {results['ceiling'][-1]:.2f}")
+                trimmed = plain_processes(path, [sample], {TRIM_VARIABLE: "65536"})
+                note("trimmed", trimmed["wall"] / alone["wall"])
+                note("trimmed_cpu", trimmed["cpu"] / alone["cpu"])
+                note("trimmed_faults", trimmed["faults"] / alone["faults"])
                 line.append(f"plain with {TRIM_VARIABLE} {results['trimmed'][-1]:.2f} x")
+            line.append(f"{load()}, steal {steal_s() - steal_start:.1f} s so far")
             print(", ".join(line), flush=True)
     med = {k: statistics.median(v) for k, v in results.items()}
     split = {k: statistics.median(s[k] for s in splits) for k in splits[0]}
@@ -331,11 +358,19 @@ def main() -> int:
             f"| 2 plain processes, no Dask (the ceiling on this machine) | | "
             f"{med['ceiling']:.3f} (rounds: {rounds}) | | |"
         )
+    if "of_ceiling" in med:
+        rounds = ", ".join(f"{v:.2f}" for v in results["of_ceiling"])
+        print(
+            "| 2 workers, odin-sim settings, against the ceiling of the same round | | "
+            f"{med['of_ceiling']:.3f} of it (rounds: {rounds}) | | |"
+        )
     if "trimmed" in med:
         rounds = ", ".join(f"{v:.2f}" for v in results["trimmed"])
+        cpu_rounds = ", ".join(f"{v:.2f}" for v in results["trimmed_cpu"])
         print(
-            f"| 1 plain process with {TRIM_VARIABLE}=65536, no Dask: its time / without | | | "
-            f"{med['trimmed']:.3f} (rounds: {rounds}) | |"
+            f"| 1 plain process with {TRIM_VARIABLE}=65536, no Dask, against one without | | | "
+            f"{med['trimmed']:.3f} (rounds: {rounds}) | {med['trimmed_cpu']:.3f} (rounds: "
+            f"{cpu_rounds}); page faults x {med['trimmed_faults']:.1f} |"
         )
     print("\nper run: minor page faults [-], CPU of the workers' other threads [s], CPU of "
           "this process (client, scheduler, nannies) [s]")  # fmt: skip
@@ -371,7 +406,7 @@ def main() -> int:
         f"{(overhead + split['metrics']) / loop:.3f}"
     )
     print(f"efficiency target >= 0.85 on 2 workers: {med['eff_odin2']:.3f}")
-    print(f"end: {load()}")
+    print(f"end: {load()}; steal time during the benchmark {steal_s() - steal_start:.1f} s")
     return 0
 
 
