@@ -123,10 +123,13 @@ def dask_setup(server: Any) -> None:
 
     A nanny: no ``MALLOC_TRIM_THRESHOLD_`` in its worker's environment (also when it
     restarts it) and :func:`worker_config` for the worker. A worker (``--preload``): no
-    statistical profiler. Any server: its monitors' periods from :data:`CLUSTER_CONFIG`.
+    statistical profiler. Any server: its monitors' periods from :data:`CLUSTER_CONFIG`, which
+    is also set in this process's Dask configuration (what :func:`settings_here` reports).
     """
+    import dask
     from distributed import Nanny, Worker
 
+    dask.config.set(CLUSTER_CONFIG)  # for the rest of this process's life
     if isinstance(server, Nanny):
         server.pre_spawn_env.pop(TRIM_VARIABLE, None)
         server.env.pop(TRIM_VARIABLE, None)
