@@ -66,9 +66,11 @@ from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
 from odin_sim.hydro.sensing.stage import empty_noise  # noqa: E402
 from odin_sim.runs.closed_loop import (  # noqa: E402
     VELOCITY_WATER,
+    ControllerSlot,
     SensingSlot,
+    control_stage,
     make_simulator,
-    measure,
+    measure_exact,
     prepare,
     reference,
     run,
@@ -177,27 +179,26 @@ def bare_steps(model_address: int, data_address: int, n: int) -> None:
 
 
 @njit
-def time_measure(n, qpos, qvel, current_velocity):
-    """Stages 1-2: the true state and the (water-relative) measurement into the tick record."""
+def time_measure(n, qpos, qvel, current_velocity, sensing):
+    """Stages 1-2: the true state and the (water-relative) exact measurement into the tick
+    record; ``current_velocity`` (1, 3) [m/s]."""
     R, truth, tick = np.empty((3, 3)), np.empty(12), np.empty(TICK_SIZE)
-    sensing = SensingSlot(np.array([VELOCITY_WATER, 0.0]), np.zeros(0), empty_noise())
     total = 0.0
     for _ in range(n):
         true_state(qpos, qvel, R, truth)
-        measure(truth, R, current_velocity, sensing, tick)
+        measure_exact(truth, R, current_velocity, 0, sensing, tick)
         total += tick[8]
     return total
 
 
 @njit
-def time_controller(n, kernel, parameters, state, tick):
+def time_controller(n, kernel, controller, schedule, row, tick):
     """Stages 3-4: the reference and the controller's kernel, through its function pointer."""
     out = np.zeros(OUT_SIZE)
     total = 0.0
     for _ in range(n):
-        reference(tick[0], tick[1], tick[14:17], tick[17:20], tick[20:23], tick)
-        kernel(parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
-               out.ctypes)  # fmt: skip
+        reference(schedule, row, tick)
+        control_stage(kernel, controller, tick, out)
         total += out[0]
     return total
 
@@ -533,8 +534,11 @@ def profile(scenario: object) -> None:
     data.qvel[3:] = nu[3:]
     current = np.array([0.05, 0.05, 0.05])
     zero = np.zeros(3)
+    water_sensing = SensingSlot(np.array([VELOCITY_WATER, 0.0]), np.zeros(0), empty_noise())
     parts: dict[str, Callable[[], object]] = {
-        "measure": lambda: time_measure(n, data.qpos, data.qvel, current),
+        "measure": lambda: time_measure(
+            n, data.qpos, data.qvel, current.reshape(1, 3), water_sensing
+        ),
         "hydro force": lambda: time_hydro(
             n, data.qpos, data.qvel, current, zero, simulator.coefficients
         ),
@@ -553,10 +557,9 @@ def profile(scenario: object) -> None:
              sched.a_d[k]]
         )  # fmt: skip
 
-        def call(p=prepared, tick=tick):
-            return time_controller(
-                n, p.controller.kernel, p.slot.parameters, np.zeros_like(p.slot.state), tick
-            )
+        def call(p=prepared, tick=tick, sched=sched):
+            slot = ControllerSlot(p.slot.parameters, np.zeros_like(p.slot.state))
+            return time_controller(n, p.controller.kernel, slot, sched, k, tick)
 
         parts[f"controller {controller}"] = call
     for fn in parts.values():

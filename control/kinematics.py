@@ -29,6 +29,8 @@ import math
 import numpy as np
 from numba import njit
 
+from odin_sim.hydro.lean_kernel import lean_kernel
+
 __all__ = [
     "COS_PITCH_MIN",
     "PITCH_LIMIT_RAD",
@@ -361,7 +363,7 @@ def wrap_angle(a: float) -> float:
     return math.pi - m
 
 
-@njit(cache=True)
+@lean_kernel
 def euler_from_quat_wxyz(q: np.ndarray) -> tuple[float, float, float]:
     """ZYX Euler angles of a body-to-world unit quaternion in MuJoCo's w-x-y-z order.
 

@@ -9,9 +9,9 @@ B·u after saturation and lag, is what the physics sees and what the metrics rep
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from odin_sim.hydro import validation as check
+from odin_sim.hydro.lean_kernel import lean_kernel
 
 
 def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
@@ -34,7 +34,7 @@ def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.nd
     return W_inv @ B.T @ np.linalg.inv(B @ W_inv @ B.T)
 
 
-@njit(cache=True)
+@lean_kernel
 def allocate(tau: np.ndarray, pinv: np.ndarray, max_thrust: np.ndarray, out: np.ndarray) -> float:
     """Write the thrust commands for wrench ``tau`` into ``out``; return the scale applied (≤ 1).
 

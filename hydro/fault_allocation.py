@@ -30,6 +30,7 @@ from numba import njit
 
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.box_allocation import box_allocate, least_norm_matrix
+from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.thruster_faults import COL_KIND, COL_KNOWN, COL_VALUE, gain_offset
 
 ALLOCATORS: tuple[str, ...] = ("pseudo_inverse", "box_qp")
@@ -84,18 +85,39 @@ def allocation_stage(
 ) -> None:  # fmt: skip
     """Thrust commands [N] for τ (6,) at ``time_s`` [s] into ``thrust_command`` (8,).
 
-    ``report`` (7,) receives the expected wrench [N, N m] and the attainability flag.
+    ``report`` (7,) receives the expected wrench [N, N m] and the attainability flag. The
+    slot's mode chooses :func:`blind_allocation` or :func:`fault_tolerant_allocation`; the
+    compiled closed loop calls the lean blind one directly (``hydro.lean_kernel``).
     """
-    B = slot.configuration
     if slot.mode[0] == PSEUDO_INVERSE:
-        scale = allocate(tau, slot.pinv, slot.max_thrust, thrust_command)
-        for i in range(6):
-            realized = 0.0
-            for k in range(8):
-                realized += B[i, k] * thrust_command[k]
-            report[i] = realized
-        report[6] = 1.0 if scale >= 1.0 else 0.0
-        return
+        blind_allocation(tau, slot, thrust_command, report)
+    else:
+        fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
+
+
+@lean_kernel
+def blind_allocation(
+    tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray, report: np.ndarray
+) -> None:
+    """The blind allocator (``pseudo_inverse``): the scaled pseudo-inverse, B c reported."""
+    B = slot.configuration
+    scale = allocate(tau, slot.pinv, slot.max_thrust, thrust_command)
+    for i in range(6):
+        realized = 0.0
+        for k in range(8):
+            realized += B[i, k] * thrust_command[k]
+        report[i] = realized
+    report[6] = 1.0 if scale >= 1.0 else 0.0
+
+
+@njit(cache=True)
+def fault_tolerant_allocation(
+    time_s: float, tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray,
+    report: np.ndarray,
+) -> None:  # fmt: skip
+    """The fault-tolerant allocator (``box_qp``, module docstring); allocates when it
+    refactorizes or runs the active set, so it is an ordinary kernel."""
+    B = slot.configuration
     A = slot.work[0:6]
     b = slot.work[6, 0:6]
     lo, hi, offset = slot.work[7], slot.work[8], slot.work[9]

@@ -26,8 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.model import VehicleModel
 
 # Layout of the packed coefficient vector the kernel reads (one array, no Python objects).
@@ -55,7 +55,7 @@ def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
     return coeffs
 
 
-@njit(cache=True)
+@lean_kernel
 def quat_to_rotation(q: np.ndarray, R: np.ndarray) -> None:
     """Rotation matrix R (body to world) of a unit quaternion q = [w, x, y, z], written in R."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -70,7 +70,7 @@ def quat_to_rotation(q: np.ndarray, R: np.ndarray) -> None:
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@lean_kernel
 def hydro_generalized_force(
     qpos: np.ndarray,
     qvel: np.ndarray,
@@ -94,31 +94,28 @@ def hydro_generalized_force(
     coeffs : packed coefficients from ``pack_coefficients``
     out : (6,) [force at the origin in W (N); moment about the origin in B (N m)]
     """
-    R = np.empty((3, 3))
-    quat_to_rotation(qpos[3:7], R)
+    w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]  # R as in quat_to_rotation, in scalars
+    r00, r01, r02 = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
+    r10, r11, r12 = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
+    r20, r21, r22 = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
     # velocity relative to the water, in B: v_r = Rᵀ (v_W − V_c)
     rel_w0 = qvel[0] - current_velocity[0]
     rel_w1 = qvel[1] - current_velocity[1]
     rel_w2 = qvel[2] - current_velocity[2]
-    force_body = np.empty(3)  # holds v_r first, then the damping force on it
-    for i in range(3):
-        force_body[i] = R[0, i] * rel_w0 + R[1, i] * rel_w1 + R[2, i] * rel_w2
+    v0 = r00 * rel_w0 + r10 * rel_w1 + r20 * rel_w2
+    v1 = r01 * rel_w0 + r11 * rel_w1 + r21 * rel_w2
+    v2 = r02 * rel_w0 + r12 * rel_w1 + r22 * rel_w2
     # the quadratic term's speed: ‖v_r‖ (isotropic) or each |v_r,i| (per axis)
     speed = math.sqrt(rel_w0 * rel_w0 + rel_w1 * rel_w1 + rel_w2 * rel_w2)
     isotropic = coeffs[17] != 0.0
-    for i in range(3):
-        v_r = force_body[i]
-        drag_speed = speed if isotropic else abs(v_r)
-        force_body[i] = -(coeffs[i] + coeffs[6 + i] * drag_speed) * v_r
+    f0 = -(coeffs[0] + coeffs[6] * (speed if isotropic else abs(v0))) * v0
+    f1 = -(coeffs[1] + coeffs[7] * (speed if isotropic else abs(v1))) * v1
+    f2 = -(coeffs[2] + coeffs[8] * (speed if isotropic else abs(v2))) * v2
     buoyancy = coeffs[15]
     current_mass = coeffs[16]
-    for i in range(3):
-        out[i] = (
-            R[i, 0] * force_body[0]
-            + R[i, 1] * force_body[1]
-            + R[i, 2] * force_body[2]
-            + current_mass * current_acceleration[i]
-        )
+    out[0] = r00 * f0 + r01 * f1 + r02 * f2 + current_mass * current_acceleration[0]
+    out[1] = r10 * f0 + r11 * f1 + r12 * f2 + current_mass * current_acceleration[1]
+    out[2] = r20 * f0 + r21 * f1 + r22 * f2 + current_mass * current_acceleration[2]
     out[2] += buoyancy
     p, q, r = qvel[3], qvel[4], qvel[5]
     Ap, Aq, Ar = coeffs[12] * p, coeffs[13] * q, coeffs[14] * r

@@ -22,7 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from odin_sim.hydro.lean_kernel import lean_kernel
 
 KINDS: tuple[str, ...] = ("dead", "stuck", "degraded", "reversed")
 HEALTHY, DEAD, STUCK, DEGRADED, REVERSED = 0.0, 1.0, 2.0, 3.0, 4.0
@@ -65,7 +66,7 @@ def fault_table(faults: tuple[ThrusterFault, ...]) -> np.ndarray:
     return table
 
 
-@njit(cache=True)
+@lean_kernel
 def gain_offset(kind: float, value: float) -> tuple[float, float]:
     """(g, o) of u = g c + o for a fault row (module docstring); (1, 0) when healthy."""
     if kind == DEAD:
@@ -79,7 +80,7 @@ def gain_offset(kind: float, value: float) -> tuple[float, float]:
     return 1.0, 0.0
 
 
-@njit(cache=True)
+@lean_kernel
 def apply_faults(
     time_s: float, thrust_command: np.ndarray, table: np.ndarray, ctrl: np.ndarray
 ) -> None:

@@ -4,16 +4,18 @@ Each control tick (``control_rate_hz``) is a pipeline of stages, each a small co
 with one job and a named record between it and the next:
 
 1. **true state** (:func:`true_state`): η and ν over ground from MuJoCo's state;
-2. **measurement** (:func:`measure`): what the controller is given. Today the exact pose and
-   either the velocity over ground or the velocity relative to the water
-   (``velocity_feedback``, docs/formulation.md §7): the slot for sensor models and estimators;
+2. **measurement**: what the controller is given. Ideal sensing (:func:`measure_exact`): the
+   exact pose and either the velocity over ground or the velocity relative to the water
+   (``velocity_feedback``, docs/formulation.md §7); realistic (:func:`measure_sensed`): the
+   sensor models and the estimator of ``hydro.sensing``;
 3. **reference** (:func:`reference`): time, period and the desired p_d, v_d, a_d, completing the
    tick record (``control.interface.TICK_*``);
-4. **controller**: the plug-in's compiled kernel (``control.interface``), passed to the loop as
-   a C function pointer: τ and s;
-5. **allocation** (``hydro.fault_allocation.allocation_stage``): τ to eight thrust commands,
-   blind (the scaled pseudo-inverse, default) or fault-tolerant (box-constrained, ``box_qp``),
-   with the wrench it expects to realize and whether τ was attainable;
+4. **controller** (:func:`control_stage`): the plug-in's compiled kernel
+   (``control.interface``), passed to the loop as a C function pointer: τ and s;
+5. **allocation** (``hydro.fault_allocation``: ``blind_allocation`` or
+   ``fault_tolerant_allocation``): τ to eight thrust commands, blind (the scaled pseudo-inverse,
+   default) or fault-tolerant (box-constrained, ``box_qp``), with the wrench it expects to
+   realize and whether τ was attainable;
 6. **thrusters** (:func:`thruster_stage`): commands to MuJoCo's actuators, through the
    scenario's thruster faults (``hydro.thruster_faults``);
 
@@ -22,6 +24,12 @@ then the physics steps until the next tick, each with the hydrodynamic force
 runs the same stages as plain Python over ``hydro.simulator.Simulator``'s callback path; with
 ``NUMBA_DISABLE_JIT=1`` every kernel below them is interpreted too, which is the independent
 reference the tests compare the compiled loop against.
+
+The stages of every tick are lean kernels (``hydro.lean_kernel``: compiled without numba's
+reference counting, which cost 15–18 % of a run when the records were handed from stage to
+stage); they do not allocate, so the records between them (:class:`LoopScratch`) are made once
+per run. The realistic measurement and the fault-tolerant allocation allocate: they are
+ordinary kernels, which the loop calls only in those modes.
 
 Chunks: memory that does not grow with the run's duration
 -----------------------------------------------------------
@@ -73,13 +81,17 @@ from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.fault_allocation import (
+    PSEUDO_INVERSE,
     REPORT_SIZE,
     AllocationSlot,
     allocation_slot,
     allocation_stage,
+    blind_allocation,
+    fault_tolerant_allocation,
 )
 from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
 from odin_sim.hydro.interpreted import interpreted
+from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.sensing.config import SensingConfig
@@ -202,6 +214,28 @@ class ThrusterSlot(NamedTuple):
     state: np.ndarray
 
 
+class LoopScratch(NamedTuple):
+    """The records between the stages of one tick, made once per run (the lean kernels of the
+    loop do not allocate, ``hydro.lean_kernel``) and overwritten at every tick."""
+
+    rotation: np.ndarray  # (3, 3) R, body → W, of the true attitude
+    truth: np.ndarray  # (12,) true η [m, rad] and ν over ground [m/s, rad/s]
+    tick: np.ndarray  # (TICK_SIZE,) the controller's input record (control.interface)
+    control_out: np.ndarray  # (OUT_SIZE,) τ [N, N m] and s; zero before the first tick
+    estimate: np.ndarray  # (12,) the sensing stage's estimate of η and ν (realistic mode)
+    thrust_command: np.ndarray  # (8,) [N]
+    report: np.ndarray  # (REPORT_SIZE,) the allocation's expected wrench and attainability
+    force: np.ndarray  # (6,) the hydrodynamic generalized force of a physics step
+
+
+def allocate_scratch() -> LoopScratch:
+    """Fresh inter-stage records for one run (``control_out`` zero, the rest overwritten)."""
+    return LoopScratch(
+        np.empty((3, 3)), np.empty(12), np.empty(TICK_SIZE), np.zeros(OUT_SIZE), np.empty(12),
+        np.empty(8), np.empty(REPORT_SIZE), np.empty(6),
+    )  # fmt: skip
+
+
 class LoopOutputs(NamedTuple):
     """Signals written by the loop, one row per tick of the chunk (row 0: its first tick)."""
 
@@ -221,7 +255,7 @@ class LoopOutputs(NamedTuple):
 # --------------------------------------------------------------------------- stages
 
 
-@njit(cache=True)
+@lean_kernel
 def true_state(qpos: np.ndarray, qvel: np.ndarray, R: np.ndarray, truth: np.ndarray) -> None:
     """Truth record (12,): η [m, rad] and ν over ground [m/s, rad/s]; R (3, 3) body → W."""
     quat_to_rotation(qpos[3:7], R)
@@ -234,55 +268,76 @@ def true_state(qpos: np.ndarray, qvel: np.ndarray, R: np.ndarray, truth: np.ndar
 
 
 @njit(cache=True)
-def measure(
+def measure_sensed(
     truth: np.ndarray,
     R: np.ndarray,
     current_velocity: np.ndarray,
     sensing: SensingSlot,
+    estimate: np.ndarray,
     tick: np.ndarray,
 ) -> None:
-    """Measured η and ν into the tick record: the truth, ν relative to the water if asked.
+    """Realistic sensing: the estimate of ``sensing.stage.sensed_measure`` (sensors and the
+    estimator), written in ``estimate`` (12,), into the tick record."""
+    sensed_measure(
+        truth, R, current_velocity, sensing.parameters, sensing.state, sensing.noise, estimate
+    )
+    for i in range(6):
+        tick[TICK_ETA + i] = estimate[i]
+        tick[TICK_NU + i] = estimate[6 + i]
+
+
+@lean_kernel
+def measure_exact(
+    truth: np.ndarray,
+    R: np.ndarray,
+    current_velocity: np.ndarray,
+    step: int,
+    sensing: SensingSlot,
+    tick: np.ndarray,
+) -> None:
+    """Ideal sensing: the true η and ν into the tick record, ν relative to the water if asked.
 
     ``sensing.parameters[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or
-    :data:`VELOCITY_WATER`); ``current_velocity`` (3,) [m/s] is the water's velocity in W.
-    With ``sensing.parameters[1] == 1`` the estimate of ``sensing.stage.sensed_measure``.
+    :data:`VELOCITY_WATER`); ``current_velocity[step]`` (3,) [m/s] is the water's velocity in
+    W (the chunk's (n_steps, 3) array and the tick's physics step).
     """
-    if sensing.parameters[1] != 0.0:
-        estimate = np.empty(12)
-        sensed_measure(
-            truth, R, current_velocity, sensing.parameters, sensing.state, sensing.noise,
-            estimate,
-        )  # fmt: skip
-        for i in range(6):
-            tick[TICK_ETA + i] = estimate[i]
-            tick[TICK_NU + i] = estimate[6 + i]
-        return
     for i in range(6):
         tick[TICK_ETA + i] = truth[i]
         tick[TICK_NU + i] = truth[6 + i]
     if sensing.parameters[0] == VELOCITY_WATER:
         for i in range(3):
             tick[TICK_NU + i] -= (
-                R[0, i] * current_velocity[0]
-                + R[1, i] * current_velocity[1]
-                + R[2, i] * current_velocity[2]
+                R[0, i] * current_velocity[step, 0]
+                + R[1, i] * current_velocity[step, 1]
+                + R[2, i] * current_velocity[step, 2]
             )
 
 
-@njit(cache=True)
-def reference(
-    time_s: float, dt: float, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray, tick: np.ndarray
-) -> None:
-    """Time [s], control period [s] and the desired p_d, v_d, a_d into the tick record."""
-    tick[TICK_TIME] = time_s
-    tick[TICK_DT] = dt
+@lean_kernel
+def reference(schedule: Schedule, row: int, tick: np.ndarray) -> None:
+    """Time [s], control period [s] and the desired p_d, v_d, a_d of the schedule's row ``row``
+    into the tick record."""
+    tick[TICK_TIME] = schedule.time_s[row]
+    tick[TICK_DT] = schedule.dt_control
     for i in range(3):
-        tick[TICK_P_D + i] = p_d[i]
-        tick[TICK_V_D + i] = v_d[i]
-        tick[TICK_A_D + i] = a_d[i]
+        tick[TICK_P_D + i] = schedule.p_d[row, i]
+        tick[TICK_V_D + i] = schedule.v_d[row, i]
+        tick[TICK_A_D + i] = schedule.a_d[row, i]
 
 
-@njit(cache=True)
+@lean_kernel
+def control_stage(
+    kernel, controller: ControllerSlot, tick: np.ndarray, control_out: np.ndarray
+) -> int:
+    """The controller's kernel on the tick record: τ and s into ``control_out``; its status."""
+    parameters, state = controller.parameters, controller.state
+    return kernel(
+        parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
+        control_out.ctypes,
+    )  # fmt: skip
+
+
+@lean_kernel
 def thruster_stage(
     time_s: float, thrust_command: np.ndarray, thrusters: ThrusterSlot, ctrl: np.ndarray
 ) -> None:
@@ -293,7 +348,7 @@ def thruster_stage(
     apply_faults(time_s, thrust_command, thrusters.parameters, ctrl)
 
 
-@njit(cache=True)
+@lean_kernel
 def record_allocation(row: int, report: np.ndarray, out: LoopOutputs) -> None:
     """Row ``row`` of the allocation signals: expected wrench and the attainability flag."""
     for i in range(6):
@@ -301,7 +356,7 @@ def record_allocation(row: int, report: np.ndarray, out: LoopOutputs) -> None:
     out.allocation_attainable[row] = report[6]
 
 
-@njit(cache=True)
+@lean_kernel
 def record(
     row: int,
     truth: np.ndarray,
@@ -329,7 +384,7 @@ def record(
         out.wrench_realized[row, i] = realized
 
 
-@njit(cache=True)
+@lean_kernel
 def physics_steps(
     mj: MuJoCoState, plant: Plant, schedule: Schedule, first_step: int, force: np.ndarray
 ) -> None:
@@ -356,38 +411,42 @@ def closed_loop_chunk(
     schedule: Schedule,
     first_row: int,
     n_rows: int,
+    scratch: LoopScratch,
     out: LoopOutputs,
 ) -> tuple[int, int]:
     """Ticks of rows ``first_row`` … ``first_row + n_rows − 1`` of the chunk's ``schedule`` and
-    ``out``, each followed by its physics steps.
+    ``out``, each followed by its physics steps; ``scratch`` holds the records between stages.
 
     Returns (0, -1), or the controller's non-zero status and the row it was returned at.
     """
-    R = np.empty((3, 3))
-    truth = np.empty(12)
-    tick = np.empty(TICK_SIZE)
-    control_out = np.zeros(OUT_SIZE)
-    thrust_command = np.empty(8)
-    report = np.empty(REPORT_SIZE)
-    force = np.empty(6)
-    parameters, state = controller.parameters, controller.state
+    # Every array the ticks use is taken out of its record here, once: inside the loop the
+    # stages (lean kernels, hydro.lean_kernel) receive them without reference counting.
+    R, truth, tick, control_out = scratch.rotation, scratch.truth, scratch.tick, scratch.control_out
+    thrust_command, report, force = scratch.thrust_command, scratch.report, scratch.force
+    estimate, current_velocity = scratch.estimate, schedule.current_velocity
+    qpos, qvel, ctrl, act = mj.qpos, mj.qvel, mj.ctrl, mj.act
+    configuration = plant.configuration
+    sensed = sensing.parameters[1] != 0.0
+    blind = allocation.mode[0] == PSEUDO_INVERSE
     for k in range(first_row, first_row + n_rows):
         step = k * schedule.steps_per_tick
-        true_state(mj.qpos, mj.qvel, R, truth)
-        measure(truth, R, schedule.current_velocity[step], sensing, tick)
-        reference(
-            schedule.time_s[k], schedule.dt_control, schedule.p_d[k], schedule.v_d[k],
-            schedule.a_d[k], tick,
-        )  # fmt: skip
-        status = kernel(
-            parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
-            control_out.ctypes,
-        )  # fmt: skip
+        true_state(qpos, qvel, R, truth)
+        if sensed:  # the measurement stage
+            measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
+        else:
+            measure_exact(truth, R, current_velocity, step, sensing, tick)
+        reference(schedule, k, tick)
+        status = control_stage(kernel, controller, tick, control_out)
         if status != 0:
             return status, k
-        allocation_stage(tick[TICK_TIME], control_out[0:6], allocation, thrust_command, report)
-        thruster_stage(tick[TICK_TIME], thrust_command, thrusters, mj.ctrl)
-        record(k, truth, tick, control_out, thrust_command, mj.act, plant.configuration, out)
+        if blind:  # the allocation stage (see allocation_stage)
+            blind_allocation(control_out, allocation, thrust_command, report)
+        else:
+            fault_tolerant_allocation(
+                tick[TICK_TIME], control_out, allocation, thrust_command, report
+            )
+        thruster_stage(tick[TICK_TIME], thrust_command, thrusters, ctrl)
+        record(k, truth, tick, control_out, thrust_command, act, configuration, out)
         record_allocation(k, report, out)
         physics_steps(mj, plant, schedule, step, force)
     return 0, -1
@@ -588,6 +647,7 @@ def drive(
     n = prepared.grid.n_samples
     chunk_ticks = max(1, min(int(chunk_ticks), n))
     out = allocate_outputs(chunk_ticks)
+    scratch = allocate_scratch()
     loop = _compiled_chunk if compiled else _reference_chunk
     piece = max(1, -(-n // PROGRESS_CHUNKS))  # ticks per call of the loop
     name = prepared.controller.name
@@ -596,7 +656,7 @@ def drive(
         schedule, sensing = prepared.inputs(first, count)
         for row in range(0, count, piece):
             rows = min(piece, count - row)
-            status, at = loop(simulator, prepared, schedule, sensing, row, rows, out)
+            status, at = loop(simulator, prepared, schedule, sensing, row, rows, scratch, out)
             if status != 0:
                 raise _kernel_error(prepared, status, first + at)
             _check_stable(simulator, name, first + row + rows, schedule.dt_control)
@@ -704,6 +764,7 @@ def _compiled_chunk(
     sensing: SensingSlot,
     first: int,
     count: int,
+    scratch: LoopScratch,
     out: LoopOutputs,
 ) -> tuple[int, int]:
     model_address, data_address = addresses(simulator.model, simulator.data)
@@ -715,7 +776,7 @@ def _compiled_chunk(
     plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
     return closed_loop_chunk(
         prepared.controller.kernel, prepared.slot, sensing, prepared.thrusters,
-        prepared.allocation, mj, plant, schedule, first, count, out,
+        prepared.allocation, mj, plant, schedule, first, count, scratch, out,
     )  # fmt: skip
 
 
@@ -726,9 +787,15 @@ def _reference_chunk(
     sensing: SensingSlot,
     first: int,
     count: int,
+    scratch: LoopScratch,
     out: LoopOutputs,
 ) -> tuple[int, int]:
-    """The same stages as plain Python over the simulator's callback path."""
+    """The same stages as plain Python over the simulator's callback path.
+
+    Its records between stages are fresh arrays at every tick, not ``scratch`` (unused here):
+    a compiled stage that read a record left over from the previous tick would differ.
+    """
+    del scratch
     data = simulator.data
     first_step = simulator.steps_taken - first * schedule.steps_per_tick  # the chunk's step 0
     configuration = simulator.vehicle.configuration_matrix
@@ -743,12 +810,15 @@ def _reference_chunk(
         control_out = np.zeros(OUT_SIZE)
         thrust_command = np.empty(8)
         report = np.empty(REPORT_SIZE)
+        estimate = np.empty(12)
         interpreted(true_state)(data.qpos, data.qvel, R, truth)
-        interpreted(measure)(truth, R, schedule.current_velocity[step], sensing, tick)
-        interpreted(reference)(
-            schedule.time_s[k], schedule.dt_control, schedule.p_d[k], schedule.v_d[k],
-            schedule.a_d[k], tick,
-        )  # fmt: skip
+        if sensing.parameters[1] != 0.0:
+            interpreted(measure_sensed)(
+                truth, R, schedule.current_velocity[step], sensing, estimate, tick
+            )
+        else:
+            interpreted(measure_exact)(truth, R, schedule.current_velocity, step, sensing, tick)
+        interpreted(reference)(schedule, k, tick)
         status = tick_function(parameters, state, tick, control_out)
         if status != 0:
             return status, k
