@@ -6,7 +6,8 @@ Run by hand (not a timed test), from the repository root::
 
 1. ns per call, from a numba loop over 20 000 wrenches (medians of ``--repeats`` interleaved
    rounds, the least disturbed round in brackets), for: the old ``allocate`` (scaled
-   pseudo-inverse), the allocation stage in ``pseudo_inverse`` mode, and in ``box_qp`` mode
+   pseudo-inverse), the allocation stage as the closed loop calls it (``blind_allocation``,
+   a lean kernel, in ``pseudo_inverse`` mode; ``fault_tolerant_allocation`` in ``box_qp`` mode)
    with no fault, with thruster 1 dead and known, and on demands large enough that the
    active set runs (τ ~ N(0, 100²) N: most calls saturate). Ratios are against the old allocate.
 2. µs per simulated step of ``runs.closed_loop.run`` on ``paper-constant-fault`` (region
@@ -25,10 +26,12 @@ from numba import njit
 
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.fault_allocation import (
+    PSEUDO_INVERSE,
     REPORT_SIZE,
     AllocationSlot,
     allocation_slot,
-    allocation_stage,
+    blind_allocation,
+    fault_tolerant_allocation,
 )
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import ThrusterFault, fault_table
@@ -53,8 +56,12 @@ def _loop_stage(taus: np.ndarray, slot: AllocationSlot) -> float:
     out = np.empty(8)
     report = np.empty(REPORT_SIZE)
     total = 0.0
-    for j in range(taus.shape[0]):
-        allocation_stage(1.0, taus[j], slot, out, report)
+    blind = slot.mode[0] == PSEUDO_INVERSE
+    for j in range(taus.shape[0]):  # the stage as the closed loop calls it
+        if blind:
+            blind_allocation(taus[j], slot, out, report)
+        else:
+            fault_tolerant_allocation(1.0, taus[j], slot, out, report)
         total += out[0]
     return total
 

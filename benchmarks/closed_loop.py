@@ -7,8 +7,10 @@ Run by hand (not a timed test), from the repository root::
 In one process, after warming numba up (first-call time reported apart), it measures the
 median over ``--repeats`` rounds of µs per simulated step and its ratio to (1) for:
 
-1. bare ``mj_step`` on the ODIN model, no callback, called from a numba loop (the floor);
-2. the step with the hydrodynamics (``Simulator.step``, compiled path);
+1. bare ``mj_step`` on the ODIN model, no callback, called from a numba loop (the floor),
+   with MuJoCo's profiling timers off as in a run (``hydro.mujoco_timers``); and (1') the
+   same with the Python bindings' default timer, what it costs;
+2. the step with the hydrodynamics (``Simulator.step``, compiled path, timers off);
 3. the full closed loop (``runs.closed_loop.run``: hydrodynamics, controller, allocation),
    each of the four controllers at 1 kHz, end to end (model build and set-up included);
 4. the same plus ``write_run_recording`` into a temporary folder.
@@ -32,6 +34,7 @@ average is printed at the start and the end.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import dataclasses
 import gc
@@ -63,6 +66,7 @@ from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller  # noqa
 from odin_sim.hydro.allocation import allocate  # noqa: E402
 from odin_sim.hydro.forces import hydro_generalized_force  # noqa: E402
 from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
+from odin_sim.hydro.mujoco_timers import timers_off  # noqa: E402
 from odin_sim.hydro.sensing.stage import empty_noise  # noqa: E402
 from odin_sim.runs.closed_loop import (  # noqa: E402
     VELOCITY_WATER,
@@ -326,15 +330,23 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
     hydro.step(n_steps)  # realizes the current for the whole sample once
 
     # -- (1)-(4), interleaved rounds ------------------------------------------------------
-    def sample_bare() -> float:
+    # (1) and (2) with MuJoCo's profiling timers off, as a run steps (hydro.mujoco_timers);
+    # (1') with the bindings' default timer, what they cost.
+    def sample_bare(timers: bool = False) -> float:
         bare.reset(np.asarray(short.initial_eta, dtype=float))
-        return timed(lambda: bare_steps(model_address, data_address, n_steps))
+        with contextlib.nullcontext() if timers else timers_off():
+            return timed(lambda: bare_steps(model_address, data_address, n_steps))
 
     def sample_hydro() -> float:
         hydro.reset(np.asarray(short.initial_eta, dtype=float))
-        return timed(lambda: hydro.step(n_steps))
+        with timers_off():
+            return timed(lambda: hydro.step(n_steps))
 
-    items: dict[str, Callable[[], float]] = {"bare": sample_bare, "hydro": sample_hydro}
+    items: dict[str, Callable[[], float]] = {
+        "bare": sample_bare,
+        "bare+timers": lambda: sample_bare(timers=True),
+        "hydro": sample_hydro,
+    }
     for controller in PAPER_CONTROLLERS:
         items[controller] = lambda c=controller: timed(lambda: run(short, c))
     for controller in PAPER_CONTROLLERS:
@@ -361,6 +373,11 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
     table = Table()
     floor = us["bare"]
     table.add("(1) bare mj_step, numba loop (floor)", cost("bare"), "1.00")
+    table.add(
+        "(1') the same, MuJoCo's profiling timers on",
+        cost("bare+timers"),
+        f"{us['bare+timers'] / floor:.2f}",
+    )
     table.add("(2) mj_step + hydrodynamics", cost("hydro"), f"{us['hydro'] / floor:.2f}")
     for controller in PAPER_CONTROLLERS:
         limit = RATIO_REGION_STSMC if controller == "region_stsmc" else RATIO_ANY_CONTROLLER

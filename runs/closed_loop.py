@@ -94,6 +94,7 @@ from odin_sim.hydro.interpreted import interpreted
 from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import VehicleModel
+from odin_sim.hydro.mujoco_timers import timers_off
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.metrics import rotation_matrices
 from odin_sim.hydro.sensing.stage import (
@@ -654,14 +655,15 @@ def drive(
     for first in range(0, n, chunk_ticks):
         count = min(chunk_ticks, n - first)
         schedule, sensing = prepared.inputs(first, count)
-        for row in range(0, count, piece):
-            rows = min(piece, count - row)
-            status, at = loop(simulator, prepared, schedule, sensing, row, rows, scratch, out)
-            if status != 0:
-                raise _kernel_error(prepared, status, first + at)
-            _check_stable(simulator, name, first + row + rows, schedule.dt_control)
-            if progress is not None:
-                progress(min(1.0, (first + row + rows) / n))
+        with timers_off():  # MuJoCo's profiling timers: ≈ 1 µs per step, never read
+            for row in range(0, count, piece):
+                rows = min(piece, count - row)
+                status, at = loop(simulator, prepared, schedule, sensing, row, rows, scratch, out)
+                if status != 0:
+                    raise _kernel_error(prepared, status, first + at)
+                _check_stable(simulator, name, first + row + rows, schedule.dt_control)
+                if progress is not None:
+                    progress(min(1.0, (first + row + rows) / n))
         chunk = chunk_signals(scenario, prepared, schedule, out, first, count)
         for sink in sinks:
             sink.update(chunk)
