@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import resource
 import statistics
@@ -137,16 +136,9 @@ def dask_defaults_cluster(workers: int) -> tuple[Any, Any]:
     """``runs.sweep_cli._start_cluster``'s LocalCluster without ``runs.sweep_workers``."""
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        host="127.0.0.1",
-        silence_logs=logging.CRITICAL,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-        worker_dashboard_address="127.0.0.1:0",
-    )
+    from odin_sim.runs.sweep_workers import local_cluster_kwargs
+
+    cluster = LocalCluster(**local_cluster_kwargs(workers))
     return cluster, Client(cluster)
 
 

@@ -261,18 +261,8 @@ class LawnmowerPath:
     # ------------------------------------------------------------------ sampling
 
     def sample(self, t: np.ndarray) -> PathSample:
-        """Desired position, velocity and acceleration at times ``t``.
-
-        Parameters
-        ----------
-        t : float or ndarray, shape (N,)
-            Times [s].
-
-        Returns
-        -------
-        p, v, a : ndarray, shape (N, 3)
-            [m], [m/s], [m/s²] in W.
-        """
+        """p [m], v [m/s], a [m/s²] (N, 3) in W at times ``t`` [s] (``control.reference``'s
+        path protocol), in blocks of times to bound the temporary arrays."""
         t = _time_grid("LawnmowerPath", t)
         n = t.shape[0]
         p, v, a = np.empty((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))

@@ -87,24 +87,20 @@ def _start_cluster(workers: int) -> tuple[Any, Any]:
     With ``runs.sweep_workers``' settings (no ``MALLOC_TRIM_THRESHOLD_`` in the workers'
     environment, even if this process has one; no profiler; slower monitors).
     """
-    import logging
-
     import dask
     from distributed import Client, LocalCluster
 
-    from odin_sim.runs.sweep_workers import CLUSTER_CONFIG, TRIM_VARIABLE, worker_config
+    from odin_sim.runs.sweep_workers import (
+        CLUSTER_CONFIG,
+        TRIM_VARIABLE,
+        local_cluster_kwargs,
+        worker_config,
+    )
 
     os.environ.pop(TRIM_VARIABLE, None)  # the worker processes inherit this environment
     with dask.config.set(CLUSTER_CONFIG):  # read by the scheduler, nannies and client as made
         cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            host="127.0.0.1",
-            silence_logs=logging.CRITICAL,
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # HTTP server: a free port
-            worker_dashboard_address="127.0.0.1:0",
+            **local_cluster_kwargs(workers),
             config=worker_config(),  # each nanny's own copy, for its worker (and restarts)
         )
         return cluster, Client(cluster)

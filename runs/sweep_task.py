@@ -1,12 +1,15 @@
 """One campaign run on a worker: load its scenario, run the controller, hand back a row.
 
 :func:`run_task` is the only function a Dask worker executes. It takes the controller by
-name (whatever ``odin_sim.runs.closed_loop.run`` accepts) and returns a flat dict: the run's
-key columns, every metric of ``compute_metrics`` flattened under ``metrics.`` (the
+name (whatever ``odin_sim.runs.closed_loop.run_streaming`` accepts) and returns a flat dict:
+the run's key columns, every metric of ``compute_metrics`` flattened under ``metrics.`` (the
 window's figures at top level, ``metrics.whole_run.*`` for the whole run; the
 ``perturbation`` section is the top level again and is left out), ``status`` (``ok``,
-``unstable``, ``error``), ``message``, and the worker-side times. The signals never leave the
-worker, and are dropped before the function returns: a worker holds one run's signals at most.
+``unstable``, ``error``), ``message``, and the worker-side times. The run is streamed
+(``run_streaming``): its metrics are computed chunk by chunk as it goes, so a worker holds
+one chunk's signals (30 s of them), whatever the run's duration, and no signal leaves it.
+``metrics_time_s`` is then only what is left after the run (merging the accumulators' results
+is inside ``run_time_s``).
 """
 
 from __future__ import annotations
@@ -67,7 +70,6 @@ def run_task(task: Task) -> dict[str, object]:
         result = run_streaming(scenario, task.controller)  # bounded memory, metrics included
         times["run_time_s"] = time.perf_counter() - start - times["load_time_s"]
         metrics = result.metrics
-        del result  # the signals: one run's worth at most on a worker
         times["metrics_time_s"] = (
             time.perf_counter() - start - times["load_time_s"] - times["run_time_s"]
         )

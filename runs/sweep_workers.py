@@ -67,6 +67,23 @@ _PROFILER = ("profile", "profile-cycle")  # a Worker's statistical profiler call
 logger = logging.getLogger(__name__)
 
 
+def local_cluster_kwargs(workers: int) -> dict[str, Any]:
+    """``distributed.LocalCluster`` arguments of a sweep's cluster, Dask's settings aside:
+    ``workers`` single-threaded processes, every server on 127.0.0.1 (the dashboards on free
+    ports), quiet logs. ``runs.sweep_cli`` adds :func:`worker_config`; the throughput
+    benchmark compares it with the same cluster without."""
+    return {
+        "n_workers": workers,
+        "threads_per_worker": 1,
+        "processes": True,
+        "dashboard_address": None,
+        "host": "127.0.0.1",
+        "silence_logs": logging.CRITICAL,
+        "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},  # HTTP server: a free port
+        "worker_dashboard_address": "127.0.0.1:0",
+    }
+
+
 def worker_config(base: dict[str, Any] | None = None) -> dict[str, Any]:
     """A private copy of Dask's configuration (or ``base``) with :data:`CLUSTER_CONFIG` set.
 
