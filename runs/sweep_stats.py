@@ -33,6 +33,23 @@ MAIN_METRICS: dict[str, str] = {
 }
 """Summarized metrics (column name: unit); window figures unless ``whole_run``."""
 
+SURVEY_METRICS: dict[str, str] = {
+    "metrics.survey.cross_track_rms_m": "m",
+    "metrics.survey.cross_track_max_m": "m",
+    "metrics.survey.energy_per_km_J": "J/km",
+    "metrics.survey.distance_m": "m",
+    "metrics.survey.mission_time_s": "s",
+}
+"""Summarized too when the table has them (a campaign over a survey scenario,
+``runs.survey_metrics``): cross-track error over the legs, energy per km flown."""
+
+
+def summarized_metrics(table: pa.Table) -> dict[str, str]:
+    """The metrics a summary holds (column name: unit): the main ones, and the survey's when
+    the runs flew a survey."""
+    present = {k: u for k, u in SURVEY_METRICS.items() if k in table.column_names}
+    return {**MAIN_METRICS, **present}
+
 PRINTED = (
     "metrics.max_error_m",
     "metrics.force_norm_N",
@@ -118,6 +135,7 @@ def summarize(
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2,)))
     status = table.column("status").to_pylist() if table.num_rows else []
     ok = np.array([s == "ok" for s in status], dtype=bool)
+    metrics = summarized_metrics(table)
     out = []
     for controller, condition, rows in groups(table, controllers, grid_keys):
         out.append(
@@ -128,12 +146,12 @@ def summarize(
                 "runs": int(rows.size),
                 "failed": int(rows.size - ok[rows].sum()),
                 "metrics": {
-                    m: describe(column_values(table, m, rows, ok), rng) for m in MAIN_METRICS
+                    m: describe(column_values(table, m, rows, ok), rng) for m in metrics
                 },
             }
         )
     return {
-        "units": dict(MAIN_METRICS),
+        "units": metrics,
         "statistics": f"over runs with status ok: count, mean, std (ddof=1), median, ci95 = "
         f"{100 * CONFIDENCE:g} % percentile bootstrap of the mean ({RESAMPLES} resamples)",
         "runs": table.num_rows,

@@ -234,6 +234,21 @@ def test_summary_counts_and_groups_by_controller_and_condition():
     assert got[("b", 2.0)]["failed"] == 1 and got[("b", 2.0)]["runs"] == 2
 
 
+def test_a_survey_campaign_summarizes_the_survey_figures_and_a_paper_one_does_not():
+    paper = [{"controller": "a", "status": "ok", "metrics.max_error_m": 1.0}]
+    survey = [
+        {**paper[0], "metrics.survey.energy_per_km_J": e, "metrics.survey.cross_track_rms_m": x}
+        for e, x in ((6.0e4, 0.02), (8.0e4, 0.04))
+    ]
+    plain = summarize(pa.Table.from_pylist(paper), ["a"], [], seed=0)
+    flown = summarize(pa.Table.from_pylist(survey), ["a"], [], seed=0)
+    assert not any(m.startswith("metrics.survey.") for m in plain["units"])
+    assert flown["units"]["metrics.survey.energy_per_km_J"] == "J/km"
+    energy = flown["groups"][0]["metrics"]["metrics.survey.energy_per_km_J"]
+    assert energy["count"] == 2 and energy["mean"] == 7.0e4
+    assert flown["groups"][0]["metrics"]["metrics.survey.cross_track_rms_m"]["median"] == 0.03
+
+
 def test_flattened_metrics_keep_every_leaf_but_the_duplicate_section():
     metrics = {
         "max_error_m": 1.0,

@@ -7,8 +7,9 @@ and the other three figures are left out) and prints the Markdown tables README 
 ``--tables`` prints them from an existing ``DIR/metrics.json`` without running anything.
 
 The folder is two levels under ``docs/results`` on purpose: ``tests/test_paper_results.py``
-reruns every ``docs/results/*/metrics.json``, and the survey takes about 5 GB and a minute or
-two of CPU per controller today (issue #14's streaming loop is what will make it cheap).
+reruns every ``docs/results/*/metrics.json`` (paper-length runs), and
+``tests/test_survey_results.py`` reruns this one (4760 s per controller, streamed: about
+20 s of CPU and 350 MB each).
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def print_tables(metrics_file: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dir", nargs="?", type=Path, default=DEFAULT_DIR)
-    parser.add_argument("--jobs", default="2", help="runs at a time (about 5 GB each)")
+    parser.add_argument("--jobs", default="2", help="runs at a time (about 350 MB each)")
     parser.add_argument("--tables", action="store_true", help="print from DIR/metrics.json")
     args = parser.parse_args(argv)
     target: Path = args.dir
