@@ -99,7 +99,11 @@ def allocation_stage(
 def blind_allocation(
     tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray, report: np.ndarray
 ) -> None:
-    """The blind allocator (``pseudo_inverse``): the scaled pseudo-inverse, B c reported."""
+    """The blind allocator (``pseudo_inverse``): the scaled pseudo-inverse, B c reported.
+
+    ``tau``: the body wrench [N, N m] in its first six entries (the loop hands over the
+    controller's whole output record, τ then s, to slice nothing at every tick).
+    """
     B = slot.configuration
     scale = allocate(tau, slot.pinv, slot.max_thrust, thrust_command)
     for i in range(6):
@@ -116,7 +120,8 @@ def fault_tolerant_allocation(
     report: np.ndarray,
 ) -> None:  # fmt: skip
     """The fault-tolerant allocator (``box_qp``, module docstring); allocates when it
-    refactorizes or runs the active set, so it is an ordinary kernel."""
+    refactorizes or runs the active set, so it is an ordinary kernel. ``tau`` as in
+    :func:`blind_allocation`."""
     B = slot.configuration
     A = slot.work[0:6]
     b = slot.work[6, 0:6]
