@@ -3,8 +3,9 @@
 numba tracks every array it passes between compiled functions with an atomic reference count
 (its runtime, NRT): a call that hands a record of arrays to a stage increments and decrements
 the count of each array in it, and numba's pruning pass removes such pairs only within one
-function. In the closed loop that was ≈ 100 atomic operations per tick, 15–18 % of a run's
-CPU time (``perf``: the NRT_incref/NRT_decref bodies were the hottest code after MuJoCo).
+function. In the closed loop that was of the order of 100 atomic operations per tick, 15–18 %
+of a run's CPU time (``perf``: the NRT_incref/NRT_decref bodies were the hottest code after
+MuJoCo).
 
 A kernel compiled with ``@lean_kernel`` is numba's ``njit(cache=True)`` without the runtime
 (numba's ``_nrt=False`` option): it emits no reference counting at all. The price is that it
