@@ -18,8 +18,10 @@ so a closed loop fails loudly instead of propagating NaN. :func:`rotation_matrix
 quaternion conversions are defined everywhere and never raise for that reason.
 
 All numerical functions are numba ``@njit(cache=True)`` kernels on float64 scalars and arrays,
-so a closed-loop kernel can call them. The ``*_into`` variants write into a caller's array and
-allocate nothing. MuJoCo quaternions are w-x-y-z.
+so a closed-loop kernel can call them; :func:`euler_from_quat_wxyz`, which the loop's true-state
+stage calls at every tick, is a lean kernel (``hydro.lean_kernel``: no reference counting, no
+allocation). The ``*_into`` variants write into a caller's array and allocate nothing. MuJoCo
+quaternions are w-x-y-z.
 """
 
 from __future__ import annotations
