@@ -8,6 +8,7 @@ switch from an inactive one, and a restored callback from one left off.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import threading
 
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 
 from odin_sim.hydro.mujoco_timers import timers_off
+from odin_sim.runs import closed_loop
 from odin_sim.runs.closed_loop import drive, make_simulator, prepare
 from odin_sim.runs.scenario import load_scenario
 from odin_sim.runs.signals import SignalCollector
@@ -55,19 +57,20 @@ def test_a_run_steps_with_the_timers_off_and_restores_them(scenario) -> None:
     assert _timed_steps(simulator.model, simulator.data, 200) > 0.0  # the default is back
 
 
-def test_the_signals_do_not_depend_on_the_timers(scenario) -> None:
+def test_the_signals_are_the_same_with_mujocos_timers_on(scenario, monkeypatch) -> None:
     def signals():
         simulator = make_simulator(scenario)
         prepared = prepare(scenario, "region_stsmc", simulator)
         collector = SignalCollector(prepared.grid)
         drive(scenario, simulator, prepared, [collector], None, True, 100_000)
-        return collector.signals()
+        return collector.signals(), _step_time(simulator.data)[0]
 
-    with_switch = signals()
-    with timers_off():  # the switch already on: the same code path as a nested run
-        nested = signals()
-    np.testing.assert_array_equal(with_switch.eta, nested.eta)
-    np.testing.assert_array_equal(with_switch.thrust, nested.thrust)
+    switched, switched_duration = signals()
+    monkeypatch.setattr(closed_loop, "timers_off", contextlib.nullcontext)  # the default timer
+    timed, timed_duration = signals()
+    assert switched_duration == 0.0 and timed_duration > 0.0  # the two runs differ in that
+    np.testing.assert_array_equal(switched.eta, timed.eta)
+    np.testing.assert_array_equal(switched.thrust, timed.thrust)
 
 
 def test_a_users_timer_callback_is_put_back() -> None:
