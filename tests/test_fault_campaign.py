@@ -23,6 +23,7 @@ from odin_sim.runs.metrics import compute_metrics
 from odin_sim.runs.overrides_file import read_overrides_file
 from odin_sim.runs.scenario import SCENARIO_DIR, dotted_key, load_scenario
 from odin_sim.runs.sweep_task import flatten_metrics
+from tests.user_errors import the_one_error_line
 
 FAULT_SCENARIO = "paper-constant-fault"  # one entry: thruster 1 dead at 150 s, known at +0.5 s
 
@@ -91,13 +92,9 @@ def test_bad_fault_keys_exit_2_with_one_line_and_write_nothing(
 ) -> None:
     out = tmp_path / "out"
     argv = ["run", FAULT_SCENARIO, "-c", "smc", "--set", override, "--out", str(out)]
-    assert cli.main(argv) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.splitlines()
-    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    line = the_one_error_line(argv, out, capsys)
     source = SCENARIO_DIR / f"{FAULT_SCENARIO}.toml"
-    assert lines[0].startswith(f"odin-sim: error: {source}: {expected}"), lines[0]
-    assert captured.out == "" and not out.exists()
+    assert line.startswith(f"odin-sim: error: {source}: {expected}"), line
 
 
 def test_an_overrides_file_takes_the_same_keys(tmp_path: Path):

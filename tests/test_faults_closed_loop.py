@@ -23,11 +23,11 @@ from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.thruster_faults import ThrusterFault
-from odin_sim.runs import cli
 from odin_sim.runs.closed_loop import run
 from odin_sim.runs.fault_scenario import FaultSetup
 from odin_sim.runs.metrics import compute_metrics
 from odin_sim.runs.scenario import load_scenario
+from tests.user_errors import the_one_error_line
 
 ROOT = Path(__file__).resolve().parents[1]
 EVERY_KIND = (
@@ -159,10 +159,5 @@ def test_bad_fault_entries_exit_2_with_one_line(
 ) -> None:
     out = tmp_path / "out"
     argv = ["run", "station-keeping-stuck", "-c", "smc", "--set", override, "--out", str(out)]
-    assert cli.main(argv) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("odin-sim: error: "), captured.err
-    assert "station-keeping-stuck.toml: " + expected in lines[0], lines[0]
-    assert "Traceback" not in captured.err
-    assert captured.out == "" and not out.exists()
+    line = the_one_error_line(argv, out, capsys)
+    assert "station-keeping-stuck.toml: " + expected in line, line
