@@ -26,12 +26,10 @@ from numba import njit
 
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.fault_allocation import (
-    PSEUDO_INVERSE,
     REPORT_SIZE,
     AllocationSlot,
     allocation_slot,
-    blind_allocation,
-    fault_tolerant_allocation,
+    allocation_stage,
 )
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import ThrusterFault, fault_table
@@ -56,12 +54,8 @@ def _loop_stage(taus: np.ndarray, slot: AllocationSlot) -> float:
     out = np.empty(8)
     report = np.empty(REPORT_SIZE)
     total = 0.0
-    blind = slot.mode[0] == PSEUDO_INVERSE
-    for j in range(taus.shape[0]):  # the stage as the closed loop calls it
-        if blind:
-            blind_allocation(taus[j], slot, out, report)
-        else:
-            fault_tolerant_allocation(1.0, taus[j], slot, out, report)
+    for j in range(taus.shape[0]):  # the stage as the closed loop calls it (by the slot's type)
+        allocation_stage(1.0, taus[j], slot, out, report)
         total += out[0]
     return total
 

@@ -71,7 +71,7 @@ from odin_sim.hydro.sensing.stage import empty_noise  # noqa: E402
 from odin_sim.runs.closed_loop import (  # noqa: E402
     VELOCITY_WATER,
     ControllerSlot,
-    SensingSlot,
+    IdealSensing,
     control_stage,
     make_simulator,
     measure_exact,
@@ -551,7 +551,7 @@ def profile(scenario: object) -> None:
     data.qvel[3:] = nu[3:]
     current = np.array([0.05, 0.05, 0.05])
     zero = np.zeros(3)
-    water_sensing = SensingSlot(np.array([VELOCITY_WATER, 0.0]), np.zeros(0), empty_noise())
+    water_sensing = IdealSensing(np.array([VELOCITY_WATER, 0.0]), np.zeros(0), empty_noise())
     parts: dict[str, Callable[[], object]] = {
         "measure": lambda: time_measure(
             n, data.qpos, data.qvel, current.reshape(1, 3), water_sensing

@@ -33,18 +33,30 @@ on-disk cache across processes (a dispatcher argument would recompile the loop e
 Write the kernel at module level with :func:`controller_kernel`, around an ``@njit`` function of
 arrays (the ``tick`` function) that does the work: the ``tick`` function is what the
 interpreted reference loop calls.
+
+The kernel is compiled (or loaded from numba's on-disk cache) when a run first needs its
+address, not when its module is imported (:class:`ControllerKernel`): listing the controllers,
+or running one, compiles no other controller's kernel. The loop sees it as numba's first-class
+function type of :data:`KERNEL_SIGNATURE` (numba's wrapper address protocol), the same type as
+any other function pointer of that signature, so the loop's cached machine code serves them all.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numba
+import numba.experimental.function_type  # registers typeof of wrapper-address objects
 import numpy as np
 from numba import types
+from numba.core.caching import FunctionCache
+from numba.core.ccallback import CFunc
+from numba.core.types import WrapperAddressProtocol
 
 from odin_sim.control.model_terms import NominalModel
 from odin_sim.control.regions import RegionArrays
@@ -85,8 +97,56 @@ KERNEL_SIGNATURE = types.int64(_DOUBLE_P, types.int64, _DOUBLE_P, types.int64, _
 """C signature of every controller kernel (see the module docstring)."""
 
 
+_COMPILE_LOCK = threading.Lock()
+"""Held while a :class:`ControllerKernel` is compiled (two threads compile it once)."""
+
+
+class ControllerKernel(WrapperAddressProtocol):
+    """A controller kernel compiled on first use: a cached numba ``cfunc`` of
+    :data:`KERNEL_SIGNATURE` around ``func``, built when its address is first asked for.
+
+    Passed to a compiled function it is numba's first-class function type of the signature
+    (``numba.core.types.WrapperAddressProtocol``): numba asks for :meth:`__wrapper_address__`
+    when the call starts, which compiles the kernel, or loads it from numba's on-disk cache,
+    once per process.
+    """
+
+    def __init__(self, func: Callable) -> None:
+        functools.update_wrapper(self, func)
+        self.py_func = func
+        self._compiled: CFunc | None = None
+
+    def signature(self) -> Any:
+        """The kernel's numba signature (:data:`KERNEL_SIGNATURE`)."""
+        return KERNEL_SIGNATURE
+
+    @property
+    def compiled(self) -> CFunc:
+        """The numba ``cfunc``, compiled or loaded from the on-disk cache on first access."""
+        with _COMPILE_LOCK:
+            if self._compiled is None:
+                self._compiled = numba.cfunc(KERNEL_SIGNATURE, cache=True)(self.py_func)
+            return self._compiled
+
+    @property
+    def is_compiled(self) -> bool:
+        """Whether this process has compiled (or loaded) the kernel yet."""
+        return self._compiled is not None
+
+    def cache(self) -> FunctionCache:
+        """numba's on-disk cache of the kernel (what :attr:`compiled` loads from or fills)."""
+        return FunctionCache(self.py_func)
+
+    def __wrapper_address__(self) -> int:
+        return self.compiled.address
+
+    def __repr__(self) -> str:
+        return f"<controller kernel {self.py_func.__module__}.{self.py_func.__qualname__}>"
+
+
 def controller_kernel(func: Callable) -> Any:
-    """Compile ``func`` as a controller kernel (a cached numba ``cfunc`` of the signature).
+    """Declare ``func`` a controller kernel (:class:`ControllerKernel`: a cached numba ``cfunc``
+    of the signature, compiled when a run first needs it).
 
     Use it at module level: a kernel built inside a function misses numba's cache in every new
     process. With ``NUMBA_DISABLE_JIT=1`` (the interpreted reference) nothing is compiled and
@@ -94,7 +154,15 @@ def controller_kernel(func: Callable) -> Any:
     """
     if numba.config.DISABLE_JIT:
         return func
-    return numba.cfunc(KERNEL_SIGNATURE, cache=True)(func)
+    return ControllerKernel(func)
+
+
+def is_controller_kernel(kernel: object) -> bool:
+    """Whether ``kernel`` is a kernel of :data:`KERNEL_SIGNATURE`: a :class:`ControllerKernel`,
+    or a numba ``cfunc`` compiled with that signature."""
+    if isinstance(kernel, ControllerKernel):
+        return True
+    return isinstance(kernel, CFunc) and kernel._sig == KERNEL_SIGNATURE
 
 
 @dataclass(frozen=True)
@@ -168,7 +236,7 @@ class Controller:
             raise ControllerError(f"{owner}: state_size must be >= 0, got {self.state_size}")
         if not callable(self.tick) or not callable(self.parameters):
             raise ControllerError(f"{owner}: tick and parameters must be callable")
-        if not numba.config.DISABLE_JIT and getattr(self.kernel, "_sig", None) != KERNEL_SIGNATURE:
+        if not numba.config.DISABLE_JIT and not is_controller_kernel(self.kernel):
             raise ControllerError(
                 f"{owner}: kernel must be built with odin_sim.control.interface.controller_kernel "
                 f"(a numba cfunc of signature {KERNEL_SIGNATURE})"

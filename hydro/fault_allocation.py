@@ -19,6 +19,13 @@ product, otherwise the active set runs.
 Both report the wrench they expect to realize (A c + B o; B c for the blind one, which
 believes every thruster healthy) and whether the demanded τ was attainable (blind: no
 scaling was needed).
+
+Which allocator a slot is for is its type (:class:`BlindAllocationSlot` or
+:class:`FaultTolerantAllocationSlot`, the same fields), and :func:`allocation_stage` chooses by
+it: in Python at the call, in a compiled caller when numba types the call. A compiled loop of
+a blind run therefore holds no trace of the box QP, which it would never call (compiling it is
+about 10 s), and one of a fault-tolerant run is another entry of the same function in numba's
+cache.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.box_allocation import box_allocate, least_norm_matrix
@@ -34,16 +42,15 @@ from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.thruster_faults import COL_KIND, COL_KNOWN, COL_VALUE, gain_offset
 
 ALLOCATORS: tuple[str, ...] = ("pseudo_inverse", "box_qp")
-PSEUDO_INVERSE, BOX_QP = 0.0, 1.0
 _WORK_ROWS = 10
 REPORT_SIZE = 7
 """Allocation report: the wrench the allocator expects [N, N m] (6), attainable (1) or not (0)."""
 
 
 class AllocationSlot(NamedTuple):
-    """The allocation stage's constants and its cache (``known``, ``least_norm``)."""
+    """The allocation stage's constants and its cache (``known``, ``least_norm``); a slot is
+    one of the two subclasses, which say the allocator."""
 
-    mode: np.ndarray  # (1,) PSEUDO_INVERSE or BOX_QP
     configuration: np.ndarray  # (6, 8) B
     pinv: np.ndarray  # (8, 6) W⁻¹Bᵀ(BW⁻¹Bᵀ)⁻¹ (the blind allocator)
     max_thrust: np.ndarray  # (8,) [N]
@@ -52,6 +59,25 @@ class AllocationSlot(NamedTuple):
     known: np.ndarray  # (8,) 1 where the fault is known; -1 before the first tick
     least_norm: np.ndarray  # (8, 6) least_norm_matrix of the known configuration
     work: np.ndarray  # (10, 8) scratch: A (rows 0-5), b (row 6), lo, hi, offset (rows 7-9)
+
+
+class BlindAllocationSlot(AllocationSlot):
+    """A slot of the blind allocator (``pseudo_inverse``): :func:`blind_allocation`."""
+
+    __slots__ = ()
+
+
+class FaultTolerantAllocationSlot(AllocationSlot):
+    """A slot of the fault-tolerant allocator (``box_qp``): :func:`fault_tolerant_allocation`."""
+
+    __slots__ = ()
+
+
+SLOT_TYPES: dict[str, type[AllocationSlot]] = {
+    "pseudo_inverse": BlindAllocationSlot,
+    "box_qp": FaultTolerantAllocationSlot,
+}
+"""The slot type of each allocator of :data:`ALLOCATORS`."""
 
 
 def allocation_slot(
@@ -65,8 +91,7 @@ def allocation_slot(
     """A fresh slot for ``allocator`` (one of :data:`ALLOCATORS`); W = I unless given."""
     if allocator not in ALLOCATORS:
         raise ValueError(f"allocator: expected one of {ALLOCATORS}, got {allocator!r}")
-    return AllocationSlot(
-        mode=np.array([PSEUDO_INVERSE if allocator == "pseudo_inverse" else BOX_QP]),
+    return SLOT_TYPES[allocator](
         configuration=np.ascontiguousarray(configuration, dtype=float),
         pinv=np.ascontiguousarray(pinv, dtype=float),
         max_thrust=np.ascontiguousarray(max_thrust, dtype=float),
@@ -76,23 +101,6 @@ def allocation_slot(
         least_norm=np.zeros((8, 6)),
         work=np.zeros((_WORK_ROWS, 8)),
     )
-
-
-@njit(cache=True)
-def allocation_stage(
-    time_s: float, tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray,
-    report: np.ndarray,
-) -> None:  # fmt: skip
-    """Thrust commands [N] for τ (6,) at ``time_s`` [s] into ``thrust_command`` (8,).
-
-    ``report`` (7,) receives the expected wrench [N, N m] and the attainability flag. The
-    slot's mode chooses :func:`blind_allocation` or :func:`fault_tolerant_allocation`; the
-    compiled closed loop calls the lean blind one directly (``hydro.lean_kernel``).
-    """
-    if slot.mode[0] == PSEUDO_INVERSE:
-        blind_allocation(tau, slot, thrust_command, report)
-    else:
-        fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
 
 
 @lean_kernel
@@ -170,3 +178,42 @@ def fault_tolerant_allocation(
             realized += A[i, k] * thrust_command[k] + B[i, k] * offset[k]
         report[i] = realized
     report[6] = 1.0 if attainable else 0.0
+
+
+
+def allocation_stage(
+    time_s: float, tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray,
+    report: np.ndarray,
+) -> None:  # fmt: skip
+    """Thrust commands [N] for τ (6,) at ``time_s`` [s] into ``thrust_command`` (8,).
+
+    ``report`` (7,) receives the expected wrench [N, N m] and the attainability flag. The
+    slot's type chooses :func:`blind_allocation` or :func:`fault_tolerant_allocation`: here at
+    the call, and in compiled code when numba types the call (the overload below), so that a
+    compiled caller holds only the allocator its slot's type names.
+    """
+    if isinstance(slot, BlindAllocationSlot):
+        blind_allocation(tau, slot, thrust_command, report)
+    elif isinstance(slot, FaultTolerantAllocationSlot):
+        fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
+    else:
+        raise TypeError(f"allocation slot: expected one of {tuple(SLOT_TYPES.values())}")
+
+
+@overload(allocation_stage, inline="always")
+def _typed_allocation_stage(time_s, tau, slot, thrust_command, report):
+    """numba's :func:`allocation_stage`: the allocator of the slot's type, inlined."""
+    kind = getattr(slot, "instance_class", None)
+    if kind is BlindAllocationSlot:
+
+        def blind(time_s, tau, slot, thrust_command, report):
+            blind_allocation(tau, slot, thrust_command, report)
+
+        return blind
+    if kind is FaultTolerantAllocationSlot:
+
+        def fault_tolerant(time_s, tau, slot, thrust_command, report):
+            fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
+
+        return fault_tolerant
+    return None  # not a slot of either allocator: numba reports the call as untyped

@@ -14,15 +14,18 @@ slot for the whole process, so the switch is counted: blocks in several threads 
 switch, set by the first to enter and restored by the last to leave. While a block runs, any
 other MuJoCo simulation in the process reads zero timers too.
 
-With ``NUMBA_DISABLE_JIT=1`` (the interpreted reference) nothing is compiled and the timers
-are left as they are.
+The callback is compiled (or loaded from numba's on-disk cache) at the first block, not at
+import (:func:`zero_timer`). With ``NUMBA_DISABLE_JIT=1`` (the interpreted reference) nothing
+is compiled and the timers are left as they are.
 """
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import mujoco
 import numba
@@ -34,7 +37,19 @@ def _zero_seconds() -> float:
     return 0.0
 
 
-_NO_TIMER = None if numba.config.DISABLE_JIT else cfunc(types.float64(), cache=True)(_zero_seconds)
+TIMER_SIGNATURE = types.float64()
+"""numba's signature of MuJoCo's timer callback ``mjcb_time``: seconds, no argument."""
+
+
+@functools.cache
+def zero_timer() -> Any:
+    """The compiled callback of :func:`_zero_seconds` (a numba ``cfunc``), made once per
+    process; None under ``NUMBA_DISABLE_JIT=1``."""
+    if numba.config.DISABLE_JIT:
+        return None
+    return cfunc(TIMER_SIGNATURE, cache=True)(_zero_seconds)
+
+
 _lock = threading.Lock()
 _users = 0
 _saved: object = None
@@ -44,13 +59,14 @@ _saved: object = None
 def timers_off() -> Iterator[None]:
     """Run the block with MuJoCo's profiling timers off (``mjData.timer`` stays unchanged)."""
     global _users, _saved
-    if _NO_TIMER is None:
+    callback = zero_timer()
+    if callback is None:
         yield
         return
     with _lock:
         if _users == 0:
             _saved = mujoco.get_mjcb_time()
-            mujoco.set_mjcb_time(_NO_TIMER.ctypes)
+            mujoco.set_mjcb_time(callback.ctypes)
         _users += 1
     try:
         yield

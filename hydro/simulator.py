@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import njit, typeof
 
 from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
 from odin_sim.hydro import mujoco_log
@@ -291,6 +291,14 @@ class Simulator:
         velocity, acceleration = self.current.realize(dt, size)
         self._current_velocity = np.ascontiguousarray(velocity)
         self._current_acceleration = np.ascontiguousarray(acceleration)
+
+
+def helper_argument_types() -> tuple[tuple, tuple]:
+    """numba's argument types of the two kernels :meth:`Simulator.reset` calls from Python,
+    ``quat_wxyz_from_euler`` (three angles) and ``quat_to_rotation`` (a slice of ``qpos``, R):
+    what ``runs.kernel_needs`` checks in numba's cache and compiles ahead of a run."""
+    qpos, R = np.zeros(7), np.empty((3, 3))
+    return tuple(typeof(angle) for angle in qpos[4:7]), (typeof(qpos[3:7]), typeof(R))
 
 
 def _rotation(q: np.ndarray) -> np.ndarray:

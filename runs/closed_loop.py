@@ -31,6 +31,14 @@ stage); they do not allocate, so the records between them (:class:`LoopScratch`)
 per run. The realistic measurement and the fault-tolerant allocation allocate: they are
 ordinary kernels, which the loop calls only in those modes.
 
+Which implementation a stage runs is chosen by the type of its slot: :class:`IdealSensing` or
+:class:`RealisticSensing` for the measurement (:func:`measure`), ``BlindAllocationSlot`` or
+``FaultTolerantAllocationSlot`` for the allocation (``hydro.fault_allocation.allocation_stage``).
+The loop is written once; numba compiles one machine-code loop per combination of slot types
+a run uses, holding only the implementations it calls (an ideal, blind run compiles neither the
+sensors and estimator nor the box QP, about 25 s of compiling), and caches each on disk. The
+plain-Python reference loop calls the same two functions, which choose at the call.
+
 Chunks: memory that does not grow with the run's duration
 -----------------------------------------------------------
 A run goes in chunks of :data:`CHUNK_TICKS` control ticks (30 s at 1 kHz). For each chunk the
@@ -59,11 +67,13 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import njit, typeof, types
+from numba.extending import overload
 
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,
+    KERNEL_SIGNATURE,
     OUT_SIZE,
     TICK_A_D,
     TICK_DT,
@@ -81,13 +91,10 @@ from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.fault_allocation import (
-    PSEUDO_INVERSE,
     REPORT_SIZE,
     AllocationSlot,
     allocation_slot,
     allocation_stage,
-    blind_allocation,
-    fault_tolerant_allocation,
 )
 from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
 from odin_sim.hydro.interpreted import interpreted
@@ -194,7 +201,8 @@ class ControllerSlot(NamedTuple):
 
 class SensingSlot(NamedTuple):
     """The measurement stage's parameters, state and pre-drawn noise of the chunk
-    (``sensing.layout``; ``noise.offsets`` say which samples it holds).
+    (``sensing.layout``; ``noise.offsets`` say which samples it holds); a slot is one of the
+    two subclasses, which say the measurement (:func:`measure`).
 
     ``parameters[0]`` is the velocity mode, ``parameters[1]`` 0 (ideal: the exact state) or 1
     (realistic: sensor models and the estimator of ``sensing.stage``).
@@ -203,6 +211,18 @@ class SensingSlot(NamedTuple):
     parameters: np.ndarray
     state: np.ndarray
     noise: SensorNoise
+
+
+class IdealSensing(SensingSlot):
+    """Ideal sensing: the exact state (:func:`measure_exact`); the noise is empty."""
+
+    __slots__ = ()
+
+
+class RealisticSensing(SensingSlot):
+    """Realistic sensing: the sensor models and the estimator (:func:`measure_sensed`)."""
+
+    __slots__ = ()
 
 
 class ThrusterSlot(NamedTuple):
@@ -312,6 +332,46 @@ def measure_exact(
                 + R[1, i] * current_velocity[step, 1]
                 + R[2, i] * current_velocity[step, 2]
             )
+
+
+def measure(
+    truth: np.ndarray,
+    R: np.ndarray,
+    current_velocity: np.ndarray,
+    step: int,
+    sensing: SensingSlot,
+    estimate: np.ndarray,
+    tick: np.ndarray,
+) -> None:
+    """The measurement stage, chosen by the slot's type: :func:`measure_exact` for
+    :class:`IdealSensing`, :func:`measure_sensed` (at the water velocity of physics step
+    ``step``) for :class:`RealisticSensing`. In compiled code numba makes the choice when it
+    types the call (the overload below), so a compiled loop holds only the stage it calls."""
+    if isinstance(sensing, RealisticSensing):
+        measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
+    elif isinstance(sensing, IdealSensing):
+        measure_exact(truth, R, current_velocity, step, sensing, tick)
+    else:
+        raise TypeError("sensing slot: expected an IdealSensing or a RealisticSensing")
+
+
+@overload(measure, inline="always")
+def _typed_measure(truth, R, current_velocity, step, sensing, estimate, tick):
+    """numba's :func:`measure`: the stage of the slot's type, inlined."""
+    kind = getattr(sensing, "instance_class", None)
+    if kind is IdealSensing:
+
+        def exact(truth, R, current_velocity, step, sensing, estimate, tick):
+            measure_exact(truth, R, current_velocity, step, sensing, tick)
+
+        return exact
+    if kind is RealisticSensing:
+
+        def sensed(truth, R, current_velocity, step, sensing, estimate, tick):
+            measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
+
+        return sensed
+    return None  # not a sensing slot: numba reports the call as untyped
 
 
 @lean_kernel
@@ -427,25 +487,15 @@ def closed_loop_chunk(
     estimate, current_velocity = scratch.estimate, schedule.current_velocity
     qpos, qvel, ctrl, act = mj.qpos, mj.qvel, mj.ctrl, mj.act
     configuration = plant.configuration
-    sensed = sensing.parameters[1] != 0.0
-    blind = allocation.mode[0] == PSEUDO_INVERSE
     for k in range(first_row, first_row + n_rows):
         step = k * schedule.steps_per_tick
         true_state(qpos, qvel, R, truth)
-        if sensed:  # the measurement stage
-            measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
-        else:
-            measure_exact(truth, R, current_velocity, step, sensing, tick)
+        measure(truth, R, current_velocity, step, sensing, estimate, tick)  # by the slot's type
         reference(schedule, k, tick)
         status = control_stage(kernel, controller, tick, control_out)
         if status != 0:
             return status, k
-        if blind:  # the allocation stage (see allocation_stage)
-            blind_allocation(control_out, allocation, thrust_command, report)
-        else:
-            fault_tolerant_allocation(
-                tick[TICK_TIME], control_out, allocation, thrust_command, report
-            )
+        allocation_stage(tick[TICK_TIME], control_out, allocation, thrust_command, report)
         thruster_stage(tick[TICK_TIME], thrust_command, thrusters, ctrl)
         record(k, truth, tick, control_out, thrust_command, act, configuration, out)
         record_allocation(k, report, out)
@@ -490,8 +540,10 @@ class PreparedRun:
             current_velocity=np.ascontiguousarray(velocity),
             current_acceleration=np.ascontiguousarray(acceleration),
         )
-        noise = empty_noise() if self.noise is None else self.noise.chunk(first_tick, n_ticks)
-        return schedule, SensingSlot(self.sensing_parameters, self.sensing_state, noise)
+        parameters, state = self.sensing_parameters, self.sensing_state
+        if self.noise is None:
+            return schedule, IdealSensing(parameters, state, empty_noise())
+        return schedule, RealisticSensing(parameters, state, self.noise.chunk(first_tick, n_ticks))
 
 
 def time_grid(scenario: Scenario) -> TimeGrid:
@@ -519,7 +571,7 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    config = getattr(scenario, "sensing", None) or SensingConfig()  # tests: no [sensing]
+    config = sensing_config(scenario)
     rate = scenario.control_rate_hz
     noise = NoiseStream(config, scenario.seed, grid.n_samples, rate) if config.realistic else None
     setup = fault_setup(scenario)
@@ -536,6 +588,37 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
         state_vector(config), thrusters, allocation, grid, steps_per_tick, scenario.path,
         simulator.current_sampler(), noise,
     )  # fmt: skip
+
+
+def sensing_config(scenario: Scenario) -> SensingConfig:
+    """The scenario's sensing; ideal if it has no field (tests build such scenarios)."""
+    return getattr(scenario, "sensing", None) or SensingConfig()
+
+
+def loop_form(scenario: Scenario) -> tuple[bool, str]:
+    """What chooses the compiled loop a run of ``scenario`` calls: (realistic sensing, the
+    allocator's name); the slot types of :func:`prepare` follow from it."""
+    return sensing_config(scenario).realistic, fault_setup(scenario).allocator
+
+
+def loop_argument_types(realistic: bool, allocator: str) -> tuple:
+    """numba's types of :func:`closed_loop_chunk`'s arguments in a run of this loop form
+    (:func:`loop_form`): the key of its compiled code, in memory and in numba's on-disk cache.
+
+    Made from stand-in values of the same kinds as :func:`loop_arguments`' (the types depend
+    on the records' kinds, dtypes and dimensions, not on their sizes or values).
+    """
+    vector, matrix = np.empty(2), np.empty((2, 2))
+    configuration = np.empty((2, 2), order="F")  # B as VehicleModel holds it
+    sensing = (RealisticSensing if realistic else IdealSensing)(vector, vector, empty_noise())
+    allocation = allocation_slot(allocator, matrix, matrix, vector, matrix)
+    schedule = Schedule(1, 1.0, vector, matrix, matrix, matrix, matrix, matrix)
+    values = (
+        ControllerSlot(vector, vector), sensing, ThrusterSlot(matrix, vector), allocation,
+        MuJoCoState(0, 0, vector, vector, vector, vector, vector), Plant(configuration, vector),
+        schedule, 0, 0, allocate_scratch(), allocate_outputs(1),
+    )  # fmt: skip
+    return (types.FunctionType(KERNEL_SIGNATURE), *(typeof(value) for value in values))
 
 
 def fault_setup(scenario: Scenario) -> FaultSetup:
@@ -769,6 +852,22 @@ def _compiled_chunk(
     scratch: LoopScratch,
     out: LoopOutputs,
 ) -> tuple[int, int]:
+    return closed_loop_chunk(
+        *loop_arguments(simulator, prepared, schedule, sensing, first, count, scratch, out)
+    )
+
+
+def loop_arguments(
+    simulator: Simulator,
+    prepared: PreparedRun,
+    schedule: Schedule,
+    sensing: SensingSlot,
+    first: int,
+    count: int,
+    scratch: LoopScratch,
+    out: LoopOutputs,
+) -> tuple:
+    """The arguments of :func:`closed_loop_chunk` for rows ``first`` … ``first + count − 1``."""
     model_address, data_address = addresses(simulator.model, simulator.data)
     data = simulator.data
     mj = MuJoCoState(
@@ -776,7 +875,7 @@ def _compiled_chunk(
     )
     vehicle = simulator.vehicle
     plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
-    return closed_loop_chunk(
+    return (
         prepared.controller.kernel, prepared.slot, sensing, prepared.thrusters,
         prepared.allocation, mj, plant, schedule, first, count, scratch, out,
     )  # fmt: skip
@@ -814,17 +913,12 @@ def _reference_chunk(
         report = np.empty(REPORT_SIZE)
         estimate = np.empty(12)
         interpreted(true_state)(data.qpos, data.qvel, R, truth)
-        if sensing.parameters[1] != 0.0:
-            interpreted(measure_sensed)(
-                truth, R, schedule.current_velocity[step], sensing, estimate, tick
-            )
-        else:
-            interpreted(measure_exact)(truth, R, schedule.current_velocity, step, sensing, tick)
+        measure(truth, R, schedule.current_velocity, step, sensing, estimate, tick)
         interpreted(reference)(schedule, k, tick)
         status = tick_function(parameters, state, tick, control_out)
         if status != 0:
             return status, k
-        interpreted(allocation_stage)(
+        allocation_stage(
             tick[TICK_TIME], control_out[0:6], prepared.allocation, thrust_command, report
         )
         interpreted(thruster_stage)(tick[TICK_TIME], thrust_command, prepared.thrusters, data.ctrl)
