@@ -38,7 +38,6 @@ import contextlib
 import dataclasses
 import json
 import math
-import multiprocessing as mp
 import os
 import shutil
 import sys
@@ -54,6 +53,7 @@ from odin_sim.hydro import atomic
 from odin_sim.runs import stopping
 from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
 from odin_sim.runs.progress import Progress
+from odin_sim.runs.run_pool import RunPool, prepare_figures
 from odin_sim.runs.scenario import (
     SCENARIO_DIR,
     Scenario,
@@ -289,24 +289,11 @@ def _recording_info(scenario: Scenario, outcome: _Outcome) -> Any:
     )
 
 
-_WORKER_QUEUE: Any = None
-
-
-def _init_worker(queue: Any, parent: int) -> None:
-    """Worker start-up: the progress queue, and an end to the worker if ``parent`` dies."""
-    global _WORKER_QUEUE
-    _WORKER_QUEUE = queue
-    stopping.watch_parent(parent)
-
-
 def _pool_task(scenario: Scenario, spec: str, name: str, spool: Path) -> _Outcome:
     """``_execute`` in a worker process, reporting progress under ``name`` through the queue."""
+    from odin_sim.runs.run_pool import report
 
-    def report(fraction: float) -> None:
-        if _WORKER_QUEUE is not None:
-            _WORKER_QUEUE.put((name, fraction))
-
-    return _execute(scenario, spec, spool, report)
+    return _execute(scenario, spec, spool, lambda fraction: report(name, fraction))
 
 
 class _RunFailedError(Exception):
@@ -319,16 +306,39 @@ class _RunFailedError(Exception):
         self.has_traceback = has_traceback
 
 
+def _kernels_to_compile(
+    scenario: Scenario, specs: Sequence[str], processes: int, stream: Any
+) -> list[Any]:
+    """The kernels the runs of ``specs`` on ``scenario`` need and numba's cache does not hold
+    (``runs.kernel_needs``); if any, one line on ``stream`` (None: quiet) says so."""
+    from odin_sim.runs import kernel_needs
+
+    needs = set().union(*(kernel_needs.run_needs(scenario, spec) for spec in specs))
+    missing = kernel_needs.missing(needs)
+    if missing and stream is not None:
+        what = "this run needs" if len(specs) == 1 else "these runs need"
+        print(kernel_needs.notice(missing, processes, what), file=stream, flush=True)
+    return missing
+
+
 def _run_all(
-    scenario: Scenario, controllers: Mapping[str, str], jobs: int, bar: Progress, spools: Path
+    scenario: Scenario,
+    controllers: Mapping[str, str],
+    pool: RunPool | None,
+    bar: Progress,
+    spools: Path,
+    figures: bool = False,
 ) -> dict[str, _Outcome]:
-    """Every controller's run (name -> spec): in this process if jobs == 1, else in a spawn
-    process pool (each worker loads the controller from its spec). Run i spools its recorded
+    """Every controller's run (name -> spec): in this process if ``pool`` is None, else in the
+    pool's spawn processes (each worker loads the controller from its spec), after the kernels
+    numba's cache lacks are compiled there (``RunPool.warm_up``). Run i spools its recorded
     rows into ``spools/run-<i>.f64``."""
     outcomes: dict[str, _Outcome] = {}
     spool = {name: spools / f"run-{i}.f64" for i, name in enumerate(controllers)}
+    processes = 1 if pool is None else pool.workers
+    cold = _kernels_to_compile(scenario, list(controllers.values()), processes, bar.stream)
     bar.update(next(iter(controllers)), 0.0)  # show the bar while the workers start
-    if jobs == 1:
+    if pool is None:
         for name, spec in controllers.items():
             try:
                 outcomes[name] = _execute(
@@ -344,58 +354,36 @@ def _run_all(
                 raise _RunFailedError(name, traceback.format_exc()) from None
         return outcomes
 
-    ctx = mp.get_context("spawn")
-    queue = ctx.Queue()
-    pool = cf.ProcessPoolExecutor(
-        max_workers=jobs,
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(queue, os.getpid()),
-    )
-    futures: dict[cf.Future, str] = {}
-    try:
-        futures = {
-            pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()
-        }
-        pending = set(futures)
-        while pending:
-            done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-            _drain(queue, bar)
-            for future in done:
-                name = futures[future]
-                error = future.exception()
-                if isinstance(error, ControllerError):
-                    raise UserError(str(error))
-                if isinstance(error, SimulationUnstableError):
-                    raise _RunFailedError(name, str(error), has_traceback=False)
-                if error is not None:
-                    detail = "".join(
-                        traceback.format_exception(type(error), error, error.__traceback__)
-                    )
-                    raise _RunFailedError(name, detail)
-                outcomes[name] = future.result()
-                bar.update(name, 1.0)
-        _drain(queue, bar)
-    except BaseException:
-        for process in list(getattr(pool, "_processes", {}).values()):
-            with contextlib.suppress(Exception):
-                process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    finally:
-        pool.shutdown(wait=True)
-        queue.close()
-        queue.join_thread()
+    if cold:
+        pool.warm_up(cold)
+    futures = {
+        pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()
+    }
+    if figures:  # a worker with no run left imports matplotlib while the others finish
+        for _ in range(pool.workers):
+            pool.submit(prepare_figures)
+    import odin_sim.runs.recording  # noqa: F401  (rerun: imported while the workers run)
+
+    pending = set(futures)
+    while pending:
+        done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+        pool.drain(bar.update)
+        for future in done:
+            name = futures[future]
+            error = future.exception()
+            if isinstance(error, ControllerError):
+                raise UserError(str(error))
+            if isinstance(error, SimulationUnstableError):
+                raise _RunFailedError(name, str(error), has_traceback=False)
+            if error is not None:
+                detail = "".join(
+                    traceback.format_exception(type(error), error, error.__traceback__)
+                )
+                raise _RunFailedError(name, detail)
+            outcomes[name] = future.result()
+            bar.update(name, 1.0)
+    pool.drain(bar.update)
     return {name: outcomes[name] for name in controllers}
-
-
-def _drain(queue: Any, bar: Progress) -> None:
-    while True:
-        try:
-            name, fraction = queue.get_nowait()
-        except Exception:  # queue.Empty, or a queue closed under us
-            return
-        bar.update(name, fraction)
 
 
 # --------------------------------------------------------------------------- outputs
@@ -471,37 +459,13 @@ def _write_staged(
     spools.mkdir()
     bar = Progress(list(controllers), None if quiet else sys.stderr, scenario.duration_s)
     try:
-        try:
-            outcomes = _run_all(scenario, controllers, jobs, bar, spools)
-        finally:
-            bar.close()
-        from odin_sim.runs.recording import write_comparison_recording, write_run_recording
-
-        infos = {name: _recording_info(scenario, o) for name, o in outcomes.items()}
-        names = []
-        for name, outcome in outcomes.items():
-            write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
-            names.append(f"{name}.rrd")
-        if comparison:
-            write_comparison_recording(
-                staging / "comparison.rrd",
-                {name: (o.recorded, infos[name]) for name, o in outcomes.items()},
-            )
-            names.append("comparison.rrd")
-        for outcome in outcomes.values():
-            outcome.recorded.remove()
-        if figures:
-            from odin_sim.runs.figures import write_comparison_figures
-            from odin_sim.runs.survey_figures import write_survey_figures
-
-            title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
-            overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
-            for path in write_comparison_figures(staging / "figures", overviews, title):
-                names.append(f"figures/{path.name}")
-            survey_runs = {n: (overviews[n], o.metrics) for n, o in outcomes.items()}
-            for path in write_survey_figures(staging / "figures", scenario, survey_runs):
-                names.append(f"figures/{path.name}")  # none unless a lawnmower path
-            (out / "figures").mkdir(exist_ok=True)
+        with RunPool(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
+            try:
+                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
+            finally:
+                bar.close()
+            drawn = _start_figures(pool, scenario, outcomes, staging) if figures else {}
+            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn)
         _write_json(
             staging / "metrics.json",
             {
@@ -511,6 +475,8 @@ def _write_staged(
             },
         )
         names.append("metrics.json")
+        if figures:
+            (out / "figures").mkdir(exist_ok=True)
         with stopping.deferred():  # a stop signal waits until the set is complete
             written = atomic.commit_staging(staging, out, names)
         if comparison and not figures and (out / "figures").is_dir():
@@ -522,6 +488,68 @@ def _write_staged(
         raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+FIGURE_NAMES_BY_COST = ("thrusters.png", "paths_3d.png", "error.png")
+"""The comparison's figures, the longest to draw first (≈ 1.4, 1.0 and 0.6 s measured)."""
+
+
+def _start_figures(
+    pool: RunPool | None, scenario: Scenario, outcomes: Mapping[str, _Outcome], staging: Path
+) -> dict[str, Any]:
+    """The comparison's figures (``runs.figures``), each drawn by a worker of ``pool`` while
+    this process goes on (name -> future), or here when there is no pool (name -> path)."""
+    from odin_sim.runs.figures import FIGURE_NAMES, write_comparison_figure
+
+    title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
+    overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
+    if pool is None:
+        return {n: write_comparison_figure(staging / "figures", n, overviews, title)
+                for n in FIGURE_NAMES}  # fmt: skip
+    longest_first = sorted(FIGURE_NAMES, key=FIGURE_NAMES_BY_COST.index)
+    drawn = {
+        n: pool.submit(write_comparison_figure, staging / "figures", n, overviews, title)
+        for n in longest_first
+    }
+    return {n: drawn[n] for n in FIGURE_NAMES}
+
+
+def _write_outputs(
+    scenario: Scenario,
+    outcomes: Mapping[str, _Outcome],
+    staging: Path,
+    comparison: bool,
+    figures: bool,
+    drawn: Mapping[str, Any],
+) -> list[str]:
+    """The recordings, and the figures (``drawn``: being drawn, or drawn) into ``staging``;
+    the names written, in the order they are listed."""
+    from odin_sim.runs.recording import write_comparison_recording, write_run_recording
+
+    infos = {name: _recording_info(scenario, o) for name, o in outcomes.items()}
+    names = []
+    for name, outcome in outcomes.items():
+        write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
+        names.append(f"{name}.rrd")
+    if comparison:
+        write_comparison_recording(
+            staging / "comparison.rrd",
+            {name: (o.recorded, infos[name]) for name, o in outcomes.items()},
+        )
+        names.append("comparison.rrd")
+    for outcome in outcomes.values():
+        outcome.recorded.remove()
+    if figures:
+        from odin_sim.runs.survey_figures import write_survey_figures
+
+        for figure in drawn.values():
+            path = figure.result() if isinstance(figure, cf.Future) else figure
+            names.append(f"figures/{path.name}")
+        overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
+        survey_runs = {n: (overviews[n], o.metrics) for n, o in outcomes.items()}
+        for path in write_survey_figures(staging / "figures", scenario, survey_runs):
+            names.append(f"figures/{path.name}")  # none unless a lawnmower path
+    return names
 
 
 def _remove_stale_figures(folder: Path) -> None:

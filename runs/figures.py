@@ -48,18 +48,24 @@ def write_comparison_figures(
 
     Each file is written to a temporary name and renamed, so a failure leaves no partial PNG.
     """
+    return [write_comparison_figure(directory, name, runs, title) for name in FIGURE_NAMES]
+
+
+def write_comparison_figure(
+    directory: Path, name: str, runs: Mapping[str, Drawn], title: str
+) -> Path:
+    """Write the figure ``name`` (one of :data:`FIGURE_NAMES`) of ``runs`` into ``directory``:
+    one of :func:`write_comparison_figures`' three, on its own (each can be drawn in another
+    process: they share nothing)."""
     if not runs:
         raise ValueError("runs: expected at least one controller's signals, got none")
+    makers = dict(zip(FIGURE_NAMES, (_paths_figure, _error_figure, _thruster_figure), strict=True))
+    figure = makers[name](runs, title)
     directory.mkdir(parents=True, exist_ok=True)
-    makers = (_paths_figure, _error_figure, _thruster_figure)
-    written = []
-    for name, make in zip(FIGURE_NAMES, makers, strict=True):
-        figure = make(runs, title)
-        path = directory / name
-        with atomic_path(path) as partial:  # hydro.atomic: complete or absent
-            figure.savefig(partial, dpi=110, format="png")
-        written.append(path)
-    return written
+    path = directory / name
+    with atomic_path(path) as partial:  # hydro.atomic: complete or absent
+        figure.savefig(partial, dpi=110, format="png")
+    return path
 
 
 def _grid(n: int) -> tuple[int, int]:

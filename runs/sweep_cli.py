@@ -21,9 +21,9 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from odin_sim.hydro import atomic
 from odin_sim.runs import stopping
@@ -178,6 +178,29 @@ def dask_client(
         _close(client, cluster)
 
 
+def warm_up_workers(
+    client: Any, needs: Iterable[Any], stream: TextIO | None, what: str = "this campaign needs"
+) -> None:
+    """Compile the kernels ``needs`` (``runs.kernel_needs``) that the workers' numba cache
+    lacks, once each and the longest first, before any run: not once per worker whose first run
+    needs them. If any, one line on ``stream`` (None: quiet) says so. The cache is checked by
+    a task on a worker (a remote cluster's cache is on its machines, not here)."""
+    from distributed import wait
+
+    from odin_sim.runs import kernel_needs
+    from odin_sim.runs.sweep import _threads
+
+    cold = client.submit(kernel_needs.missing, sorted(needs), pure=False).result()
+    if not cold:
+        return
+    if stream is not None:
+        print(kernel_needs.notice(cold, _threads(client), what), file=stream, flush=True)
+    wait([
+        client.submit(kernel_needs.compile_quietly, need, pure=False, priority=-rank)
+        for rank, need in enumerate(cold)
+    ])  # fmt: skip
+
+
 def command(args: argparse.Namespace) -> int:
     """Run the ``sweep`` command; returns the exit status."""
     from odin_sim.runs.campaign import load_campaign
@@ -241,11 +264,13 @@ def _run(
     record: dict[str, int],
     engine: dict[str, object],
 ) -> int:
+    from odin_sim.runs.kernel_needs import campaign_needs
     from odin_sim.runs.sweep import run_campaign
     from odin_sim.runs.sweep_stats import summary_table
 
     stream = None if args.quiet else sys.stderr
     start = time.perf_counter()
+    warm_up_workers(client, campaign_needs(campaign), stream)
     result = run_campaign(
         campaign,
         out,

@@ -53,7 +53,8 @@ def command(args: argparse.Namespace) -> int:
     """Run the ``tune`` command; returns the exit status."""
     from odin_sim.hydro.atomic import FolderBusyError, output_lock
     from odin_sim.runs.cli import _check_out_dir
-    from odin_sim.runs.sweep_cli import check_engine_options, dask_client
+    from odin_sim.runs.kernel_needs import tuning_needs
+    from odin_sim.runs.sweep_cli import check_engine_options, dask_client, warm_up_workers
     from odin_sim.runs.tune import check_study_file, run_tuning
     from odin_sim.runs.tune_outputs import write_outputs
     from odin_sim.runs.tuning_file import load_tuning
@@ -68,13 +69,15 @@ def command(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     try:
         with output_lock(out), dask_client(args.workers, args.scheduler) as (client, engine):
+            stream = None if args.quiet else sys.stderr
+            warm_up_workers(client, tuning_needs(tuning), stream, "this tuning needs")
             result = run_tuning(
                 tuning,
                 out,
                 client,
                 budget=args.trials,
                 resume=args.resume,
-                stream=None if args.quiet else sys.stderr,
+                stream=stream,
             )
             with stopping.deferred():  # the result files move into place together
                 written = write_outputs(

@@ -1,0 +1,123 @@
+"""``odin-sim compare``'s worker processes: started at once, kept for the whole command.
+
+The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes started with "spawn"
+(never "fork" of a process holding MuJoCo and numba state); each ends itself if the command's
+process dies (``runs.stopping.watch_parent``) and reports progress through one queue.
+
+What makes a command cheaper than a pool per step:
+
+- all workers start when the pool is made, each importing the simulation and loading numba's
+  compiler state while the command's own process checks the kernels and prepares the runs
+  (:func:`prepare_worker`);
+- the kernels numba's cache lacks are compiled before any run, the longest first, each by one
+  worker (:meth:`RunPool.warm_up`): not once by every worker whose run needs it;
+- after the runs, the same workers draw the figures (each in its own process: they share
+  nothing) while the command's process writes the recordings.
+
+Leaving the block terminates any worker still running (an error, Ctrl-C, a signal) and waits
+for all of them.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import importlib
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from odin_sim.runs import stopping
+
+WORKER_MODULES = (
+    "odin_sim.runs.closed_loop", "odin_sim.runs.metric_stream", "odin_sim.runs.record_spool",
+)  # fmt: skip
+"""What a run imports (MuJoCo, numba, the kernels' modules): imported when a worker starts."""
+_QUEUE: Any = None
+"""The progress queue, in a worker process."""
+
+
+def _init_worker(queue: Any, parent: int) -> None:
+    """Worker start-up: the progress queue, and an end to the worker if ``parent`` dies."""
+    global _QUEUE
+    _QUEUE = queue
+    stopping.watch_parent(parent)
+
+
+def report(name: str, fraction: float) -> None:
+    """In a worker: tell the command's process that run ``name`` is ``fraction`` done."""
+    if _QUEUE is not None:
+        _QUEUE.put((name, fraction))
+
+
+def prepare_worker() -> None:
+    """Import the simulation and initialize numba's compiler (what a worker's first run would
+    do, done while the command's process is still preparing)."""
+    from numba.core.registry import cpu_target
+
+    for module in WORKER_MODULES:
+        importlib.import_module(module)
+    cpu_target.target_context.refresh()
+
+
+def prepare_figures() -> None:
+    """Import matplotlib and the figure module (a worker with nothing left to run does this
+    while the others finish, before the figures are handed out)."""
+    importlib.import_module("odin_sim.runs.figures")
+
+
+class RunPool:
+    """``workers`` spawn processes, started now; use as a context manager."""
+
+    def __init__(self, workers: int) -> None:
+        context = mp.get_context("spawn")
+        self.queue = context.Queue()
+        self.workers = workers
+        self.executor = cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_init_worker,
+            initargs=(self.queue, os.getpid()),
+        )  # fmt: skip
+        for _ in range(workers):  # a process is spawned per task while none is idle
+            self.executor.submit(prepare_worker)
+
+    def __enter__(self) -> RunPool:
+        return self
+
+    def __exit__(self, kind: type | None, *_rest: object) -> None:
+        if kind is not None:
+            for process in list(getattr(self.executor, "_processes", {}).values()):
+                with contextlib.suppress(Exception):
+                    process.terminate()
+            self.executor.shutdown(wait=True, cancel_futures=True)
+        self.executor.shutdown(wait=True)
+        self.queue.close()
+        self.queue.join_thread()
+
+    def submit(self, function: Callable, *args: object) -> cf.Future:
+        return self.executor.submit(function, *args)
+
+    def drain(self, update: Callable[[str, float], None]) -> None:
+        """Hand every progress report received so far to ``update(name, fraction)``."""
+        while True:
+            try:
+                name, fraction = self.queue.get_nowait()
+            except Exception:  # queue.Empty, or a queue closed under us
+                return
+            update(name, fraction)
+
+    def warm_up(self, needs: Sequence[Any]) -> None:
+        """Compile ``needs`` (``runs.kernel_needs``, the longest first) in the workers and wait
+        for them all: each kernel is compiled once, by one worker; the others load it from
+        numba's cache. A kernel that fails to compile fails again in its run, which reports
+        it."""
+        from odin_sim.runs.kernel_needs import compile_quietly
+
+        wait_all(self.submit(compile_quietly, need) for need in needs)
+
+
+def wait_all(futures: Iterable[cf.Future]) -> None:
+    """Wait for ``futures`` in short steps (Ctrl-C and signals are handled between them)."""
+    pending = set(futures)
+    while pending:
+        _done, pending = cf.wait(pending, timeout=0.1)
