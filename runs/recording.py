@@ -47,12 +47,12 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-import trimesh
 
 from odin_sim.assets import HULL_MESH, POD_MESH
 from odin_sim.hydro import validation as check
 from odin_sim.hydro.atomic import atomic_path
 from odin_sim.runs.record_spool import InMemoryRecord, RecordRows, RecordSource
+from odin_sim.runs.recording_meshes import MeshArrays, mesh_arrays
 from odin_sim.runs.signals import RunSignals, downsample_indices
 
 APPLICATION_ID: str = "odin-sim"
@@ -235,11 +235,9 @@ def _check_info(info: RecordingInfo, label: str) -> None:
     check.positive("recording_rate_hz", info.recording_rate_hz, owner=f"{label}: RecordingInfo")
 
 
-def _load_mesh(path: Path) -> trimesh.Trimesh:
-    mesh = trimesh.load_mesh(path)
-    if not isinstance(mesh, trimesh.Trimesh):
-        raise ValueError(f"{path}: expected a single triangle mesh, got {type(mesh).__name__}")
-    return mesh
+def _load_mesh(path: Path) -> MeshArrays:
+    """trimesh's reading of the STL ``path``, kept in the cache (``runs.recording_meshes``)."""
+    return mesh_arrays(Path(path))
 
 
 def _pods_mesh(positions: np.ndarray, directions: np.ndarray) -> rr.Mesh3D:
