@@ -5,6 +5,10 @@ Run by hand (not a timed test), from the repository root, with an old checkout b
     git worktree add --detach ../odin-old d19debe
     python benchmarks/loop_against_commit.py ../odin-old [--rounds 6]
 
+An old checkout of the ``odin_sim`` layout is imported as ``odin_sim`` by the Python of its
+own installation, ``--old-python OLD_VENV/bin/python`` (``pip install -e ../odin-old`` into
+another virtual environment).
+
 Each round starts one process per checkout (old first in even rounds, new first in odd ones,
 so that load spreads over both); a process warms every controller up with one full run
 (numba's cache, the fuzzy surface), then times one 270 s ``paper-constant`` run per
@@ -30,7 +34,7 @@ CONTROLLERS = ("smc", "fuzzy_smc", "stsmc", "region_stsmc")
 CHILD = r"""
 import json, sys, time
 which, tree = sys.argv[1], sys.argv[2]
-if which == "old":
+if which == "old" and sys.argv[4] == "top-level":
     sys.path.insert(0, tree)
     from runs.closed_loop import run
     from runs.scenario import load_scenario
@@ -51,9 +55,11 @@ print(json.dumps(cost))
 """
 
 
-def _one(which: str, tree: Path) -> dict[str, float]:
+def _one(which: str, tree: Path, python: str | None = None) -> dict[str, float]:
+    layout = "top-level" if python is None else "odin_sim"
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, which, str(tree), json.dumps(CONTROLLERS)],
+        [python or sys.executable, "-c", CHILD, which, str(tree), json.dumps(CONTROLLERS),
+         layout],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     if done.returncode != 0:
@@ -65,12 +71,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("old_tree", type=Path, help="checkout of the older commit")
     parser.add_argument("--rounds", type=int, default=6)
+    parser.add_argument(
+        "--old-python", help="the Python of an install of the old checkout (odin_sim layout)"
+    )
     args = parser.parse_args()
     costs: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
     for round_ in range(args.rounds):
         for which in ("old", "new") if round_ % 2 == 0 else ("new", "old"):
             tree = args.old_tree.resolve() if which == "old" else REPO
-            costs[which].append(_one(which, tree))
+            costs[which].append(_one(which, tree, args.old_python if which == "old" else None))
             row = ", ".join(f"{c} {v:.2f}" for c, v in costs[which][-1].items())
             print(f"round {round_ + 1}, {which}: {row} µs/step", flush=True)
     print("\n| controller | old least [µs/step] | new least | change | old median | new median "

@@ -22,12 +22,15 @@ number (runs.stopping); a run too long to be run (steps, or recordings beyond th
 is refused before it starts.
 
 Parallel runs use processes started with "spawn" (never "fork" of a process holding MuJoCo
-and numba state); each worker ends itself if this process dies. Each worker runs one
-simulation at a time in bounded memory (``runs.closed_loop.run_streaming``): the metrics are
-computed as the run goes, and the rows at the record rate are written as it goes to a spool
-file in the staging folder (``runs.record_spool``). The workers hand back the metrics, the
-spool's handle and a bounded overview; this process then writes the recordings from the
-spools, chunk by chunk, and the figures from the overviews. No step holds a whole run.
+and numba state; ``runs.run_pool``); each worker ends itself if this process dies. Each worker
+runs one simulation at a time in bounded memory (``runs.closed_loop.run_streaming``): the
+metrics are computed as the run goes, and the rows at the record rate are written as it goes
+to a spool file in the staging folder (``runs.record_spool``). The workers hand back the
+metrics, the spool's handle and a bounded overview; this process then writes the recordings
+from the spools, chunk by chunk, while the workers draw the figures from the overviews. No
+step holds a whole run. When numba's cache lacks a kernel the runs need, one line on stderr
+says so, with the expected time and the cache folder (``runs.kernel_needs``), and the pool
+compiles each missing kernel once before the runs.
 """
 
 from __future__ import annotations

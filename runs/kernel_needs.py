@@ -114,8 +114,9 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
     form its grid reaches.
 
     The form depends only on a scenario's ``[sensing]`` and ``[thrusters]`` tables, which
-    sampled keys (numbers) cannot switch, so one scenario is loaded per scenario file and
-    distinct grid values under those two tables, not one per run.
+    sampled keys (numbers) cannot switch, so one grid combination is loaded (as the campaign's
+    runs load it) per scenario file and distinct values under those two tables, not one per
+    run.
     """
     from odin_sim.runs.campaign import toml_value
     from odin_sim.runs.scenario import load_scenario
@@ -130,7 +131,7 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
             if key.split(".")[0] in ("sensing", "thrusters")
         )
         if (scenario, relevant) not in forms:
-            overrides = [f"{key}={value}" for key, value in relevant]
+            overrides = [f"{key}={toml_value(value)}" for key, value in settings.items()]
             forms[scenario, relevant] = load_scenario(scenario, overrides)
     return frozenset().union(
         *(run_needs(s, c) for s in forms.values() for c in campaign.controllers)

@@ -449,6 +449,21 @@ def test_compare_figures_are_written_as_png(tmp_path: Path):
         assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 10_000
 
 
+def test_figures_drawn_by_the_workers_are_those_drawn_here(tmp_path: Path):
+    """compare with a pool draws each figure in a worker; the bytes are those of --jobs 1."""
+    base = ["compare", "station-keeping", "-q", "--figures", *SHORT, "-c", "smc", "-c", "stsmc"]
+    here, pool = tmp_path / "here", tmp_path / "pool"
+    assert cli.main([*base, "--jobs", "1", "--out", str(here)]) == 0
+    assert cli.main([*base, "--jobs", "2", "--out", str(pool)]) == 0
+    names = sorted(p.name for p in (pool / "figures").iterdir())
+    assert names == sorted(p.name for p in (here / "figures").iterdir()) and len(names) == 3
+    for name in names:
+        assert (pool / "figures" / name).read_bytes() == (here / "figures" / name).read_bytes()
+    runs = [json.loads((d / "metrics.json").read_text())["runs"] for d in (here, pool)]
+    assert runs[0] == runs[1]
+    assert sorted(p.name for p in pool.iterdir()) == sorted(p.name for p in here.iterdir())
+
+
 def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys, monkeypatch):
     """Absurd gains make MuJoCo flag huge controls and reset; that must not look like a run."""
     monkeypatch.chdir(tmp_path)  # would catch a MUJOCO_LOG.TXT (tests/test_mujoco_log.py checks)

@@ -9,7 +9,8 @@
   loaded from the cache).
 - Cold and warm, both ways, for ``run``, ``compare``, ``sweep`` and ``tune``: with a kernel's
   index entry removed the command prints one notice naming that kernel (and only what is
-  missing) on stderr, then finishes; warm, it prints none.
+  missing) on stderr, then finishes; warm, it prints none. ``compare``'s loop is compiled by
+  one of its worker processes, not by each.
 - In a new process every loop form, and a plug-in controller by file, loads from numba's
   on-disk cache (hits, no misses).
 
@@ -69,16 +70,41 @@ open(sys.argv[1], "w").write(json.dumps(report))
 """
 
 
-def _env(cache: Path) -> dict[str, str]:
-    return {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+SITECUSTOMIZE = r"""
+import os
+from numba.core import event
+class _Log(event.Listener):
+    def on_start(self, e):
+        pass
+    def on_end(self, e):
+        name = getattr(e.data["dispatcher"].py_func, "__qualname__", "?")
+        with open(os.environ["ODIN_TEST_COMPILE_LOG"], "a") as log:
+            log.write(f"{os.getpid()} {name}\n")
+event.register("numba:compile", _Log())
+"""
+"""Installed in every process of a command (PYTHONPATH): each numba compile, by process."""
 
 
-def _odin_sim(cache: Path, tmp: Path, *argv: str) -> tuple[dict, str]:
-    """``odin-sim argv`` in a new process with numba's cache in ``cache``: (report, stderr)."""
+def _env(cache: Path, compile_log: Path | None = None) -> dict[str, str]:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    if compile_log is not None:
+        site = compile_log.parent / "site"
+        site.mkdir(exist_ok=True)
+        (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
+        env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")])
+        env["ODIN_TEST_COMPILE_LOG"] = str(compile_log)
+    return env
+
+
+def _odin_sim(
+    cache: Path, tmp: Path, *argv: str, compile_log: Path | None = None
+) -> tuple[dict, str]:
+    """``odin-sim argv`` in a new process with numba's cache in ``cache``: (report, stderr);
+    with ``compile_log``, every process of the command logs its compiles there."""
     report = tmp / "report.json"
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, str(report), *argv], cwd=tmp, env=_env(cache),
-        capture_output=True, text=True, timeout=900,
+        [sys.executable, "-c", CHILD, str(report), *argv], cwd=tmp,
+        env=_env(cache, compile_log), capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     result = json.loads(report.read_text())
@@ -183,12 +209,16 @@ def test_compare_compiles_in_its_workers_and_says_so_once(cache: Path, tmp_path:
         "compare", "station-keeping", *_sets(), "--out", str(tmp_path / "out"), "-j", "2",
         "-c", "smc", "-c", "stsmc",
     ]  # fmt: skip
-    report, stderr = _odin_sim(cache, tmp_path, *argv)
+    log = tmp_path / "compiles.txt"
+    report, stderr = _odin_sim(cache, tmp_path, *argv, compile_log=log)
     notices = _notices(stderr)
     assert len(notices) == 1, stderr
     assert "the closed loop for ideal sensing" in notices[0]
     assert "the stsmc controller" in notices[0] and "the smc controller" not in notices[0]
     assert report["compiled"] == []  # the workers compiled, not this process
+    compilers = {line.split()[0] for line in log.read_text().splitlines()
+                 if line.split()[1] == "closed_loop_chunk"}  # fmt: skip
+    assert len(compilers) == 1, log.read_text()  # by one worker, not by each
     assert (tmp_path / "out" / "comparison.rrd").is_file()
     _report, stderr = _odin_sim(cache, tmp_path, *argv)
     assert _notices(stderr) == [], stderr
