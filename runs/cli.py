@@ -591,21 +591,52 @@ def _print_written(paths: Sequence[Path]) -> None:
 # --------------------------------------------------------------------------- commands
 
 
+def _shipped_files() -> list[tuple[str, list[tuple[str, str]]]]:
+    """Every shipped scenario, campaign and tuning (name, one-line description), by kind.
+
+    A shipped file that does not load is listed with the reason instead of its description
+    (it is a packaging defect, not the user's: ``list`` still prints everything else).
+    """
+    from odin_sim.runs.campaign import CampaignError, campaign_names, load_campaign
+    from odin_sim.runs.tuning_file import TuningError, load_tuning, tuning_names
+
+    def described(names: Sequence[str], load: Callable[[str], Any], error: type) -> list:
+        rows = []
+        for name in names:
+            try:
+                description = load(name).description
+            except error as exc:
+                description = f"(invalid: {exc})"
+            rows.append((name, description))
+        return rows
+
+    return [
+        (
+            "scenarios",
+            described(
+                scenario_names(), lambda n: load_scenario(n, check_vehicle=False), ScenarioError
+            ),
+        ),
+        (
+            "campaigns",
+            described(
+                campaign_names(), lambda n: load_campaign(n, check_scenarios=False), CampaignError
+            ),
+        ),
+        (
+            "tunings",
+            described(tuning_names(), lambda n: load_tuning(n, check_scenario=False), TuningError),
+        ),
+    ]
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
-    registry = _registry()
-    print("scenarios:")
-    names = scenario_names()
-    table = registry.controller_table()
-    width = max([len(n) for n in names] + [len(n) for n, _ in table])
-    for name in names:
-        try:
-            description = load_scenario(name, check_vehicle=False).description
-        except ScenarioError as exc:
-            description = f"(invalid: {exc})"
-        print(f"  {name:<{width}}  {description}")
-    print("controllers:")
-    for name, description in table:
-        print(f"  {name:<{width}}  {description}")
+    sections = [*_shipped_files(), ("controllers", list(_registry().controller_table()))]
+    width = max(len(name) for _, rows in sections for name, _ in rows)
+    for heading, rows in sections:
+        print(f"{heading}:")
+        for name, description in rows:
+            print(f"  {name:<{width}}  {description}")
     return 0
 
 
@@ -678,8 +709,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = commands.add_parser(
         "list",
-        help="list the shipped scenarios and the controllers",
-        description="List the shipped scenarios and the controllers, one line each.",
+        help="list the shipped scenarios, campaigns and tunings, and the controllers",
+        description="List the shipped scenarios, campaigns and tunings, and the controllers, "
+        "one line each under its own heading.",
     )
     p.set_defaults(func=_cmd_list)
 

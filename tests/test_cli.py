@@ -199,17 +199,34 @@ def test_help_everywhere(capsys):
     assert capsys.readouterr().out.startswith("odin-sim 0.")
 
 
-def test_list_names_every_scenario_and_controller(capsys):
+def test_list_names_every_shipped_file_and_controller_under_its_heading(capsys):
+    from odin_sim.runs.campaign import campaign_names, load_campaign
+    from odin_sim.runs.tuning_file import load_tuning, tuning_names
+
     assert cli.main(["list"]) == 0
-    lines = capsys.readouterr().out.splitlines()
-    for name in scenario_names():
-        description = load_scenario(name).description
-        assert any(ln.split() and ln.split()[0] == name and description in ln for ln in lines)
-    for name in PAPER_CONTROLLERS:
-        assert any(
-            ln.split() and ln.split()[0] == name and load_controller(name).description in ln
-            for ln in lines
-        )
+    sections: dict[str, dict[str, str]] = {}
+    for line in capsys.readouterr().out.splitlines():
+        if not line.startswith(" "):
+            heading = line.removesuffix(":")
+            sections[heading] = {}
+        else:
+            name, description = line.split(maxsplit=1)
+            sections[heading][name] = description
+    assert list(sections) == ["scenarios", "campaigns", "tunings", "controllers"]
+    expected = {
+        "scenarios": {n: load_scenario(n).description for n in scenario_names()},
+        "campaigns": {n: load_campaign(n).description for n in campaign_names()},
+        "tunings": {n: load_tuning(n).description for n in tuning_names()},
+        "controllers": {n: load_controller(n).description for n in PAPER_CONTROLLERS},
+    }
+    for heading, rows in expected.items():
+        assert sections[heading] == rows, heading
+        assert all(description for description in rows.values()), heading
+    # Every shipped file of the checkout is listed (the files themselves, not the loaders' view).
+    shipped = Path(cli.__file__).parent
+    for heading, folder in (("scenarios", "scenarios"), ("campaigns", "campaigns"),
+                            ("tunings", "tuning")):  # fmt: skip
+        assert set(sections[heading]) == {p.stem for p in (shipped / folder).glob("*.toml")}
     assert len(scenario_names()) == 9 and len(PAPER_CONTROLLERS) == 4
 
 
