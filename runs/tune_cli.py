@@ -55,7 +55,7 @@ def command(args: argparse.Namespace) -> int:
     from odin_sim.runs.cli import _check_out_dir
     from odin_sim.runs.sweep_cli import check_engine_options, dask_client
     from odin_sim.runs.tune import check_study_file, run_tuning
-    from odin_sim.runs.tune_outputs import write_outputs
+    from odin_sim.runs.tune_outputs import trial_rows, why_no_choice, write_outputs
     from odin_sim.runs.tuning_file import load_tuning
 
     check_engine_options(args.workers, args.scheduler)
@@ -80,6 +80,7 @@ def command(args: argparse.Namespace) -> int:
                 written = write_outputs(
                     tuning, result.study, out, result.study.user_attrs.get("reference")
                 )
+            unchosen = why_no_choice(tuning, trial_rows(tuning, result.study))
     except FolderBusyError as exc:
         raise UserError(str(exc)) from None
     except KeyboardInterrupt as exc:
@@ -90,6 +91,9 @@ def command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return stopping.exit_status(exc)
+    if unchosen is not None:  # a result, not progress: said even with -q
+        print(f"{PROG}: {tuning.name}: {unchosen}; best.toml not written (pareto.csv has no "
+              "row, see trials.parquet)", file=sys.stderr)  # fmt: skip
     if not args.quiet:
         n = len(result.study.trials)
         print(f"{tuning.name}: {n} trials ({result.executed} run now), {result.failed} failed, "

@@ -87,6 +87,36 @@ def choose(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> Mapping[str,
     return min(front, key=lambda r: (sign * float(r[f"objective.{tuning.choose}"]), r["trial"]))
 
 
+def why_no_choice(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> str | None:
+    """One line on why no trial was chosen (so ``best.toml`` is not written), else None.
+
+    Either no trial completed, or no complete trial met every constraint: then each
+    constraint with the best value any complete trial reached (aggregated over the seeds as
+    the tuning says, in the metric's unit) and the trial that reached it.
+    """
+    if choose(tuning, rows) is not None:
+        return None
+    complete = [r for r in rows if r["state"] == "COMPLETE"]
+    if not complete:
+        failed = [r for r in rows if r["state"] == "FAIL"]
+        first = f"; the first: {failed[0]['message']}" if failed and failed[0]["message"] else ""
+        return f"no trial completed ({len(failed)} failed{first})"
+    how = "mean" if tuning.aggregate == "mean" else "worst"
+    parts = []
+    for b in tuning.constraints:
+        best = min(complete, key=lambda r: (float(r[f"constraint.{b.metric}"]), r["trial"]))
+        violation = float(best[f"constraint.{b.metric}"])
+        reached = b.value + violation if b.op == "le" else b.value - violation
+        met = "met by some trials" if violation <= 0 else "never met"
+        sign = "<=" if b.op == "le" else ">="
+        parts.append(
+            f"{b.metric} {sign} {b.value:g} {unit(b.metric)} {met}, best {reached:.6g} "
+            f"{unit(b.metric)} ({how} over the seeds, trial {best['trial']})"
+        )
+    together = " together" if len(tuning.constraints) > 1 else ""
+    return f"no trial of {len(complete)} met the constraints{together}: " + "; ".join(parts)
+
+
 def best_toml(tuning: Tuning, best: Mapping[str, object], reference: Mapping | None) -> str:
     from odin_sim.runs.campaign import toml_value
 

@@ -121,6 +121,41 @@ def test_unstable_trials_are_failed_with_their_message_and_the_study_goes_on(fin
     assert any(r["state"] == "COMPLETE" and r["trial"] > failed[0]["trial"] for r in table)
 
 
+def test_a_study_with_no_feasible_trial_says_why_and_what_it_did_not_write(
+    scheduler, tmp_path, capsys
+) -> None:
+    # The tiny tuning's two stable trials of its first batch, under a bound no run can meet.
+    path = tmp_path / "unmeetable.toml"
+    path.write_text(TUNING.replace("trials = 4", "trials = 2").replace("le = 0.5", "le = 1e-9"))
+    out = tmp_path / "out"
+    argv = ["tune", str(path), "--out", str(out), "--scheduler", scheduler, "-q"]
+    assert cli.main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1, err
+    complete = [r for r in rows(out) if r["state"] == "COMPLETE"]
+    assert complete and not any(r["feasible"] for r in complete)
+    best = min(complete, key=lambda r: (r["objective.max_error_m"], r["trial"]))
+    assert err[0] == (
+        f"odin-sim: unmeetable: no trial of {len(complete)} met the constraints: "
+        f"max_error_m <= 1e-09 m never met, best {best['objective.max_error_m']:.6g} m "
+        f"(worst over the seeds, trial {best['trial']}); best.toml not written (pareto.csv "
+        "has no row, see trials.parquet)"
+    )
+    assert not (out / "best.toml").exists()
+    assert (out / "pareto.csv").read_text().count("\n") == 1  # its header only
+    assert (out / "trials.parquet").is_file() and (out / "figures" / "pareto.png").is_file()
+
+
+def test_a_study_with_a_choice_says_nothing_of_it(finished: Path, tuning_file, tmp_path, capsys):
+    assert (finished / "best.toml").is_file()
+    from odin_sim.runs.tune_outputs import trial_rows, why_no_choice
+    from odin_sim.runs.tuning_file import load_tuning
+
+    study = optuna.load_study(study_name=None, storage=f"sqlite:///{finished / 'study.sqlite3'}")
+    tuning = load_tuning(tuning_file)
+    assert why_no_choice(tuning, trial_rows(tuning, study)) is None
+
+
 def test_best_toml_runs_through_run_overrides(finished: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     argv = ["run", "station-keeping", "-c", "smc", "--overrides", str(finished / "best.toml")]
