@@ -223,7 +223,9 @@ def test_list_names_every_shipped_file_and_controller_under_its_heading(capsys):
         assert sections[heading] == rows, heading
         assert all(description for description in rows.values()), heading
     # Every shipped file of the checkout is listed (the files themselves, not the loaders' view).
-    shipped = Path(cli.__file__).parent
+    import odin_sim.runs
+
+    shipped = Path(odin_sim.runs.__file__).parent
     for heading, folder in (("scenarios", "scenarios"), ("campaigns", "campaigns"),
                             ("tunings", "tuning")):  # fmt: skip
         assert set(sections[heading]) == {p.stem for p in (shipped / folder).glob("*.toml")}
