@@ -298,23 +298,22 @@ def test_sweep_and_tune_say_so_once_for_their_workers(
 def test_each_loop_form_and_a_plug_in_load_from_the_cache_in_a_new_process(
     overrides: list[str], controller: str
 ) -> None:
-    scenario = load_scenario("station-keeping", [*SHORT, *overrides])
-    closed_loop.run(scenario, controller)  # compiles into the session's cache if it is fresh
-    assert kernel_needs.missing(kernel_needs.run_needs(scenario, controller)) == []
     code = (
         "from odin_sim.runs.closed_loop import run, closed_loop_chunk as loop\n"
+        "from odin_sim.runs.kernel_needs import missing, run_needs\n"
         "from odin_sim.runs.scenario import load_scenario\n"
         "from odin_sim.control.registry import load_controller\n"
         f"s = load_scenario('station-keeping', {[*SHORT, *overrides]!r})\n"
         f"run(s, {controller!r})\n"
         f"kernel = load_controller({controller!r}).kernel.compiled\n"
         "print(sum(loop.stats.cache_hits.values()), sum(loop.stats.cache_misses.values()),\n"
-        "      kernel.cache_hits)\n"
+        f"      kernel.cache_hits, len(missing(run_needs(s, {controller!r}))))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=900).stdout  # fmt: skip
-    hits, misses, kernel_hits = (int(v) for v in out.split()[-3:])
-    assert hits >= 1 and misses == 0 and kernel_hits == 1, out
+    for _process in ("first, which compiles if the session's cache is fresh", "second"):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, timeout=900).stdout  # fmt: skip
+    hits, misses, kernel_hits, still_missing = (int(v) for v in out.split()[-4:])
+    assert hits >= 1 and misses == 0 and kernel_hits == 1 and still_missing == 0, out
 
 
 def test_the_expected_time_spreads_the_longest_first() -> None:
