@@ -17,17 +17,25 @@ import pytest
 
 from odin_sim.assets import HULL_MESH, POD_MESH
 from odin_sim.runs import recording_meshes
-from odin_sim.runs.recording_meshes import cache_path, mesh_arrays, trimesh_arrays
+from odin_sim.runs.recording_meshes import cache_path, mesh_arrays
+
+
+def _trimesh(stl: Path) -> tuple[np.ndarray, ...]:
+    """trimesh's own arrays, read here (not through the module under test)."""
+    import trimesh
+
+    mesh = trimesh.load_mesh(stl)
+    return mesh.vertices, mesh.faces, mesh.vertex_normals
 
 
 @pytest.mark.parametrize("stl", [HULL_MESH, POD_MESH], ids=["hull", "pod"])
 def test_the_cached_arrays_are_trimeshs(tmp_path: Path, stl: Path) -> None:
-    expected = trimesh_arrays(stl)
+    expected = _trimesh(stl)
     made = mesh_arrays(stl, tmp_path)  # made by trimesh, and stored
     assert cache_path(stl, tmp_path).is_file()
     mesh_arrays.cache_clear()
     read = mesh_arrays(stl, tmp_path)  # read from the stored file
-    for name, want, got_made, got_read in zip(expected._fields, expected, made, read,
+    for name, want, got_made, got_read in zip(made._fields, expected, made, read,
                                               strict=True):  # fmt: skip
         assert got_read.dtype == want.dtype and got_made.dtype == want.dtype, name
         np.testing.assert_array_equal(got_made, want, err_msg=name)
@@ -39,10 +47,10 @@ def test_a_damaged_cache_file_is_made_again(tmp_path: Path) -> None:
     path.write_bytes(b"not an npz file")
     mesh_arrays.cache_clear()
     mesh = mesh_arrays(POD_MESH, tmp_path)
-    np.testing.assert_array_equal(mesh.vertices, trimesh_arrays(POD_MESH).vertices)
+    np.testing.assert_array_equal(mesh.vertices, _trimesh(POD_MESH)[0])
     mesh_arrays.cache_clear()
     with np.load(path) as stored:
-        np.testing.assert_array_equal(stored["faces"], trimesh_arrays(POD_MESH).faces)
+        np.testing.assert_array_equal(stored["faces"], _trimesh(POD_MESH)[1])
 
 
 def test_a_recording_with_the_meshes_cached_does_not_import_trimesh(tmp_path: Path) -> None:
