@@ -84,8 +84,18 @@ def _rebuild(field: str, expected: str, got: object, owner: str | None) -> Inval
     return InvalidValueError(field, expected, got, owner=owner)
 
 
+DESCRIBE_CHARS = 200
+"""Longest description of a value in a message [characters] (a longer repr is cut: …)."""
+
+
 def describe(value: object) -> str:
-    """A value for an error message, with its type where a bare repr would mislead."""
+    """A value for an error message, with its type where a bare repr would mislead (at most
+    about :data:`DESCRIBE_CHARS` characters of its repr)."""
+    text = _describe(value)
+    return text if len(text) <= DESCRIBE_CHARS else f"{text[: DESCRIBE_CHARS - 1]}…"
+
+
+def _describe(value: object) -> str:
     if isinstance(value, bool | np.bool_):
         return f"{str(bool(value)).lower()} (a boolean)"
     if isinstance(value, str):

@@ -56,8 +56,9 @@ from pathlib import Path
 
 import numpy as np
 
+from odin_sim.hydro.limits import over_limit
 from odin_sim.hydro.validation import describe, is_real
-from odin_sim.runs.errors import UserError
+from odin_sim.runs.errors import UserError, is_dir, is_file, one_line
 
 CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
 """Folder of the shipped campaign files (package data ``runs/campaigns/*.toml``)."""
@@ -84,7 +85,7 @@ class CampaignError(UserError):
     def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
         self.source, self.field, self.reason = str(source), field, reason
         where = f"{source}: {field}" if field else str(source)
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,8 @@ class Campaign:
         return tuple(self.samples)
 
     def combinations(self) -> list[dict[str, object]]:
-        """Every grid combination, in file order (the last key varies fastest)."""
+        """Every grid combination, in file order (the last key varies fastest); at most
+        ``hydro.limits.MAX_GRID_COMBINATIONS`` for a loaded campaign."""
         keys = list(self.grid)
         return [
             dict(zip(keys, values, strict=True))
@@ -176,8 +178,21 @@ class Campaign:
         return [k for k, d in self.samples.items() if d.only is None or _label(scenario) in d.only]
 
     def size(self) -> int:
-        """Number of runs [-]."""
-        return sum(1 for _ in self.tasks())
+        """Number of runs [-] (:meth:`run_count`: the length of :meth:`tasks`)."""
+        return self.run_count()
+
+    def run_count(self) -> int:
+        """Number of runs [-], counted without making them: controllers × seeds × (for each
+        grid combination, n_samples if a sampled key applies to its scenario, else 1)."""
+        per_seed = 0
+        for combo in self.combinations():
+            scenario = str(combo.get("scenario", self.scenarios[0]))
+            per_seed += self.n_samples if self.applicable(scenario) else 1
+        return len(self.controllers) * len(self.seeds) * per_seed
+
+    def grid_size(self) -> int:
+        """Number of grid combinations [-] (the product of the axes' lengths)."""
+        return math.prod(len(values) for values in self.grid.values())
 
     def tasks(self) -> Iterator[Task]:
         """Every run, lazily, in the campaign's order (controller, seed, grid, sample)."""
@@ -283,13 +298,13 @@ def resolve_campaign(name_or_path: str | Path) -> Path:
     """The file of a shipped campaign name or an existing path (absolute)."""
     text = str(name_or_path)
     candidate = Path(text).expanduser()
-    if candidate.is_file():
+    if is_file(candidate):
         return candidate.resolve()
     if "/" in text or "\\" in text or text.endswith(".toml"):
-        what = "is a directory" if candidate.is_dir() else "no such file"
+        what = "is a directory" if is_dir(candidate) else "no such file"
         raise CampaignError(text, None, f"{what} (expected a campaign .toml file)")
     shipped = CAMPAIGN_DIR / f"{text}.toml"
-    if shipped.is_file():
+    if is_file(shipped):
         return shipped.resolve()
     names = ", ".join(campaign_names()) or "none"
     raise CampaignError(text, None, f"unknown campaign (shipped: {names}; or give a .toml path)")
@@ -345,7 +360,7 @@ class _Reader:
         text = value
         if "/" in text or "\\" in text or text.endswith(".toml"):
             relative = (self.source.parent / text).expanduser()
-            if not Path(text).is_absolute() and relative.is_file():
+            if not Path(text).is_absolute() and is_file(relative):
                 text = str(relative)
         try:
             path = resolve_scenario(text)
@@ -387,6 +402,10 @@ class _Reader:
                 raise self.error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
             if not integer(count) or count < 1:
                 raise self.error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
+            # refused before the seeds are made: each seed is at least one run
+            too_many = over_limit(count, "MAX_RUNS", "runs", f"seeds.count = {count} seeds × ...")
+            if too_many:
+                raise self.error("seeds.count", too_many)
             return tuple(range(start, start + count))
         if not isinstance(value, list) or not value or not all(integer(v) for v in value):
             raise self.error(
@@ -612,6 +631,10 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
             )
     if len(scenarios) > 1:
         grid = {"scenario": scenarios, **grid}
+    _check_size(reader, {
+        "grid": grid, "samples": samples, "scenarios": scenarios, "controllers": controllers,
+        "seeds": seeds, "n_samples": n_samples,
+    })  # fmt: skip
     scenario_hashes = {
         s: hashlib.sha256(_scenario_path(s).read_bytes()).hexdigest() for s in scenarios
     }
@@ -633,6 +656,42 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     if check_scenarios:
         _check_scenarios(campaign, reader)
     return campaign
+
+
+def _check_size(
+    reader: _Reader,
+    campaign: Mapping[str, object],
+) -> None:
+    """Refuse a campaign past ``hydro.limits`` before a combination or a run is made: its grid
+    product (MAX_GRID_COMBINATIONS) and its runs (MAX_RUNS), counted as
+    :meth:`Campaign.run_count` counts them, without expanding either."""
+    grid: Mapping[str, Sequence[object]] = campaign["grid"]  # type: ignore[assignment]
+    samples: Mapping[str, Distribution] = campaign["samples"]  # type: ignore[assignment]
+    scenarios: Sequence[str] = campaign["scenarios"]  # type: ignore[assignment]
+    n_controllers = len(campaign["controllers"])  # type: ignore[arg-type]
+    n_seeds = len(campaign["seeds"])  # type: ignore[arg-type]
+    n_samples: int = campaign["n_samples"]  # type: ignore[assignment]
+    combos = math.prod(len(v) for v in grid.values())
+    axes = " × ".join(f"{len(v)} {k}" for k, v in grid.items()) or "1"
+    too_many = over_limit(combos, "MAX_GRID_COMBINATIONS", "grid combinations", axes)
+    if too_many:
+        raise reader.error("grid", too_many)
+    per_scenario = combos // len(scenarios)  # the scenario axis, if any, is one of the grid's
+    per_seed = 0
+    for scenario in scenarios:
+        applies = any(d.only is None or _label(scenario) in d.only for d in samples.values())
+        per_seed += per_scenario * (n_samples if applies else 1)
+    runs = n_controllers * n_seeds * per_seed
+    formula = (
+        f"{n_controllers} controllers × {n_seeds} seeds × {per_seed} runs per seed "
+        f"({combos} grid combinations, {n_samples} samples where sampled)"
+    )
+    too_many = over_limit(runs, "MAX_RUNS", "runs", formula)
+    if too_many:
+        factors = {"controllers": n_controllers, "seeds": n_seeds, "grid": combos}
+        if samples:
+            factors["sample.n"] = n_samples
+        raise reader.error(max(factors, key=lambda k: factors[k]), too_many)
 
 
 def _scenario_path(ref: str) -> Path:

@@ -52,7 +52,13 @@ import numpy as np
 from odin_sim.control.interface import ControllerError
 from odin_sim.hydro import atomic
 from odin_sim.runs import stopping
-from odin_sim.runs.errors import PROG, SimulationUnstableError, UserError
+from odin_sim.runs.errors import (
+    PROG,
+    SimulationUnstableError,
+    UserError,
+    is_dir,
+    one_line,
+)
 from odin_sim.runs.progress import Progress
 from odin_sim.runs.scenario import (
     SCENARIO_DIR,
@@ -149,6 +155,11 @@ def _write_json(path: Path, data: object) -> None:
 
 def _check_out_dir(out: Path) -> None:
     """Fail now (not after an hour of simulation) if ``out`` cannot be a writable folder."""
+    if not is_dir(out.parent) and not is_dir(out):  # too long a name, a NUL byte, ...
+        try:
+            out.exists()
+        except (OSError, ValueError) as exc:
+            raise UserError(f"--out {out}: not a usable path ({exc})") from None
     if out.exists():
         if not out.is_dir():
             raise UserError(f"--out {out}: exists and is not a directory")
@@ -812,7 +823,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
     except (UserError, ScenarioError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except _RunFailedError as exc:
         if not exc.has_traceback:

@@ -1,9 +1,47 @@
 """The errors the command line reports without a traceback, and its name."""
 
+import re
+from pathlib import Path
+
 from odin_sim.hydro import mujoco_log
 
 PROG = "odin-sim"
 """The command's name, as messages print it."""
+
+MESSAGE_CHARS = 1000
+"""Longest error message [characters]: a longer one (a huge value echoed) is cut in the middle."""
+
+_LINE_BREAKING = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def one_line(text: str) -> str:
+    """``text`` with every character that would break or garble the line escaped: control
+    characters and the separators ``str.splitlines`` splits at (``\\n``, ``\\x0b``,
+    ``\\x85``, ``\\u2028``, ...), as Python writes them in a string literal, and cut to
+    :data:`MESSAGE_CHARS`. A file's key or value is echoed in an error message; the message
+    must stay one readable line."""
+    text = _LINE_BREAKING.sub(lambda m: repr(m.group())[1:-1], text)
+    if len(text) > MESSAGE_CHARS:  # a very long name or value echoed: keep both ends
+        head, tail = 450, 500  # the file and field, the expectation (and what was found)
+        text = f"{text[:head]} … [{len(text) - head - tail} characters cut] … {text[-tail:]}"
+    return text
+
+
+def is_file(path: Path) -> bool:
+    """``path.is_file()``, False for a path the system cannot look up at all (too long, a NUL
+    byte: ``OSError``, ``ValueError``), which the callers report like a missing file."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def is_dir(path: Path) -> bool:
+    """``path.is_dir()``, False for a path that cannot be looked up (see :func:`is_file`)."""
+    try:
+        return path.is_dir()
+    except (OSError, ValueError):
+        return False
 
 
 class UserError(Exception):

@@ -19,7 +19,7 @@ import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
-from odin_sim.runs.errors import UserError
+from odin_sim.runs.errors import UserError, is_file, one_line
 
 
 class OverridesFileError(UserError):
@@ -27,7 +27,7 @@ class OverridesFileError(UserError):
 
     def __init__(self, source: str | Path, key: str | None, reason: str) -> None:
         where = f"{source}: {key}" if key else str(source)
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 def _toml(value: object) -> str:
@@ -61,7 +61,7 @@ def read_overrides_file(path: str | Path) -> list[str]:
     from odin_sim.runs.scenario import ScenarioError, parse_override
 
     source = Path(path)
-    if not source.is_file():
+    if not is_file(source):
         raise OverridesFileError(source, None, "no such file (expected a TOML overrides file)")
     try:
         raw = tomllib.loads(source.read_text(encoding="utf-8"))

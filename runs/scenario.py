@@ -59,8 +59,10 @@ Schema (every key, its unit and default; "required" has no default)::
     [sensing]            mode = "ideal" (default: the exact state) | "realistic" (sensors and
                          an estimator); per-sensor tables, see ``sensing.config``
 
-Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
-was expected.
+Sizes and magnitudes are bounded by ``hydro.limits`` (one table, with units): physics steps,
+physics steps per control tick, recorded samples, lawnmower legs, |positions|, lengths, radii
+and region sizes (<= 1e7 m), path and current speeds (<= 1000 m/s). Every error is one
+:class:`ScenarioError` naming the file, the field (dotted path) and what was expected.
 """
 
 from __future__ import annotations
@@ -97,9 +99,17 @@ from odin_sim.hydro.currents import (
     TidalCurrent,
     WindowedCurrent,
 )
+from odin_sim.hydro.limits import (
+    MAX_DISTANCE_M,
+    MAX_LAWNMOWER_LEGS,
+    MAX_PHYSICS_STEPS,
+    MAX_SPEED_MPS,
+    over_limit,
+)
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
+from odin_sim.runs.errors import is_dir, is_file, one_line
 from odin_sim.runs.fault_scenario import FaultSetup, read_fault_fields
 from odin_sim.runs.metrics import MetricSettings
 
@@ -129,12 +139,8 @@ _INDEX = re.compile(r"^[0-9]+$")
 _BRACKET_INDEX = re.compile(r"\[([0-9]+)\]")
 _REQUIRED = object()
 
-MAX_PHYSICS_STEPS = 10**9
-"""Most physics steps one run may take, duration_s / timestep_s (1e6 s, 11.6 days, at 1 ms).
-
-A limit on what can be run, not on today's memory: at the measured 3.5-7.4 µs per step a run
-of 1e9 steps costs 1-2 hours of CPU per controller. Longer runs are rejected before anything
-is allocated."""
+D = MAX_DISTANCE_M  # |position|, length, radius, region size [m] (hydro.limits)
+V = MAX_SPEED_MPS  # path speed, current speed [m/s] (hydro.limits)
 T = TypeVar("T")
 
 DesiredPath = PaperPath | PointPath | HelixPath | LawnmowerPath
@@ -156,7 +162,7 @@ class ScenarioError(ValueError):
         self.field = field
         self.reason = reason
         where = f"{self.source}: {field}" if field else self.source
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -264,14 +270,14 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
     """
     text = str(name_or_path)
     candidate = Path(text).expanduser()
-    if candidate.is_file():
+    if is_file(candidate):
         return candidate.resolve()
     looks_like_path = "/" in text or "\\" in text or text.endswith(".toml")
     if looks_like_path:
-        what = "is a directory" if candidate.is_dir() else "no such file"
+        what = "is a directory" if is_dir(candidate) else "no such file"
         raise ScenarioError(text, None, f"{what} (expected a scenario .toml file)")
     shipped = SCENARIO_DIR / f"{text}.toml"
-    if _KEY_PART.match(text) and shipped.is_file():
+    if _KEY_PART.match(text) and is_file(shipped):
         return shipped.resolve()
     names = ", ".join(scenario_names()) or "none"
     raise ScenarioError(
@@ -458,9 +464,11 @@ class _Table:
             return None  # type: ignore[return-value]
         return self.checked(key, check.real, value, **bounds)
 
-    def integer(self, key: str, default: object = _REQUIRED, *, ge: int = 0) -> int:
-        """An integer >= ``ge`` (not a float, not a boolean)."""
-        return self.checked(key, check.integer, self._get(key, default), ge=ge)
+    def integer(
+        self, key: str, default: object = _REQUIRED, *, ge: int = 0, le: int | None = None
+    ) -> int:
+        """An integer >= ``ge`` (and <= ``le``; not a float, not a boolean)."""
+        return self.checked(key, check.integer, self._get(key, default), ge=ge, le=le)
 
     def string(self, key: str, default: object = _REQUIRED) -> str:
         value = self._get(key, default)
@@ -522,25 +530,27 @@ def _read_path(table: _Table) -> tuple[str, dict]:
         args["approach"] = table.choice("approach", ("step", "smooth"))
         args["approach_duration_s"] = table.number("approach_duration_s", gt=0)
         args["line_duration_s"] = table.number("line_duration_s", gt=0)
-        args["start_tracking_m"] = table.vector3("start_tracking_m", PAPER_START_TRACKING_M)
-        args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M)
+        args["start_tracking_m"] = table.vector3(
+            "start_tracking_m", PAPER_START_TRACKING_M, ge=-D, le=D
+        )
+        args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M, ge=-D, le=D)
     elif kind == "point":
-        args["position_m"] = table.vector3("position_m")
+        args["position_m"] = table.vector3("position_m", ge=-D, le=D)
     elif kind == "lawnmower":
         origin = table._get("origin_m", _REQUIRED)
-        args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2)
-        args["depth_m"] = table.number("depth_m", ge=0)
+        args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2, ge=-D, le=D)
+        args["depth_m"] = table.number("depth_m", ge=0, le=D)
         args["heading_rad"] = math.radians(table.number("heading_deg", 0.0))
         for key in ("leg_length_m", "spacing_m"):
-            args[key] = table.number(key, gt=0)
-        args["legs"] = table.integer("legs", ge=1)
-        args["speed_mps"] = table.number("speed_mps", gt=0)
+            args[key] = table.number(key, gt=0, le=D)
+        args["legs"] = table.integer("legs", ge=1, le=MAX_LAWNMOWER_LEGS)
+        args["speed_mps"] = table.number("speed_mps", gt=0, le=V)
         args["ramp_duration_s"] = table.number("ramp_duration_s", gt=0)
         args["side"] = table.choice("side", ("left", "right"), "left")
     else:
-        args["center_m"] = table.vector3("center_m")
-        args["radius_m"] = table.number("radius_m", gt=0)
-        args["rise_per_turn_m"] = table.number("rise_per_turn_m")
+        args["center_m"] = table.vector3("center_m", ge=-D, le=D)
+        args["radius_m"] = table.number("radius_m", gt=0, le=D)
+        args["rise_per_turn_m"] = table.number("rise_per_turn_m", ge=-D, le=D)
         args["period_s"] = table.number("period_s", gt=0)
         args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], gt=0)
         args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
@@ -552,11 +562,16 @@ def _read_path(table: _Table) -> tuple[str, dict]:
 def _read_region(table: _Table) -> tuple[str, RegionShape]:
     shape = table.choice("shape", REGION_SHAPES)
     if shape == "sphere":
-        radius = table.number("radius_m", gt=0)
+        radius = table.number("radius_m", gt=0, le=D)
         kp = table.number("kp", 1.0, gt=0)
         region: RegionShape = SphereRegion(radius_m=radius, kp=kp)
     elif shape == "box":
         half = table.vector3("half_sizes_m", gt=0, allow_inf=True)
+        if any(D < h < math.inf for h in half):
+            raise table.error(
+                "half_sizes_m",
+                f"expected half-sizes <= {D:g} m or inf (a free axis), got {list(half)!r}",
+            )
         if not any(math.isfinite(h) for h in half):
             raise table.error("half_sizes_m", "expected at least one finite half-size")
         kp_value = table._get("kp", 1.0)
@@ -566,7 +581,7 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
             kp = np.array(table.vector3("kp", gt=0))
         region = BoxRegion(half_sizes_m=np.array(half), kp=kp)  # type: ignore[arg-type]
     else:
-        axes = table.vector3("semi_axes_m", gt=0)
+        axes = table.vector3("semi_axes_m", gt=0, le=D)
         kp = table.number("kp", 1.0, gt=0)
         region = EllipsoidRegion(semi_axes_m=np.array(axes), kp=kp)  # type: ignore[arg-type]
     table.finish(f'for region shape "{shape}"')
@@ -582,25 +597,25 @@ def _read_current(
     if kind == "none":
         current = NoCurrent()
     elif kind == "constant":
-        current = ConstantCurrent(velocity_mps=table.vector3("velocity_mps"))
+        current = ConstantCurrent(velocity_mps=table.vector3("velocity_mps", ge=-V, le=V))
     elif kind == "sine_noise":
         args: dict[str, object] = {
-            "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True),
+            "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True, ge=-V, le=V),
             "frequency_hz": table.number("frequency_hz", ge=0),
             "seed": table.integer("seed", seed),
         }
         if table.has("mean_mps"):
-            args["mean_mps"] = table.vector3("mean_mps", scalar_ok=True)
+            args["mean_mps"] = table.vector3("mean_mps", scalar_ok=True, ge=-V, le=V)
         if table.has("phase_deg"):
             args["phase_rad"] = math.radians(table.number("phase_deg"))
         if table.has("noise_std_mps"):
-            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0)
+            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0, le=V)
         for key in ("noise_correlation_time_s", "noise_filter_time_s"):
             if table.has(key):
                 args[key] = table.number(key, gt=0)
         current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
     elif kind == "tidal":
-        major = table.number("major_mps", ge=0)
+        major = table.number("major_mps", ge=0, le=V)
         current = TidalCurrent(
             major_mps=major,
             minor_mps=table.number(
@@ -778,8 +793,12 @@ def load_scenario(
             f"<= {MAX_PHYSICS_STEPS * timestep_s:g} s at timestep_s = {timestep_s:g} s), got "
             f"{duration_s!r} s = {physics_steps:.3g} steps",
         )
-    steps = 1.0 / (control_rate_hz * timestep_s)
-    if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+    steps = 1.0 / (control_rate_hz * timestep_s)  # inf if the product underflows to 0
+    if (
+        not math.isfinite(steps)
+        or round(steps) < 1
+        or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0)
+    ):
         raise top.error(
             "control_rate_hz",
             f"expected a rate whose period is a whole number of physics steps of timestep_s = "
@@ -791,11 +810,27 @@ def load_scenario(
             f"expected at least two control steps (>= {2.0 / control_rate_hz:g} s), "
             f"got {duration_s!r}",
         )
+    too_many = over_limit(
+        steps,
+        "MAX_STEPS_PER_TICK",
+        "physics steps per control tick",
+        f"1 / ({control_rate_hz:g} Hz · {timestep_s:g} s)",
+    )
+    if too_many:
+        raise top.error("control_rate_hz", too_many)
     if record_rate_hz > control_rate_hz:
         raise top.error(
             "record_rate_hz",
             f"expected a rate <= control_rate_hz = {control_rate_hz:g} Hz, got {record_rate_hz!r}",
         )
+    too_many = over_limit(
+        duration_s * record_rate_hz,
+        "MAX_RECORD_SAMPLES",
+        "recorded samples",
+        f"duration_s · record_rate_hz = {duration_s:g} s · {record_rate_hz:g} Hz",
+    )
+    if too_many:
+        raise top.error("record_rate_hz", too_many)
 
     hydro_table = top.table("hydro")
     hydro = HydroParams()
@@ -826,7 +861,7 @@ def load_scenario(
     euler_deg = (0.0, 0.0, 0.0)
     if initial_table is not None:
         if initial_table.has("position_m"):
-            initial_position = initial_table.vector3("position_m")
+            initial_position = initial_table.vector3("position_m", ge=-D, le=D)
         euler_deg = initial_table.vector3("euler_deg", euler_deg)
         pitch_limit_deg = math.degrees(PITCH_LIMIT_RAD)
         if not abs(euler_deg[1]) < pitch_limit_deg:

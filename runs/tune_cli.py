@@ -56,12 +56,15 @@ def command(args: argparse.Namespace) -> int:
     from odin_sim.runs.sweep_cli import check_engine_options, dask_client
     from odin_sim.runs.tune import check_study_file, run_tuning
     from odin_sim.runs.tune_outputs import write_outputs
-    from odin_sim.runs.tuning_file import load_tuning
+    from odin_sim.runs.tuning_file import check_budget, load_tuning
 
     check_engine_options(args.workers, args.scheduler)
     if args.trials is not None and args.trials < 1:
         raise UserError(f"--trials: expected an integer >= 1, got {args.trials}")
     tuning = load_tuning(args.tuning)
+    if args.trials is not None:
+        check_budget(lambda _f, reason: UserError(f"--trials: {reason}"), "--trials",
+                     args.trials, len(tuning.seeds))  # fmt: skip
     out = Path(args.out) if args.out is not None else Path("out") / f"tune-{tuning.name}"
     _check_out_dir(out)
     check_study_file(out, args.resume)

@@ -33,12 +33,15 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from odin_sim.runs.errors import UserError
+from odin_sim.hydro.limits import over_limit
+from odin_sim.hydro.validation import describe, is_real
+from odin_sim.runs.errors import UserError, is_file, one_line
 
 TUNING_DIR: Path = Path(__file__).resolve().parent / "tuning"
 """Folder of the shipped tuning files (package data ``runs/tuning/*.toml``)."""
@@ -65,7 +68,7 @@ class TuningError(UserError):
 
     def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
         where = f"{source}: {field}" if field else str(source)
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -138,10 +141,10 @@ def resolve_tuning(name_or_path: str | Path) -> Path:
     """The file of a shipped tuning name, or an existing file path (absolute)."""
     text = str(name_or_path)
     candidate = Path(text).expanduser()
-    if candidate.is_file():
+    if is_file(candidate):
         return candidate.resolve()
     shipped = TUNING_DIR / f"{text}.toml"
-    if "/" not in text and not text.endswith(".toml") and shipped.is_file():
+    if "/" not in text and not text.endswith(".toml") and is_file(shipped):
         return shipped.resolve()
     names = ", ".join(tuning_names()) or "none"
     raise TuningError(text, None, f"no such tuning (shipped: {names}; or a .toml file path)")
@@ -149,14 +152,26 @@ def resolve_tuning(name_or_path: str | Path) -> Path:
 
 def _int(err, field: str, value: object, low: int) -> int:
     if not isinstance(value, int) or isinstance(value, bool) or value < low:
-        raise err(field, f"expected an integer >= {low}, got {value!r}")
+        raise err(field, f"expected an integer >= {low}, got {describe(value)}")
     return value
 
 
 def _number(err, field: str, value: object) -> float:
-    if not isinstance(value, int | float) or isinstance(value, bool) or value != value:
-        raise err(field, f"expected a number, got {value!r}")
-    return float(value)
+    if not is_real(value) or not math.isfinite(value):  # type: ignore[arg-type]
+        raise err(field, f"expected a finite number, got {describe(value)}")
+    return float(value)  # type: ignore[arg-type]
+
+
+def check_budget(err, field: str, trials: int, seeds: int) -> None:
+    """Refuse a trial budget past ``hydro.limits``: MAX_TUNING_TRIALS trials, MAX_RUNS runs
+    (trials × seeds), before any study or cluster starts."""
+    too_many = over_limit(trials, "MAX_TUNING_TRIALS", "trials")
+    if too_many is None:
+        too_many = over_limit(
+            trials * seeds, "MAX_RUNS", "runs", f"{trials} trials × {seeds} seeds"
+        )
+    if too_many:
+        raise err(field, too_many)
 
 
 def _metric(err, field: str, name: object) -> str:
@@ -250,7 +265,7 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
         raise err("controller", f"expected a controller name, got {spec!r}")
     if spec.endswith(".py") or ".py:" in spec:
         path = Path(spec.partition(":")[0])
-        if not path.is_absolute() and (source.parent / path).is_file():
+        if not path.is_absolute() and is_file(source.parent / path):
             spec = str((source.parent / path).resolve()) + spec[len(spec.partition(":")[0]) :]
     try:
         controller = load_controller(spec)
@@ -271,7 +286,11 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
     if sampler not in SAMPLERS:
         raise err("sampler", f"expected one of {', '.join(SAMPLERS)}, got {sampler!r}")
     trials = _int(err, "trials", raw["trials"], 1)
+    check_budget(err, "trials", trials, len(seeds))
     batch = _int(err, "batch", raw.get("batch", 4), 2 if sampler == "nsga2" else 1)
+    too_many = over_limit(batch, "MAX_TUNING_TRIALS", "trials per batch")
+    if too_many:
+        raise err("batch", too_many)
     seed = _int(err, "seed", raw.get("seed", 0), 0)
     gains = _gains(err, raw["gains"], gain_fields)
     objectives_raw = raw["objectives"]

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from odin_sim.runs.errors import PROG, UserError
+from odin_sim.runs.errors import PROG, UserError, is_dir, is_file
 
 
 def _rerun_executable() -> str:
@@ -77,12 +77,12 @@ def _stop_on_sigterm() -> Any:
 
 
 def _view_files(path: Path) -> list[Path]:
-    if path.is_dir():
+    if is_dir(path):
         files = sorted(path.glob("*.rrd"))
         if not files:
             raise UserError(f"{path}: no .rrd recordings in this directory")
         return files
-    if path.is_file():
+    if is_file(path):
         if path.suffix != ".rrd":
             raise UserError(f"{path}: expected a .rrd recording or a directory of them")
         return [path]
