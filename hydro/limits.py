@@ -25,6 +25,9 @@ MAX_RUNS                    100 000 runs    a campaign's controllers × seeds ×
 MAX_GRID_COMBINATIONS       1000            a campaign's grid product, each one loaded as a
                                             scenario before any run [48: thruster-faults]
 MAX_TUNING_TRIALS           10 000 trials   a tuning's trials, batch and ``--trials`` [32]
+MAX_FILE_BYTES              256 KiB         a scenario, campaign, tuning or overrides file, read
+                                            whole and parsed as TOML (0.3 s per 500 kB)
+                                            [6389 bytes: paper-sine-noise-sensed]
 ==========================  ==============  =====================================================
 
 The magnitudes keep every product the paths and currents compute finite: a lawnmower of
@@ -35,8 +38,11 @@ which reports an unstable simulation as such.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 __all__ = [
     "MAX_DISTANCE_M",
+    "MAX_FILE_BYTES",
     "MAX_GRID_COMBINATIONS",
     "MAX_LAWNMOWER_LEGS",
     "MAX_PHYSICS_STEPS",
@@ -45,6 +51,7 @@ __all__ = [
     "MAX_SPEED_MPS",
     "MAX_STEPS_PER_TICK",
     "MAX_TUNING_TRIALS",
+    "file_size_reason",
     "over_limit",
 ]
 
@@ -78,6 +85,21 @@ MAX_GRID_COMBINATIONS = 1000
 
 MAX_TUNING_TRIALS = 10_000
 """Most trials of one tuning [trials] (its ``trials``, its ``batch`` and ``--trials``)."""
+
+
+MAX_FILE_BYTES = 256 * 1024
+"""Largest input file [bytes] (a TOML file is read whole, and its values parsed again as
+overrides: Python's tomllib takes about 0.3 s per 500 kB)."""
+
+
+def file_size_reason(path: Path) -> str | None:
+    """None if the file at ``path`` is within MAX_FILE_BYTES (or cannot be sized: the reader
+    reports that), else the reason of the refusal."""
+    try:
+        size = path.stat().st_size
+    except (OSError, ValueError):
+        return None
+    return over_limit(size, "MAX_FILE_BYTES", "bytes", "the file's size")
 
 
 def over_limit(estimate: float, limit_name: str, what: str, formula: str = "") -> str | None:

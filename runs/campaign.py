@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from odin_sim.hydro.limits import over_limit
+from odin_sim.hydro.limits import file_size_reason, over_limit
 from odin_sim.hydro.validation import describe, is_real
 from odin_sim.runs.errors import UserError, is_dir, is_file, one_line
 
@@ -586,6 +586,9 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     """
     source = resolve_campaign(name_or_path)
     reader = _Reader(source)
+    too_big = file_size_reason(source)
+    if too_big:
+        raise reader.error(None, too_big)
     try:
         data = source.read_bytes()
         raw = tomllib.loads(data.decode("utf-8"))

@@ -19,6 +19,7 @@ import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
+from odin_sim.hydro.limits import file_size_reason
 from odin_sim.runs.errors import UserError, is_file, one_line
 
 
@@ -63,6 +64,9 @@ def read_overrides_file(path: str | Path) -> list[str]:
     source = Path(path)
     if not is_file(source):
         raise OverridesFileError(source, None, "no such file (expected a TOML overrides file)")
+    too_big = file_size_reason(source)
+    if too_big:
+        raise OverridesFileError(source, None, too_big)
     try:
         raw = tomllib.loads(source.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

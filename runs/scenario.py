@@ -17,8 +17,8 @@ Schema (every key, its unit and default; "required" has no default)::
     control_rate_hz      float [Hz] > 0        1000     1 / (rate · timestep_s) must be whole
     record_rate_hz       float [Hz] > 0        50       Rerun recording, <= control_rate_hz
     velocity_feedback    "ground" | "water"    required docs/formulation.md §7
-    model_error          float [-] >= -0.9     0        nominal model = (1 + e) · true M, D
-    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025),
+    model_error          float [-] in [-0.9, 9] 0       nominal model = (1 + e) · true M, D
+    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025, <= 1e5),
                          quadratic_drag "isotropic" | "per_axis" ("isotropic": a sphere's
                          drag along the water-relative velocity; "per_axis" for other hulls)
     [thrusters]          max_thrust_N [N] > 0, time_constant_s [s] > 0 (both default: MJCF)
@@ -61,8 +61,10 @@ Schema (every key, its unit and default; "required" has no default)::
 
 Sizes and magnitudes are bounded by ``hydro.limits`` (one table, with units): physics steps,
 physics steps per control tick, recorded samples, lawnmower legs, |positions|, lengths, radii
-and region sizes (<= 1e7 m), path and current speeds (<= 1000 m/s). Every error is one
-:class:`ScenarioError` naming the file, the field (dotted path) and what was expected.
+and region sizes (<= 1e7 m), path and current speeds (<= 1000 m/s, a helix's 2π r / period_s
+too); every path duration (ramps, approach, line, a helix's period) is >= timestep_s.
+Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
+was expected.
 """
 
 from __future__ import annotations
@@ -104,6 +106,7 @@ from odin_sim.hydro.limits import (
     MAX_LAWNMOWER_LEGS,
     MAX_PHYSICS_STEPS,
     MAX_SPEED_MPS,
+    file_size_reason,
     over_limit,
 )
 from odin_sim.hydro.model import ThrusterParams
@@ -522,14 +525,19 @@ class _Table:
 # --------------------------------------------------------------------------- sections
 
 
-def _read_path(table: _Table) -> tuple[str, dict]:
-    """Path kind and the constructor arguments (the initial point is added later)."""
+def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
+    """Path kind and the constructor arguments (the initial point is added later).
+
+    A ramp or a leg of the timing shorter than one physics step would be a jump, whose
+    derivatives (÷ T, ÷ T²) overflow for a tiny T: every path duration is >= timestep_s.
+    """
+    step = {"ge": timestep_s, "note": f"a duration >= timestep_s = {timestep_s:g} s"}
     kind = table.choice("kind", PATH_KINDS)
     args: dict[str, object] = {}
     if kind == "paper":
         args["approach"] = table.choice("approach", ("step", "smooth"))
-        args["approach_duration_s"] = table.number("approach_duration_s", gt=0)
-        args["line_duration_s"] = table.number("line_duration_s", gt=0)
+        args["approach_duration_s"] = table.number("approach_duration_s", **step)
+        args["line_duration_s"] = table.number("line_duration_s", **step)
         args["start_tracking_m"] = table.vector3(
             "start_tracking_m", PAPER_START_TRACKING_M, ge=-D, le=D
         )
@@ -545,14 +553,24 @@ def _read_path(table: _Table) -> tuple[str, dict]:
             args[key] = table.number(key, gt=0, le=D)
         args["legs"] = table.integer("legs", ge=1, le=MAX_LAWNMOWER_LEGS)
         args["speed_mps"] = table.number("speed_mps", gt=0, le=V)
-        args["ramp_duration_s"] = table.number("ramp_duration_s", gt=0)
+        args["ramp_duration_s"] = table.number("ramp_duration_s", **step)
         args["side"] = table.choice("side", ("left", "right"), "left")
     else:
         args["center_m"] = table.vector3("center_m", ge=-D, le=D)
         args["radius_m"] = table.number("radius_m", gt=0, le=D)
         args["rise_per_turn_m"] = table.number("rise_per_turn_m", ge=-D, le=D)
-        args["period_s"] = table.number("period_s", gt=0)
-        args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], gt=0)
+        args["period_s"] = table.number("period_s", **step)
+        # the speed along the helix, 2π r / T (and the climb, rise / T), within MAX_SPEED_MPS
+        speed = math.hypot(2.0 * math.pi * args["radius_m"], args["rise_per_turn_m"])  # type: ignore[arg-type]
+        too_fast = over_limit(
+            speed / args["period_s"],  # type: ignore[operator]
+            "MAX_SPEED_MPS",
+            "m/s",
+            f"|(2π · radius_m, rise_per_turn_m)| / period_s = {speed:g} m / {args['period_s']:g} s",
+        )
+        if too_fast:
+            raise table.error("period_s", too_fast)
+        args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], **step)
         args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
         args["counterclockwise"] = table.boolean("counterclockwise", True)
     table.finish(f'for path kind "{kind}"')
@@ -764,6 +782,9 @@ def load_scenario(
     ScenarioError : one message naming the file, the field and what was expected
     """
     source = resolve_scenario(name_or_path)
+    too_big = file_size_reason(source)
+    if too_big:
+        raise ScenarioError(source, None, too_big)
     try:
         raw = tomllib.loads(source.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -782,7 +803,7 @@ def load_scenario(
     control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
     record_rate_hz = top.number("record_rate_hz", 50.0, gt=0)
     velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
-    model_error = top.number("model_error", 0.0, ge=-0.9)
+    model_error = top.number("model_error", 0.0, ge=-0.9, le=9.0)  # nominal 0.1-10 × true
 
     physics_steps = duration_s / timestep_s
     if not physics_steps <= MAX_PHYSICS_STEPS:
@@ -836,7 +857,9 @@ def load_scenario(
     hydro = HydroParams()
     if hydro_table is not None:
         hydro = HydroParams(
-            water_density=hydro_table.number("water_density_kg_m3", hydro.water_density, gt=0),
+            water_density=hydro_table.number(
+                "water_density_kg_m3", hydro.water_density, gt=0, le=1e5
+            ),
             net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
             quadratic_drag=hydro_table.choice(
                 "quadratic_drag", QUADRATIC_DRAG_FORMS, hydro.quadratic_drag
@@ -854,7 +877,7 @@ def load_scenario(
         thruster_table.finish()
 
     path_table = top.table("path", required=True)
-    path_kind, path_args = _read_path(path_table)  # type: ignore[arg-type]
+    path_kind, path_args = _read_path(path_table, timestep_s)  # type: ignore[arg-type]
 
     initial_table = top.table("initial")
     initial_position: tuple[float, ...] | None = None

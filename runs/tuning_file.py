@@ -39,7 +39,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from odin_sim.hydro.limits import over_limit
+from odin_sim.hydro.limits import file_size_reason, over_limit
 from odin_sim.hydro.validation import describe, is_real
 from odin_sim.runs.errors import UserError, is_file, one_line
 
@@ -241,6 +241,9 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
     def err(field: str | None, reason: str) -> TuningError:
         return TuningError(source, field, reason)
 
+    too_big = file_size_reason(source)
+    if too_big:
+        raise err(None, too_big)
     try:
         data = source.read_bytes()
         raw = tomllib.loads(data.decode("utf-8"))

@@ -234,6 +234,17 @@ def weighted(*choices: tuple[int, st.SearchStrategy]) -> st.SearchStrategy:
     return st.integers(0, len(table) - 1).flatmap(lambda i: table[i])
 
 
+def one_in(draw, n: int) -> bool:
+    """True about once in ``n`` draws (Hypothesis favours the ends of an integer range, so a
+    rare branch is the middle element of a uniform choice)."""
+    return draw(st.sampled_from(range(n))) == n // 2
+
+
+def mostly(good: st.SearchStrategy, bad: st.SearchStrategy | None = None) -> st.SearchStrategy:
+    """``good`` seven times in eight, else ``bad`` (default: a hostile value)."""
+    return weighted((7, good), (1, bad if bad is not None else hostile_values()))
+
+
 def hostile_values() -> st.SearchStrategy[object]:
     """Values of the wrong type, size or magnitude (a very long one about once in 40)."""
     numbers = st.sampled_from(SPECIAL_NUMBERS)
@@ -250,8 +261,8 @@ def hostile_values() -> st.SearchStrategy[object]:
         st.lists(st.one_of(numbers, text, st.booleans()), min_size=2, max_size=4),  # mixed
     )
     very_long = st.one_of(
-        st.sampled_from((1_000, 100_000)).map(lambda n: "é" * n),
-        st.sampled_from((1_000, 100_000)).map(lambda n: [0.5] * n),
+        st.sampled_from((1_000, 10_000, 100_000)).map(lambda n: "é" * n),
+        st.sampled_from((1_000, 10_000, 100_000)).map(lambda n: [0.5] * n),
     )
     tables = st.one_of(
         st.just({}),
@@ -271,7 +282,9 @@ def hostile_values() -> st.SearchStrategy[object]:
 
 def plausible_values(example: object) -> st.SearchStrategy[object]:
     """Values of the example's type and shape, near it or far from it."""
-    scales = st.sampled_from((1.0, 1.0, 0.5, 2.0, 10.0, -1.0, 0.0, 1e-3, 1e3, 1e6, 1e12))
+    scales = st.sampled_from(
+        (1.0, 1.0, 0.5, 2.0, 10.0, -1.0, 0.0, 1e-3, 1e3, 1e6, 1e12, 1e-300, 1e300, 5e-324)
+    )
     if isinstance(example, bool):
         return st.booleans()
     if isinstance(example, int):
@@ -313,15 +326,13 @@ def _keys() -> tuple[str, ...]:
 
 
 def scenario_keys() -> st.SearchStrategy[str]:
-    """A scenario key: known, misspelled, or made up (unicode, long)."""
+    """A scenario key: known (4 in 5), misspelled, or made up (unicode, nested wrongly)."""
     known = st.sampled_from(_keys())
-    return st.one_of(
-        known,
-        known,
-        known,
-        known.flatmap(_misspelled),
-        st.text(min_size=1, max_size=8),
-        st.sampled_from(("path.legs.0", "faults.9.at_s", "region", "current.window", "é.ß")),
+    return weighted(
+        (12, known),
+        (1, known.flatmap(_misspelled)),
+        (1, st.text(min_size=1, max_size=8)),
+        (1, st.sampled_from(("path.legs.0", "faults.9.at_s", "region", "current.window", "é.ß"))),
     )
 
 
@@ -588,12 +599,12 @@ def _distribution(key: str) -> st.SearchStrategy[object]:
         else:
             arg = draw(st.one_of(st.lists(bound, min_size=2, max_size=2), hostile_values()))
         out: dict = {kind: arg}
-        if draw(st.integers(0, 4)) == 0:
+        if one_in(draw, 5):
             out["only"] = draw(
                 st.lists(st.sampled_from(sorted(shipped_scenarios())), max_size=2)
                 | hostile_values()
             )
-        if draw(st.integers(0, 8)) == 0:
+        if one_in(draw, 9):
             out[draw(st.sampled_from((*DISTRIBUTIONS, "normal", "n")))] = arg
         return out
 
@@ -629,7 +640,7 @@ def _campaign_table(draw) -> dict:
         table["set"] = fixed
     if draw(st.booleans()):
         grid: dict = {}
-        wide = draw(st.integers(0, 5)) == 0  # a product past every limit from a small file
+        wide = one_in(draw, 6)  # a product past every limit from a small file
         keys = st.sampled_from(_keys()) if wide else scenario_keys()
         for _ in range(draw(st.integers(12, 30) if wide else st.integers(0, 3))):
             key = draw(keys)
@@ -690,56 +701,69 @@ def _tuning_table(draw) -> dict:
 
     controller = draw(st.sampled_from(registry.installed_names()))
     gain_names = [f.name for f in dataclasses.fields(registry.make_gains(controller, {}))]
-    bounds = st.sampled_from((0.0, 0.05, 0.1, 1.0, 2.0, 10.0, 50.0)) | hostile_values()
+    ends = st.sampled_from((0.0, 0.05, 0.1, 1.0, 2.0, 10.0, 50.0))
+    bounds = mostly(ends)
     gains: dict = {}
-    for _ in range(draw(st.integers(0, 3))):
-        name = draw(st.sampled_from(gain_names) | st.sampled_from(gain_names).flatmap(_misspelled))
-        spec = {"low": draw(bounds), "high": draw(bounds)}
+    for _ in range(draw(mostly(st.integers(1, 3), st.just(0)))):
+        name = draw(
+            mostly(st.sampled_from(gain_names), st.sampled_from(gain_names).flatmap(_misspelled))
+        )
+        low, high = sorted(draw(st.lists(ends, min_size=2, max_size=2, unique=True)))
+        spec = {"low": low, "high": high}
+        if one_in(draw, 4):
+            spec = {"low": draw(bounds), "high": draw(bounds)}
         if draw(st.booleans()):
-            spec["scale"] = draw(st.sampled_from(("log", "linear")) | hostile_values())
-        gains[name] = draw(st.just(spec) | hostile_values())
+            spec["scale"] = draw(mostly(st.sampled_from(("log", "linear"))))
+        gains[name] = draw(mostly(st.just(spec)))
     metric = st.sampled_from(tf.METRICS).flatmap(lambda m: st.sampled_from((m, f"whole_run.{m}")))
     objectives = draw(
         st.dictionaries(
-            metric | st.text(max_size=6),
-            st.sampled_from(tf.DIRECTIONS) | hostile_values(),
+            mostly(metric, st.text(max_size=6)),
+            mostly(st.sampled_from(tf.DIRECTIONS)),
+            min_size=draw(mostly(st.just(1), st.just(0))),
             max_size=3,
         )
     )
-    counts = st.sampled_from((1, 2, 8, 32, 10**4, 10**5, 10**8, 99999999999)) | st.integers(-1, 5)
+    counts = mostly(st.integers(1, 40), st.sampled_from((-1, 0, 10**4, 10**5, 10**8, 99999999999)))
     table: dict = {
-        "scenario": draw(st.sampled_from(sorted(shipped_scenarios())) | hostile_values()),
+        "scenario": draw(mostly(st.sampled_from(sorted(shipped_scenarios())))),
         "controller": controller,
-        "seeds": draw(st.lists(st.integers(0, 5), min_size=1, max_size=3) | hostile_values()),
-        "trials": draw(counts | hostile_values()),
+        "seeds": draw(mostly(st.lists(st.integers(0, 5), min_size=1, max_size=3, unique=True))),
+        "trials": draw(mostly(counts)),
         "gains": gains,
         "objectives": objectives,
     }
     optional = {
-        "batch": counts | hostile_values(),
-        "sampler": st.sampled_from(tf.SAMPLERS) | hostile_values(),
-        "aggregate": st.sampled_from(tf.AGGREGATES) | hostile_values(),
-        "seed": st.integers(0, 10) | hostile_values(),
-        "choose": metric | hostile_values(),
-        "description": st.text(max_size=10) | hostile_values(),
+        "batch": mostly(st.integers(2, 16), counts),
+        "sampler": mostly(st.sampled_from(tf.SAMPLERS)),
+        "aggregate": mostly(st.sampled_from(tf.AGGREGATES)),
+        "seed": mostly(st.integers(0, 10)),
+        "choose": mostly(st.sampled_from(sorted(objectives) or ["force_rms_N"]), metric),
+        "description": mostly(st.text(max_size=10)),
         "constraints": st.dictionaries(
-            metric | st.text(max_size=4),
-            st.dictionaries(st.sampled_from(("le", "ge", "lt")), bounds, max_size=2)
-            | hostile_values(),
+            mostly(metric, st.text(max_size=4)),
+            mostly(
+                st.dictionaries(
+                    mostly(st.sampled_from(("le", "ge")), st.just("lt")),
+                    bounds,
+                    min_size=1,
+                    max_size=1,
+                )
+            ),
             max_size=2,
         ),
         "set": st.dictionaries(
             st.sampled_from(("velocity_feedback", "duration_s", "seed")),
-            st.sampled_from(("water", 10.0, 1)) | hostile_values(),
+            mostly(st.sampled_from(("water", 10.0, 1))),
             max_size=2,
         ),
     }
     for key, strategy in optional.items():
-        if draw(st.integers(0, 2)) == 0:
+        if one_in(draw, 3):
             table[key] = draw(strategy)
-    if draw(st.integers(0, 5)) == 0:
+    if one_in(draw, 10):
         table.pop(draw(st.sampled_from(sorted(table))))
-    if draw(st.integers(0, 5)) == 0:
+    if one_in(draw, 10):
         table[draw(st.sampled_from(tf._TOP_KEYS).flatmap(_misspelled))] = 1
     return table
 
@@ -849,7 +873,7 @@ def _argv(draw, files: Mapping[str, Path]) -> list[str]:
         if action.nargs != 0:
             if draw(st.integers(0, 15)) > 0:
                 argv.append(draw(_option_value(action.option_strings[-1], action, files)))
-    if draw(st.integers(0, 9)) == 0:
+    if one_in(draw, 10):
         argv.insert(draw(st.integers(0, len(argv))), draw(garbage))
     return argv
 

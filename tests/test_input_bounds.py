@@ -96,6 +96,18 @@ def test_a_very_long_value_gives_a_short_line(tmp_path):
     assert one_line("x" * 5000).count("characters cut") == 1
 
 
+def test_a_file_past_the_size_limit_is_refused_before_it_is_parsed(tmp_path, capsys):
+    # shrunk: an overrides file 'Inf = [0.5, 0.5, ...]' (100 000 numbers, 500 kB), refused
+    # as an unknown key after 3.9 s of parsing it four times
+    path = tmp_path / "overrides.toml"
+    path.write_text("Inf = [" + "0.5, " * 100_000 + "0.5]\n")
+    out = tmp_path / "out"
+    argv = ["run", "station-keeping", "-c", "smc", "--overrides", str(path), "--out", str(out)]
+    line = the_one_error_line(argv, out, capsys)
+    assert f"{path}: expected at most 262144 bytes (hydro.limits.MAX_FILE_BYTES)" in line
+    assert f"= {path.stat().st_size} bytes" in line
+
+
 @pytest.mark.parametrize(
     ("loader", "error"),
     [(load_scenario, ScenarioError), (load_campaign, CampaignError), (load_tuning, TuningError)],
@@ -133,6 +145,29 @@ def test_too_many_recorded_samples_are_refused_with_the_estimate():
 )
 def test_magnitudes_past_the_limits_are_refused(override):
     _refused("station-keeping", override)
+
+
+@pytest.mark.parametrize(
+    ("name", "override", "field"),
+    [
+        # found by probing each number at 1e±300 (a NumPy warning, NaN desired acceleration)
+        ("helix", "path.period_s=1e-300", "path.period_s"),
+        ("helix", "path.ramp_duration_s=1e-300", "path.ramp_duration_s"),
+        ("survey", "path.ramp_duration_s=1e-300", "path.ramp_duration_s"),
+        ("paper-constant", "path.line_duration_s=1e-300", "path.line_duration_s"),
+        ("paper-constant", "path.approach_duration_s=1e-300", "path.approach_duration_s"),
+        ("paper-constant", "model_error=1e308", "model_error"),
+        ("paper-constant", "hydro.water_density_kg_m3=1e308", "hydro.water_density_kg_m3"),
+    ],
+)
+def test_overflowing_path_and_vehicle_numbers_are_refused(name, override, field):
+    assert _refused(name, override).field == field
+
+
+def test_a_helix_faster_than_the_speed_limit_is_refused_with_its_speed():
+    error = _refused("helix", "path.period_s=0.01")
+    assert error.field == "path.period_s" and "MAX_SPEED_MPS" in error.reason
+    assert "1258 m/s" in error.reason  # |(2π · 2 m, -0.5 m)| / 0.01 s
 
 
 # --------------------------------------------------------------------------- campaigns

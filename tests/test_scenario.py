@@ -345,7 +345,7 @@ BAD = [
     ("path.kind=spiral", "path.kind", '"paper" | "point" | "helix"'),
     ("path.kind=point", "path.position_m", "missing"),
     ("path.approach=jump", "path.approach", '"step" | "smooth"'),
-    ("path.line_duration_s=0", "path.line_duration_s", "> 0"),
+    ("path.line_duration_s=0", "path.line_duration_s", ">= timestep_s = 0.001 s"),
     ("path.finish_m=[10, 0]", "path.finish_m", "3 finite numbers"),
     ("initial.position_m=[0, inf, 0]", "initial.position_m", "finite"),
     ("initial.euler_deg=[0, 90, 0]", "initial.euler_deg", "pitch"),
