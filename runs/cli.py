@@ -56,7 +56,6 @@ from odin_sim.runs.errors import (
     PROG,
     SimulationUnstableError,
     UserError,
-    is_dir,
     one_line,
 )
 from odin_sim.runs.progress import Progress
@@ -155,12 +154,11 @@ def _write_json(path: Path, data: object) -> None:
 
 def _check_out_dir(out: Path) -> None:
     """Fail now (not after an hour of simulation) if ``out`` cannot be a writable folder."""
-    if not is_dir(out.parent) and not is_dir(out):  # too long a name, a NUL byte, ...
-        try:
-            out.exists()
-        except (OSError, ValueError) as exc:
-            raise UserError(f"--out {out}: not a usable path ({exc})") from None
-    if out.exists():
+    try:
+        exists = out.exists()
+    except (OSError, ValueError) as exc:  # too long a name, a NUL byte, ...
+        raise UserError(f"--out {out}: not a usable path ({exc})") from None
+    if exists:
         if not out.is_dir():
             raise UserError(f"--out {out}: exists and is not a directory")
         if not os.access(out, os.W_OK | os.X_OK):

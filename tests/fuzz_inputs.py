@@ -833,7 +833,10 @@ def _option_value(option: str, action, files: Mapping[str, Path]) -> st.SearchSt
     if option == "--overrides":
         return st.sampled_from((str(files["overrides"]), str(files["missing"]))) | garbage
     if option == "--out":
-        return st.sampled_from((str(files["out"]), str(files["a_file"]), str(files["out_sub"])))
+        long_name = str(files["out"]) + "x" * 300  # one path component past NAME_MAX
+        return st.sampled_from(
+            (str(files["out"]), str(files["a_file"]), str(files["out_sub"]), long_name)
+        )
     if option == "--record":
         return st.sampled_from(("worst=1", "best=2,worst=0", "worst=-1", "all")) | garbage
     if option == "--scheduler":

@@ -119,6 +119,17 @@ def test_an_unusable_file_name_is_refused_not_an_oserror(loader, error, name):
         loader(name)
 
 
+def test_an_unusable_out_folder_is_refused_not_an_oserror(tmp_path, capsys):
+    from odin_sim.runs import cli
+
+    out = tmp_path / ("x" * 300)  # a name past NAME_MAX: OSError from Path.exists()
+    assert cli.main(["run", "station-keeping", "-c", "smc", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("odin-sim: error: --out ") and captured.out == ""
+    assert len(captured.err.splitlines()) == 1 and "not a usable path" in captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
 # --------------------------------------------------------------------------- scenario limits
 
 
