@@ -16,6 +16,9 @@ MAX_STEPS_PER_TICK          100 steps       physics steps per control tick, 1 / 
 MAX_RECORD_SAMPLES          1e8 samples     recorded samples of one run, duration_s ·
                                             record_rate_hz (about 45 GB of .rrd) [23 801: survey]
 MAX_LAWNMOWER_LEGS          10 000 legs     path.legs [11: survey]
+MAX_DURATION_S              1e9 s           a run's duration_s and every path duration (ramps,
+                                            approach, line, a helix's period): 31.7 years; T³
+                                            of a minimum-jerk timing stays finite [4760 s]
 MAX_DISTANCE_M              1e7 m           every position, length, radius and region size of
                                             a scenario, |x| (10 000 km) [200 m: survey's legs]
 MAX_SPEED_MPS               1000 m/s        a path's speed and every current speed [0.5 m/s]
@@ -42,6 +45,7 @@ from pathlib import Path
 
 __all__ = [
     "MAX_DISTANCE_M",
+    "MAX_DURATION_S",
     "MAX_FILE_BYTES",
     "MAX_GRID_COMBINATIONS",
     "MAX_LAWNMOWER_LEGS",
@@ -70,6 +74,9 @@ MAX_RECORD_SAMPLES = 10**8
 
 MAX_LAWNMOWER_LEGS = 10_000
 """Most legs of a lawnmower path [legs] (its segments are built and searched as tables)."""
+
+MAX_DURATION_S = 1e9
+"""Longest run and path duration [s] (31.7 years)."""
 
 MAX_DISTANCE_M = 1e7
 """Largest |value| of a position, length, radius or region size [m] (10 000 km)."""

@@ -103,6 +103,7 @@ from odin_sim.hydro.currents import (
 )
 from odin_sim.hydro.limits import (
     MAX_DISTANCE_M,
+    MAX_DURATION_S,
     MAX_LAWNMOWER_LEGS,
     MAX_PHYSICS_STEPS,
     MAX_SPEED_MPS,
@@ -531,7 +532,11 @@ def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
     A ramp or a leg of the timing shorter than one physics step would be a jump, whose
     derivatives (÷ T, ÷ T²) overflow for a tiny T: every path duration is >= timestep_s.
     """
-    step = {"ge": timestep_s, "note": f"a duration >= timestep_s = {timestep_s:g} s"}
+    step = {
+        "ge": timestep_s,
+        "le": MAX_DURATION_S,
+        "note": f"a duration >= timestep_s = {timestep_s:g} s (and <= {MAX_DURATION_S:g} s)",
+    }
     kind = table.choice("kind", PATH_KINDS)
     args: dict[str, object] = {}
     if kind == "paper":
@@ -555,6 +560,15 @@ def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
         args["speed_mps"] = table.number("speed_mps", gt=0, le=V)
         args["ramp_duration_s"] = table.number("ramp_duration_s", **step)
         args["side"] = table.choice("side", ("left", "right"), "left")
+        # each turn (π spacing / 2 long) takes at least one physics step at speed_mps: its
+        # centripetal acceleration speed² / (spacing / 2) stays finite
+        least = 2.0 * args["speed_mps"] * timestep_s / math.pi  # type: ignore[operator]
+        if args["spacing_m"] < least:  # type: ignore[operator]
+            raise table.error(
+                "spacing_m",
+                f"expected a spacing >= 2 speed_mps timestep_s / π = {least:g} m (a turn of "
+                f"at least one physics step), got {args['spacing_m']!r}",
+            )
     else:
         args["center_m"] = table.vector3("center_m", ge=-D, le=D)
         args["radius_m"] = table.number("radius_m", gt=0, le=D)
@@ -607,9 +621,21 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
 
 
 def _read_current(
-    table: _Table, seed: int, duration_s: float, windows: list[tuple[float, float]]
+    table: _Table,
+    seed: int,
+    duration_s: float,
+    windows: list[tuple[float, float]],
+    timestep_s: float,
 ) -> tuple[str, Current]:
-    """One current table (recursively for per_axis); appends its window to ``windows``."""
+    """One current table (recursively for per_axis); appends its window to ``windows``.
+
+    What varies in time is resolved by the physics step: a frequency <= its Nyquist
+    frequency 1 / (2 timestep_s), a period >= 2 timestep_s, time constants >= timestep_s
+    (beyond them 2π f t and dt / τ overflow into NaN).
+    """
+    nyquist = {"le": 0.5 / timestep_s, "note": f"a frequency <= 1 / (2 timestep_s) = "
+               f"{0.5 / timestep_s:g} Hz, the physics step's Nyquist frequency"}  # fmt: skip
+    time_constant = {"ge": timestep_s, "note": f"a time >= timestep_s = {timestep_s:g} s"}
     kind = table.choice("kind", CURRENT_KINDS)
     current: Current
     if kind == "none":
@@ -619,7 +645,7 @@ def _read_current(
     elif kind == "sine_noise":
         args: dict[str, object] = {
             "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True, ge=-V, le=V),
-            "frequency_hz": table.number("frequency_hz", ge=0),
+            "frequency_hz": table.number("frequency_hz", ge=0, **nyquist),
             "seed": table.integer("seed", seed),
         }
         if table.has("mean_mps"):
@@ -630,7 +656,7 @@ def _read_current(
             args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0, le=V)
         for key in ("noise_correlation_time_s", "noise_filter_time_s"):
             if table.has(key):
-                args[key] = table.number(key, gt=0)
+                args[key] = table.number(key, **time_constant)
         current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
     elif kind == "tidal":
         major = table.number("major_mps", ge=0, le=V)
@@ -641,7 +667,12 @@ def _read_current(
             ),
             orientation_rad=math.radians(table.number("orientation_deg", 0.0)),
             phase_rad=math.radians(table.number("phase_deg", 0.0)),
-            period_s=table.number("period_s", M2_PERIOD_S, gt=0),
+            period_s=table.number(
+                "period_s",
+                M2_PERIOD_S,
+                ge=2 * timestep_s,
+                note=f"a period >= 2 timestep_s = {2 * timestep_s:g} s (the Nyquist period)",
+            ),
             counterclockwise=table.boolean("counterclockwise", True),
         )
     else:
@@ -649,7 +680,7 @@ def _read_current(
         for axis in ("x", "y", "z"):
             sub = table.table(axis)
             if sub is not None:
-                axes[axis] = _read_current(sub, seed, duration_s, windows)[1]
+                axes[axis] = _read_current(sub, seed, duration_s, windows, timestep_s)[1]
         current = PerAxisCurrent(**axes)
 
     window = table.table("window")
@@ -797,7 +828,7 @@ def load_scenario(
     top = _Table(ctx, rest, "")
 
     description = top.string("description", "")
-    duration_s = top.number("duration_s", gt=0)
+    duration_s = top.number("duration_s", gt=0, le=MAX_DURATION_S)
     seed = top.integer("seed", 0)
     timestep_s = top.number("timestep_s", 0.001, gt=0)
     control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
@@ -814,7 +845,8 @@ def load_scenario(
             f"<= {MAX_PHYSICS_STEPS * timestep_s:g} s at timestep_s = {timestep_s:g} s), got "
             f"{duration_s!r} s = {physics_steps:.3g} steps",
         )
-    steps = 1.0 / (control_rate_hz * timestep_s)  # inf if the product underflows to 0
+    period = control_rate_hz * timestep_s  # 0.0 if the product underflows (5e-324 Hz)
+    steps = 1.0 / period if period > 0 else math.inf
     if (
         not math.isfinite(steps)
         or round(steps) < 1
@@ -920,6 +952,7 @@ def load_scenario(
         seed,
         duration_s,
         windows,  # type: ignore[arg-type]
+        timestep_s,
     )
     window = (
         (min(w[0] for w in windows), max(w[1] for w in windows))

@@ -517,7 +517,11 @@ def dry_run_defects(scenario, controller: str, max_ticks: int | None = None) -> 
 
 
 def scenario_outcome(
-    path: Path, controller: str, overrides: tuple[str, ...] = (), dry: bool = True
+    path: Path,
+    controller: str,
+    overrides: tuple[str, ...] = (),
+    dry: bool = True,
+    max_ticks: int | None = None,
 ) -> str:
     """Load the scenario file (with ``overrides``): "accepted" (and its dry run is finite) or
     "refused" (one clean line); anything else raises."""
@@ -532,11 +536,50 @@ def scenario_outcome(
             assert exc.source == str(path.resolve()) or exc.source == str(path), exc.source
             return "refused"
         if dry:
-            bad = dry_run_defects(scenario, controller)
+            bad = dry_run_defects(scenario, controller, max_ticks)
             assert not bad, f"non-finite loop inputs {bad} for an accepted scenario"
         return "accepted"
     finally:
         context.__exit__(None, None, None)
+
+
+EDGE_NUMBERS = (math.nan, math.inf, -math.inf, 5e-324, 1e-300, 1e308, -1e308, 0, -1, 10**11)
+"""The edges every number of a scenario is tried at (:func:`edge_cases`)."""
+
+
+@cache
+def edge_cases() -> tuple[tuple[str, str], ...]:
+    """(numeric scenario key, the shipped scenario it is tried on), for every numeric key of
+    the schema that a shipped scenario holds or can hold (its table, or a sensing, controller
+    or fault table; keys of other path, region and current kinds are left to the fuzzing)."""
+    flat = {name: _flatten(raw) for name, raw in shipped_scenarios().items()}
+    cases = []
+    for key, examples in sorted(scenario_schema().items()):
+        example = next((e for e in examples if e is not None), None)
+        numeric = isinstance(example, int | float) and not isinstance(example, bool)
+        vector = isinstance(example, list) and example and all(
+            isinstance(v, int | float) for v in example
+        )
+        if not (numeric or vector):
+            continue
+        base = next((name for name, keys in flat.items() if key in keys), None)
+        if base is None and key.startswith("sensing."):
+            base = "paper-constant-sensed"
+        elif base is None and key.startswith("controllers."):
+            base = "paper-constant"
+        if base is not None:
+            cases.append((key, base))
+    return tuple(cases)
+
+
+def edge_values(key: str) -> list[object]:
+    """Each edge number as ``key``'s value (for a vector: every component, then the first)."""
+    example = next(e for e in scenario_schema()[key] if e is not None)
+    if isinstance(example, list):
+        return [[x] * len(example) for x in EDGE_NUMBERS] + [
+            [x, *example[1:]] for x in EDGE_NUMBERS
+        ]
+    return list(EDGE_NUMBERS)
 
 
 # --------------------------------------------------------------------------- overrides files

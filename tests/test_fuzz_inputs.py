@@ -60,6 +60,14 @@ def test_scenario_files(case, folder):
     fz.scenario_outcome(_write(folder, table), controller)
 
 
+@pytest.mark.parametrize(("key", "base"), fz.edge_cases())
+def test_every_number_at_its_edges(key, base, folder):
+    """Not drawn: every numeric scenario key at NaN, ±inf, subnormal, huge, 0, -1 and 1e11."""
+    for value in fz.edge_values(key):
+        table = fz.mutate(fz.shipped_scenarios()[base], [("set", key, value)])
+        fz.scenario_outcome(_write(folder, table), "region_stsmc", max_ticks=1000)
+
+
 @fuzz(150)
 @given(table=fz.overrides_tables(), case=fz.scenarios())
 def test_overrides_files(table, case, folder):

@@ -169,6 +169,15 @@ def test_magnitudes_past_the_limits_are_refused(override):
         ("paper-constant", "path.approach_duration_s=1e-300", "path.approach_duration_s"),
         ("paper-constant", "model_error=1e308", "model_error"),
         ("paper-constant", "hydro.water_density_kg_m3=1e308", "hydro.water_density_kg_m3"),
+        # found by test_every_number_at_its_edges (tracebacks and NumPy warnings)
+        ("helix", "control_rate_hz=5e-324", "control_rate_hz"),  # ZeroDivisionError
+        ("paper-sine-noise", "current.frequency_hz=1e308", "current.frequency_hz"),
+        ("paper-sine-noise", "current.noise_filter_time_s=5e-324", "current.noise_filter_time_s"),
+        ("survey", "current.period_s=5e-324", "current.period_s"),  # tidal
+        ("paper-constant", "path.line_duration_s=1e308", "path.line_duration_s"),  # Overflow
+        ("helix", "path.ramp_duration_s=1e308", "path.ramp_duration_s"),
+        ("survey", "path.spacing_m=5e-324", "path.spacing_m"),  # divide by zero in a turn
+        ("paper-constant-sensed", "sensing.ahrs.rate_hz=5e-324", "sensing.ahrs.rate_hz"),
     ],
 )
 def test_overflowing_path_and_vehicle_numbers_are_refused(name, override, field):

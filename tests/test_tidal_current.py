@@ -158,7 +158,7 @@ def test_the_scenario_reads_the_tidal_kind_in_degrees(tmp_path: Path):
     ("extra", "field", "expected"),
     [
         ("minor_mps = 0.5", "current.minor_mps", "a speed <= major_mps = 0.3 m/s"),
-        ("period_s = -1.0", "current.period_s", "> 0"),
+        ("period_s = -1.0", "current.period_s", ">= 2 timestep_s"),
         ("counterclockwise = 1", "current.counterclockwise", "true or false"),
         ("phase = 1.0", "current.phase", "unknown key"),
     ],

@@ -167,8 +167,8 @@ def _read_value(path: str, name: str, default: object, value: object, error: Err
 
 
 def _check_rate(path: str, rate_hz: float, control_rate_hz: float, error: ErrorFactory) -> None:
-    ratio = control_rate_hz / rate_hz
-    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+    ratio = control_rate_hz / rate_hz  # inf for a subnormal rate
+    if not math.isfinite(ratio) or ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise error(
             path,
             f"expected a rate that divides control_rate_hz = {control_rate_hz:g} Hz (sensors "
