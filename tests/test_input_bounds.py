@@ -47,12 +47,15 @@ def test_survey_with_a_million_legs_is_refused_not_hung(legs):
     assert error.field == "path.legs" and "10000" in error.reason and legs in error.reason
 
 
-def test_lawnmower_path_itself_refuses_too_many_legs():
+def test_lawnmower_path_itself_refuses_too_many_legs_and_huge_sizes():
     args = dict(origin_m=(0.0, 0.0), depth_m=5.0, heading_rad=0.0, leg_length_m=200.0,
                 spacing_m=10.0, speed_mps=0.5, ramp_duration_s=20.0)  # fmt: skip
     with pytest.raises(InvalidValueError, match="legs"):
         LawnmowerPath(legs=limits.MAX_LAWNMOWER_LEGS + 1, **args)
     LawnmowerPath(legs=limits.MAX_LAWNMOWER_LEGS, **args)  # the limit itself is allowed
+    for name in ("leg_length_m", "spacing_m"):  # 1e308: NaN geometry, numpy warnings
+        with pytest.raises(InvalidValueError, match=name):
+            LawnmowerPath(legs=11, **{**args, name: 1e308})
 
 
 def test_subnormal_control_rate_is_refused_not_an_overflow_traceback():
