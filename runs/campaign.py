@@ -387,7 +387,7 @@ class _Reader:
             raise self.error("controllers", f"expected each controller once, got {value!r}")
         return tuple(value)
 
-    def seeds(self, value: object) -> tuple[int, ...]:
+    def seeds(self, value: object, n_controllers: int = 1) -> tuple[int, ...]:
         def integer(v: object) -> bool:
             return isinstance(v, int) and not isinstance(v, bool) and v >= 0
 
@@ -402,8 +402,13 @@ class _Reader:
                 raise self.error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
             if not integer(count) or count < 1:
                 raise self.error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
-            # refused before the seeds are made: each seed is at least one run
-            too_many = over_limit(count, "MAX_RUNS", "runs", f"seeds.count = {count} seeds × ...")
+            # refused before the seeds are made: each seed is at least one run per controller
+            too_many = over_limit(
+                n_controllers * count,
+                "MAX_RUNS",
+                "runs",
+                f"{n_controllers} controllers × {count} seeds × at least 1 run per seed",
+            )
             if too_many:
                 raise self.error("seeds.count", too_many)
             return tuple(range(start, start + count))
@@ -617,7 +622,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     else:
         scenarios = (reader.scenario_ref(scenario_value, "scenario"),)
     controllers = reader.controllers(raw["controllers"])
-    seeds = reader.seeds(raw["seeds"])
+    seeds = reader.seeds(raw["seeds"], len(controllers))
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise reader.error("seed", f"expected an integer >= 0, got {describe(seed)}")

@@ -272,9 +272,14 @@ def test_runs_past_the_limit_are_refused_with_the_product(tmp_path):
     path = _campaign(tmp_path, """\
         scenario = "paper-constant"
         controllers = ["smc", "stsmc"]
-        seeds = { start = 0, count = 50001 }
+        seeds = { start = 0, count = 30000 }
+        [grid]
+        velocity_feedback = ["water", "ground"]
     """)  # fmt: skip
-    with pytest.raises(CampaignError, match=r"seeds: .*2 controllers × 50001 seeds"):
+    with pytest.raises(
+        CampaignError,
+        match=r"seeds: .*2 controllers × 30000 seeds × 2 runs per seed .* = 120000 runs",
+    ):
         load_campaign(path)
 
 
