@@ -639,10 +639,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
             )
     if len(scenarios) > 1:
         grid = {"scenario": scenarios, **grid}
-    _check_size(reader, {
-        "grid": grid, "samples": samples, "scenarios": scenarios, "controllers": controllers,
-        "seeds": seeds, "n_samples": n_samples,
-    })  # fmt: skip
+    _check_size(reader, scenarios, len(controllers), len(seeds), grid, n_samples, samples)
     scenario_hashes = {
         s: hashlib.sha256(_scenario_path(s).read_bytes()).hexdigest() for s in scenarios
     }
@@ -668,17 +665,17 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
 
 def _check_size(
     reader: _Reader,
-    campaign: Mapping[str, object],
+    scenarios: Sequence[str],
+    n_controllers: int,
+    n_seeds: int,
+    grid: Mapping[str, Sequence[object]],
+    n_samples: int,
+    samples: Mapping[str, Distribution],
 ) -> None:
     """Refuse a campaign past ``hydro.limits`` before a combination or a run is made: its grid
     product (MAX_GRID_COMBINATIONS) and its runs (MAX_RUNS), counted as
-    :meth:`Campaign.run_count` counts them, without expanding either."""
-    grid: Mapping[str, Sequence[object]] = campaign["grid"]  # type: ignore[assignment]
-    samples: Mapping[str, Distribution] = campaign["samples"]  # type: ignore[assignment]
-    scenarios: Sequence[str] = campaign["scenarios"]  # type: ignore[assignment]
-    n_controllers = len(campaign["controllers"])  # type: ignore[arg-type]
-    n_seeds = len(campaign["seeds"])  # type: ignore[arg-type]
-    n_samples: int = campaign["n_samples"]  # type: ignore[assignment]
+    :meth:`Campaign.run_count` counts them, without expanding either (``grid`` holds the
+    scenario axis when there are several scenarios)."""
     combos = math.prod(len(v) for v in grid.values())
     axes = " × ".join(f"{len(v)} {k}" for k, v in grid.items()) or "1"
     too_many = over_limit(combos, "MAX_GRID_COMBINATIONS", "grid combinations", axes)

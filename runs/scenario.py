@@ -828,7 +828,7 @@ def load_scenario(
     top = _Table(ctx, rest, "")
 
     description = top.string("description", "")
-    duration_s = top.number("duration_s", gt=0, le=MAX_DURATION_S)
+    duration_s = top.number("duration_s", gt=0)
     seed = top.integer("seed", 0)
     timestep_s = top.number("timestep_s", 0.001, gt=0)
     control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
@@ -845,6 +845,9 @@ def load_scenario(
             f"<= {MAX_PHYSICS_STEPS * timestep_s:g} s at timestep_s = {timestep_s:g} s), got "
             f"{duration_s!r} s = {physics_steps:.3g} steps",
         )
+    too_long = over_limit(duration_s, "MAX_DURATION_S", "s", "duration_s")  # a huge timestep_s
+    if too_long:
+        raise top.error("duration_s", too_long)
     period = control_rate_hz * timestep_s  # 0.0 if the product underflows (5e-324 Hz)
     steps = 1.0 / period if period > 0 else math.inf
     if (
