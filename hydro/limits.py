@@ -37,6 +37,12 @@ The magnitudes keep every product the paths and currents compute finite: a lawnm
 10 000 legs 1e7 m long and 1e7 m apart spans 1e11 m, and a speed of 1000 m/s squared is 1e6.
 What is finite but physically absurd (a 1e7 m/s² desired acceleration) is left to the run,
 which reports an unstable simulation as such.
+
+Rules relative to the physics step scale with ``timestep_s`` and are the scenario loader's
+(``runs.scenario``): every path duration >= timestep_s, a sine current's frequency <= the
+step's Nyquist frequency 1 / (2 timestep_s), a tidal period >= 2 timestep_s, noise time
+constants >= timestep_s, a lawnmower's turn at least one step long (spacing_m >=
+2 speed_mps timestep_s / π), a sensor rate dividing the control rate.
 """
 
 from __future__ import annotations
