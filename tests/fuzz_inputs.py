@@ -488,6 +488,9 @@ class Accepted(Exception):  # noqa: N818 - a signal, not an error
     """Raised by the CLI tests' stubs where a command would start its work: the argv passed."""
 
 
+_WHOLE_FILE = re.compile(r"invalid TOML|cannot read|expected at most \d+ bytes")
+"""The reasons a refusal may name no field: the file as a whole is unreadable or too big."""
+
 _EXPECTATION = re.compile(r"expected|missing|unknown|invalid TOML|cannot read|no such|not a")
 
 
@@ -534,6 +537,7 @@ def scenario_outcome(
         except ScenarioError as exc:
             check_refusal(str(exc), exc.source)
             assert exc.source == str(path.resolve()) or exc.source == str(path), exc.source
+            assert exc.field is not None or _WHOLE_FILE.match(exc.reason), str(exc)
             return "refused"
         if dry:
             bad = dry_run_defects(scenario, controller, max_ticks)
@@ -724,6 +728,8 @@ def campaign_outcome(path: Path) -> str:
             campaign = load_campaign(path)
         except (CampaignError, OverridesFileError) as exc:
             check_refusal(str(exc), path.resolve())
+            if isinstance(exc, CampaignError):
+                assert exc.field is not None or _WHOLE_FILE.match(exc.reason), str(exc)
             return "refused"
         assert campaign.run_count() <= MAX_RUNS
         assert len(campaign.combinations()) <= MAX_GRID_COMBINATIONS
