@@ -58,7 +58,7 @@ import numpy as np
 
 from odin_sim.hydro.limits import file_size_reason, over_limit
 from odin_sim.hydro.validation import describe, is_real
-from odin_sim.runs.errors import UserError, is_dir, is_file, one_line
+from odin_sim.runs.errors import UserError, expand_user, is_dir, is_file, one_line
 
 CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
 """Folder of the shipped campaign files (package data ``runs/campaigns/*.toml``)."""
@@ -297,7 +297,7 @@ def campaign_names() -> tuple[str, ...]:
 def resolve_campaign(name_or_path: str | Path) -> Path:
     """The file of a shipped campaign name or an existing path (absolute)."""
     text = str(name_or_path)
-    candidate = Path(text).expanduser()
+    candidate = expand_user(Path(text))
     if is_file(candidate):
         return candidate.resolve()
     if "/" in text or "\\" in text or text.endswith(".toml"):
@@ -359,7 +359,7 @@ class _Reader:
             raise self.error(field, f"expected a scenario name or path, got {describe(value)}")
         text = value
         if "/" in text or "\\" in text or text.endswith(".toml"):
-            relative = (self.source.parent / text).expanduser()
+            relative = expand_user(self.source.parent / text)
             if not Path(text).is_absolute() and is_file(relative):
                 text = str(relative)
         try:
@@ -424,16 +424,19 @@ class _Reader:
 
     def overrides_file(self, value: object) -> dict[str, object]:
         """``overrides = "file.toml"`` (relative: to this file), applied before ``[set]``."""
-        from odin_sim.runs.overrides_file import read_overrides_file
+        from odin_sim.runs.overrides_file import OverridesFileError, read_overrides_file
         from odin_sim.runs.scenario import parse_override
 
         if value is None:
             return {}
         if not isinstance(value, str) or not value:
             raise self.error("overrides", f"expected a TOML file path, got {describe(value)}")
-        path = Path(value).expanduser()
+        path = expand_user(Path(value))
         path = path if path.is_absolute() else self.source.parent / path
-        texts = read_overrides_file(path)
+        try:
+            texts = read_overrides_file(path)
+        except OverridesFileError as exc:  # the overrides file's own line, after ours
+            raise self.error("overrides", str(exc)) from None
         return self.fixed({".".join(k): v for k, v in map(parse_override, texts)})
 
     def fixed(self, table: object) -> dict[str, object]:

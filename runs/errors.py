@@ -36,6 +36,15 @@ def is_file(path: Path) -> bool:
         return False
 
 
+def expand_user(path: Path) -> Path:
+    """``path.expanduser()``, or ``path`` itself when the home folder it names is unknown
+    (``~nosuchuser/x``: a RuntimeError), which the callers then report as a missing file."""
+    try:
+        return path.expanduser()
+    except RuntimeError:
+        return path
+
+
 def is_dir(path: Path) -> bool:
     """``path.is_dir()``, False for a path that cannot be looked up (see :func:`is_file`)."""
     try:

@@ -113,7 +113,7 @@ from odin_sim.hydro.limits import (
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
-from odin_sim.runs.errors import is_dir, is_file, one_line
+from odin_sim.runs.errors import expand_user, is_dir, is_file, one_line
 from odin_sim.runs.fault_scenario import FaultSetup, read_fault_fields
 from odin_sim.runs.metrics import MetricSettings
 
@@ -273,7 +273,7 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
     ScenarioError : neither a shipped name nor an existing file
     """
     text = str(name_or_path)
-    candidate = Path(text).expanduser()
+    candidate = expand_user(Path(text))
     if is_file(candidate):
         return candidate.resolve()
     looks_like_path = "/" in text or "\\" in text or text.endswith(".toml")

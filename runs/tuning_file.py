@@ -41,7 +41,7 @@ from pathlib import Path
 
 from odin_sim.hydro.limits import file_size_reason, over_limit
 from odin_sim.hydro.validation import describe, is_real
-from odin_sim.runs.errors import UserError, is_file, one_line
+from odin_sim.runs.errors import UserError, expand_user, is_file, one_line
 
 TUNING_DIR: Path = Path(__file__).resolve().parent / "tuning"
 """Folder of the shipped tuning files (package data ``runs/tuning/*.toml``)."""
@@ -140,7 +140,7 @@ def tuning_names() -> tuple[str, ...]:
 def resolve_tuning(name_or_path: str | Path) -> Path:
     """The file of a shipped tuning name, or an existing file path (absolute)."""
     text = str(name_or_path)
-    candidate = Path(text).expanduser()
+    candidate = expand_user(Path(text))
     if is_file(candidate):
         return candidate.resolve()
     shipped = TUNING_DIR / f"{text}.toml"

@@ -252,6 +252,7 @@ def hostile_values() -> st.SearchStrategy[object]:
         st.text(max_size=12),
         st.sampled_from(_UNICODE),
         st.sampled_from(("", " ", "1.0", "nan", "inf", "true", "none", "[1, 2, 3]")),
+        st.sampled_from(("~nosuchuser/x.toml", "/", "..", "a\x00b", "x" * 300)),  # paths
     )
     arrays = st.one_of(
         st.lists(numbers, max_size=5),
@@ -864,7 +865,8 @@ def _option_value(option: str, action, files: Mapping[str, Path]) -> st.SearchSt
     from odin_sim.control import registry
 
     garbage = st.one_of(
-        st.text(max_size=10), st.sampled_from(("", "-1", "0", "nan", "1e309", "é", "--")),
+        st.text(max_size=10),
+        st.sampled_from(("", "-1", "0", "nan", "1e309", "é", "--", "~nosuchuser", "x" * 300)),
         st.just("x" * 10_000),
     )  # fmt: skip
     if action.type is int:

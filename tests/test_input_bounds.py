@@ -133,6 +133,30 @@ def test_an_unusable_out_folder_is_refused_not_an_oserror(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize(
+    ("loader", "error"),
+    [(load_scenario, ScenarioError), (load_campaign, CampaignError), (load_tuning, TuningError)],
+)
+def test_an_unknown_home_folder_is_a_missing_file_not_a_runtime_error(loader, error):
+    # found while fixing the one below: Path("~nosuchuser").expanduser() raises RuntimeError
+    with pytest.raises(error, match=r"no such|unknown"):
+        loader("~nosuchuser/x.toml" if loader is not load_scenario else "~nosuchuser")
+
+
+def test_a_campaigns_missing_overrides_file_names_the_campaign_and_its_field(tmp_path):
+    # shrunk (benchmarks/fuzz.py, 4 of 10 000 campaigns): overrides = "1.0", refused with the
+    # overrides file's path alone, naming neither the campaign file nor its field
+    path = _campaign(tmp_path, """\
+        scenario = "survey"
+        controllers = ["stsmc"]
+        seeds = [0]
+        overrides = "1.0"
+    """)  # fmt: skip
+    with pytest.raises(CampaignError) as info:
+        load_campaign(path)
+    assert str(info.value).startswith(f"{path}: overrides: {tmp_path / '1.0'}: no such file")
+
+
 # --------------------------------------------------------------------------- scenario limits
 
 
