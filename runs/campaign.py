@@ -572,6 +572,13 @@ class _Reader:
         return Distribution(kind, lo_t, hi_t, only, vector)
 
     def _check_key(self, section: str, key: str) -> None:
+        from odin_sim.runs.scenario import is_override_key
+
+        if not is_override_key(key):  # the scenario's --set rule, said at the campaign's key
+            raise self.error(
+                f"{section}.{key}",
+                "expected a scenario key (letters, digits, _ and - parts joined by dots)",
+            )
         if key in RESERVED_KEYS:
             raise self.error(
                 f"{section}.{key}",

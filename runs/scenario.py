@@ -122,6 +122,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "dotted_key",
+    "is_override_key",
     "load_scenario",
     "parse_override",
     "resolve_scenario",
@@ -308,7 +309,7 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
     if not sep or not key:
         raise ScenarioError(source, None, f"--set {text!r}: expected dotted.key=value")
     parts = tuple(key.split("."))
-    if not all(_KEY_PART.match(p) for p in parts):
+    if not is_override_key(key):
         raise ScenarioError(
             source,
             None,
@@ -324,6 +325,11 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
                 source, key, f"--set {text!r}: invalid TOML value ({exc})"
             ) from None
         return parts, value
+
+
+def is_override_key(key: str) -> bool:
+    """Whether ``key`` is a ``--set`` key: parts of letters, digits, _ and - joined by dots."""
+    return all(_KEY_PART.match(part) for part in key.split("."))
 
 
 def dotted_key(field: str) -> str:

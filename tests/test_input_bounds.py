@@ -157,6 +157,23 @@ def test_a_campaigns_missing_overrides_file_names_the_campaign_and_its_field(tmp
     assert str(info.value).startswith(f"{path}: overrides: {tmp_path / '1.0'}: no such file")
 
 
+@pytest.mark.parametrize("section", ["set", "grid"])
+def test_a_campaign_key_that_is_no_scenario_key_is_named_at_its_section(tmp_path, section):
+    # shrunk (benchmarks/fuzz.py, 20 of 10 000 campaigns): [set] 'Do\\' = 0.0, refused as
+    # "gives an invalid scenario: expected a key of letters ..." naming no field
+    value = "0.0" if section == "set" else "[0.0, 1.0]"
+    path = _campaign(tmp_path, f"""\
+        scenario = "paper-constant"
+        controllers = ["smc"]
+        seeds = [0]
+        [{section}]
+        "Do\\\\" = {value}
+    """)  # fmt: skip
+    with pytest.raises(CampaignError) as info:
+        load_campaign(path)
+    assert info.value.field == f"{section}.Do\\" and "expected a scenario key" in info.value.reason
+
+
 # --------------------------------------------------------------------------- scenario limits
 
 
