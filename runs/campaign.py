@@ -56,8 +56,9 @@ from pathlib import Path
 
 import numpy as np
 
+from odin_sim.hydro.limits import file_size_reason, over_limit
 from odin_sim.hydro.validation import describe, is_real
-from odin_sim.runs.errors import UserError
+from odin_sim.runs.errors import UserError, expand_user, is_dir, is_file, one_line
 
 CAMPAIGN_DIR: Path = Path(__file__).resolve().parent / "campaigns"
 """Folder of the shipped campaign files (package data ``runs/campaigns/*.toml``)."""
@@ -84,7 +85,7 @@ class CampaignError(UserError):
     def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
         self.source, self.field, self.reason = str(source), field, reason
         where = f"{source}: {field}" if field else str(source)
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,8 @@ class Campaign:
         return tuple(self.samples)
 
     def combinations(self) -> list[dict[str, object]]:
-        """Every grid combination, in file order (the last key varies fastest)."""
+        """Every grid combination, in file order (the last key varies fastest); at most
+        ``hydro.limits.MAX_GRID_COMBINATIONS`` for a loaded campaign."""
         keys = list(self.grid)
         return [
             dict(zip(keys, values, strict=True))
@@ -176,8 +178,21 @@ class Campaign:
         return [k for k, d in self.samples.items() if d.only is None or _label(scenario) in d.only]
 
     def size(self) -> int:
-        """Number of runs [-]."""
-        return sum(1 for _ in self.tasks())
+        """Number of runs [-] (:meth:`run_count`: the length of :meth:`tasks`)."""
+        return self.run_count()
+
+    def run_count(self) -> int:
+        """Number of runs [-], counted without making them: controllers × seeds × (for each
+        grid combination, n_samples if a sampled key applies to its scenario, else 1)."""
+        per_seed = 0
+        for combo in self.combinations():
+            scenario = str(combo.get("scenario", self.scenarios[0]))
+            per_seed += self.n_samples if self.applicable(scenario) else 1
+        return len(self.controllers) * len(self.seeds) * per_seed
+
+    def grid_size(self) -> int:
+        """Number of grid combinations [-] (the product of the axes' lengths)."""
+        return math.prod(len(values) for values in self.grid.values())
 
     def tasks(self) -> Iterator[Task]:
         """Every run, lazily, in the campaign's order (controller, seed, grid, sample)."""
@@ -282,14 +297,14 @@ def campaign_names() -> tuple[str, ...]:
 def resolve_campaign(name_or_path: str | Path) -> Path:
     """The file of a shipped campaign name or an existing path (absolute)."""
     text = str(name_or_path)
-    candidate = Path(text).expanduser()
-    if candidate.is_file():
+    candidate = expand_user(Path(text))
+    if is_file(candidate):
         return candidate.resolve()
     if "/" in text or "\\" in text or text.endswith(".toml"):
-        what = "is a directory" if candidate.is_dir() else "no such file"
+        what = "is a directory" if is_dir(candidate) else "no such file"
         raise CampaignError(text, None, f"{what} (expected a campaign .toml file)")
     shipped = CAMPAIGN_DIR / f"{text}.toml"
-    if shipped.is_file():
+    if is_file(shipped):
         return shipped.resolve()
     names = ", ".join(campaign_names()) or "none"
     raise CampaignError(text, None, f"unknown campaign (shipped: {names}; or give a .toml path)")
@@ -344,8 +359,8 @@ class _Reader:
             raise self.error(field, f"expected a scenario name or path, got {describe(value)}")
         text = value
         if "/" in text or "\\" in text or text.endswith(".toml"):
-            relative = (self.source.parent / text).expanduser()
-            if not Path(text).is_absolute() and relative.is_file():
+            relative = expand_user(self.source.parent / text)
+            if not Path(text).is_absolute() and is_file(relative):
                 text = str(relative)
         try:
             path = resolve_scenario(text)
@@ -372,7 +387,7 @@ class _Reader:
             raise self.error("controllers", f"expected each controller once, got {value!r}")
         return tuple(value)
 
-    def seeds(self, value: object) -> tuple[int, ...]:
+    def seeds(self, value: object, n_controllers: int = 1) -> tuple[int, ...]:
         def integer(v: object) -> bool:
             return isinstance(v, int) and not isinstance(v, bool) and v >= 0
 
@@ -387,6 +402,15 @@ class _Reader:
                 raise self.error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
             if not integer(count) or count < 1:
                 raise self.error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
+            # refused before the seeds are made: each seed is at least one run per controller
+            too_many = over_limit(
+                n_controllers * count,
+                "MAX_RUNS",
+                "runs",
+                f"{n_controllers} controllers × {count} seeds × at least 1 run per seed",
+            )
+            if too_many:
+                raise self.error("seeds.count", too_many)
             return tuple(range(start, start + count))
         if not isinstance(value, list) or not value or not all(integer(v) for v in value):
             raise self.error(
@@ -400,16 +424,19 @@ class _Reader:
 
     def overrides_file(self, value: object) -> dict[str, object]:
         """``overrides = "file.toml"`` (relative: to this file), applied before ``[set]``."""
-        from odin_sim.runs.overrides_file import read_overrides_file
+        from odin_sim.runs.overrides_file import OverridesFileError, read_overrides_file
         from odin_sim.runs.scenario import parse_override
 
         if value is None:
             return {}
         if not isinstance(value, str) or not value:
             raise self.error("overrides", f"expected a TOML file path, got {describe(value)}")
-        path = Path(value).expanduser()
+        path = expand_user(Path(value))
         path = path if path.is_absolute() else self.source.parent / path
-        texts = read_overrides_file(path)
+        try:
+            texts = read_overrides_file(path)
+        except OverridesFileError as exc:  # the overrides file's own line, after ours
+            raise self.error("overrides", str(exc)) from None
         return self.fixed({".".join(k): v for k, v in map(parse_override, texts)})
 
     def fixed(self, table: object) -> dict[str, object]:
@@ -545,6 +572,13 @@ class _Reader:
         return Distribution(kind, lo_t, hi_t, only, vector)
 
     def _check_key(self, section: str, key: str) -> None:
+        from odin_sim.runs.scenario import is_override_key
+
+        if not is_override_key(key):  # the scenario's --set rule, said at the campaign's key
+            raise self.error(
+                f"{section}.{key}",
+                "expected a scenario key (letters, digits, _ and - parts joined by dots)",
+            )
         if key in RESERVED_KEYS:
             raise self.error(
                 f"{section}.{key}",
@@ -567,6 +601,9 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     """
     source = resolve_campaign(name_or_path)
     reader = _Reader(source)
+    too_big = file_size_reason(source)
+    if too_big:
+        raise reader.error(None, too_big)
     try:
         data = source.read_bytes()
         raw = tomllib.loads(data.decode("utf-8"))
@@ -595,7 +632,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     else:
         scenarios = (reader.scenario_ref(scenario_value, "scenario"),)
     controllers = reader.controllers(raw["controllers"])
-    seeds = reader.seeds(raw["seeds"])
+    seeds = reader.seeds(raw["seeds"], len(controllers))
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise reader.error("seed", f"expected an integer >= 0, got {describe(seed)}")
@@ -612,6 +649,7 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
             )
     if len(scenarios) > 1:
         grid = {"scenario": scenarios, **grid}
+    _check_size(reader, scenarios, len(controllers), len(seeds), grid, n_samples, samples)
     scenario_hashes = {
         s: hashlib.sha256(_scenario_path(s).read_bytes()).hexdigest() for s in scenarios
     }
@@ -633,6 +671,42 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     if check_scenarios:
         _check_scenarios(campaign, reader)
     return campaign
+
+
+def _check_size(
+    reader: _Reader,
+    scenarios: Sequence[str],
+    n_controllers: int,
+    n_seeds: int,
+    grid: Mapping[str, Sequence[object]],
+    n_samples: int,
+    samples: Mapping[str, Distribution],
+) -> None:
+    """Refuse a campaign past ``hydro.limits`` before a combination or a run is made: its grid
+    product (MAX_GRID_COMBINATIONS) and its runs (MAX_RUNS), counted as
+    :meth:`Campaign.run_count` counts them, without expanding either (``grid`` holds the
+    scenario axis when there are several scenarios)."""
+    combos = math.prod(len(v) for v in grid.values())
+    axes = " × ".join(f"{len(v)} {k}" for k, v in grid.items()) or "1"
+    too_many = over_limit(combos, "MAX_GRID_COMBINATIONS", "grid combinations", axes)
+    if too_many:
+        raise reader.error("grid", too_many)
+    per_scenario = combos // len(scenarios)  # the scenario axis, if any, is one of the grid's
+    per_seed = 0
+    for scenario in scenarios:
+        applies = any(d.only is None or _label(scenario) in d.only for d in samples.values())
+        per_seed += per_scenario * (n_samples if applies else 1)
+    runs = n_controllers * n_seeds * per_seed
+    formula = (
+        f"{n_controllers} controllers × {n_seeds} seeds × {per_seed} runs per seed "
+        f"({combos} grid combinations, {n_samples} samples where sampled)"
+    )
+    too_many = over_limit(runs, "MAX_RUNS", "runs", formula)
+    if too_many:
+        factors = {"controllers": n_controllers, "seeds": n_seeds, "grid": combos}
+        if samples:
+            factors["sample.n"] = n_samples
+        raise reader.error(max(factors, key=lambda k: factors[k]), too_many)
 
 
 def _scenario_path(ref: str) -> Path:

@@ -17,8 +17,8 @@ Schema (every key, its unit and default; "required" has no default)::
     control_rate_hz      float [Hz] > 0        1000     1 / (rate · timestep_s) must be whole
     record_rate_hz       float [Hz] > 0        50       Rerun recording, <= control_rate_hz
     velocity_feedback    "ground" | "water"    required docs/formulation.md §7
-    model_error          float [-] >= -0.9     0        nominal model = (1 + e) · true M, D
-    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025),
+    model_error          float [-] in [-0.9, 9] 0       nominal model = (1 + e) · true M, D
+    [hydro]              net_buoyancy_N [N] (0), water_density_kg_m3 [kg/m^3] (1025, <= 1e5),
                          quadratic_drag "isotropic" | "per_axis" ("isotropic": a sphere's
                          drag along the water-relative velocity; "per_axis" for other hulls)
     [thrusters]          max_thrust_N [N] > 0, time_constant_s [s] > 0 (both default: MJCF)
@@ -59,6 +59,10 @@ Schema (every key, its unit and default; "required" has no default)::
     [sensing]            mode = "ideal" (default: the exact state) | "realistic" (sensors and
                          an estimator); per-sensor tables, see ``sensing.config``
 
+Sizes and magnitudes are bounded by ``hydro.limits`` (one table, with units): physics steps,
+physics steps per control tick, recorded samples, lawnmower legs, |positions|, lengths, radii
+and region sizes (<= 1e7 m), path and current speeds (<= 1000 m/s, a helix's 2π r / period_s
+too); every path duration (ramps, approach, line, a helix's period) is >= timestep_s.
 Every error is one :class:`ScenarioError` naming the file, the field (dotted path) and what
 was expected.
 """
@@ -97,9 +101,19 @@ from odin_sim.hydro.currents import (
     TidalCurrent,
     WindowedCurrent,
 )
+from odin_sim.hydro.limits import (
+    MAX_DISTANCE_M,
+    MAX_DURATION_S,
+    MAX_LAWNMOWER_LEGS,
+    MAX_PHYSICS_STEPS,
+    MAX_SPEED_MPS,
+    file_size_reason,
+    over_limit,
+)
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
+from odin_sim.runs.errors import expand_user, is_dir, is_file, one_line
 from odin_sim.runs.fault_scenario import FaultSetup, read_fault_fields
 from odin_sim.runs.metrics import MetricSettings
 
@@ -108,6 +122,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "dotted_key",
+    "is_override_key",
     "load_scenario",
     "parse_override",
     "resolve_scenario",
@@ -129,12 +144,8 @@ _INDEX = re.compile(r"^[0-9]+$")
 _BRACKET_INDEX = re.compile(r"\[([0-9]+)\]")
 _REQUIRED = object()
 
-MAX_PHYSICS_STEPS = 10**9
-"""Most physics steps one run may take, duration_s / timestep_s (1e6 s, 11.6 days, at 1 ms).
-
-A limit on what can be run, not on today's memory: at the measured 3.5-7.4 µs per step a run
-of 1e9 steps costs 1-2 hours of CPU per controller. Longer runs are rejected before anything
-is allocated."""
+D = MAX_DISTANCE_M  # |position|, length, radius, region size [m] (hydro.limits)
+V = MAX_SPEED_MPS  # path speed, current speed [m/s] (hydro.limits)
 T = TypeVar("T")
 
 DesiredPath = PaperPath | PointPath | HelixPath | LawnmowerPath
@@ -156,7 +167,7 @@ class ScenarioError(ValueError):
         self.field = field
         self.reason = reason
         where = f"{self.source}: {field}" if field else self.source
-        super().__init__(f"{where}: {reason}")
+        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -263,15 +274,15 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
     ScenarioError : neither a shipped name nor an existing file
     """
     text = str(name_or_path)
-    candidate = Path(text).expanduser()
-    if candidate.is_file():
+    candidate = expand_user(Path(text))
+    if is_file(candidate):
         return candidate.resolve()
     looks_like_path = "/" in text or "\\" in text or text.endswith(".toml")
     if looks_like_path:
-        what = "is a directory" if candidate.is_dir() else "no such file"
+        what = "is a directory" if is_dir(candidate) else "no such file"
         raise ScenarioError(text, None, f"{what} (expected a scenario .toml file)")
     shipped = SCENARIO_DIR / f"{text}.toml"
-    if _KEY_PART.match(text) and shipped.is_file():
+    if _KEY_PART.match(text) and is_file(shipped):
         return shipped.resolve()
     names = ", ".join(scenario_names()) or "none"
     raise ScenarioError(
@@ -298,7 +309,7 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
     if not sep or not key:
         raise ScenarioError(source, None, f"--set {text!r}: expected dotted.key=value")
     parts = tuple(key.split("."))
-    if not all(_KEY_PART.match(p) for p in parts):
+    if not is_override_key(key):
         raise ScenarioError(
             source,
             None,
@@ -314,6 +325,11 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
                 source, key, f"--set {text!r}: invalid TOML value ({exc})"
             ) from None
         return parts, value
+
+
+def is_override_key(key: str) -> bool:
+    """Whether ``key`` is a ``--set`` key: parts of letters, digits, _ and - joined by dots."""
+    return all(_KEY_PART.match(part) for part in key.split("."))
 
 
 def dotted_key(field: str) -> str:
@@ -458,9 +474,11 @@ class _Table:
             return None  # type: ignore[return-value]
         return self.checked(key, check.real, value, **bounds)
 
-    def integer(self, key: str, default: object = _REQUIRED, *, ge: int = 0) -> int:
-        """An integer >= ``ge`` (not a float, not a boolean)."""
-        return self.checked(key, check.integer, self._get(key, default), ge=ge)
+    def integer(
+        self, key: str, default: object = _REQUIRED, *, ge: int = 0, le: int | None = None
+    ) -> int:
+        """An integer >= ``ge`` (and <= ``le``; not a float, not a boolean)."""
+        return self.checked(key, check.integer, self._get(key, default), ge=ge, le=le)
 
     def string(self, key: str, default: object = _REQUIRED) -> str:
         value = self._get(key, default)
@@ -514,35 +532,65 @@ class _Table:
 # --------------------------------------------------------------------------- sections
 
 
-def _read_path(table: _Table) -> tuple[str, dict]:
-    """Path kind and the constructor arguments (the initial point is added later)."""
+def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
+    """Path kind and the constructor arguments (the initial point is added later).
+
+    A ramp or a leg of the timing shorter than one physics step would be a jump, whose
+    derivatives (÷ T, ÷ T²) overflow for a tiny T: every path duration is >= timestep_s.
+    """
+    step = {
+        "ge": timestep_s,
+        "le": MAX_DURATION_S,
+        "note": f"a duration >= timestep_s = {timestep_s:g} s (and <= {MAX_DURATION_S:g} s)",
+    }
     kind = table.choice("kind", PATH_KINDS)
     args: dict[str, object] = {}
     if kind == "paper":
         args["approach"] = table.choice("approach", ("step", "smooth"))
-        args["approach_duration_s"] = table.number("approach_duration_s", gt=0)
-        args["line_duration_s"] = table.number("line_duration_s", gt=0)
-        args["start_tracking_m"] = table.vector3("start_tracking_m", PAPER_START_TRACKING_M)
-        args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M)
+        args["approach_duration_s"] = table.number("approach_duration_s", **step)
+        args["line_duration_s"] = table.number("line_duration_s", **step)
+        args["start_tracking_m"] = table.vector3(
+            "start_tracking_m", PAPER_START_TRACKING_M, ge=-D, le=D
+        )
+        args["finish_m"] = table.vector3("finish_m", PAPER_FINISH_M, ge=-D, le=D)
     elif kind == "point":
-        args["position_m"] = table.vector3("position_m")
+        args["position_m"] = table.vector3("position_m", ge=-D, le=D)
     elif kind == "lawnmower":
         origin = table._get("origin_m", _REQUIRED)
-        args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2)
-        args["depth_m"] = table.number("depth_m", ge=0)
+        args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2, ge=-D, le=D)
+        args["depth_m"] = table.number("depth_m", ge=0, le=D)
         args["heading_rad"] = math.radians(table.number("heading_deg", 0.0))
         for key in ("leg_length_m", "spacing_m"):
-            args[key] = table.number(key, gt=0)
-        args["legs"] = table.integer("legs", ge=1)
-        args["speed_mps"] = table.number("speed_mps", gt=0)
-        args["ramp_duration_s"] = table.number("ramp_duration_s", gt=0)
+            args[key] = table.number(key, gt=0, le=D)
+        args["legs"] = table.integer("legs", ge=1, le=MAX_LAWNMOWER_LEGS)
+        args["speed_mps"] = table.number("speed_mps", gt=0, le=V)
+        args["ramp_duration_s"] = table.number("ramp_duration_s", **step)
         args["side"] = table.choice("side", ("left", "right"), "left")
+        # each turn (π spacing / 2 long) takes at least one physics step at speed_mps: its
+        # centripetal acceleration speed² / (spacing / 2) stays finite
+        least = 2.0 * args["speed_mps"] * timestep_s / math.pi  # type: ignore[operator]
+        if args["spacing_m"] < least:  # type: ignore[operator]
+            raise table.error(
+                "spacing_m",
+                f"expected a spacing >= 2 speed_mps timestep_s / π = {least:g} m (a turn of "
+                f"at least one physics step), got {args['spacing_m']!r}",
+            )
     else:
-        args["center_m"] = table.vector3("center_m")
-        args["radius_m"] = table.number("radius_m", gt=0)
-        args["rise_per_turn_m"] = table.number("rise_per_turn_m")
-        args["period_s"] = table.number("period_s", gt=0)
-        args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], gt=0)
+        args["center_m"] = table.vector3("center_m", ge=-D, le=D)
+        args["radius_m"] = table.number("radius_m", gt=0, le=D)
+        args["rise_per_turn_m"] = table.number("rise_per_turn_m", ge=-D, le=D)
+        args["period_s"] = table.number("period_s", **step)
+        # the speed along the helix, 2π r / T (and the climb, rise / T), within MAX_SPEED_MPS
+        speed = math.hypot(2.0 * math.pi * args["radius_m"], args["rise_per_turn_m"])  # type: ignore[arg-type]
+        too_fast = over_limit(
+            speed / args["period_s"],  # type: ignore[operator]
+            "MAX_SPEED_MPS",
+            "m/s",
+            f"|(2π · radius_m, rise_per_turn_m)| / period_s = {speed:g} m / {args['period_s']:g} s",
+        )
+        if too_fast:
+            raise table.error("period_s", too_fast)
+        args["ramp_duration_s"] = table.number("ramp_duration_s", args["period_s"], **step)
         args["phase0_rad"] = math.radians(table.number("phase0_deg", 0.0))
         args["counterclockwise"] = table.boolean("counterclockwise", True)
     table.finish(f'for path kind "{kind}"')
@@ -552,11 +600,16 @@ def _read_path(table: _Table) -> tuple[str, dict]:
 def _read_region(table: _Table) -> tuple[str, RegionShape]:
     shape = table.choice("shape", REGION_SHAPES)
     if shape == "sphere":
-        radius = table.number("radius_m", gt=0)
+        radius = table.number("radius_m", gt=0, le=D)
         kp = table.number("kp", 1.0, gt=0)
         region: RegionShape = SphereRegion(radius_m=radius, kp=kp)
     elif shape == "box":
         half = table.vector3("half_sizes_m", gt=0, allow_inf=True)
+        if any(D < h < math.inf for h in half):
+            raise table.error(
+                "half_sizes_m",
+                f"expected half-sizes <= {D:g} m or inf (a free axis), got {list(half)!r}",
+            )
         if not any(math.isfinite(h) for h in half):
             raise table.error("half_sizes_m", "expected at least one finite half-size")
         kp_value = table._get("kp", 1.0)
@@ -566,7 +619,7 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
             kp = np.array(table.vector3("kp", gt=0))
         region = BoxRegion(half_sizes_m=np.array(half), kp=kp)  # type: ignore[arg-type]
     else:
-        axes = table.vector3("semi_axes_m", gt=0)
+        axes = table.vector3("semi_axes_m", gt=0, le=D)
         kp = table.number("kp", 1.0, gt=0)
         region = EllipsoidRegion(semi_axes_m=np.array(axes), kp=kp)  # type: ignore[arg-type]
     table.finish(f'for region shape "{shape}"')
@@ -574,33 +627,45 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
 
 
 def _read_current(
-    table: _Table, seed: int, duration_s: float, windows: list[tuple[float, float]]
+    table: _Table,
+    seed: int,
+    duration_s: float,
+    windows: list[tuple[float, float]],
+    timestep_s: float,
 ) -> tuple[str, Current]:
-    """One current table (recursively for per_axis); appends its window to ``windows``."""
+    """One current table (recursively for per_axis); appends its window to ``windows``.
+
+    What varies in time is resolved by the physics step: a frequency <= its Nyquist
+    frequency 1 / (2 timestep_s), a period >= 2 timestep_s, time constants >= timestep_s
+    (beyond them 2π f t and dt / τ overflow into NaN).
+    """
+    nyquist = {"le": 0.5 / timestep_s, "note": f"a frequency <= 1 / (2 timestep_s) = "
+               f"{0.5 / timestep_s:g} Hz, the physics step's Nyquist frequency"}  # fmt: skip
+    time_constant = {"ge": timestep_s, "note": f"a time >= timestep_s = {timestep_s:g} s"}
     kind = table.choice("kind", CURRENT_KINDS)
     current: Current
     if kind == "none":
         current = NoCurrent()
     elif kind == "constant":
-        current = ConstantCurrent(velocity_mps=table.vector3("velocity_mps"))
+        current = ConstantCurrent(velocity_mps=table.vector3("velocity_mps", ge=-V, le=V))
     elif kind == "sine_noise":
         args: dict[str, object] = {
-            "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True),
-            "frequency_hz": table.number("frequency_hz", ge=0),
+            "amplitude_mps": table.vector3("amplitude_mps", scalar_ok=True, ge=-V, le=V),
+            "frequency_hz": table.number("frequency_hz", ge=0, **nyquist),
             "seed": table.integer("seed", seed),
         }
         if table.has("mean_mps"):
-            args["mean_mps"] = table.vector3("mean_mps", scalar_ok=True)
+            args["mean_mps"] = table.vector3("mean_mps", scalar_ok=True, ge=-V, le=V)
         if table.has("phase_deg"):
             args["phase_rad"] = math.radians(table.number("phase_deg"))
         if table.has("noise_std_mps"):
-            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0)
+            args["noise_std_mps"] = table.vector3("noise_std_mps", scalar_ok=True, ge=0, le=V)
         for key in ("noise_correlation_time_s", "noise_filter_time_s"):
             if table.has(key):
-                args[key] = table.number(key, gt=0)
+                args[key] = table.number(key, **time_constant)
         current = SineNoiseCurrent(**args)  # type: ignore[arg-type]
     elif kind == "tidal":
-        major = table.number("major_mps", ge=0)
+        major = table.number("major_mps", ge=0, le=V)
         current = TidalCurrent(
             major_mps=major,
             minor_mps=table.number(
@@ -608,7 +673,12 @@ def _read_current(
             ),
             orientation_rad=math.radians(table.number("orientation_deg", 0.0)),
             phase_rad=math.radians(table.number("phase_deg", 0.0)),
-            period_s=table.number("period_s", M2_PERIOD_S, gt=0),
+            period_s=table.number(
+                "period_s",
+                M2_PERIOD_S,
+                ge=2 * timestep_s,
+                note=f"a period >= 2 timestep_s = {2 * timestep_s:g} s (the Nyquist period)",
+            ),
             counterclockwise=table.boolean("counterclockwise", True),
         )
     else:
@@ -616,7 +686,7 @@ def _read_current(
         for axis in ("x", "y", "z"):
             sub = table.table(axis)
             if sub is not None:
-                axes[axis] = _read_current(sub, seed, duration_s, windows)[1]
+                axes[axis] = _read_current(sub, seed, duration_s, windows, timestep_s)[1]
         current = PerAxisCurrent(**axes)
 
     window = table.table("window")
@@ -749,6 +819,9 @@ def load_scenario(
     ScenarioError : one message naming the file, the field and what was expected
     """
     source = resolve_scenario(name_or_path)
+    too_big = file_size_reason(source)
+    if too_big:
+        raise ScenarioError(source, None, too_big)
     try:
         raw = tomllib.loads(source.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -767,7 +840,7 @@ def load_scenario(
     control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
     record_rate_hz = top.number("record_rate_hz", 50.0, gt=0)
     velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
-    model_error = top.number("model_error", 0.0, ge=-0.9)
+    model_error = top.number("model_error", 0.0, ge=-0.9, le=9.0)  # nominal 0.1-10 × true
 
     physics_steps = duration_s / timestep_s
     if not physics_steps <= MAX_PHYSICS_STEPS:
@@ -778,8 +851,16 @@ def load_scenario(
             f"<= {MAX_PHYSICS_STEPS * timestep_s:g} s at timestep_s = {timestep_s:g} s), got "
             f"{duration_s!r} s = {physics_steps:.3g} steps",
         )
-    steps = 1.0 / (control_rate_hz * timestep_s)
-    if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+    too_long = over_limit(duration_s, "MAX_DURATION_S", "s", "duration_s")  # a huge timestep_s
+    if too_long:
+        raise top.error("duration_s", too_long)
+    period = control_rate_hz * timestep_s  # 0.0 if the product underflows (5e-324 Hz)
+    steps = 1.0 / period if period > 0 else math.inf
+    if (
+        not math.isfinite(steps)
+        or round(steps) < 1
+        or abs(steps - round(steps)) > 1e-9 * max(steps, 1.0)
+    ):
         raise top.error(
             "control_rate_hz",
             f"expected a rate whose period is a whole number of physics steps of timestep_s = "
@@ -791,17 +872,35 @@ def load_scenario(
             f"expected at least two control steps (>= {2.0 / control_rate_hz:g} s), "
             f"got {duration_s!r}",
         )
+    too_many = over_limit(
+        steps,
+        "MAX_STEPS_PER_TICK",
+        "physics steps per control tick",
+        f"1 / ({control_rate_hz:g} Hz · {timestep_s:g} s)",
+    )
+    if too_many:
+        raise top.error("control_rate_hz", too_many)
     if record_rate_hz > control_rate_hz:
         raise top.error(
             "record_rate_hz",
             f"expected a rate <= control_rate_hz = {control_rate_hz:g} Hz, got {record_rate_hz!r}",
         )
+    too_many = over_limit(
+        duration_s * record_rate_hz,
+        "MAX_RECORD_SAMPLES",
+        "recorded samples",
+        f"duration_s · record_rate_hz = {duration_s:g} s · {record_rate_hz:g} Hz",
+    )
+    if too_many:
+        raise top.error("record_rate_hz", too_many)
 
     hydro_table = top.table("hydro")
     hydro = HydroParams()
     if hydro_table is not None:
         hydro = HydroParams(
-            water_density=hydro_table.number("water_density_kg_m3", hydro.water_density, gt=0),
+            water_density=hydro_table.number(
+                "water_density_kg_m3", hydro.water_density, gt=0, le=1e5
+            ),
             net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
             quadratic_drag=hydro_table.choice(
                 "quadratic_drag", QUADRATIC_DRAG_FORMS, hydro.quadratic_drag
@@ -819,14 +918,14 @@ def load_scenario(
         thruster_table.finish()
 
     path_table = top.table("path", required=True)
-    path_kind, path_args = _read_path(path_table)  # type: ignore[arg-type]
+    path_kind, path_args = _read_path(path_table, timestep_s)  # type: ignore[arg-type]
 
     initial_table = top.table("initial")
     initial_position: tuple[float, ...] | None = None
     euler_deg = (0.0, 0.0, 0.0)
     if initial_table is not None:
         if initial_table.has("position_m"):
-            initial_position = initial_table.vector3("position_m")
+            initial_position = initial_table.vector3("position_m", ge=-D, le=D)
         euler_deg = initial_table.vector3("euler_deg", euler_deg)
         pitch_limit_deg = math.degrees(PITCH_LIMIT_RAD)
         if not abs(euler_deg[1]) < pitch_limit_deg:
@@ -862,6 +961,7 @@ def load_scenario(
         seed,
         duration_s,
         windows,  # type: ignore[arg-type]
+        timestep_s,
     )
     window = (
         (min(w[0] for w in windows), max(w[1] for w in windows))
