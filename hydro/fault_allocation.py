@@ -200,20 +200,29 @@ def allocation_stage(
         raise TypeError(f"allocation slot: expected one of {tuple(SLOT_TYPES.values())}")
 
 
+@overload(allocation_stage, jit_options={"_nrt": False})
+def _blind_allocation_stage(time_s, tau, slot, thrust_command, report):
+    """numba's :func:`allocation_stage` of a :class:`BlindAllocationSlot`: the blind
+    allocator, from a lean function (no reference counting, as the ideal measurement's
+    overload in ``runs.closed_loop``)."""
+    if getattr(slot, "instance_class", None) is not BlindAllocationSlot:
+        return None
+
+    def blind(time_s, tau, slot, thrust_command, report):
+        blind_allocation(tau, slot, thrust_command, report)
+
+    return blind
+
+
 @overload(allocation_stage, inline="always")
-def _typed_allocation_stage(time_s, tau, slot, thrust_command, report):
-    """numba's :func:`allocation_stage`: the allocator of the slot's type, inlined."""
-    kind = getattr(slot, "instance_class", None)
-    if kind is BlindAllocationSlot:
+def _fault_tolerant_allocation_stage(time_s, tau, slot, thrust_command, report):
+    """numba's :func:`allocation_stage` of a :class:`FaultTolerantAllocationSlot`: the
+    fault-tolerant allocator (which allocates, so it is called from the caller itself:
+    inlined)."""
+    if getattr(slot, "instance_class", None) is not FaultTolerantAllocationSlot:
+        return None
 
-        def blind(time_s, tau, slot, thrust_command, report):
-            blind_allocation(tau, slot, thrust_command, report)
+    def fault_tolerant(time_s, tau, slot, thrust_command, report):
+        fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
 
-        return blind
-    if kind is FaultTolerantAllocationSlot:
-
-        def fault_tolerant(time_s, tau, slot, thrust_command, report):
-            fault_tolerant_allocation(time_s, tau, slot, thrust_command, report)
-
-        return fault_tolerant
-    return None  # not a slot of either allocator: numba reports the call as untyped
+    return fault_tolerant

@@ -355,23 +355,31 @@ def measure(
         raise TypeError("sensing slot: expected an IdealSensing or a RealisticSensing")
 
 
+@overload(measure, jit_options={"_nrt": False})
+def _ideal_measure(truth, R, current_velocity, step, sensing, estimate, tick):
+    """numba's :func:`measure` of an :class:`IdealSensing` slot: :func:`measure_exact`, from
+    a lean function (``hydro.lean_kernel``: no reference counting; inlined into the loop by
+    numba's IR inliner instead, the slot's arrays were counted at every tick: +2 % of a run)."""
+    if getattr(sensing, "instance_class", None) is not IdealSensing:
+        return None
+
+    def exact(truth, R, current_velocity, step, sensing, estimate, tick):
+        measure_exact(truth, R, current_velocity, step, sensing, tick)
+
+    return exact
+
+
 @overload(measure, inline="always")
-def _typed_measure(truth, R, current_velocity, step, sensing, estimate, tick):
-    """numba's :func:`measure`: the stage of the slot's type, inlined."""
-    kind = getattr(sensing, "instance_class", None)
-    if kind is IdealSensing:
+def _realistic_measure(truth, R, current_velocity, step, sensing, estimate, tick):
+    """numba's :func:`measure` of a :class:`RealisticSensing` slot: :func:`measure_sensed`
+    (which allocates, so it is called from the loop itself: inlined)."""
+    if getattr(sensing, "instance_class", None) is not RealisticSensing:
+        return None
 
-        def exact(truth, R, current_velocity, step, sensing, estimate, tick):
-            measure_exact(truth, R, current_velocity, step, sensing, tick)
+    def sensed(truth, R, current_velocity, step, sensing, estimate, tick):
+        measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
 
-        return exact
-    if kind is RealisticSensing:
-
-        def sensed(truth, R, current_velocity, step, sensing, estimate, tick):
-            measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
-
-        return sensed
-    return None  # not a sensing slot: numba reports the call as untyped
+    return sensed
 
 
 @lean_kernel
