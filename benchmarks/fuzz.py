@@ -108,7 +108,7 @@ def _runner(kind: str, folder: Path, tally: Tally):
         return path
 
     if kind == "scenario":
-        return fz.scenarios(), lambda c: (lambda: fz.scenario_outcome(write(c[0]), c[1]))
+        return fz.scenarios(), lambda c: lambda: fz.scenario_outcome(write(c[0]), c[1])
     if kind == "overrides":
         names = sorted(fz.shipped_scenarios())
 
@@ -122,9 +122,9 @@ def _runner(kind: str, folder: Path, tally: Tally):
             overrides_case
         )
     if kind == "campaign":
-        return fz.campaigns(), lambda t: (lambda: fz.campaign_outcome(write(t)))
+        return fz.campaigns(), lambda t: lambda: fz.campaign_outcome(write(t))
     if kind == "tuning":
-        return fz.tunings(), lambda t: (lambda: fz.tuning_outcome(write(t)))
+        return fz.tunings(), lambda t: lambda: fz.tuning_outcome(write(t))
     files = fz.cli_files(folder / "cli")
     capture = _Capture()
 

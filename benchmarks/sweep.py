@@ -112,9 +112,7 @@ def loop_time(tasks) -> tuple[float, dict[str, float]]:
 def worker_counters() -> dict[str, float]:
     """In a worker: its minor page faults [-], its CPU time [s] and its task threads' [s]."""
     tick = os.sysconf("SC_CLK_TCK")
-    task_threads = {
-        t.native_id for t in threading.enumerate() if "Dask-Default-Threads" in t.name
-    }
+    task_threads = {t.native_id for t in threading.enumerate() if "Dask-Default-Threads" in t.name}
     task_cpu = 0.0
     for tid in task_threads:
         try:

@@ -53,7 +53,6 @@ class FuzzySMCGains:
         require_positive("fuzzy_smc", "lam", self.lam)
 
 
-
 @njit(cache=True)
 def fuzzy_smc_wrench(
     gains: np.ndarray,

@@ -86,7 +86,6 @@ class RegionSTSMCGains:
         require_nonnegative("region_stsmc", "lam_p", self.lam_p)
 
 
-
 @njit(cache=True)
 def region_reference(
     gains: np.ndarray,

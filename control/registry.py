@@ -50,9 +50,7 @@ def installed_names() -> tuple[str, ...]:
 def registered_names() -> tuple[str, ...]:
     """Installed controllers and those loaded from files in this process."""
     installed = installed_names()
-    loaded = sorted(
-        {c.name for c in _LOADED.values()} - set(installed)
-    )
+    loaded = sorted({c.name for c in _LOADED.values()} - set(installed))
     return installed + tuple(loaded)
 
 

@@ -52,7 +52,6 @@ class SMCGains:
         require_positive("smc", "lam", self.lam)
 
 
-
 @njit(cache=True)
 def smc_wrench(
     gains: np.ndarray,
@@ -75,9 +74,7 @@ def smc_wrench(
 
 
 @njit(cache=True)
-def smc_tick(
-    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
-) -> int:
+def smc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
     if parameters.shape[0] != 3:
         return KERNEL_BAD_PARAMETERS

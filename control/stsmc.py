@@ -56,7 +56,6 @@ class STSMCGains:
         require_positive("stsmc", "lam", self.lam)
 
 
-
 @njit(cache=True)
 def super_twisting(
     kappa: float, K: float, s: np.ndarray, z: np.ndarray, dt: float, tau: np.ndarray
@@ -91,9 +90,7 @@ def stsmc_wrench(
 
 
 @njit(cache=True)
-def stsmc_tick(
-    parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
-) -> int:
+def stsmc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
     if parameters.shape[0] != 4:
         return KERNEL_BAD_PARAMETERS

@@ -180,7 +180,6 @@ def fault_tolerant_allocation(
     report[6] = 1.0 if attainable else 0.0
 
 
-
 def allocation_stage(
     time_s: float, tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray,
     report: np.ndarray,

@@ -368,9 +368,7 @@ def _run_all(
 
     if cold:
         pool.warm_up(cold)
-    futures = {
-        pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()
-    }
+    futures = {pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()}
     if figures:  # a worker with no run left imports matplotlib while the others finish
         for _ in range(pool.workers):
             pool.submit(prepare_figures)

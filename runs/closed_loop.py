@@ -717,9 +717,7 @@ def run_streaming(
     simulator = make_simulator(scenario, compiled=compiled)
     prepared = prepare(scenario, controller, simulator)
     accumulators = metric_accumulators(scenario, prepared.grid)
-    drive(
-        scenario, simulator, prepared, [*accumulators, *sinks], progress, compiled, chunk_ticks
-    )
+    drive(scenario, simulator, prepared, [*accumulators, *sinks], progress, compiled, chunk_ticks)
     return StreamedRun(
         merged_results(accumulators), prepared.gains, simulator.vehicle,
         prepared.controller.name, prepared.grid, time.perf_counter() - start,
@@ -803,9 +801,7 @@ def chunk_signals(
     )
 
 
-def measured_truth(
-    eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: bool
-) -> np.ndarray:
+def measured_truth(eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: bool) -> np.ndarray:
     """The true value of what the controller measures: ν, or ν − [Rᵀ V_c; 0] for "water"."""
     truth = nu.copy()
     if water:

@@ -107,8 +107,7 @@ def _read_fault(
         if max_thrust_N is not None and abs(value) > max_thrust_N:
             raise error(
                 f"{path}.value_N",
-                f"expected |value_N| <= thrusters.max_thrust_N = {max_thrust_N:g} N, got "
-                f"{value!r}",
+                f"expected |value_N| <= thrusters.max_thrust_N = {max_thrust_N:g} N, got {value!r}",
             )
     elif kind == "degraded":
         value = _finite(entry, "efficiency", path, error, "a number in [0, 1]", ge=0.0, le=1.0)

@@ -40,9 +40,7 @@ def _title(name: str) -> str:
         return name
 
 
-def write_comparison_figures(
-    directory: Path, runs: Mapping[str, Drawn], title: str
-) -> list[Path]:
+def write_comparison_figures(directory: Path, runs: Mapping[str, Drawn], title: str) -> list[Path]:
     """Write the three figures of ``runs`` (controller name → signals or overview) into
     ``directory`` (the rows as given: the caller bounds them).
 

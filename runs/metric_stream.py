@@ -84,8 +84,10 @@ class RunningSum:
 
     @property
     def value(self) -> float:
-        return self._special + math.fsum(self._partials) if self._special else math.fsum(
-            self._partials
+        return (
+            self._special + math.fsum(self._partials)
+            if self._special
+            else math.fsum(self._partials)
         )
 
 

@@ -169,9 +169,7 @@ class RecordedRun(RecordSource):
             at += width
         if not self.has_estimate:
             columns[-1] = None
-        return RecordRows(
-            *columns, self.region_radius_m, self.perturbation_window_s, self.region
-        )
+        return RecordRows(*columns, self.region_radius_m, self.perturbation_window_s, self.region)
 
     def remove(self) -> None:
         """Delete the spool file."""

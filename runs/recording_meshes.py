@@ -70,9 +70,7 @@ def trimesh_arrays(path: Path) -> MeshArrays:
     mesh = trimesh.load_mesh(path)
     if not isinstance(mesh, trimesh.Trimesh):
         raise ValueError(f"{path}: expected a single triangle mesh, got {type(mesh).__name__}")
-    return MeshArrays(
-        np.array(mesh.vertices), np.array(mesh.faces), np.array(mesh.vertex_normals)
-    )
+    return MeshArrays(np.array(mesh.vertices), np.array(mesh.faces), np.array(mesh.vertex_normals))
 
 
 def _read_only(mesh: MeshArrays) -> MeshArrays:

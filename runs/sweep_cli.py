@@ -219,9 +219,12 @@ def command(args: argparse.Namespace) -> int:
         # one writer per folder (hydro.atomic); SIGINT, SIGTERM and SIGHUP raise here alike
         # (main runs every command inside runs.stopping.handling: a second signal during the
         # clean-up is ignored)
-        with atomic.output_lock(out), dask_client(args.workers, args.scheduler) as (
-            client,
-            engine,
+        with (
+            atomic.output_lock(out),
+            dask_client(args.workers, args.scheduler) as (
+                client,
+                engine,
+            ),
         ):
             return _run(campaign, out, client, args, record, engine)
     except atomic.FolderBusyError as exc:

@@ -50,6 +50,7 @@ def summarized_metrics(table: pa.Table) -> dict[str, str]:
     present = {k: u for k, u in SURVEY_METRICS.items() if k in table.column_names}
     return {**MAIN_METRICS, **present}
 
+
 PRINTED = (
     "metrics.max_error_m",
     "metrics.force_norm_N",
@@ -145,9 +146,7 @@ def summarize(
                 "label": condition_label(condition),
                 "runs": int(rows.size),
                 "failed": int(rows.size - ok[rows].sum()),
-                "metrics": {
-                    m: describe(column_values(table, m, rows, ok), rng) for m in metrics
-                },
+                "metrics": {m: describe(column_values(table, m, rows, ok), rng) for m in metrics},
             }
         )
     return {

@@ -562,8 +562,10 @@ def edge_cases() -> tuple[tuple[str, str], ...]:
     for key, examples in sorted(scenario_schema().items()):
         example = next((e for e in examples if e is not None), None)
         numeric = isinstance(example, int | float) and not isinstance(example, bool)
-        vector = isinstance(example, list) and example and all(
-            isinstance(v, int | float) for v in example
+        vector = (
+            isinstance(example, list)
+            and example
+            and all(isinstance(v, int | float) for v in example)
         )
         if not (numeric or vector):
             continue

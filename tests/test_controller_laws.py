@@ -121,9 +121,7 @@ def test_stsmc_integrates_minus_k_sgn_s(point_runs):
     dt = float(sig.time_s[1] - sig.time_s[0])
     s = sig.sliding
     z = -g.K * before_each_step(np.sign(s), 1.0) * dt
-    expected = (
-        -g.kappa * np.sqrt(np.abs(s)) * np.sign(s) + z + g.k_s * integral_of_nu_r(sig, dt)
-    )
+    expected = -g.kappa * np.sqrt(np.abs(s)) * np.sign(s) + z + g.k_s * integral_of_nu_r(sig, dt)
     np.testing.assert_allclose(sig.wrench_command, expected, rtol=0, atol=LAW_TOL)
     assert (g.kappa, g.K) == (25.0, 5.0)  # Table 2
     assert np.abs(z).max() > 1.0  # the integral term matters in this run [N]

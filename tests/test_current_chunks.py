@@ -37,9 +37,7 @@ CURRENTS = {
     "windowed": WindowedCurrent(NOISY_SINE, start_s=0.5, end_s=2.0, ramp_s=0.3),
     "windowed_constant": WindowedCurrent(ConstantCurrent((0.05, 0.05, 0.05)), 0.2, 1.5, 0.1),
     "per_axis": PerAxisCurrent(x=NOISY_SINE, z=ConstantCurrent((0.0, 0.0, 0.1))),
-    "per_axis_windowed": PerAxisCurrent(
-        y=WindowedCurrent(NOISY_SINE, 0.1, 2.5, 0.5), z=NOISY_SINE
-    ),
+    "per_axis_windowed": PerAxisCurrent(y=WindowedCurrent(NOISY_SINE, 0.1, 2.5, 0.5), z=NOISY_SINE),
     "tidal": TidalCurrent(0.4, 0.1, orientation_rad=0.3, phase_rad=1.0, period_s=2.0),
     "per_axis_tidal": PerAxisCurrent(x=TidalCurrent(0.3, period_s=1.5), y=NOISY_SINE),
 }

@@ -85,7 +85,11 @@ def test_without_noise_at_1_khz_the_estimate_converges_to_the_truth(truth) -> No
     current = np.abs(errors[late, 15:]).max()
     # … and from the first tick's updates on it is the truth (to rounding and variance floor)
     assert position < 1e-9 and attitude < 1e-9 and velocity < 1e-9 and current < 1e-9, (
-        position, attitude, velocity, current)
+        position,
+        attitude,
+        velocity,
+        current,
+    )
     assert math.isfinite(np.abs(errors).max())
 
 

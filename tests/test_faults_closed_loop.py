@@ -90,7 +90,7 @@ def test_a_stuck_thruster_is_its_value_and_the_others_compensate() -> None:
     stuck = 'faults=[{thruster=5, kind="stuck", value_N=10.0, at_s=1.0, detected_after_s=0.5}]'
     scenario = load_scenario(
         "station-keeping-stuck",
-        ["duration_s=10", "current={kind=\"none\"}", stuck, "thrusters.allocator=box_qp"],
+        ["duration_s=10", 'current={kind="none"}', stuck, "thrusters.allocator=box_qp"],
     )
     s = run(scenario, "stsmc").signals
     late = s.time_s >= 3.0

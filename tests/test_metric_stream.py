@@ -148,9 +148,7 @@ def test_boundary_terms_are_what_the_chunks_add() -> None:
     n, dt = 1001, 0.01
     thrust = np.zeros((n, 8))
     thrust[500:, 0] = 4.0  # the jump between rows 499 and 500
-    signals = synthetic(
-        n=n, thrust=thrust, thrust_command=thrust, perturbation_window_s=(NAN, NAN)
-    )
+    signals = synthetic(n=n, thrust=thrust, thrust_command=thrust, perturbation_window_s=(NAN, NAN))
     stream = streamed(signals, TimeGrid(n, dt), 500)  # rows 0-499, then 500-999, then 1000
     # one jump of 4 N over T = 10 s; ∫|u| dt = 4 N × 5 s + the boundary interval (0 + 4)/2 × dt
     assert stream["chattering"] == pytest.approx(0.4, rel=1e-14)
@@ -191,9 +189,15 @@ def test_time_grid_searchsorted_is_numpys_on_the_time_array(n: int, dt: float) -
     t = np.arange(n) * dt
     assert grid.t_last == t[-1] and grid.times(0, n).tobytes() == t.tobytes()
     if n > 1:
-        assert grid.sample_rate_hz == RunSignals(
-            t, *([np.zeros((n, 1))] * 10), NAN, (NAN, NAN)  # type: ignore[arg-type]
-        ).sample_rate_hz
+        assert (
+            grid.sample_rate_hz
+            == RunSignals(
+                t,
+                *([np.zeros((n, 1))] * 10),
+                NAN,
+                (NAN, NAN),  # type: ignore[arg-type]
+            ).sample_rate_hz
+        )
     rng = np.random.default_rng(n)
     picks = t[rng.integers(0, n, 50)]
     values = np.concatenate([

@@ -90,9 +90,11 @@ def _differences(committed: object, fresh: object, where: str) -> list[str]:
         return [f"{where}: {committed!r} != {fresh!r}"]
     is_time = "time" in where and where.endswith(("_s", ".x", ".y", ".z"))
     tol = max(REL_TOL * abs(committed), ABS_TOL, SAMPLE_S if is_time else 0.0)
-    return [] if math.isclose(committed, fresh, rel_tol=0, abs_tol=tol) else [
-        f"{where}: committed {committed!r}, now {fresh!r}"
-    ]
+    return (
+        []
+        if math.isclose(committed, fresh, rel_tol=0, abs_tol=tol)
+        else [f"{where}: committed {committed!r}, now {fresh!r}"]
+    )
 
 
 @pytest.fixture(scope="module")

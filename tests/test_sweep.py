@@ -273,9 +273,7 @@ def dask_command() -> list[str]:
     return [str(dask)] if dask.is_file() else [sys.executable, "-m", "dask"]
 
 
-def test_an_existing_dask_cluster_gives_the_same_table(
-    campaign_file, reference, tmp_path, capsys
-):
+def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference, tmp_path, capsys):
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     logs = open(tmp_path / "dask.log", "w")  # closed in finally

@@ -30,9 +30,10 @@ POD_SECTIONS = 32
 def hull_mesh() -> trimesh.Trimesh:
     """Closed, outward-oriented hull surface [m], centred on the body origin."""
     sphere = trimesh.creation.icosphere(subdivisions=HULL_SUBDIVISIONS, radius=1.0)
-    scale = np.array(
-        [HULL_HORIZONTAL_DIAMETER_M, HULL_HORIZONTAL_DIAMETER_M, HULL_VERTICAL_DIAMETER_M]
-    ) / 2.0
+    scale = (
+        np.array([HULL_HORIZONTAL_DIAMETER_M, HULL_HORIZONTAL_DIAMETER_M, HULL_VERTICAL_DIAMETER_M])
+        / 2.0
+    )
     sphere.apply_scale(scale)
     return sphere
 

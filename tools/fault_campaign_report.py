@@ -79,8 +79,7 @@ def full_table(rows: list[dict]) -> str:
             for k in thrusters:
                 cells = [
                     " / ".join(
-                        _fmt(table[(controller, allocator, k, t)][c], scale, digits)
-                        for t in onsets
+                        _fmt(table[(controller, allocator, k, t)][c], scale, digits) for t in onsets
                     )
                     for c, (_, _, scale, digits) in COLUMNS.items()
                 ]
@@ -263,4 +262,3 @@ def main(argv: list[str]) -> int:
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))
-

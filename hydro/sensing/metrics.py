@@ -85,4 +85,3 @@ def estimation_errors(signals: RunSignals, rows: slice | np.ndarray) -> dict[str
         KEYS[1]: _rms(dv2),
         KEYS[2]: None if angle2.size == 0 else math.degrees(math.sqrt(np.mean(angle2))),
     }
-
