@@ -10,7 +10,7 @@ Run by hand (not a timed test), from the repository root::
    a lean kernel, in ``pseudo_inverse`` mode; ``fault_tolerant_allocation`` in ``box_qp`` mode)
    with no fault, with thruster 1 dead and known, and on demands large enough that the
    active set runs (τ ~ N(0, 100²) N: most calls saturate). Ratios are against the old allocate.
-2. µs per simulated step of ``runs.closed_loop.run`` on ``paper-constant-fault`` (region
+2. µs per simulated step of ``runs.loop.closed_loop.run`` on ``paper-constant-fault`` (region
    STSMC, ``--duration`` s, the fault at 150 s moved to 10 s so it is known for most of the
    run) with each allocator, and their ratio.
 """
@@ -33,8 +33,8 @@ from odin_sim.hydro.fault_allocation import (
 )
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import ThrusterFault, fault_table
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
 
 CALLS = 20_000
 

@@ -8,10 +8,10 @@ In one process, after warming numba up (first-call time reported apart), it meas
 median over ``--repeats`` rounds of µs per simulated step and its ratio to (1) for:
 
 1. bare ``mj_step`` on the ODIN model, no callback, called from a numba loop (the floor),
-   with MuJoCo's profiling timers off as in a run (``hydro.mujoco_timers``); and (1') the
+   with MuJoCo's profiling timers off as in a run (``common.mujoco_timers``); and (1') the
    same with the Python bindings' default timer, what it costs;
 2. the step with the hydrodynamics (``Simulator.step``, compiled path, timers off);
-3. the full closed loop (``runs.closed_loop.run``: hydrodynamics, controller, allocation),
+3. the full closed loop (``runs.loop.closed_loop.run``: hydrodynamics, controller, allocation),
    each of the four controllers at 1 kHz, end to end (model build and set-up included);
 4. the same plus ``write_run_recording`` into a temporary folder.
 
@@ -24,7 +24,7 @@ RSS of a process doing one run), the peak RSS of one full-length run in this pro
 per-call profile of the compiled loop's parts. Targets are the issue's; the last column says
 whether each is met.
 
-Scenarios come from ``runs.scenario.load_scenario`` when it exists; otherwise from namespaces
+Scenarios come from ``runs.config.scenario.load_scenario`` when it exists; otherwise from namespaces
 built here (marked "fallback" in the output). Without the ``odin-sim`` command the command
 rows say "not available"; when it is not installed, ``python -m runs.cli`` (the same entry
 point) is timed instead. Time and memory depend on what else the machine runs: the load
@@ -61,14 +61,14 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
+from odin_sim.common.mujoco_c import addresses, mj_step  # noqa: E402
+from odin_sim.common.mujoco_timers import timers_off  # noqa: E402
 from odin_sim.control.interface import OUT_SIZE, TICK_SIZE  # noqa: E402
 from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller  # noqa: E402
 from odin_sim.hydro.allocation import allocate  # noqa: E402
 from odin_sim.hydro.forces import hydro_generalized_force  # noqa: E402
-from odin_sim.hydro.mjc import addresses, mj_step  # noqa: E402
-from odin_sim.hydro.mujoco_timers import timers_off  # noqa: E402
 from odin_sim.hydro.sensing.stage import empty_noise  # noqa: E402
-from odin_sim.runs.closed_loop import (  # noqa: E402
+from odin_sim.runs.loop.closed_loop import (  # noqa: E402
     VELOCITY_WATER,
     ControllerSlot,
     IdealSensing,
@@ -80,7 +80,7 @@ from odin_sim.runs.closed_loop import (  # noqa: E402
     run,
     true_state,
 )
-from odin_sim.runs.recording import RecordingInfo, write_run_recording  # noqa: E402
+from odin_sim.runs.outputs.recording import RecordingInfo, write_run_recording  # noqa: E402
 
 # Targets of the issue.
 RATIO_REGION_STSMC = 6.0  # (3) region STSMC: at most 6 × (1)
@@ -100,9 +100,9 @@ FULL_RUN_CONTROLLER = "region_stsmc"
 
 def load(name: str) -> tuple[object, str]:
     """(scenario, where it came from): the shipped scenario file ``name``."""
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
 
-    return load_scenario(name), "runs.scenario.load_scenario"
+    return load_scenario(name), "runs.config.scenario.load_scenario"
 
 
 def with_duration(scenario: object, duration_s: float) -> object:
@@ -330,7 +330,7 @@ def benchmark(args: argparse.Namespace, started: float, folder: Path) -> int:
     hydro.step(n_steps)  # realizes the current for the whole sample once
 
     # -- (1)-(4), interleaved rounds ------------------------------------------------------
-    # (1) and (2) with MuJoCo's profiling timers off, as a run steps (hydro.mujoco_timers);
+    # (1) and (2) with MuJoCo's profiling timers off, as a run steps (common.mujoco_timers);
     # (1') with the bindings' default timer, what they cost.
     def sample_bare(timers: bool = False) -> float:
         bare.reset(np.asarray(short.initial_eta, dtype=float))

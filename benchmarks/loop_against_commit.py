@@ -36,11 +36,11 @@ import json, sys, time
 which, tree = sys.argv[1], sys.argv[2]
 if which == "old" and sys.argv[4] == "top-level":
     sys.path.insert(0, tree)
-    from runs.closed_loop import run
-    from runs.scenario import load_scenario
+    from runs.loop.closed_loop import run
+    from runs.config.scenario import load_scenario
 else:
-    from odin_sim.runs.closed_loop import run
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.loop.closed_loop import run
+    from odin_sim.runs.config.scenario import load_scenario
 scenario = load_scenario(tree + "/runs/scenarios/paper-constant.toml")
 steps = round(scenario.duration_s / scenario.timestep_s)
 names = json.loads(sys.argv[3])

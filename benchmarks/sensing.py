@@ -5,7 +5,7 @@ Run by hand (not a timed test), from the repository root::
     python benchmarks/sensing.py [--repeats 7] [--duration 60]
 
 For each controller, in one process after a warm-up run of each mode (which compiles or loads
-the kernels), ``--repeats`` interleaved rounds of ``runs.closed_loop.run`` on paper-constant
+the kernels), ``--repeats`` interleaved rounds of ``runs.loop.closed_loop.run`` on paper-constant
 (velocity relative to the water; the window moved into the shortened run), ideal and
 realistic, same controller, same scenario otherwise. Prints the median µs per simulated step
 (1 ms) of each, the least disturbed round in brackets, and the ratio of the medians (target
@@ -20,8 +20,8 @@ import statistics
 import time
 
 from odin_sim.control.registry import PAPER_CONTROLLERS
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
 
 
 def main() -> int:

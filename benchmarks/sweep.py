@@ -10,12 +10,12 @@ Each round, on the same machine and in this order:
 1. the baseline: the single-run loop in this process (``run_task`` of each run one after the
    other: scenario load, model build, run, metrics) [s per run], with its minor page faults;
 2. the same runs as a campaign on a ``LocalCluster`` of 1 and of 2 workers as ``odin-sim
-   sweep`` starts it (``runs.sweep_cli._start_cluster``: ``runs.sweep_workers``' settings),
+   sweep`` starts it (``runs.cli.sweep_cmd._start_cluster``: ``runs.sweep.workers``' settings),
    each cluster started and warmed up (one run per worker, so the numba kernels are loaded)
    before the clock starts; the clock covers submission to the last row stored
-   (``runs.sweep.execute``: scheduling, transfer, Parquet parts);
+   (``runs.sweep.engine.execute``: scheduling, transfer, Parquet parts);
 3. unless ``--skip-defaults``: the same on a LocalCluster with Dask's default settings (same
-   arguments, no ``runs.sweep_workers``), which is what the settings are worth;
+   arguments, no ``runs.sweep.workers``), which is what the settings are worth;
 4. unless ``--skip-ceiling``, right after the 2-worker campaign of (2): the ceiling of any
    scheduler on this machine, without Dask: two plain processes started together, each
    running the same half of the runs (both controllers alike) one after the other, against
@@ -85,9 +85,9 @@ def minor_faults() -> int:
 
 def loop_time(tasks) -> tuple[float, dict[str, float]]:
     """Median wall time of one run in this process [s], and the median split [s] / faults."""
-    from odin_sim.runs.closed_loop import make_simulator
-    from odin_sim.runs.scenario import load_scenario
-    from odin_sim.runs.sweep_task import run_task
+    from odin_sim.runs.config.scenario import load_scenario
+    from odin_sim.runs.loop.closed_loop import make_simulator
+    from odin_sim.runs.sweep.task import run_task
 
     walls, split = [], {"load": [], "build": [], "run": [], "metrics": [], "faults": [], "cpu": []}
     for task in tasks:
@@ -131,10 +131,10 @@ def worker_counters() -> dict[str, float]:
 
 
 def dask_defaults_cluster(workers: int) -> tuple[Any, Any]:
-    """``runs.sweep_cli._start_cluster``'s LocalCluster without ``runs.sweep_workers``."""
+    """``runs.cli.sweep_cmd._start_cluster``'s LocalCluster without ``runs.sweep.workers``."""
     from distributed import Client, LocalCluster
 
-    from odin_sim.runs.sweep_workers import local_cluster_kwargs
+    from odin_sim.runs.sweep.workers import local_cluster_kwargs
 
     cluster = LocalCluster(**local_cluster_kwargs(workers))
     return cluster, Client(cluster)
@@ -144,10 +144,10 @@ def campaign_time(
     campaign, start_cluster: Callable[[int], tuple[Any, Any]], workers: int, folder: Path
 ) -> dict[str, float]:
     """One campaign on a fresh cluster: wall [s], busy [s] and per-run counters."""
-    from odin_sim.runs.sweep import execute
-    from odin_sim.runs.sweep_cli import _close
-    from odin_sim.runs.sweep_store import PartialStore
-    from odin_sim.runs.sweep_task import run_task
+    from odin_sim.runs.cli.sweep_cmd import _close
+    from odin_sim.runs.sweep.engine import execute
+    from odin_sim.runs.sweep.store import PartialStore
+    from odin_sim.runs.sweep.task import run_task
 
     cluster, client = start_cluster(workers)
     try:
@@ -184,8 +184,8 @@ def campaign_time(
 
 def plain_child(campaign_path: str, indices: str) -> int:
     """``--plain-child``: warm up, say ready, wait for a line on stdin, run, print times."""
-    from odin_sim.runs.campaign import load_campaign
-    from odin_sim.runs.sweep_task import run_task
+    from odin_sim.runs.config.campaign import load_campaign
+    from odin_sim.runs.sweep.task import run_task
 
     tasks = list(load_campaign(campaign_path).tasks())
     chosen = [tasks[int(i)] for i in indices.split(",")]
@@ -260,8 +260,8 @@ def main() -> int:
     if args.plain_child:
         return plain_child(*args.plain_child)
 
-    from odin_sim.runs.campaign import load_campaign
-    from odin_sim.runs.sweep_cli import _start_cluster
+    from odin_sim.runs.cli.sweep_cmd import _start_cluster
+    from odin_sim.runs.config.campaign import load_campaign
 
     settings: dict[str, Callable[[int], tuple[Any, Any]]] = {"odin": _start_cluster}
     if not args.skip_defaults:

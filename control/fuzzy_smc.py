@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, njit
 
+from odin_sim.common.validation import require_nonnegative, require_positive
 from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface, fuzzy_gain
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
@@ -30,7 +31,6 @@ from odin_sim.control.interface import (
     gain_vector,
 )
 from odin_sim.control.point_reference import point_sliding, sign
-from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 13  # ∫ν_r dt (6), previous s (6), 1 once a previous s exists
 

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro.atomic import atomic_path
+from odin_sim.common.atomic import atomic_path
 
 
 @njit(cache=True)
@@ -124,11 +124,11 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
     Building it needs scikit-fuzzy (about 1.3 s to import) and about 0.5 s of inference, in
     every worker that runs the fuzzy controller; the table is the same each time. It is stored
     as ``fuzzy_surface-<digest>.npz`` in numba's cache folder, the digest being that of the
-    kernel sources (``hydro.numba_cache``), which include ``control/fuzzy_gain.py``: an edit of
+    kernel sources (``common.numba_cache``), which include ``control/fuzzy_gain.py``: an edit of
     the fuzzy system gives a new file. A missing, unreadable or unwritable cache only means the
     surface is built here.
     """
-    from odin_sim.hydro.numba_cache import source_digest
+    from odin_sim.common.numba_cache import source_digest
 
     folder = Path(cache_dir if cache_dir is not None else (numba.config.CACHE_DIR or ""))
     path = folder / f"fuzzy_surface-{source_digest()[:16]}.npz" if str(folder) else None

@@ -200,7 +200,7 @@ class Controller:
     name : the name runs, metrics and recordings use (``odin-sim run --controller NAME``)
     description : one line for ``odin-sim list``
     gains : a frozen dataclass type whose fields (all with defaults) are the tunable gains;
-        its ``__post_init__`` validates them (``odin_sim.hydro.validation``)
+        its ``__post_init__`` validates them (``odin_sim.common.validation``)
     state_size : length of the kernel's state vector [-]
     kernel : the compiled kernel (:func:`controller_kernel`)
     tick : the ``@njit`` function of arrays the kernel wraps,

@@ -19,7 +19,7 @@ quaternion conversions are defined everywhere and never raise for that reason.
 
 All numerical functions are numba ``@njit(cache=True)`` kernels on float64 scalars and arrays,
 so a closed-loop kernel can call them; :func:`euler_from_quat_wxyz`, which the loop's true-state
-stage calls at every tick, is a lean kernel (``hydro.lean_kernel``: no reference counting, no
+stage calls at every tick, is a lean kernel (``common.lean_kernel``: no reference counting, no
 allocation). The ``*_into`` variants write into a caller's array and allocate nothing. MuJoCo
 quaternions are w-x-y-z.
 """
@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro.lean_kernel import lean_kernel
+from odin_sim.common.lean_kernel import lean_kernel
 
 __all__ = [
     "COS_PITCH_MIN",

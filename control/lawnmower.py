@@ -36,9 +36,9 @@ from typing import Literal
 
 import numpy as np
 
+from odin_sim.common import validation as check
+from odin_sim.common.limits import MAX_DISTANCE_M, MAX_LAWNMOWER_LEGS
 from odin_sim.control.reference import PathSample, _time_grid, minimum_jerk
-from odin_sim.hydro import validation as check
-from odin_sim.hydro.limits import MAX_DISTANCE_M, MAX_LAWNMOWER_LEGS
 
 __all__ = ["SEGMENT_KINDS", "LawnmowerPath", "PathSegment"]
 
@@ -88,10 +88,10 @@ class LawnmowerPath:
     origin_m : start of the first leg, horizontal (x, y) in W [m]; stored as a tuple
     depth_m : depth of the pattern [m] >= 0; z_d = −depth_m (W's z is up)
     heading_rad : direction of the first leg from +x, counterclockwise seen from above [rad]
-    leg_length_m : length of each leg [m], in (0, 1e7] (``hydro.limits.MAX_DISTANCE_M``)
+    leg_length_m : length of each leg [m], in (0, 1e7] (``common.limits.MAX_DISTANCE_M``)
     spacing_m : distance between neighbouring legs [m], in (0, 1e7]; the turns' radius is
         half of it
-    legs : number of legs, 1 to 10 000 (``hydro.limits.MAX_LAWNMOWER_LEGS``)
+    legs : number of legs, 1 to 10 000 (``common.limits.MAX_LAWNMOWER_LEGS``)
     speed_mps : speed along the path over the pattern [m/s] > 0
     ramp_duration_s : duration of the speed ramps from rest and back to rest [s] > 0
     side : "left" or "right": the side of the first leg (facing along its heading) on which
@@ -120,7 +120,7 @@ class LawnmowerPath:
         for name in ("leg_length_m", "spacing_m", "speed_mps", "ramp_duration_s"):
             set_(self, name, check.positive(name, getattr(self, name), owner=owner))
         # Bounded so that the geometry stays finite (1e4 legs of 1e7 m span 1e11 m) and the
-        # segments are built in bounded time and memory (hydro.limits).
+        # segments are built in bounded time and memory (common.limits).
         for name in ("leg_length_m", "spacing_m"):
             check.real(name, getattr(self, name), owner=owner, gt=0.0, le=MAX_DISTANCE_M)
         legs = check.integer("legs", self.legs, owner=owner, ge=1, le=MAX_LAWNMOWER_LEGS)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro import validation as check
+from odin_sim.common import validation as check
 from odin_sim.hydro.model import VehicleModel
 
 

@@ -24,8 +24,8 @@ from typing import Literal, Protocol
 import numpy as np
 from numba import njit
 
+from odin_sim.common import validation as check
 from odin_sim.control.kinematics import jacobian_inv_into, wrap_angle
-from odin_sim.hydro import validation as check
 
 __all__ = [
     "PAPER_FINISH_M",
@@ -67,12 +67,12 @@ class PositionPath(Protocol):
 
 
 def _vector3(owner: str, name: str, value: object) -> np.ndarray:
-    """Three finite numbers as a read-only float64 (3,) array (rules: hydro.validation)."""
+    """Three finite numbers as a read-only float64 (3,) array (rules: common.validation)."""
     return check.vector(name, value, 3, owner=owner)
 
 
 def _scalar(owner: str, name: str, value: object, *, positive: bool) -> float:
-    """A finite real number (> 0 if ``positive``) as a float (rules: hydro.validation)."""
+    """A finite real number (> 0 if ``positive``) as a float (rules: common.validation)."""
     return check.real(name, value, owner=owner, gt=0.0 if positive else None)
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, njit
 
+from odin_sim.common.validation import require_nonnegative, require_positive
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,
@@ -54,7 +55,6 @@ from odin_sim.control.kinematics import (
 from odin_sim.control.model_terms import coriolis_times, damping_times, restoring
 from odin_sim.control.regions import region_terms_into
 from odin_sim.control.stsmc import super_twisting
-from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # z [N, N m]
 

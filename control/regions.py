@@ -27,7 +27,7 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro import validation as check
+from odin_sim.common import validation as check
 
 __all__ = [
     "KIND_ELLIPSOID",
@@ -177,7 +177,7 @@ def _positive_vector3(owner: str, name: str, value: object, *, allow_inf: bool) 
 
 
 def _positive_scalar(owner: str, name: str, value: object) -> float:
-    """A finite real number > 0 (rules: hydro.validation)."""
+    """A finite real number > 0 (rules: common.validation)."""
     return check.positive(name, value, owner=owner)
 
 

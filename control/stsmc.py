@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, njit
 
+from odin_sim.common.validation import require_nonnegative, require_positive
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,
@@ -27,7 +28,6 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.point_reference import point_sliding, sign
-from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 12  # z (6) [N, N m], ∫ν_r dt (6) [m, rad]
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, njit
 
+from odin_sim.common.validation import require_nonnegative, require_positive
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,
@@ -44,7 +45,6 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.kinematics import rotation_matrix_into
-from odin_sim.hydro.validation import require_nonnegative, require_positive
 
 STATE_SIZE = 6  # ∫e dt: position [m s], attitude [rad s]
 

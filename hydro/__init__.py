@@ -5,4 +5,4 @@ currents (``currents``), thruster allocation (``allocation``) and the simulator 
 (``simulator``).
 """
 
-import odin_sim.hydro.numba_cache  # noqa: F401  (before any kernel is compiled)
+import odin_sim.common.numba_cache  # noqa: F401  (before any kernel is compiled)

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odin_sim.hydro import validation as check
-from odin_sim.hydro.lean_kernel import lean_kernel
+from odin_sim.common import validation as check
+from odin_sim.common.lean_kernel import lean_kernel
 
 
 def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:

@@ -4,7 +4,7 @@ A current is a frozen description; ``realize(dt, n)`` turns it into the velociti
 accelerations at the times k·dt, k = 0 … n−1, the values the physics reads at the start of
 step k. ``sampler(dt)`` gives the same samples piece by piece: a stateful
 :class:`CurrentSampler` whose ``next(n)`` returns the next n samples, so that a long run
-realizes its current one chunk at a time (``runs.closed_loop``) in memory that does not grow
+realizes its current one chunk at a time (``runs.loop.closed_loop``) in memory that does not grow
 with its duration. The pieces concatenate to ``realize(dt, n)`` bit for bit, whatever their
 sizes (``realize`` is itself ``sampler(dt).next(n)``).
 
@@ -39,7 +39,7 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro import validation as check
+from odin_sim.common import validation as check
 
 
 class CurrentSampler(Protocol):

@@ -36,9 +36,9 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
+from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.hydro.allocation import allocate
 from odin_sim.hydro.box_allocation import box_allocate, least_norm_matrix
-from odin_sim.hydro.lean_kernel import lean_kernel
 from odin_sim.hydro.thruster_faults import COL_KIND, COL_KNOWN, COL_VALUE, gain_offset
 
 ALLOCATORS: tuple[str, ...] = ("pseudo_inverse", "box_qp")
@@ -203,7 +203,7 @@ def allocation_stage(
 def _blind_allocation_stage(time_s, tau, slot, thrust_command, report):
     """numba's :func:`allocation_stage` of a :class:`BlindAllocationSlot`: the blind
     allocator, from a lean function (no reference counting, as the ideal measurement's
-    overload in ``runs.closed_loop``)."""
+    overload in ``runs.loop.closed_loop``)."""
     if getattr(slot, "instance_class", None) is not BlindAllocationSlot:
         return None
 

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from odin_sim.hydro.lean_kernel import lean_kernel
+from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.hydro.model import VehicleModel
 
 # Layout of the packed coefficient vector the kernel reads (one array, no Python objects).

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from odin_sim.assets import HULL_MESH, ODIN_XML
-from odin_sim.hydro import validation as check
+from odin_sim.common import validation as check
 from odin_sim.hydro.hull import hull_hydrostatics
 from odin_sim.hydro.params import HydroParams
 

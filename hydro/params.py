@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from odin_sim.hydro import validation as check
+from odin_sim.common import validation as check
 
 WATER_DENSITY_KG_M3 = 1025.0
 """Sea water density [kg/m^3] (standard value at 35 PSU, ~15 °C)."""

@@ -3,7 +3,7 @@
 Two interchangeable ways to apply the hydrodynamic forces (``hydro.forces``):
 
 - compiled (default): a numba loop computes the forces into ``qfrc_applied`` and calls
-  MuJoCo's C ``mj_step`` directly (``hydro.mjc``), a few microseconds per step;
+  MuJoCo's C ``mj_step`` directly (``common.mujoco_c``), a few microseconds per step;
 - reference (``compiled=False``): a Python ``mjcb_passive`` callback adds the same forces, in
   the same code run by the interpreter, to ``qfrc_passive`` at every force evaluation. It
   works with every integrator (RK4 included) and is what the tests compare the compiled path
@@ -21,14 +21,14 @@ import mujoco
 import numpy as np
 from numba import njit, typeof
 
+from odin_sim.common import mujoco_log
+from odin_sim.common import validation as check
+from odin_sim.common.interpreted import interpreted
+from odin_sim.common.mujoco_c import addresses, mj_step
 from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
-from odin_sim.hydro import mujoco_log
-from odin_sim.hydro import validation as check
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, CurrentSampler, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
-from odin_sim.hydro.interpreted import interpreted
-from odin_sim.hydro.mjc import addresses, mj_step
 from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
 
@@ -296,7 +296,7 @@ class Simulator:
 def helper_argument_types() -> tuple[tuple, tuple]:
     """numba's argument types of the two kernels :meth:`Simulator.reset` calls from Python,
     ``quat_wxyz_from_euler`` (three angles) and ``quat_to_rotation`` (a slice of ``qpos``, R):
-    what ``runs.kernel_needs`` checks in numba's cache and compiles ahead of a run."""
+    what ``runs.loop.kernel_needs`` checks in numba's cache and compiles ahead of a run."""
     qpos, R = np.zeros(7), np.empty((3, 3))
     return tuple(typeof(angle) for angle in qpos[4:7]), (typeof(qpos[3:7]), typeof(R))
 
@@ -308,5 +308,5 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 
 
 def _finite_vector(name: str, value: object, length: int) -> np.ndarray:
-    """A writable copy of ``length`` finite numbers (the shared rule, hydro.validation)."""
+    """A writable copy of ``length`` finite numbers (the shared rule, common.validation)."""
     return check.vector(name, value, length).copy()

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odin_sim.hydro.lean_kernel import lean_kernel
+from odin_sim.common.lean_kernel import lean_kernel
 
 KINDS: tuple[str, ...] = ("dead", "stuck", "degraded", "reversed")
 HEALTHY, DEAD, STUCK, DEGRADED, REVERSED = 0.0, 1.0, 2.0, 3.0, 4.0

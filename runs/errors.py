@@ -3,7 +3,7 @@
 import re
 from pathlib import Path
 
-from odin_sim.hydro import mujoco_log
+from odin_sim.common import mujoco_log
 
 PROG = "odin-sim"
 """The command's name, as messages print it."""
@@ -61,7 +61,7 @@ class SimulationUnstableError(RuntimeError):
     """The physics blew up (MuJoCo flagged NaN, Inf or huge values): the run has no result.
 
     The message ends with MuJoCo's own warnings since the simulator was set up
-    (``hydro.mujoco_log``, which keeps them off the terminal and out of ``MUJOCO_LOG.TXT``),
+    (``common.mujoco_log``, which keeps them off the terminal and out of ``MUJOCO_LOG.TXT``),
     on the same line: "...; MuJoCo: Nan, Inf or huge value in CTRL at ACTUATOR 1. ...".
     """
 

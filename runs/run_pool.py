@@ -31,7 +31,8 @@ from typing import Any
 from odin_sim.runs import stopping
 
 WORKER_MODULES = (
-    "odin_sim.runs.closed_loop", "odin_sim.runs.metric_stream", "odin_sim.runs.record_spool",
+    "odin_sim.runs.loop.closed_loop", "odin_sim.runs.metrics.stream",
+    "odin_sim.runs.outputs.record_spool",
 )  # fmt: skip
 """What a run imports (MuJoCo, numba, the kernels' modules): imported when a worker starts."""
 _QUEUE: Any = None
@@ -64,7 +65,7 @@ def prepare_worker() -> None:
 def prepare_figures() -> None:
     """Import matplotlib and the figure module (a worker with nothing left to run does this
     while the others finish, before the figures are handed out)."""
-    importlib.import_module("odin_sim.runs.figures")
+    importlib.import_module("odin_sim.runs.outputs.figures")
 
 
 class RunPool:
@@ -107,11 +108,11 @@ class RunPool:
             update(name, fraction)
 
     def warm_up(self, needs: Sequence[Any]) -> None:
-        """Compile ``needs`` (``runs.kernel_needs``, the longest first) in the workers and wait
+        """Compile ``needs`` (``runs.loop.kernel_needs``, the longest first) in the workers and wait
         for them all: each kernel is compiled once, by one worker; the others load it from
         numba's cache. A kernel that fails to compile fails again in its run, which reports
         it."""
-        from odin_sim.runs.kernel_needs import compile_quietly
+        from odin_sim.runs.loop.kernel_needs import compile_quietly
 
         wait_all(self.submit(compile_quietly, need) for need in needs)
 

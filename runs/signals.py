@@ -3,7 +3,7 @@
 Every array has one row per control step; rows are in time order. Frames follow
 ``docs/formulation.md`` §1: W is the world frame (z up), B the body frame.
 
-A run is handed out in *chunks* (``runs.closed_loop.run_streaming``): each chunk is a
+A run is handed out in *chunks* (``runs.loop.closed_loop.run_streaming``): each chunk is a
 :class:`RunSignals` of consecutive rows, ``first_row`` its first row's index in the run, and
 the run's time grid (:class:`TimeGrid`) tells a consumer the whole run's length and rate
 before the first chunk arrives. A consumer of chunks is a :class:`ChunkSink`; one that turns
@@ -150,7 +150,7 @@ class TimeGrid:
 
 
 class ChunkSink(Protocol):
-    """What a run hands its chunks to, in order (``runs.closed_loop.run_streaming``)."""
+    """What a run hands its chunks to, in order (``runs.loop.closed_loop.run_streaming``)."""
 
     def update(self, chunk: RunSignals) -> None:
         """Take the next chunk (copy what is kept: its arrays are reused afterwards)."""

@@ -5,7 +5,7 @@ The strategies are derived from the formats themselves, not from a hand list of 
 - scenario keys: every key of the shipped scenarios (``runs/scenarios``), the fields of the
   types the loader builds (paths, regions, currents and the current's window; a ``_rad`` field
   is read as ``_deg``), the ``[sensing]`` dataclasses, ``MetricSettings``, the ``[[faults]]``
-  keys of ``runs.fault_scenario`` and each registered controller's gain fields
+  keys of ``runs.config.faults`` and each registered controller's gain fields
   (``[controllers.<name>]`` and ``[controllers.common]``); the choices are the loader's own
   tuples (``PATH_KINDS``, ``REGION_SHAPES``, ``CURRENT_KINDS``, ...);
 - campaign, tuning and overrides files: their loaders' key tables (``_TOP_KEYS``,
@@ -18,7 +18,7 @@ empty tables, strings where numbers go, unicode, very long values, and counts th
 allocate or loop without bound.
 
 The property (:func:`scenario_outcome`, :func:`campaign_outcome`, ...): the input loads and
-its dry run (``runs.dry_run``) builds finite loop inputs; or it is refused with one
+its dry run (``runs.loop.dry_run``) builds finite loop inputs; or it is refused with one
 ``ScenarioError``/``UserError`` line that starts with the file and says what was expected.
 Any other exception, or a NumPy warning, is a failure. ``tests/test_fuzz_inputs.py`` runs a
 fixed-seed profile; ``benchmarks/fuzz.py`` runs 10 000 cases per kind.
@@ -39,8 +39,8 @@ from pathlib import Path
 
 from hypothesis import strategies as st
 
+from odin_sim.runs.config.scenario import SCENARIO_DIR
 from odin_sim.runs.errors import MESSAGE_CHARS
-from odin_sim.runs.scenario import SCENARIO_DIR
 
 __all__ = [
     "Accepted",
@@ -152,8 +152,8 @@ def scenario_schema() -> dict[str, tuple[object, ...]]:
     from odin_sim.control.regions import BoxRegion, EllipsoidRegion, SphereRegion
     from odin_sim.hydro import currents
     from odin_sim.hydro.sensing import config as sensing
-    from odin_sim.runs import fault_scenario
-    from odin_sim.runs.metrics import MetricSettings
+    from odin_sim.runs.config import faults as fault_scenario
+    from odin_sim.runs.metrics.run_metrics import MetricSettings
 
     examples: dict[str, list[object]] = {}
 
@@ -198,7 +198,7 @@ def choice_keys() -> dict[str, tuple[str, ...]]:
     from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS
     from odin_sim.hydro.sensing.config import SENSING_MODES
     from odin_sim.hydro.thruster_faults import KINDS
-    from odin_sim.runs import scenario
+    from odin_sim.runs.config import scenario
 
     keys = {
         "velocity_feedback": scenario.VELOCITY_FEEDBACK,
@@ -514,7 +514,7 @@ def _strict():
 
 def dry_run_defects(scenario, controller: str, max_ticks: int | None = None) -> list[str]:
     """Names of the loop inputs of ``scenario`` that are not finite (empty: all finite)."""
-    from odin_sim.runs.dry_run import loop_inputs, non_finite, path_over_run
+    from odin_sim.runs.loop.dry_run import loop_inputs, non_finite, path_over_run
 
     inputs = loop_inputs(scenario, controller, max_ticks)
     return non_finite({**inputs, **path_over_run(scenario)})
@@ -529,7 +529,7 @@ def scenario_outcome(
 ) -> str:
     """Load the scenario file (with ``overrides``): "accepted" (and its dry run is finite) or
     "refused" (one clean line); anything else raises."""
-    from odin_sim.runs.scenario import ScenarioError, load_scenario
+    from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
     context = _strict()
     try:
@@ -613,8 +613,8 @@ def overrides_tables() -> st.SearchStrategy[dict]:
 def overrides_outcome(path: Path, scenario: str, controller: str) -> str:
     """Read the overrides file and load a shipped scenario with it (see
     :func:`scenario_outcome`)."""
-    from odin_sim.runs.overrides_file import OverridesFileError, read_overrides_file
-    from odin_sim.runs.scenario import resolve_scenario
+    from odin_sim.runs.config.overrides import OverridesFileError, read_overrides_file
+    from odin_sim.runs.config.scenario import resolve_scenario
 
     context = _strict()
     try:
@@ -636,7 +636,7 @@ def _grid_values(key: str) -> st.SearchStrategy[object]:
 
 
 def _distribution(key: str) -> st.SearchStrategy[object]:
-    from odin_sim.runs.campaign import DISTRIBUTIONS
+    from odin_sim.runs.config.campaign import DISTRIBUTIONS
 
     examples = [e for e in scenario_schema().get(key, ()) if e is not None] or [0.1]
     bound = st.sampled_from(examples).flatmap(plausible_values) | hostile_values()
@@ -664,7 +664,7 @@ def _distribution(key: str) -> st.SearchStrategy[object]:
 @st.composite
 def _campaign_table(draw) -> dict:
     from odin_sim.control import registry
-    from odin_sim.runs.campaign import _TOP_KEYS
+    from odin_sim.runs.config.campaign import _TOP_KEYS
 
     names = sorted(shipped_scenarios())
     counts = st.sampled_from((1, 2, 50, 100, 10**5, 10**8, 99999999999)) | st.integers(-2, 5)
@@ -720,10 +720,10 @@ def campaigns() -> st.SearchStrategy[dict]:
 def campaign_outcome(path: Path) -> str:
     """Load the campaign: "accepted" (its run count within the limits, its first runs loading
     as scenarios) or "refused" (one clean line)."""
-    from odin_sim.hydro.limits import MAX_GRID_COMBINATIONS, MAX_RUNS
-    from odin_sim.runs.campaign import CampaignError, load_campaign
-    from odin_sim.runs.overrides_file import OverridesFileError
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.common.limits import MAX_GRID_COMBINATIONS, MAX_RUNS
+    from odin_sim.runs.config.campaign import CampaignError, load_campaign
+    from odin_sim.runs.config.overrides import OverridesFileError
+    from odin_sim.runs.config.scenario import load_scenario
 
     context = _strict()
     try:
@@ -749,7 +749,7 @@ def campaign_outcome(path: Path) -> str:
 @st.composite
 def _tuning_table(draw) -> dict:
     from odin_sim.control import registry
-    from odin_sim.runs import tuning_file as tf
+    from odin_sim.runs.config import tuning as tf
 
     controller = draw(st.sampled_from(registry.installed_names()))
     gain_names = [f.name for f in dataclasses.fields(registry.make_gains(controller, {}))]
@@ -827,8 +827,8 @@ def tunings() -> st.SearchStrategy[dict]:
 
 def tuning_outcome(path: Path) -> str:
     """Load the tuning: "accepted" (its trials and runs within the limits) or "refused"."""
-    from odin_sim.hydro.limits import MAX_RUNS, MAX_TUNING_TRIALS
-    from odin_sim.runs.tuning_file import TuningError, load_tuning
+    from odin_sim.common.limits import MAX_RUNS, MAX_TUNING_TRIALS
+    from odin_sim.runs.config.tuning import TuningError, load_tuning
 
     context = _strict()
     try:
@@ -906,8 +906,8 @@ def _set_text(pair: tuple[str, object]) -> str:
 
 @st.composite
 def _argv(draw, files: Mapping[str, Path]) -> list[str]:
-    from odin_sim.runs.campaign import campaign_names
-    from odin_sim.runs.tuning_file import tuning_names
+    from odin_sim.runs.config.campaign import campaign_names
+    from odin_sim.runs.config.tuning import tuning_names
 
     command = draw(st.sampled_from(sorted(_subcommand_actions())))
     actions = _subcommand_actions()[command]
@@ -1001,7 +1001,9 @@ def cli_stubs(patch) -> None:
     """Stop every command where its work would start: ``patch(obj, name, value)`` (pytest's
     ``monkeypatch.setattr`` or ``unittest.mock.patch.object``-like) replaces the runs of
     ``run``/``compare``, the Dask cluster of ``sweep``/``tune`` and the viewer's process."""
-    from odin_sim.runs import cli, sweep_cli, viewer
+    from odin_sim.runs import cli
+    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs.outputs import viewer
 
     def accepted(*args, **kwargs):
         raise Accepted
@@ -1016,7 +1018,7 @@ def cli_stubs(patch) -> None:
 def warm_up() -> None:
     """Import and compile what the first case would otherwise pay for (the controllers, the
     simulator), so that a case's time is its own: load and dry-run each shipped scenario."""
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
 
     for name in shipped_scenarios():
         dry_run_defects(load_scenario(name), "region_stsmc", max_ticks=10)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import carray, njit
 
+from odin_sim.common.validation import require_nonnegative
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,
@@ -26,7 +27,6 @@ from odin_sim.control.interface import (
     controller_kernel,
 )
 from odin_sim.control.smc import CONTROLLER as SMC
-from odin_sim.hydro.validation import require_nonnegative
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""hydro.atomic: whole files or none, the umask's file mode, staging folders that a later run
+"""common.atomic: whole files or none, the umask's file mode, staging folders that a later run
 can prove abandoned, and a writer lock that a killed holder cannot leave stuck."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odin_sim.hydro import atomic
+from odin_sim.common import atomic
 
 
 @pytest.fixture

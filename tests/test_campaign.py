@@ -11,16 +11,16 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from odin_sim.runs.campaign import (
+from odin_sim.runs.config.campaign import (
     CampaignError,
     campaign_names,
     derived_seed,
     load_campaign,
     toml_value,
 )
-from odin_sim.runs.sweep_stats import bootstrap_ci, pareto_front, summarize
-from odin_sim.runs.sweep_store import PartialStore
-from odin_sim.runs.sweep_task import flatten_metrics
+from odin_sim.runs.sweep.stats import bootstrap_ci, pareto_front, summarize
+from odin_sim.runs.sweep.store import PartialStore
+from odin_sim.runs.sweep.task import flatten_metrics
 
 BASE = """
 scenario = "station-keeping"

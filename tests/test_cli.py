@@ -20,9 +20,10 @@ import pytest
 from rerun.chunk import RrdReader
 
 from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller
-from odin_sim.runs import cli, viewer
-from odin_sim.runs.recording import PLOT_SIGNALS
-from odin_sim.runs.scenario import SCENARIO_DIR, load_scenario, scenario_names
+from odin_sim.runs import cli
+from odin_sim.runs.config.scenario import SCENARIO_DIR, load_scenario, scenario_names
+from odin_sim.runs.outputs import viewer
+from odin_sim.runs.outputs.recording import PLOT_SIGNALS
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (
@@ -200,8 +201,8 @@ def test_help_everywhere(capsys):
 
 
 def test_list_names_every_shipped_file_and_controller_under_its_heading(capsys):
-    from odin_sim.runs.campaign import campaign_names, load_campaign
-    from odin_sim.runs.tuning_file import load_tuning, tuning_names
+    from odin_sim.runs.config.campaign import campaign_names, load_campaign
+    from odin_sim.runs.config.tuning import load_tuning, tuning_names
 
     assert cli.main(["list"]) == 0
     sections: dict[str, dict[str, str]] = {}
@@ -243,7 +244,7 @@ def test_a_failing_run_leaves_no_output(tmp_path: Path, monkeypatch, capsys):
         progress(0.5)
         if controller == "stsmc":
             raise RuntimeError("diverged")
-        from odin_sim.runs import closed_loop
+        from odin_sim.runs.loop import closed_loop
 
         return closed_loop.run_streaming(scenario, controller, sinks, progress)
 
@@ -355,7 +356,7 @@ def test_same_seed_same_metrics_bit_for_bit(tmp_path: Path):
 
 
 def test_a_different_seed_changes_the_noise_current():
-    from odin_sim.runs import closed_loop
+    from odin_sim.runs.loop import closed_loop
 
     overrides = SHORT[1::2]
     a = closed_loop.run(load_scenario("paper-sine-noise", [*overrides, "seed=5"]), "smc")

@@ -11,7 +11,7 @@ Two comparisons:
   loop hands it (a swapped argument, a wrong record offset, a stale cache) shows up as a
   difference. This is the independent check of the compiled path.
 
-``run(..., compiled=True)`` is ``runs.closed_loop.closed_loop_chunk``: one numba loop that
+``run(..., compiled=True)`` is ``runs.loop.closed_loop.closed_loop_chunk``: one numba loop that
 measures, runs the controller, allocates and calls MuJoCo's C ``mj_step`` with the hydro
 forces in ``qfrc_applied``. ``run(..., compiled=False)`` is a plain Python loop over the same
 kernels' ``.py_func`` and the reference simulator (a Python ``mjcb_passive`` callback adding
@@ -42,7 +42,7 @@ from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.closed_loop import run
+from odin_sim.runs.loop.closed_loop import run
 
 TOLERANCE = 1e-9
 DURATION_S = 2.0

@@ -31,7 +31,7 @@ from odin_sim.control.registry import make_gains
 from odin_sim.hydro.currents import ConstantCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.closed_loop import run
+from odin_sim.runs.loop.closed_loop import run
 
 START = [1.2, -0.9, 0.6, 0.1, -0.08, 0.3]  # [m, rad]: off the set point, tilted, yawed
 LAW_TOL = 1e-9  # [N, m/s]: the same arithmetic in another order

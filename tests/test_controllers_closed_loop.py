@@ -1,4 +1,4 @@
-"""The four controllers on the real ODIN simulator (``runs.closed_loop.run``).
+"""The four controllers on the real ODIN simulator (``runs.loop.closed_loop.run``).
 
 - station keeping at the origin in a constant 0.05 m/s current on x, y, z;
 - a short straight line (``PaperPath`` with a smooth approach) in the same current;
@@ -20,7 +20,7 @@ from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains
 from odin_sim.hydro.currents import ConstantCurrent, NoCurrent
 from odin_sim.hydro.model import ThrusterParams, build_model
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.closed_loop import run
+from odin_sim.runs.loop.closed_loop import run
 
 RADIUS = 0.2
 CURRENT = (0.05, 0.05, 0.05)

@@ -1,6 +1,6 @@
 """Currents realized chunk by chunk (``sampler(dt).next(n)``) equal the whole-run realization.
 
-A long run realizes its current one chunk at a time (runs.closed_loop); the pieces must be the
+A long run realizes its current one chunk at a time (runs.loop.closed_loop); the pieces must be the
 samples of one whole-run realization bit for bit, for every kind, whatever the chunk sizes
 (including empty and one-sample chunks). The whole-run values are also checked against an
 independent computation here (the documented formulas, the Gauss–Markov recursion in plain
@@ -114,7 +114,7 @@ def test_a_current_without_a_sampler_is_refused() -> None:
 
 
 def _sensing_config(*overrides: str):
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
 
     scenario = load_scenario("station-keeping", ["sensing.mode=realistic", *overrides],
                              check_vehicle=False)  # fmt: skip

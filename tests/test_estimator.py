@@ -19,8 +19,8 @@ from scipy.stats import chi2
 
 from odin_sim.hydro.sensing.replay import replay
 from odin_sim.hydro.sensing.stage import draw_noise, parameter_vector, state_vector
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
 
 SCENARIO = Path(__file__).parent / "data" / "sensing-consistency.toml"
 SEEDS = 16

@@ -2,7 +2,7 @@
 
 The key addresses entry i of the scenario's ``[[faults]]`` (counted from 0, like the loader's
 ``faults[0].at_s``); one past the last entry appends one. The values are checked by the
-scenario's own fault rules (``runs.fault_scenario``), from ``--set``, from an overrides file
+scenario's own fault rules (``runs.config.faults``), from ``--set``, from an overrides file
 and from a campaign's ``[set]``/``[grid]`` alike. Last, a tiny fault campaign (2 thrusters ×
 1 onset × 1 controller × 2 allocators, 4 s simulated each) through ``odin-sim sweep`` on a
 1-worker cluster: the rows carry the fault columns with the asked values, and the fault acted.
@@ -17,12 +17,12 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.runs import cli
-from odin_sim.runs.campaign import CampaignError, load_campaign
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.overrides_file import read_overrides_file
-from odin_sim.runs.scenario import SCENARIO_DIR, dotted_key, load_scenario
-from odin_sim.runs.sweep_task import flatten_metrics
+from odin_sim.runs.config.campaign import CampaignError, load_campaign
+from odin_sim.runs.config.overrides import read_overrides_file
+from odin_sim.runs.config.scenario import SCENARIO_DIR, dotted_key, load_scenario
+from odin_sim.runs.loop.closed_loop import run
+from odin_sim.runs.metrics.run_metrics import compute_metrics
+from odin_sim.runs.sweep.task import flatten_metrics
 from tests.user_errors import the_one_error_line
 
 FAULT_SCENARIO = "paper-constant-fault"  # one entry: thruster 1 dead at 150 s, known at +0.5 s

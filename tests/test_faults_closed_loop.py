@@ -23,10 +23,10 @@ from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.thruster_faults import ThrusterFault
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.fault_scenario import FaultSetup
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.faults import FaultSetup
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
+from odin_sim.runs.metrics.run_metrics import compute_metrics
 from tests.user_errors import the_one_error_line
 
 ROOT = Path(__file__).resolve().parents[1]

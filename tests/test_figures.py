@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odin_sim.runs.figures import FIGURE_NAMES, write_comparison_figures
+from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figures
 from odin_sim.runs.signals import RunSignals
 
 

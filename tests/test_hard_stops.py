@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from odin_sim.hydro import atomic
+from odin_sim.common import atomic
 from odin_sim.runs import cli
 
 # The window moved inside short runs (every shipped scenario has one).

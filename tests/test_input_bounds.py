@@ -1,4 +1,4 @@
-"""Sizes refused up front (hydro.limits), and every defect the fuzzing found, as regressions.
+"""Sizes refused up front (common.limits), and every defect the fuzzing found, as regressions.
 
 Each defect keeps its minimal example (the issue's, or Hypothesis's shrunk case from
 ``tests/test_fuzz_inputs.py`` / ``benchmarks/fuzz.py``). Counts that would loop or allocate
@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from odin_sim.common import limits
+from odin_sim.common.validation import InvalidValueError
 from odin_sim.control.lawnmower import LawnmowerPath
-from odin_sim.hydro import limits
-from odin_sim.hydro.validation import InvalidValueError
-from odin_sim.runs.campaign import CampaignError, campaign_names, load_campaign
-from odin_sim.runs.dry_run import loop_inputs, non_finite, path_over_run
+from odin_sim.runs.config.campaign import CampaignError, campaign_names, load_campaign
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario, scenario_names
+from odin_sim.runs.config.tuning import TuningError, load_tuning, tuning_names
 from odin_sim.runs.errors import one_line
-from odin_sim.runs.scenario import ScenarioError, load_scenario, scenario_names
-from odin_sim.runs.tuning_file import TuningError, load_tuning, tuning_names
+from odin_sim.runs.loop.dry_run import loop_inputs, non_finite, path_over_run
 from tests import fuzz_inputs as fz
 from tests.user_errors import the_one_error_line
 
@@ -107,7 +107,7 @@ def test_a_file_past_the_size_limit_is_refused_before_it_is_parsed(tmp_path, cap
     out = tmp_path / "out"
     argv = ["run", "station-keeping", "-c", "smc", "--overrides", str(path), "--out", str(out)]
     line = the_one_error_line(argv, out, capsys)
-    assert f"{path}: expected at most 262144 bytes (hydro.limits.MAX_FILE_BYTES)" in line
+    assert f"{path}: expected at most 262144 bytes (common.limits.MAX_FILE_BYTES)" in line
     assert f"= {path.stat().st_size} bytes" in line
 
 
@@ -262,7 +262,7 @@ def test_a_hundred_million_seeds_are_refused_before_they_are_made(tmp_path):
         seeds = { start = 0, count = 100000000 }
     """)  # fmt: skip
     child = _in_a_small_child(
-        "from odin_sim.runs.campaign import load_campaign, CampaignError\n"
+        "from odin_sim.runs.config.campaign import load_campaign, CampaignError\n"
         f"try:\n    load_campaign({str(path)!r})\n"
         "except CampaignError as exc:\n    print(exc)\n",
         tmp_path,
@@ -274,7 +274,7 @@ def test_a_hundred_million_seeds_are_refused_before_they_are_made(tmp_path):
 
 
 def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
-    from odin_sim.runs import sweep_cli
+    from odin_sim.runs.cli import sweep_cmd as sweep_cli
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused campaign")
@@ -299,7 +299,7 @@ def test_a_grid_product_past_the_limit_is_refused_before_it_is_expanded(tmp_path
         [grid]
     """ + axes)  # fmt: skip
     child = _in_a_small_child(
-        "from odin_sim.runs.campaign import load_campaign, CampaignError\n"
+        "from odin_sim.runs.config.campaign import load_campaign, CampaignError\n"
         f"try:\n    load_campaign({str(path)!r})\n"
         "except CampaignError as exc:\n    print(exc)\n",
         tmp_path,
@@ -362,7 +362,7 @@ def test_trials_times_seeds_past_the_run_limit_are_refused(tmp_path):
 
 
 def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
-    from odin_sim.runs import sweep_cli
+    from odin_sim.runs.cli import sweep_cmd as sweep_cli
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused --trials")
@@ -425,7 +425,7 @@ def test_limits_reason_names_the_limit_and_the_estimate():
     assert limits.over_limit(10, "MAX_RUNS", "runs") is None
     reason = limits.over_limit(4 * 10**8, "MAX_RUNS", "runs", "4 controllers × 100000000 seeds")
     assert reason == (
-        "expected at most 100000 runs (hydro.limits.MAX_RUNS), got 4 controllers × "
+        "expected at most 100000 runs (common.limits.MAX_RUNS), got 4 controllers × "
         "100000000 seeds = 400000000 runs"
     )
     assert limits.over_limit(2.5e8, "MAX_RECORD_SAMPLES", "samples").endswith("2.5e+08 samples")

@@ -1,4 +1,4 @@
-"""What a run compiles, and the CLI's word while it does (``runs.kernel_needs``).
+"""What a run compiles, and the CLI's word while it does (``runs.loop.kernel_needs``).
 
 - The loop's compiled form is chosen by the types of its slots: the argument types
   ``loop_argument_types`` predicts are those of a real run, for each of the four forms (ideal or
@@ -30,9 +30,9 @@ from pathlib import Path
 import pytest
 from numba import typeof
 
-from odin_sim.runs import closed_loop, kernel_needs
-from odin_sim.runs.campaign import load_campaign
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop import closed_loop, kernel_needs
 
 REPO = Path(__file__).resolve().parents[1]
 PID = f"{REPO / 'examples' / 'pid_controller.py'}:PID"
@@ -63,7 +63,7 @@ status = main(sys.argv[2:])
 report = {"status": status, "compiled": compiled}
 if sys.argv[2] == "run":
     from odin_sim.control.registry import load_controller
-    from odin_sim.hydro.mujoco_timers import zero_timer
+    from odin_sim.common.mujoco_timers import zero_timer
     report["kernel_hits"] = load_controller(sys.argv[-1]).kernel.compiled.cache_hits
     report["timer_hits"] = zero_timer().cache_hits
 open(sys.argv[1], "w").write(json.dumps(report))
@@ -131,7 +131,7 @@ def prepared_cache(tmp_path_factory) -> Path:
     cache = tmp_path_factory.mktemp("numba-prepared")
     code = (
         "from odin_sim.runs import kernel_needs as k\n"
-        "from odin_sim.runs.scenario import load_scenario\n"
+        "from odin_sim.runs.config.scenario import load_scenario\n"
         f"s = load_scenario('station-keeping', {SHORT!r})\n"
         "needs = k.run_needs(s, 'smc') | k.run_needs(s, 'stsmc')\n"
         "assert sorted(k.missing(needs)) == sorted(needs), k.missing(needs)\n"
@@ -299,9 +299,9 @@ def test_each_loop_form_and_a_plug_in_load_from_the_cache_in_a_new_process(
     overrides: list[str], controller: str
 ) -> None:
     code = (
-        "from odin_sim.runs.closed_loop import run, closed_loop_chunk as loop\n"
-        "from odin_sim.runs.kernel_needs import missing, run_needs\n"
-        "from odin_sim.runs.scenario import load_scenario\n"
+        "from odin_sim.runs.loop.closed_loop import run, closed_loop_chunk as loop\n"
+        "from odin_sim.runs.loop.kernel_needs import missing, run_needs\n"
+        "from odin_sim.runs.config.scenario import load_scenario\n"
         "from odin_sim.control.registry import load_controller\n"
         f"s = load_scenario('station-keeping', {[*SHORT, *overrides]!r})\n"
         f"run(s, {controller!r})\n"

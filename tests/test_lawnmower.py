@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from odin_sim.common.validation import InvalidValueError
 from odin_sim.control.lawnmower import LawnmowerPath
-from odin_sim.hydro.validation import InvalidValueError
-from odin_sim.runs.scenario import ScenarioError, load_scenario
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
 V, RAMP = 0.5, 20.0
 

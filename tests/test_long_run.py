@@ -21,10 +21,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from odin_sim.runs.closed_loop import drive, make_simulator, prepare
-from odin_sim.runs.metric_stream import RunMetrics
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import drive, make_simulator, prepare
+from odin_sim.runs.metrics.run_metrics import compute_metrics
+from odin_sim.runs.metrics.stream import RunMetrics
 from odin_sim.runs.signals import RunSignals, SignalCollector
 from tests.test_metric_stream import metric_differences
 

@@ -1,4 +1,4 @@
-"""Streaming metrics (runs.metric_stream) equal compute_metrics on the whole signals.
+"""Streaming metrics (runs.metrics.stream) equal compute_metrics on the whole signals.
 
 Synthetic runs (no simulation) fed in chunks of many sizes, with window edges, threshold
 crossings, jumps of the thrust and the fault onset falling on and around chunk boundaries.
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, RegionSet, SphereRegion
-from odin_sim.runs.metric_stream import RunMetrics, RunningSum
-from odin_sim.runs.metrics import MetricSettings, compute_metrics
+from odin_sim.runs.metrics.run_metrics import MetricSettings, compute_metrics
+from odin_sim.runs.metrics.stream import RunMetrics, RunningSum
 from odin_sim.runs.signals import RunSignals, TimeGrid, iter_chunks
 
 NAN = float("nan")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from odin_sim.control.registry import PAPER_CONTROLLERS
-from odin_sim.runs.metrics import (
+from odin_sim.runs.metrics.run_metrics import (
     PAPER_TABLE,
     MetricSettings,
     comparison_table,

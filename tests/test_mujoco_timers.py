@@ -1,6 +1,6 @@
 """MuJoCo's profiling timers are off while a run steps, and restored afterwards.
 
-``hydro.mujoco_timers.timers_off`` swaps MuJoCo's timer callback for one that measures 0 s.
+``common.mujoco_timers.timers_off`` swaps MuJoCo's timer callback for one that measures 0 s.
 The step timer's count goes on (MuJoCo still calls it) while its accumulated duration stays
 put; outside the block a plain ``mj_step`` accumulates time again. That tells an active
 switch from an inactive one, and a restored callback from one left off.
@@ -16,10 +16,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from odin_sim.hydro.mujoco_timers import timers_off
-from odin_sim.runs import closed_loop
-from odin_sim.runs.closed_loop import drive, make_simulator, prepare
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.common.mujoco_timers import timers_off
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop import closed_loop
+from odin_sim.runs.loop.closed_loop import drive, make_simulator, prepare
 from odin_sim.runs.signals import SignalCollector
 
 STEP = mujoco.mjtTimer.mjTIMER_STEP

@@ -47,8 +47,8 @@ def test_python_control_and_odin_sim_import_side_by_side(tmp_path) -> None:
     pytest.importorskip("control", reason="python-control is in the [test] extra")
     code = (
         "import control\n"
-        "import odin_sim.control.smc, odin_sim.runs.closed_loop as loop\n"
-        "from odin_sim.runs.scenario import load_scenario\n"
+        "import odin_sim.control.smc, odin_sim.runs.loop.closed_loop as loop\n"
+        "from odin_sim.runs.config.scenario import load_scenario\n"
         "g = control.tf([1], [1, 1])\n"
         "assert abs(control.dcgain(g) - 1.0) < 1e-12\n"
         "assert 'odin_sim' not in control.__file__\n"

@@ -1,5 +1,5 @@
 """numba's kernel cache: always keyed by the kernel sources' digest, never silently in
-``__pycache__`` (``hydro.numba_cache``)."""
+``__pycache__`` (``common.numba_cache``)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from odin_sim.hydro import numba_cache
+from odin_sim.common import numba_cache
 
 DIGEST = "0123456789abcdef" * 4
 

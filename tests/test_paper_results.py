@@ -8,7 +8,7 @@ machine has two cores); 36 paper-length runs of about 1.5–2 s each.
 
 Each run is one simulation in chunks of 7.3 s (7300 ticks: boundaries fall inside the
 window, the ramps and the convergence) whose chunks go both to a collector of the whole
-signals and to the streaming metrics (``runs.metric_stream``, what ``odin-sim`` reports):
+signals and to the streaming metrics (``runs.metrics.stream``, what ``odin-sim`` reports):
 ``compute_metrics`` of the whole signals is compared with the committed figures, and the
 streaming metrics with ``compute_metrics`` — bit for bit for maxima, counts and crossing
 times, 1e-12 relative for sums (tests/test_metric_stream.py) — and with the committed ones.
@@ -58,10 +58,10 @@ STREAM_CHUNK_TICKS = 7300
 def _metrics_of(job: tuple[str, list[str], str]) -> tuple[dict, dict]:
     """Worker: run one controller on a shipped scenario with overrides, in chunks; its
     metrics from the whole signals (compute_metrics) and streamed (RunMetrics)."""
-    from odin_sim.runs.closed_loop import drive, make_simulator, prepare
-    from odin_sim.runs.metric_stream import RunMetrics
-    from odin_sim.runs.metrics import compute_metrics
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
+    from odin_sim.runs.loop.closed_loop import drive, make_simulator, prepare
+    from odin_sim.runs.metrics.run_metrics import compute_metrics
+    from odin_sim.runs.metrics.stream import RunMetrics
     from odin_sim.runs.signals import SignalCollector
 
     scenario_name, overrides, controller = job

@@ -21,8 +21,8 @@ from odin_sim.control import registry
 from odin_sim.control.interface import Controller, ControllerError
 from odin_sim.control.kinematics import rotation_matrix
 from odin_sim.control.smc import CONTROLLER as SMC
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
 
 REPO = Path(__file__).resolve().parents[1]
 PID_SPEC = f"{REPO / 'examples' / 'pid_controller.py'}:PID"

@@ -16,8 +16,8 @@ from rerun.chunk import RrdReader
 from scipy.spatial.transform import Rotation
 
 from odin_sim.assets import ODIN_XML
-from odin_sim.runs import recording
-from odin_sim.runs.recording import (
+from odin_sim.runs.outputs import recording
+from odin_sim.runs.outputs.recording import (
     APPLICATION_ID,
     PLOT_SIGNALS,
     TIMELINE,

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from odin_sim.assets import HULL_MESH, POD_MESH
-from odin_sim.runs import recording_meshes
-from odin_sim.runs.recording_meshes import cache_path, mesh_arrays
+from odin_sim.runs.outputs import recording_meshes
+from odin_sim.runs.outputs.recording_meshes import cache_path, mesh_arrays
 
 
 def _trimesh(stl: Path) -> tuple[np.ndarray, ...]:
@@ -58,8 +58,8 @@ def test_a_recording_with_the_meshes_cached_does_not_import_trimesh(tmp_path: Pa
         "import sys\n"
         "import numpy as np\n"
         "from odin_sim.runs import recording\n"
-        "from odin_sim.runs.closed_loop import run\n"
-        "from odin_sim.runs.scenario import load_scenario\n"
+        "from odin_sim.runs.loop.closed_loop import run\n"
+        "from odin_sim.runs.config.scenario import load_scenario\n"
         "s = load_scenario('station-keeping', ['duration_s=2', 'current.window.start_s=0.5',\n"
         "    'current.window.end_s=1.5', 'current.window.ramp_s=0.1'])\n"
         "r = run(s, 'smc')\n"

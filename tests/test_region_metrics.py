@@ -11,8 +11,8 @@ import pytest
 
 from odin_sim.control.regions import BoxRegion, EllipsoidRegion, RegionSet, SphereRegion
 from odin_sim.runs import cli
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.scenario import SCENARIO_DIR
+from odin_sim.runs.config.scenario import SCENARIO_DIR
+from odin_sim.runs.metrics.run_metrics import compute_metrics
 from odin_sim.runs.signals import RunSignals
 
 NAN = float("nan")

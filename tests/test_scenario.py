@@ -18,8 +18,7 @@ from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains, registered_
 from odin_sim.hydro.currents import PerAxisCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.metrics import MetricSettings
-from odin_sim.runs.scenario import (
+from odin_sim.runs.config.scenario import (
     SCENARIO_DIR,
     Scenario,
     ScenarioError,
@@ -28,6 +27,7 @@ from odin_sim.runs.scenario import (
     resolve_scenario,
     scenario_names,
 )
+from odin_sim.runs.metrics.run_metrics import MetricSettings
 
 SHIPPED = (
     "helix",

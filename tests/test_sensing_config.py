@@ -7,7 +7,7 @@ import pytest
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.stage import decimations
 from odin_sim.runs import cli
-from odin_sim.runs.scenario import ScenarioError, load_scenario
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
 
 def test_without_a_sensing_table_the_controllers_get_the_exact_state() -> None:

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.scenario import SCENARIO_DIR, load_scenario
+from odin_sim.runs.config.scenario import SCENARIO_DIR, load_scenario
+from odin_sim.runs.loop.closed_loop import run
+from odin_sim.runs.metrics.run_metrics import compute_metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -71,8 +71,8 @@ def test_the_interpreted_reference_loop_equals_the_compiled_one() -> None:
 
 def test_the_stage_loads_from_the_on_disk_cache_in_a_new_process() -> None:
     code = (
-        "from odin_sim.runs.closed_loop import run, closed_loop_chunk as c\n"
-        "from odin_sim.runs.scenario import load_scenario\n"
+        "from odin_sim.runs.loop.closed_loop import run, closed_loop_chunk as c\n"
+        "from odin_sim.runs.config.scenario import load_scenario\n"
         "from odin_sim.hydro.sensing.stage import sensed_measure as m\n"
         f"s = load_scenario('station-keeping', {[*SHORT, 'sensing.mode=realistic']!r})\n"
         "run(s, 'smc')\n"

@@ -36,7 +36,7 @@ from odin_sim.hydro.sensing.sensors import (
 )
 from odin_sim.hydro.sensing.stage import draw_noise, parameter_vector, state_vector
 from odin_sim.hydro.simulator import Simulator
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
 
 N = 20000
 RNG_SEED = 7

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from odin_sim.runs.closed_loop import (
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import (
     CHUNK_TICKS,
     drive,
     make_simulator,
@@ -24,10 +25,9 @@ from odin_sim.runs.closed_loop import (
     run_streaming,
     time_grid,
 )
-from odin_sim.runs.metric_stream import RunMetrics
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.record_spool import OVERVIEW_ROWS, SPOOL_FIELDS, RecordSpool, record_rows
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.metrics.run_metrics import compute_metrics
+from odin_sim.runs.metrics.stream import RunMetrics
+from odin_sim.runs.outputs.record_spool import OVERVIEW_ROWS, SPOOL_FIELDS, RecordSpool, record_rows
 from odin_sim.runs.signals import SignalCollector, downsample_indices
 from tests.test_metric_stream import metric_differences
 
@@ -90,7 +90,7 @@ def test_run_streaming_reports_the_whole_run_metrics() -> None:
 
 def test_the_survey_metrics_stream_like_the_whole_run_section() -> None:
     """The survey accumulator plugged into run_streaming: the whole-run section bit for bit."""
-    from odin_sim.runs.survey_metrics import survey_section
+    from odin_sim.runs.metrics.survey import survey_section
 
     scenario = load_scenario("survey", ["duration_s=70"])  # lead-in and the first leg
     streamed = run_streaming(scenario, "stsmc", chunk_ticks=7300).metrics
@@ -149,7 +149,7 @@ def test_a_recording_from_the_spool_equals_one_from_the_signals(tmp_path: Path) 
     import rerun as rr
 
     from odin_sim.runs import cli
-    from odin_sim.runs.recording import write_run_recording
+    from odin_sim.runs.outputs.recording import write_run_recording
 
     scenario = load_scenario("station-keeping", ["duration_s=130"])  # 6500 rows: 3 chunks
     outcome = cli._execute(scenario, "region_stsmc", tmp_path / "spool.f64")

@@ -1,4 +1,4 @@
-"""Survey metrics (``runs.survey_metrics``) against closed forms, fed whole or in chunks.
+"""Survey metrics (``runs.metrics.survey``) against closed forms, fed whole or in chunks.
 
 Proofs: a vehicle exactly on the path has zero cross-track, along-track and depth error; a
 known lateral, longitudinal or vertical offset gives that offset on every leg (with the sign
@@ -23,14 +23,15 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.control.lawnmower import LawnmowerPath
-from odin_sim.runs import cli, survey_metrics
-from odin_sim.runs.campaign import load_campaign
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs import cli
+from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
+from odin_sim.runs.metrics import survey as survey_metrics
+from odin_sim.runs.metrics.survey import PROPELLER_DIAMETER_M, SurveyMetrics, survey_section
+from odin_sim.runs.outputs.survey_figures import write_survey_figures
 from odin_sim.runs.signals import RunSignals
-from odin_sim.runs.survey_figures import write_survey_figures
-from odin_sim.runs.survey_metrics import PROPELLER_DIAMETER_M, SurveyMetrics, survey_section
-from odin_sim.runs.sweep import run_campaign
+from odin_sim.runs.sweep.engine import run_campaign
 from tests.test_sweep import local_client  # the sweep tests' Dask cluster on 127.0.0.1
 
 RHO = 1025.0

@@ -2,7 +2,7 @@
 
 ``docs/results/missions/survey/metrics.json`` (``tools/survey_report.py``: ``odin-sim compare
 survey``, the four controllers over the whole 4760 s lawnmower mission under the M2 tide) is
-rerun here as ``odin-sim`` runs it, streamed (``runs.closed_loop.run_streaming``: bounded
+rerun here as ``odin-sim`` runs it, streamed (``runs.loop.closed_loop.run_streaming``: bounded
 memory, the survey's cross-track and energy figures included), every controller in one of two
 worker processes, and every number compared with the tolerances of
 ``tests/test_paper_results.py`` (bit-identical on this machine; relative 1e-6 allows another
@@ -26,8 +26,8 @@ REGENERATE = "if the change is deliberate, regenerate with `python tools/survey_
 
 def _streamed_metrics(job: tuple[str, list[str], str]) -> dict:
     """Worker: one controller on the scenario with overrides, streamed; its metrics."""
-    from odin_sim.runs.closed_loop import run_streaming
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
+    from odin_sim.runs.loop.closed_loop import run_streaming
 
     scenario_name, overrides, controller = job
     return run_streaming(load_scenario(scenario_name, overrides), controller).metrics

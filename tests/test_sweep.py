@@ -25,11 +25,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from odin_sim.runs import cli, sweep_cli
-from odin_sim.runs.campaign import load_campaign
-from odin_sim.runs.sweep import run_campaign
-from odin_sim.runs.sweep_task import VOLATILE_COLUMNS
-from odin_sim.runs.sweep_workers import (
+from odin_sim.runs import cli
+from odin_sim.runs.cli import sweep_cmd as sweep_cli
+from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.sweep.engine import run_campaign
+from odin_sim.runs.sweep.task import VOLATILE_COLUMNS
+from odin_sim.runs.sweep.workers import (
     CLUSTER_CONFIG,
     TRIM_VARIABLE,
     differences,
@@ -72,7 +73,7 @@ def assert_same_table(table: pa.Table, reference: pa.Table) -> None:
 
 
 def assert_campaign_settings(client) -> None:
-    """Every worker runs with runs.sweep_workers' settings (no trim threshold, no profiler)."""
+    """Every worker runs with runs.sweep.workers' settings (no trim threshold, no profiler)."""
     settings = client.run(settings_here)
     assert settings
     assert {a: differences(s) for a, s in settings.items()} == {a: [] for a in settings}
@@ -290,7 +291,7 @@ def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference,
                     str(port),
                     "--no-dashboard",
                     "--preload",
-                    "odin_sim.runs.sweep_workers",
+                    "odin_sim.runs.sweep.workers",
                 ],
                 stdout=logs,
                 stderr=logs,
@@ -309,7 +310,7 @@ def test_an_existing_dask_cluster_gives_the_same_table(campaign_file, reference,
                         "127.0.0.1",
                         "--no-dashboard",
                         "--preload-nanny",  # as README starts them
-                        "odin_sim.runs.sweep_workers",
+                        "odin_sim.runs.sweep.workers",
                     ],
                     stdout=logs,
                     stderr=logs,
@@ -369,7 +370,7 @@ def test_the_settings_note_names_what_differs_on_which_workers() -> None:
     assert sweep_cli.settings_note(FakeClient({"a": campaign, "b": campaign})) is None
     note = sweep_cli.settings_note(FakeClient({"a": campaign, "b": defaults}))
     assert note is not None and "1 of 2 workers" in note and f"{TRIM_VARIABLE}=65536" in note
-    assert "--preload-nanny odin_sim.runs.sweep_workers" in note
+    assert "--preload-nanny odin_sim.runs.sweep.workers" in note
 
 
 def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, monkeypatch):
@@ -423,7 +424,7 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
 def test_record_reruns_the_worst_and_best_run_of_each_controller(
     campaign_file, reference, tmp_path
 ):
-    from odin_sim.runs.sweep_record import record_runs
+    from odin_sim.runs.sweep.record import record_runs
 
     written = record_runs(
         load_campaign(campaign_file), reference, tmp_path, {"worst": 1, "best": 1}
@@ -441,7 +442,7 @@ def test_record_reruns_the_worst_and_best_run_of_each_controller(
 
 def test_second_writer_to_one_folder_is_refused(tmp_path: Path, capsys) -> None:
     """One writer per output folder: a held lock makes a sweep exit 2 before any cluster."""
-    from odin_sim.hydro import atomic
+    from odin_sim.common import atomic
 
     (tmp_path / "camp.toml").write_text(CAMPAIGN)
     out = tmp_path / "out"

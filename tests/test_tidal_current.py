@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from odin_sim.common.validation import InvalidValueError
 from odin_sim.hydro.currents import M2_PERIOD_S, TidalCurrent
-from odin_sim.hydro.validation import InvalidValueError
-from odin_sim.runs.scenario import ScenarioError, load_scenario
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
 TIDE = TidalCurrent(
     major_mps=0.25,

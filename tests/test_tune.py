@@ -20,8 +20,10 @@ import optuna
 import pyarrow.parquet as pq
 import pytest
 
-from odin_sim.runs import cli, stopping, sweep_cli, tune
-from odin_sim.runs.campaign import load_campaign
+from odin_sim.runs import cli, stopping
+from odin_sim.runs.cli import sweep_cmd as sweep_cli
+from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.tune import study as tune
 
 TUNING = """
 scenario = "station-keeping"
@@ -148,8 +150,8 @@ def test_a_study_with_no_feasible_trial_says_why_and_what_it_did_not_write(
 
 def test_a_study_with_a_choice_says_nothing_of_it(finished: Path, tuning_file, tmp_path, capsys):
     assert (finished / "best.toml").is_file()
-    from odin_sim.runs.tune_outputs import trial_rows, why_no_choice
-    from odin_sim.runs.tuning_file import load_tuning
+    from odin_sim.runs.config.tuning import load_tuning
+    from odin_sim.runs.tune.outputs import trial_rows, why_no_choice
 
     study = optuna.load_study(study_name=None, storage=f"sqlite:///{finished / 'study.sqlite3'}")
     tuning = load_tuning(tuning_file)

@@ -1,4 +1,4 @@
-"""One rule for numbers, vectors and choices in every layer (hydro.validation), and the window
+"""One rule for numbers, vectors and choices in every layer (common.validation), and the window
 ramp that must fit inside its window."""
 
 from __future__ import annotations
@@ -10,14 +10,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from odin_sim.common import validation as check
 from odin_sim.control.reference import HelixPath, PaperPath, PointPath
 from odin_sim.control.regions import BoxRegion, SphereRegion
 from odin_sim.control.registry import make_gains
-from odin_sim.hydro import validation as check
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.scenario import ScenarioError, load_scenario
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
 # Not numbers, in any layer: booleans (also NumPy's), strings that look like numbers, lists.
 NOT_NUMBERS = [True, False, np.bool_(True), "0.2", "1", [0.2]]

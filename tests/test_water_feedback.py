@@ -23,7 +23,7 @@ from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
 from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import HydroParams
-from odin_sim.runs.closed_loop import run
+from odin_sim.runs.loop.closed_loop import run
 
 V_C = np.array([0.05, 0.05, 0.05])  # [m/s] in W
 RADIUS = 0.2  # [m]

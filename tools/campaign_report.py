@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
-from odin_sim.runs.campaign import load_campaign
-from odin_sim.runs.sweep_figures import write_campaign_figures
+from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.sweep.figures import write_campaign_figures
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs" / "results" / "campaigns"

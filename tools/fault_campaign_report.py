@@ -10,7 +10,7 @@ allocator and thruster, the three onsets side by side; then the paired verdicts)
 ``tools/campaign_report.py`` calls it for a campaign with these axes.
 
 Figures are over the perturbation window (100–200 s) unless marked "whole run"; the
-deviation and recovery are over the 30 s after the fault (``runs/fault_metrics.py``).
+deviation and recovery are over the 30 s after the fault (``runs/metrics/faults.py``).
 """
 
 from __future__ import annotations
@@ -154,11 +154,11 @@ def fault_free(rows: list[dict], scenario_name: str) -> dict[tuple[str, str], di
     fails (a baseline that moves, e.g. while the path speeds up, shows there too)."""
     from dataclasses import replace
 
-    from odin_sim.runs.closed_loop import run
-    from odin_sim.runs.fault_metrics import fault_metrics
-    from odin_sim.runs.metrics import compute_metrics
-    from odin_sim.runs.scenario import load_scenario
-    from odin_sim.runs.sweep_task import flatten_metrics
+    from odin_sim.runs.config.scenario import load_scenario
+    from odin_sim.runs.loop.closed_loop import run
+    from odin_sim.runs.metrics.faults import fault_metrics
+    from odin_sim.runs.metrics.run_metrics import compute_metrics
+    from odin_sim.runs.sweep.task import flatten_metrics
 
     controllers, _, onsets = axes(rows)
     out = {}
@@ -240,7 +240,7 @@ def write_fault_report(folder: Path) -> str:
         [
             f"# {folder.name}: per controller, allocator and dead thruster",
             "Window figures over 100–200 s; the whole run's force 2-norm over 0–270 s; deviation "
-            "and recovery over the 30 s after the fault (`runs/fault_metrics.py`).",
+            "and recovery over the 30 s after the fault (`runs/metrics/faults.py`).",
             full_table(rows),
             "## Does the region controller spend the least?",
             verdict_table(rows),

@@ -28,8 +28,8 @@ from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import single_fault_capability
 from odin_sim.runs import cli
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
 
 SCENARIOS = ("paper-constant-fault", "station-keeping-stuck")
 ALLOCATORS = {"pseudo_inverse": "blind", "box_qp": "fault-tolerant"}

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.runs import cli
-from odin_sim.runs.metrics import PAPER_TABLE
+from odin_sim.runs.metrics.run_metrics import PAPER_TABLE
 
 CASES = (
     ("paper-constant", "water"),

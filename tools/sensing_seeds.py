@@ -22,9 +22,9 @@ import numpy as np
 from scipy.stats import t as student_t
 
 from odin_sim.control.registry import PAPER_CONTROLLERS
-from odin_sim.runs.closed_loop import run
-from odin_sim.runs.metrics import compute_metrics
-from odin_sim.runs.scenario import load_scenario
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.loop.closed_loop import run
+from odin_sim.runs.metrics.run_metrics import compute_metrics
 
 CASES = ("paper-constant-sensed", "paper-sine-noise-sensed")
 KEYS = ("force_norm_N", "moment_norm_Nm", "max_error_m", "chattering", "thruster_effort",

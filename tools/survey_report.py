@@ -76,7 +76,7 @@ def thrust_check() -> str:
     """Can the vehicle hold the legs' speed against the tide? Drag along each leg direction
     against the largest force the thrusters give along it (the shipped scenario's numbers)."""
     from odin_sim.hydro.model import build_model
-    from odin_sim.runs.scenario import load_scenario
+    from odin_sim.runs.config.scenario import load_scenario
 
     scenario = load_scenario("survey")
     path, current, hydro = scenario.path, scenario.current, scenario.hydro

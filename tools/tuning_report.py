@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from odin_sim.runs.sweep_stats import pareto_front
+from odin_sim.runs.sweep.stats import pareto_front
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs" / "results" / "tuning"

@@ -2,7 +2,7 @@
 
 Parameters (run constants; angles in rad, rates as whole ticks per sample)::
 
-    P_VELOCITY_MODE  0/1 ground/water (runs.closed_loop.VELOCITY_*)
+    P_VELOCITY_MODE  0/1 ground/water (runs.loop.closed_loop.VELOCITY_*)
     P_REALISTIC      0 ideal (exact state), 1 sensors + estimator
     P_DT             control period [s]
     P_DEC_*          control ticks per sample of IMU, AHRS, DVL, depth, USBL

@@ -1,0 +1,3 @@
+"""The input files: scenarios, thruster faults, campaigns, tunings and overrides, read and
+validated.
+"""

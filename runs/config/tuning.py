@@ -1,0 +1,345 @@
+"""Tuning files: which gains of which controller to tune, on what, against which objectives.
+
+A tuning is a TOML file (shipped ones in ``runs/tuning/<name>.toml``)::
+
+    description = "one line"                  # optional
+    scenario = "paper-constant"               # shipped name or path (relative: to this file)
+    controller = "region_stsmc"               # registered name or path/to/file.py:NAME
+    seeds = [1, 2]                            # scenario seeds each trial is run on
+    aggregate = "mean"                        # over the seeds: "mean" or "worst"
+    trials = 24                               # trial budget (failed trials count) [-]
+    batch = 4                                 # trials asked, run and told together [-]
+    sampler = "nsga2"                         # "nsga2" (NSGA-II) or "tpe"
+    seed = 0                                  # sampler seed [-]
+    choose = "force_rms_N"                    # best.toml: the feasible trial best in this
+                                              # objective (default: the first objective)
+    [set]                                     # scenario overrides, the keys of --set
+    velocity_feedback = "water"
+    [gains]                                   # any field of the controller's gains
+    K = { low = 0.1, high = 10.0, scale = "log" }
+    kappa = { low = 1.0, high = 30.0 }        # scale "linear" (default)
+    [objectives]                              # metrics of metrics.json (window figures;
+    force_rms_N = "minimize"                  # whole_run.<name> for the whole run)
+    inside_region_fraction = "maximize"
+    [constraints]                             # optional: a metric <= or >= a bound
+    max_excess_m = { le = 0.02 }
+
+Every mistake is a :class:`TuningError`, one line naming the file, the field and the
+expectation (exit 2). The scenario is loaded with the overrides and each gain at both ends of
+its range, so a value the scenario or the controller rejects fails here, before any run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from odin_sim.common.limits import file_size_reason, over_limit
+from odin_sim.common.validation import describe, is_real
+from odin_sim.runs.errors import UserError, expand_user, is_file, one_line
+
+TUNING_DIR: Path = Path(__file__).resolve().parents[1] / "tuning"
+"""Folder of the shipped tuning files (package data ``runs/tuning/*.toml``)."""
+
+_TOP_KEYS = (
+    "description", "scenario", "controller", "seeds", "aggregate", "trials", "batch",
+    "sampler", "seed", "choose", "set", "gains", "objectives", "constraints",
+)  # fmt: skip
+SAMPLERS = ("nsga2", "tpe")
+AGGREGATES = ("mean", "worst")
+DIRECTIONS = ("minimize", "maximize")
+METRICS = (
+    "max_error_m", "max_axis_error_m", "max_excess_m", "mean_error_m", "rms_error_m",
+    "force_norm_N", "moment_norm_Nm", "force_rms_N", "moment_rms_Nm", "force_integral_Ns",
+    "moment_integral_Nms", "chattering", "chattering_command", "thruster_effort",
+    "thruster_effort_sq", "inside_region_fraction", "settling_time_s", "recovery_time_s",
+    "convergence_time_s",
+)  # fmt: skip
+"""Numeric metrics of ``metrics.json`` a tuning may name (``whole_run.<name>`` too)."""
+
+
+class TuningError(UserError):
+    """A tuning file is wrong: ``<file>: <field>: <expectation>``."""
+
+    def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
+        where = f"{source}: {field}" if field else str(source)
+        super().__init__(one_line(f"{where}: {reason}"))
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One tuned gain: a field of the controller's gains dataclass."""
+
+    name: str
+    low: float
+    high: float
+    log: bool
+
+    def override_key(self, controller: str) -> str:
+        return f"controllers.{controller}.{self.name}"
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A constraint: ``metric <= value`` (le) or ``metric >= value`` (ge)."""
+
+    metric: str
+    op: str  # "le" or "ge"
+    value: float
+
+    def violation(self, x: float) -> float:
+        """Optuna's constraint value: <= 0 when met [the metric's unit]."""
+        return x - self.value if self.op == "le" else self.value - x
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """A validated tuning file."""
+
+    name: str
+    source: Path
+    description: str
+    scenario: str  # shipped name or absolute path
+    controller: str  # as given (name or file spec)
+    controller_name: str  # the controller's registered name (its [controllers.<name>] table)
+    seeds: tuple[int, ...]
+    aggregate: str
+    trials: int
+    batch: int
+    sampler: str
+    seed: int
+    choose: str
+    fixed: Mapping[str, object]
+    gains: tuple[Gain, ...]
+    objectives: Mapping[str, str]  # metric -> "minimize" | "maximize"
+    constraints: tuple[Bound, ...]
+    sha256: str
+
+    def gain_overrides(self, params: Mapping[str, float]) -> list[str]:
+        """``--set`` strings of a trial's gains."""
+        return [
+            f"{g.override_key(self.controller_name)}={float(params[g.name])!r}" for g in self.gains
+        ]
+
+    def base_overrides(self) -> list[str]:
+        from odin_sim.runs.config.campaign import toml_value
+
+        return [f"{k}={toml_value(v)}" for k, v in self.fixed.items()]
+
+
+def tuning_names() -> tuple[str, ...]:
+    """Names of the shipped tuning files, sorted."""
+    return tuple(sorted(p.stem for p in TUNING_DIR.glob("*.toml")))
+
+
+def resolve_tuning(name_or_path: str | Path) -> Path:
+    """The file of a shipped tuning name, or an existing file path (absolute)."""
+    text = str(name_or_path)
+    candidate = expand_user(Path(text))
+    if is_file(candidate):
+        return candidate.resolve()
+    shipped = TUNING_DIR / f"{text}.toml"
+    if "/" not in text and not text.endswith(".toml") and is_file(shipped):
+        return shipped.resolve()
+    names = ", ".join(tuning_names()) or "none"
+    raise TuningError(text, None, f"no such tuning (shipped: {names}; or a .toml file path)")
+
+
+def _int(err, field: str, value: object, low: int) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < low:
+        raise err(field, f"expected an integer >= {low}, got {describe(value)}")
+    return value
+
+
+def _number(err, field: str, value: object) -> float:
+    if not is_real(value) or not math.isfinite(value):  # type: ignore[arg-type]
+        raise err(field, f"expected a finite number, got {describe(value)}")
+    return float(value)  # type: ignore[arg-type]
+
+
+def check_budget(err, field: str, trials: int, seeds: int) -> None:
+    """Refuse a trial budget past ``common.limits``: MAX_TUNING_TRIALS trials, MAX_RUNS runs
+    (trials × seeds), before any study or cluster starts."""
+    too_many = over_limit(trials, "MAX_TUNING_TRIALS", "trials")
+    if too_many is None:
+        too_many = over_limit(
+            trials * seeds, "MAX_RUNS", "runs", f"{trials} trials × {seeds} seeds"
+        )
+    if too_many:
+        raise err(field, too_many)
+
+
+def _metric(err, field: str, name: object) -> str:
+    base = (
+        name[len("whole_run.") :]
+        if isinstance(name, str) and name.startswith("whole_run.")
+        else name
+    )
+    if base not in METRICS:
+        raise err(field, f"expected a metric of metrics.json ({', '.join(METRICS)}), got {name!r}")
+    return str(name)
+
+
+def _gains(err, table: object, gain_fields: tuple[str, ...]) -> tuple[Gain, ...]:
+    if not isinstance(table, dict) or not table:
+        raise err("gains", "expected a table of gain = { low, high, scale }")
+    out = []
+    for name, spec in table.items():
+        field = f"gains.{name}"
+        if name not in gain_fields:
+            raise err(field, f"not a gain of the controller (its gains: {', '.join(gain_fields)})")
+        if not isinstance(spec, dict) or set(spec) - {"low", "high", "scale"}:
+            raise err(field, 'expected { low = number, high = number, scale = "log"|"linear" }')
+        if "low" not in spec or "high" not in spec:
+            raise err(field, "expected low and high (the bounds)")
+        low, high = (
+            _number(err, f"{field}.low", spec["low"]),
+            _number(err, f"{field}.high", spec["high"]),
+        )
+        scale = spec.get("scale", "linear")
+        if scale not in ("log", "linear"):
+            raise err(f"{field}.scale", f'expected "log" or "linear", got {scale!r}')
+        if not low < high:
+            raise err(field, f"expected low < high, got [{low}, {high}]")
+        if scale == "log" and low <= 0:
+            raise err(f"{field}.low", f"expected > 0 on a log scale, got {low}")
+        out.append(Gain(name, low, high, scale == "log"))
+    return tuple(out)
+
+
+def _constraints(err, table: object) -> tuple[Bound, ...]:
+    if not isinstance(table, dict):
+        raise err("constraints", "expected a table of metric = { le = number } or { ge = number }")
+    out = []
+    for name, spec in table.items():
+        field = f"constraints.{name}"
+        _metric(err, field, name)
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("le", "ge"):
+            raise err(field, "expected { le = number } or { ge = number }")
+        op, value = next(iter(spec.items()))
+        out.append(Bound(name, op, _number(err, f"{field}.{op}", value)))
+    return tuple(out)
+
+
+def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tuning:
+    """Read and validate a tuning file (see the module docstring).
+
+    Raises
+    ------
+    TuningError : one line naming the file, the field and what was expected
+    """
+    from odin_sim.control.registry import load_controller
+    from odin_sim.runs.config.campaign import _Reader
+
+    source = resolve_tuning(name_or_path)
+
+    def err(field: str | None, reason: str) -> TuningError:
+        return TuningError(source, field, reason)
+
+    too_big = file_size_reason(source)
+    if too_big:
+        raise err(None, too_big)
+    try:
+        data = source.read_bytes()
+        raw = tomllib.loads(data.decode("utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise err(None, f"invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise err(None, f"cannot read the file: {exc}") from None
+    unknown = [k for k in raw if k not in _TOP_KEYS]
+    if unknown:
+        raise err(unknown[0], f"unknown key (expected one of: {', '.join(_TOP_KEYS)})")
+    for key in ("scenario", "controller", "seeds", "trials", "gains", "objectives"):
+        if key not in raw:
+            raise err(key, "missing (required)")
+    reader = _Reader(source)
+    try:
+        scenario = reader.scenario_ref(raw["scenario"], "scenario")
+        fixed = reader.fixed(raw.get("set", {}))
+    except UserError as exc:
+        raise TuningError(source, None, str(exc).removeprefix(f"{source}: ")) from None
+    spec = raw["controller"]
+    if not isinstance(spec, str) or not spec:
+        raise err("controller", f"expected a controller name, got {spec!r}")
+    if spec.endswith(".py") or ".py:" in spec:
+        path = Path(spec.partition(":")[0])
+        if not path.is_absolute() and is_file(source.parent / path):
+            spec = str((source.parent / path).resolve()) + spec[len(spec.partition(":")[0]) :]
+    try:
+        controller = load_controller(spec)
+    except Exception as exc:  # ControllerError and what a plug-in raises: one line
+        raise err("controller", str(exc).splitlines()[0]) from None
+    gain_fields = tuple(f.name for f in dataclasses.fields(controller.gains))
+    seeds = raw["seeds"]
+    if not isinstance(seeds, list) or not seeds:
+        raise err("seeds", f"expected a non-empty list of integers >= 0, got {seeds!r}")
+    for s in seeds:
+        _int(err, "seeds", s, 0)
+    if len(set(seeds)) != len(seeds):
+        raise err("seeds", f"expected each seed once, got {seeds!r}")
+    aggregate = raw.get("aggregate", "mean")
+    if aggregate not in AGGREGATES:
+        raise err("aggregate", f"expected one of {', '.join(AGGREGATES)}, got {aggregate!r}")
+    sampler = raw.get("sampler", "nsga2")
+    if sampler not in SAMPLERS:
+        raise err("sampler", f"expected one of {', '.join(SAMPLERS)}, got {sampler!r}")
+    trials = _int(err, "trials", raw["trials"], 1)
+    check_budget(err, "trials", trials, len(seeds))
+    batch = _int(err, "batch", raw.get("batch", 4), 2 if sampler == "nsga2" else 1)
+    too_many = over_limit(batch, "MAX_TUNING_TRIALS", "trials per batch")
+    if too_many:
+        raise err("batch", too_many)
+    seed = _int(err, "seed", raw.get("seed", 0), 0)
+    gains = _gains(err, raw["gains"], gain_fields)
+    objectives_raw = raw["objectives"]
+    if not isinstance(objectives_raw, dict) or not objectives_raw:
+        raise err("objectives", 'expected a table of metric = "minimize" | "maximize"')
+    objectives: dict[str, str] = {}
+    for name, direction in objectives_raw.items():
+        _metric(err, f"objectives.{name}", name)
+        if direction not in DIRECTIONS:
+            raise err(f"objectives.{name}", f'expected "minimize" or "maximize", got {direction!r}')
+        objectives[name] = direction
+    constraints = _constraints(err, raw.get("constraints", {}))
+    choose = raw.get("choose", next(iter(objectives)))
+    if choose not in objectives:
+        raise err(
+            "choose", f"expected one of the objectives ({', '.join(objectives)}), got {choose!r}"
+        )
+    description = raw.get("description", "")
+    if not isinstance(description, str):
+        raise err("description", f"expected a string, got {description!r}")
+    for key in fixed:
+        if key == "seed" or any(key == g.override_key(controller.name) for g in gains):
+            raise err(f"set.{key}", "set by the tuning itself (seeds, gains)")
+    tuning = Tuning(
+        name=source.stem, source=source, description=description, scenario=scenario,
+        controller=spec, controller_name=controller.name, seeds=tuple(seeds),
+        aggregate=aggregate, trials=trials, batch=batch, sampler=sampler, seed=seed,
+        choose=choose, fixed=fixed, gains=gains, objectives=objectives,
+        constraints=constraints, sha256=hashlib.sha256(data).hexdigest(),
+    )  # fmt: skip
+    if check_scenario:
+        _check_scenario(tuning, err)
+    return tuning
+
+
+def _check_scenario(tuning: Tuning, err) -> None:
+    """Load the scenario with each end of the gains' ranges: a rejected value fails now."""
+    from odin_sim.runs.config.scenario import ScenarioError, load_scenario
+
+    for end in ("low", "high"):
+        params = {g.name: getattr(g, end) for g in tuning.gains}
+        try:
+            load_scenario(
+                tuning.scenario, [*tuning.base_overrides(), *tuning.gain_overrides(params)]
+            )
+        except ScenarioError as exc:
+            raise err(
+                exc.field and f"scenario {exc.field}", f"{exc.reason} (gains at {end})"
+            ) from None

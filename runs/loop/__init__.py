@@ -1,0 +1,1 @@
+"""The closed loop: its records, stages, the chunk driver and ``run``."""

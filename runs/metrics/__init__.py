@@ -1,0 +1,3 @@
+"""Run metrics: definitions on whole signals, the streaming counterparts, survey, faults and
+estimation.
+"""

@@ -1,0 +1,1 @@
+"""What a run leaves behind: recordings, spools, figures, JSON files, the viewer."""

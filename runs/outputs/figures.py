@@ -1,0 +1,152 @@
+"""Static figures of a comparison, laid out like the paper's Fig. 4–6, as PNG files (matplotlib).
+
+The Rerun recordings are the interactive view; these pictures are for README and papers:
+
+- ``paths_3d.png``: the desired path and the four 3-D trajectories (Fig. 4);
+- ``error.png``: the position-error norm of each controller against time, the perturbation
+  window shaded and the region radius marked (Fig. 5);
+- ``thrusters.png``: the eight thruster forces of each controller (Fig. 6).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
+
+from odin_sim.common.atomic import atomic_path
+from odin_sim.runs.outputs.record_spool import RecordRows
+from odin_sim.runs.signals import RunSignals
+
+Drawn = RunSignals | RecordRows
+"""What a figure draws: a run's signals, or its recorded overview (``runs.outputs.record_spool``:
+bounded, what ``odin-sim compare --figures`` passes)."""
+
+FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
+
+
+def _title(name: str) -> str:
+    """The controller's label (``Controller.label``), or its name if it has none."""
+    from odin_sim.control.interface import ControllerError
+    from odin_sim.control.registry import load_controller
+
+    try:
+        return load_controller(name).label or name
+    except ControllerError:  # a name from a results file, not loadable here
+        return name
+
+
+def write_comparison_figures(directory: Path, runs: Mapping[str, Drawn], title: str) -> list[Path]:
+    """Write the three figures of ``runs`` (controller name → signals or overview) into
+    ``directory`` (the rows as given: the caller bounds them).
+
+    Each file is written to a temporary name and renamed, so a failure leaves no partial PNG.
+    """
+    return [write_comparison_figure(directory, name, runs, title) for name in FIGURE_NAMES]
+
+
+def write_comparison_figure(
+    directory: Path, name: str, runs: Mapping[str, Drawn], title: str
+) -> Path:
+    """Write the figure ``name`` (one of :data:`FIGURE_NAMES`) of ``runs`` into ``directory``:
+    one of :func:`write_comparison_figures`' three, on its own (each can be drawn in another
+    process: they share nothing)."""
+    if not runs:
+        raise ValueError("runs: expected at least one controller's signals, got none")
+    makers = dict(zip(FIGURE_NAMES, (_paths_figure, _error_figure, _thruster_figure), strict=True))
+    figure = makers[name](runs, title)
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / name
+    with atomic_path(path) as partial:  # common.atomic: complete or absent
+        figure.savefig(partial, dpi=110, format="png")
+    return path
+
+
+def _grid(n: int) -> tuple[int, int]:
+    columns = 2 if n > 1 else 1
+    return math.ceil(n / columns), columns
+
+
+def _shade_window(axis: Axes, signals: Drawn) -> None:
+    start, end = signals.perturbation_window_s
+    if math.isfinite(start) and math.isfinite(end):
+        axis.axvspan(start, end, color="tab:orange", alpha=0.12, label="perturbation")
+
+
+def _paths_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
+    rows, columns = _grid(len(runs))
+    figure = Figure(figsize=(5.2 * columns, 4.4 * rows))
+    for k, (name, signals) in enumerate(runs.items()):
+        axis = figure.add_subplot(rows, columns, k + 1, projection="3d")
+        desired = signals.position_desired
+        actual = signals.eta[:, :3]
+        axis.plot(*desired.T, color="0.4", linestyle="--", linewidth=1.0, label="desired")
+        axis.plot(*actual.T, color="tab:blue", linewidth=1.2, label="vehicle")
+        axis.scatter(*actual[0], color="tab:green", s=15, label="start")
+        axis.set_xlabel("x [m]")
+        axis.set_ylabel("y [m]")
+        axis.set_zlabel("z [m]")
+        axis.set_title(_title(name), fontsize=10)
+        if k == 0:
+            axis.legend(fontsize=8, loc="upper left")
+    figure.suptitle(f"{title}: 3-D paths (cf. the paper's Fig. 4)")
+    figure.tight_layout()
+    return figure
+
+
+def _time_series_figure(
+    runs: Mapping[str, Drawn],
+    suptitle: str,
+    ylabel: str,
+    draw: Callable[[Axes, Drawn], None],
+    legend_columns: int,
+) -> Figure:
+    """One panel per controller against time [s], the perturbation window shaded."""
+    rows, columns = _grid(len(runs))
+    figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False)
+    for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
+        draw(axis, signals)
+        _shade_window(axis, signals)
+        axis.set_title(_title(name), fontsize=10)
+        axis.set_xlabel("time [s]")
+        axis.set_ylabel(ylabel)
+        axis.grid(alpha=0.3)
+        axis.legend(
+            fontsize=7 if legend_columns <= 3 else 6, ncol=legend_columns, loc="upper right"
+        )
+    for axis in list(axes.flat)[len(runs) :]:
+        axis.set_visible(False)
+    figure.suptitle(suptitle)
+    figure.tight_layout()
+    return figure
+
+
+def _draw_error(axis: Axes, signals: Drawn) -> None:
+    t = signals.time_s
+    for i, label in enumerate("xyz"):
+        axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
+    norm = np.linalg.norm(signals.position_error, axis=1)
+    axis.plot(t, norm, color="k", linewidth=1.0, label="|e|")
+    radius = signals.region_radius_m
+    if math.isfinite(radius):
+        axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
+
+
+def _draw_thrust(axis: Axes, signals: Drawn) -> None:
+    for k in range(signals.thrust.shape[1]):
+        axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
+
+
+def _error_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
+    suptitle = f"{title}: position error (cf. the paper's Fig. 5)"
+    return _time_series_figure(runs, suptitle, "position error [m]", _draw_error, 3)
+
+
+def _thruster_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
+    suptitle = f"{title}: thruster forces (cf. the paper's Fig. 6)"
+    return _time_series_figure(runs, suptitle, "thrust [N]", _draw_thrust, 5)

@@ -1,0 +1,1 @@
+"""Campaigns on Dask: the engine, its tasks, store, statistics, figures, progress."""

@@ -1,0 +1,66 @@
+"""``--record worst=N,best=N``: rerun a campaign's extreme runs and write their recordings.
+
+Per controller, the runs with status ok are ranked by the window's maximum position error
+[m]; the N largest ("worst") and N smallest ("best") are rerun in this process, exactly as
+the campaign ran them (same scenario, overrides and seed), and written as
+``DIR/recordings/<controller>-<worst|best>-<run index>.rrd`` by the CLI's recording path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import pyarrow as pa
+
+from odin_sim.runs.config.campaign import Campaign
+
+RANK_BY = "metrics.max_error_m"
+
+
+def selected(
+    table: pa.Table, controllers: tuple[str, ...], counts: Mapping[str, int]
+) -> dict[int, str]:
+    """Run index -> "worst" or "best", per controller by ``RANK_BY``."""
+    if RANK_BY not in table.column_names:
+        return {}
+    rows = table.select(["index", "controller", "status", RANK_BY]).to_pylist()
+    chosen: dict[int, str] = {}
+    for controller in controllers:
+        ranked = sorted(
+            (
+                r
+                for r in rows
+                if r["controller"] == controller and r["status"] == "ok" and r[RANK_BY] is not None
+            ),
+            key=lambda r: (r[RANK_BY], r["index"]),
+        )
+        for r in ranked[: counts.get("best", 0)]:
+            chosen[r["index"]] = "best"
+        for r in ranked[::-1][: counts.get("worst", 0)]:
+            chosen.setdefault(r["index"], "worst")
+    return chosen
+
+
+def record_runs(
+    campaign: Campaign, table: pa.Table, folder: Path, counts: Mapping[str, int]
+) -> list[Path]:
+    """Rerun the selected runs and write their recordings; return the paths."""
+    from odin_sim.runs import cli
+    from odin_sim.runs.config.scenario import load_scenario
+    from odin_sim.runs.outputs.recording import write_run_recording
+
+    chosen = selected(table, campaign.controllers, counts)
+    written = []
+    if chosen:
+        folder.mkdir(parents=True, exist_ok=True)
+    for task in campaign.tasks():
+        if task.index not in chosen:
+            continue
+        scenario = load_scenario(task.scenario, list(task.overrides))
+        path = folder / f"{task.controller}-{chosen[task.index]}-{task.index}.rrd"
+        outcome = cli._execute(scenario, task.controller, path.with_name(f".{path.name}.spool"))
+        write_run_recording(path, outcome.recorded, cli._recording_info(scenario, outcome))
+        outcome.recorded.remove()
+        written.append(path)
+    return written

@@ -1,0 +1,1 @@
+"""Gain tuning: the Optuna study and its result files."""
