@@ -7,8 +7,8 @@ Run by hand (not a test), from the repository root::
 
 The kinds are ``scenario``, ``overrides``, ``campaign``, ``tuning`` and ``cli`` (the argv of
 ``run``, ``compare``, ``sweep``, ``tune`` and ``view``, their work stubbed where it would
-start); the strategies and the property are ``tests/fuzz_inputs.py``'s, the same as the CI
-profile of ``tests/test_fuzz_inputs.py`` runs on a few hundred cases. Each case is
+start); the strategies and the property are ``tests/support/fuzz_inputs.py``'s, the same as the CI
+profile of ``tests/runs/config/test_fuzz_inputs.py`` runs on a few hundred cases. Each case is
 generated (no shrinking) and its outcome counted: accepted (loaded, and its dry run built
 finite loop inputs), refused (one clean line), help, or a failure, counted by its exception
 type and first line, with the first example of each printed.
@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
-from tests import fuzz_inputs as fz
+from tests.support import fuzz_inputs as fz
 
 KINDS = ("scenario", "overrides", "campaign", "tuning", "cli")
 REFUSAL_TIME_S = 1.0
@@ -47,7 +47,7 @@ REFUSAL_MEMORY_MB = 200.0
 
 
 class _Capture:
-    """capsys's ``readouterr`` for :func:`tests.fuzz_inputs.cli_outcome`."""
+    """capsys's ``readouterr`` for :func:`tests.support.fuzz_inputs.cli_outcome`."""
 
     def __init__(self) -> None:
         self.out, self.err = io.StringIO(), io.StringIO()

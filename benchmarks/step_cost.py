@@ -13,9 +13,9 @@ of µs per physics step at the default 1 ms, Euler, and its ratio to the bare st
 - the reference Python-callback step, ``Simulator(compiled=False).step(N)``.
 
 Part 2, for the choice of the default: each (integrator, dt) runs the 20 s six-DOF comparison
-of ``tests/test_vehicle_reference.py`` (scripted thrusts, constant and sine current) and
+of ``tests/hydro/test_vehicle_reference.py`` (scripted thrusts, constant and sine current) and
 reports the final and maximum position [mm] and attitude [deg] errors against the independent
-integration of Fossen's equations (``tests/fossen_reference.py``, imported from there: the
+integration of Fossen's equations (``tests/support/fossen_reference.py``, imported from there: the
 test and this script share one reference model), and the wall time per simulated second [ms].
 Euler runs on the compiled path, RK4 and implicitfast on the reference (callback) path, the
 only one that supports them.
@@ -40,7 +40,7 @@ import numpy as np  # noqa: E402
 from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent  # noqa: E402
 from odin_sim.hydro.model import build_model  # noqa: E402
 from odin_sim.hydro.simulator import Simulator  # noqa: E402
-from tests import fossen_reference as fr  # noqa: E402
+from tests.support import fossen_reference as fr  # noqa: E402
 
 DURATION_S = 20.0
 THRUSTS = np.array([4.0, -3.0, 2.0, 5.0, 1.0, -2.0, 3.0, 0.5])  # [N], any moderate command

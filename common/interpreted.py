@@ -4,7 +4,7 @@
 they are plain Python functions already. The reference paths (``Simulator(compiled=False)``,
 ``runs.loop.closed_loop.run(..., compiled=False)``) call kernels through :func:`interpreted`, which
 works in both cases. Only under ``NUMBA_DISABLE_JIT=1`` are the kernels a kernel calls
-interpreted too (the independent reference of ``tests/test_closed_loop_reference.py``).
+interpreted too (the independent reference of ``tests/runs/loop/test_closed_loop_reference.py``).
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@ Read straight from the binary STL that ``assets/build_meshes.py`` writes with tr
 divergence theorem: each triangle (a, b, c) and the origin span a tetrahedron of signed volume
 a·(b × c)/6 and centroid (a + b + c)/4; their sums are the closed surface's volume and first
 moment. Why not trimesh here: importing it costs about half a second and 60 MB in every
-process that builds a vehicle (each worker of ``odin-sim compare``); ``tests/test_assets.py``
-checks these numbers against trimesh's and against the spheroid's closed form.
+process that builds a vehicle (each worker of ``odin-sim compare``);
+``tests/packaging/test_assets.py`` checks these numbers against trimesh's and against the
+spheroid's closed form.
 """
 
 from __future__ import annotations

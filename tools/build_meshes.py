@@ -1,7 +1,7 @@
 """Build ODIN's hull and thruster-pod meshes with trimesh and write them to ``assets/meshes``.
 
 Run ``python -m assets.build_meshes`` after changing a dimension here; the test
-``tests/test_assets.py`` fails if the committed meshes differ from what this script makes.
+``tests/packaging/test_assets.py`` fails if the committed meshes differ from what this script makes.
 
 Dimensions (University of Hawaii ODIN, as quoted by Putranti & Ismail):
 - hull: oblate spheroid, 0.63 m horizontal and 0.61 m vertical diameter, centred on the

@@ -6,9 +6,9 @@
 and the other three figures are left out) and prints the Markdown tables README quotes.
 ``--tables`` prints them from an existing ``DIR/metrics.json`` without running anything.
 
-The folder is two levels under ``docs/results`` on purpose: ``tests/test_paper_results.py``
+The folder is two levels under ``docs/results`` on purpose: ``tests/results/test_paper_results.py``
 reruns every ``docs/results/*/metrics.json`` (paper-length runs), and
-``tests/test_survey_results.py`` reruns this one (4760 s per controller, streamed: about
+``tests/results/test_survey_results.py`` reruns this one (4760 s per controller, streamed: about
 20 s of CPU and 350 MB each).
 """
 

@@ -1,0 +1,169 @@
+"""The compiled closed loop equals the straightforward Python loop kept as the reference.
+
+Two comparisons:
+
+- in this process, ``run(..., compiled=False)``: the same stages run by the interpreter over the
+  callback simulator; the kernels those stages call are still compiled, so this checks the
+  loop's plumbing (records, order of stages, chunking);
+- in a subprocess with ``NUMBA_DISABLE_JIT=1``, the same reference run with every kernel
+  interpreted (controllers, kinematics, regions, the fuzzy table, hydro forces, allocation):
+  numba compiles nothing there, so a bug in how a kernel is compiled or in what the compiled
+  loop hands it (a swapped argument, a wrong record offset, a stale cache) shows up as a
+  difference. This is the independent check of the compiled path.
+
+``run(..., compiled=True)`` is ``runs.loop.closed_loop.closed_loop_chunk``: one numba loop that
+measures, runs the controller, allocates and calls MuJoCo's C ``mj_step`` with the hydro
+forces in ``qfrc_applied``. ``run(..., compiled=False)`` is a plain Python loop over the same
+kernels' ``.py_func`` and the reference simulator (a Python ``mjcb_passive`` callback adding
+the forces to ``qfrc_passive``). Every RunSignals array must agree within 1e-9 (the issue's
+bound).
+
+Observed (mujoco 4.0.1, numba 0.68.1, no ``fastmath`` anywhere): every array is bit-identical
+except ``wrench_realized``, which differs by ~1e-14 N: the compiled loop sums B·u in a
+plain loop, the reference with NumPy's ``configuration @ act`` (BLAS, another summation
+order). That is the only change in the order of floating-point operations; 1e-9 covers it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from odin_sim.control.reference import PaperPath
+from odin_sim.control.regions import SphereRegion
+from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
+from odin_sim.hydro.model import ThrusterParams
+from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.loop.closed_loop import run
+from tests.support.paths import REPO
+
+TOLERANCE = 1e-9
+DURATION_S = 2.0
+
+
+def _scenario(
+    velocity_feedback: str,
+    current: object,
+    control_rate_hz: float = 1000.0,
+    model_error: float = 0.0,
+    initial_eta: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+) -> SimpleNamespace:
+    return SimpleNamespace(
+        duration_s=DURATION_S,
+        timestep_s=0.001,
+        control_rate_hz=control_rate_hz,
+        velocity_feedback=velocity_feedback,
+        model_error=model_error,
+        hydro=HydroParams(),
+        thrusters=ThrusterParams(),
+        path=PaperPath.from_paper("smooth", 1.0, 240.0),
+        initial_eta=list(initial_eta),
+        region=SphereRegion(0.2),
+        current=current,
+        perturbation_window_s=(0.5, 1.5),
+        controller_gains={},
+    )
+
+
+SINE_NOISE = SineNoiseCurrent(
+    amplitude_mps=(0.05, 0.04, 0.02),
+    frequency_hz=0.5,
+    mean_mps=(0.02, 0.0, 0.0),
+    noise_std_mps=(0.01, 0.01, 0.005),
+    noise_filter_time_s=0.05,
+    seed=3,
+)
+WINDOWED = WindowedCurrent(ConstantCurrent((0.05, 0.05, 0.05)), 0.5, 1.5, ramp_s=0.3)
+
+CASES = {
+    # controller: scenario (feedback, current, and a few non-default settings between them)
+    "smc": _scenario("water", SINE_NOISE),
+    "fuzzy_smc": _scenario("ground", WINDOWED, initial_eta=(0.0, 1.0, 0.0, 0.1, -0.05, 0.3)),
+    "stsmc": _scenario("water", WINDOWED, control_rate_hz=250.0),
+    "region_stsmc": _scenario("ground", SINE_NOISE, model_error=0.1),
+}
+
+
+def _max_abs_difference(a: np.ndarray, b: np.ndarray) -> float:
+    assert a.shape == b.shape
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    finite = ~np.isnan(a)
+    return float(np.max(np.abs(a[finite] - b[finite]), initial=0.0))
+
+
+@pytest.mark.parametrize("controller", list(CASES))
+def test_compiled_loop_equals_reference(controller: str) -> None:
+    scenario = CASES[controller]
+    compiled = run(scenario, controller, compiled=True).signals
+    reference = run(scenario, controller, compiled=False).signals
+    assert compiled.n_samples == round(DURATION_S * scenario.control_rate_hz)
+    # the run must exercise the controller: the vehicle moves and the thrusters work
+    assert np.ptp(reference.eta[:, :3], axis=0).max() > 1e-3
+    assert np.abs(reference.thrust).max() > 0.1
+
+    differences = {}
+    for field in dataclasses.fields(compiled):
+        a, b = getattr(compiled, field.name), getattr(reference, field.name)
+        if isinstance(a, np.ndarray):
+            differences[field.name] = _max_abs_difference(a, b)
+        elif isinstance(a, float):
+            assert (math.isnan(a) and math.isnan(b)) or a == b, field.name
+        elif field.name == "region":  # the scenario's region object (None: point controller)
+            assert a is b, field.name
+        else:
+            assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True), field.name
+    worst = max(differences, key=differences.get)
+    assert differences[worst] <= TOLERANCE, f"{worst}: {differences[worst]:.3g} > {TOLERANCE}"
+
+
+def write_reference_signals(folder: str) -> None:
+    """Run every case with ``compiled=False`` and save its signals (called in the subprocess)."""
+    import numba
+
+    assert numba.config.DISABLE_JIT, "expected NUMBA_DISABLE_JIT=1"
+    for controller, scenario in CASES.items():
+        signals = run(scenario, controller, compiled=False).signals
+        arrays = {
+            f.name: getattr(signals, f.name)
+            for f in dataclasses.fields(signals)
+            if isinstance(getattr(signals, f.name), np.ndarray)
+        }
+        np.savez(Path(folder) / f"{controller}.npz", **arrays)
+
+
+@pytest.fixture(scope="module")
+def interpreted_signals(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("interpreted")
+    code = (
+        "from tests.runs.loop.test_closed_loop_reference import write_reference_signals\n"
+        f"write_reference_signals({str(folder)!r})\n"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True,
+        timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return folder
+
+
+@pytest.mark.parametrize("controller", list(CASES))
+def test_compiled_loop_equals_fully_interpreted_reference(controller, interpreted_signals) -> None:
+    compiled = run(CASES[controller], controller, compiled=True).signals
+    reference = np.load(interpreted_signals / f"{controller}.npz")
+    assert set(reference.files) >= {"eta", "nu", "wrench_command", "thrust", "sliding"}
+    assert np.abs(reference["thrust"]).max() > 0.1  # the controller worked
+    differences = {
+        name: _max_abs_difference(getattr(compiled, name), reference[name])
+        for name in reference.files
+    }
+    worst = max(differences, key=differences.get)
+    assert differences[worst] <= TOLERANCE, f"{worst}: {differences[worst]:.3g} > {TOLERANCE}"
