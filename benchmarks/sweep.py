@@ -10,7 +10,7 @@ Each round, on the same machine and in this order:
 1. the baseline: the single-run loop in this process (``run_task`` of each run one after the
    other: scenario load, model build, run, metrics) [s per run], with its minor page faults;
 2. the same runs as a campaign on a ``LocalCluster`` of 1 and of 2 workers as ``odin-sim
-   sweep`` starts it (``runs.cli.sweep_cmd._start_cluster``: ``runs.sweep.workers``' settings),
+   sweep`` starts it (``runs.sweep.cluster.start_local_cluster``: ``runs.sweep.workers``' settings),
    each cluster started and warmed up (one run per worker, so the numba kernels are loaded)
    before the clock starts; the clock covers submission to the last row stored
    (``runs.sweep.engine.execute``: scheduling, transfer, Parquet parts);
@@ -131,7 +131,7 @@ def worker_counters() -> dict[str, float]:
 
 
 def dask_defaults_cluster(workers: int) -> tuple[Any, Any]:
-    """``runs.cli.sweep_cmd._start_cluster``'s LocalCluster without ``runs.sweep.workers``."""
+    """``runs.sweep.cluster.start_local_cluster``'s LocalCluster without ``runs.sweep.workers``."""
     from distributed import Client, LocalCluster
 
     from odin_sim.runs.sweep.workers import local_cluster_kwargs
@@ -144,7 +144,7 @@ def campaign_time(
     campaign, start_cluster: Callable[[int], tuple[Any, Any]], workers: int, folder: Path
 ) -> dict[str, float]:
     """One campaign on a fresh cluster: wall [s], busy [s] and per-run counters."""
-    from odin_sim.runs.cli.sweep_cmd import _close
+    from odin_sim.runs.sweep.cluster import close_cluster
     from odin_sim.runs.sweep.engine import execute
     from odin_sim.runs.sweep.store import PartialStore
     from odin_sim.runs.sweep.task import run_task
@@ -179,7 +179,7 @@ def campaign_time(
             "trim": max(a["trim"] for a in after.values()),
         }
     finally:
-        _close(client, cluster)
+        close_cluster(client, cluster)
 
 
 def plain_child(campaign_path: str, indices: str) -> int:
@@ -260,10 +260,10 @@ def main() -> int:
     if args.plain_child:
         return plain_child(*args.plain_child)
 
-    from odin_sim.runs.cli.sweep_cmd import _start_cluster
     from odin_sim.runs.config.campaign import load_campaign
+    from odin_sim.runs.sweep.cluster import start_local_cluster
 
-    settings: dict[str, Callable[[int], tuple[Any, Any]]] = {"odin": _start_cluster}
+    settings: dict[str, Callable[[int], tuple[Any, Any]]] = {"odin": start_local_cluster}
     if not args.skip_defaults:
         settings["dask"] = dask_defaults_cluster
     label = {"odin": "odin-sim settings", "dask": "Dask defaults"}

@@ -57,6 +57,16 @@ class UserError(Exception):
     """A mistake of the user's: reported as one line, exit status 2."""
 
 
+class RunFailedError(Exception):
+    """A run raised: ``detail`` is its traceback, or its message alone when it is unstable."""
+
+    def __init__(self, controller: str, detail: str, has_traceback: bool = True) -> None:
+        super().__init__(controller)
+        self.controller = controller
+        self.detail = detail
+        self.has_traceback = has_traceback
+
+
 class SimulationUnstableError(RuntimeError):
     """The physics blew up (MuJoCo flagged NaN, Inf or huge values): the run has no result.
 

@@ -25,13 +25,16 @@ import signal
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 __all__ = [
     "STOP_SIGNALS",
+    "ResumableStop",
     "StopRequested",
     "deferred",
     "exit_status",
     "handling",
+    "resumable",
     "signal_name",
     "watch_parent",
 ]
@@ -47,6 +50,23 @@ class StopRequested(KeyboardInterrupt):
         super().__init__(signum)
         self.signum = signum
         self.exit_status = 128 + signum
+
+
+class ResumableStop(StopRequested):
+    """A stop (a signal, or a plain Ctrl-C: SIGINT) that ended a campaign or a tuning whose
+    work so far is kept in the folder ``out`` for ``--resume``; ``kept``: the runs stored
+    there [-] (None: not known)."""
+
+    def __init__(self, signum: int, out: Path, kept: int | None = None) -> None:
+        super().__init__(signum)
+        self.out = out
+        self.kept = kept
+
+
+def resumable(exc: BaseException, out: Path, kept: int | None = None) -> ResumableStop:
+    """``exc`` (a :class:`StopRequested` or a plain KeyboardInterrupt) as a
+    :class:`ResumableStop` of the folder ``out``."""
+    return ResumableStop(getattr(exc, "signum", signal.SIGINT), out, kept)
 
 
 class _State:

@@ -53,7 +53,8 @@ def task_key(campaign: Campaign, task: Task) -> str:
     return f"odin-sim-run-{campaign.sha256[:12]}-{task.index}"
 
 
-def _threads(client: Any) -> int:
+def worker_threads(client: Any) -> int:
+    """The worker threads of ``client``'s cluster (at least 1)."""
     workers = client.scheduler_info(n_workers=-1).get("workers", {})
     return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
@@ -92,7 +93,7 @@ def execute(
     missing: Iterator[Task] = (t for t in campaign.tasks() if t.key not in done)
     reused = total - sum(1 for t in campaign.tasks() if t.key not in done)
     progress = SweepProgress(total, reused, stream)
-    window = max(8, 4 * _threads(client))
+    window = max(8, 4 * worker_threads(client))
     pending: dict[Any, Task] = {}
     futures = as_completed()
     buffer: list[Mapping[str, object]] = []

@@ -3,19 +3,34 @@
 Per controller, the runs with status ok are ranked by the window's maximum position error
 [m]; the N largest ("worst") and N smallest ("best") are rerun in this process, exactly as
 the campaign ran them (same scenario, overrides and seed), and written as
-``DIR/recordings/<controller>-<worst|best>-<run index>.rrd`` by the CLI's recording path.
+``DIR/recordings/<controller>-<worst|best>-<run index>.rrd`` by ``odin-sim run``'s recording
+path (``runs.comparison``).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
 import pyarrow as pa
 
+from odin_sim.runs.comparison import execute_run, recording_info
 from odin_sim.runs.config.campaign import Campaign
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.errors import UserError
 
 RANK_BY = "metrics.max_error_m"
+
+
+def parse_record(text: str | None) -> dict[str, int]:
+    """``worst=N,best=N`` (either part optional) as {"worst": N, "best": N}."""
+    if text is None:
+        return {}
+    if not re.fullmatch(r"(worst|best)=\d+(,(worst|best)=\d+)?", text.strip()):
+        raise UserError(f"--record {text!r}: expected worst=N,best=N (N an integer >= 0)")
+    pairs = dict(part.split("=") for part in text.strip().split(","))
+    return {k: int(v) for k, v in pairs.items()}
 
 
 def selected(
@@ -46,8 +61,6 @@ def record_runs(
     campaign: Campaign, table: pa.Table, folder: Path, counts: Mapping[str, int]
 ) -> list[Path]:
     """Rerun the selected runs and write their recordings; return the paths."""
-    from odin_sim.runs import cli
-    from odin_sim.runs.config.scenario import load_scenario
     from odin_sim.runs.outputs.recording import write_run_recording
 
     chosen = selected(table, campaign.controllers, counts)
@@ -59,8 +72,8 @@ def record_runs(
             continue
         scenario = load_scenario(task.scenario, list(task.overrides))
         path = folder / f"{task.controller}-{chosen[task.index]}-{task.index}.rrd"
-        outcome = cli._execute(scenario, task.controller, path.with_name(f".{path.name}.spool"))
-        write_run_recording(path, outcome.recorded, cli._recording_info(scenario, outcome))
+        outcome = execute_run(scenario, task.controller, path.with_name(f".{path.name}.spool"))
+        write_run_recording(path, outcome.recorded, recording_info(scenario, outcome))
         outcome.recorded.remove()
         written.append(path)
     return written

@@ -1,7 +1,7 @@
 """A campaign's files: the resumable partial folder, and the finished set moved into place.
 
 While a campaign runs, ``DIR/partial/`` holds ``manifest.json`` (the campaign file's and its
-scenarios' SHA-256, the run count; written by ``runs.cli._write_json``) and
+scenarios' SHA-256, the run count; written by ``runs.outputs.json_files.write_json``) and
 ``parts/part-*.parquet``, the finished rows in batches, each part written to a temporary name
 and renamed (``os.replace``), so a part is whole or absent whatever kills the process.
 ``--resume`` reads the parts' run keys and runs only the others. At the end the rows are
@@ -27,16 +27,11 @@ import pyarrow.parquet as pq
 from odin_sim.common import atomic
 from odin_sim.runs.config.campaign import Campaign
 from odin_sim.runs.errors import UserError
+from odin_sim.runs.outputs.json_files import write_json
 from odin_sim.runs.sweep.task import VOLATILE_COLUMNS
 
 PARTIAL = "partial"
 RESULT_FILES = ("runs.parquet", "summary.json", "campaign.json")
-
-
-def _write_json(path: Path, data: object) -> None:
-    from odin_sim.runs.cli import _write_json as write  # the CLI's JSON, through common.atomic
-
-    write(path, data)
 
 
 def _replace_into(path: Path, write: Callable[[Path], None]) -> None:
@@ -99,7 +94,7 @@ class PartialStore:
                 "--resume, or remove that folder to start over"
             )
         store.parts.mkdir(parents=True)
-        _write_json(path, expected)
+        write_json(path, expected)
         return store
 
     def write_part(self, rows: Sequence[Mapping[str, object]]) -> None:
@@ -168,8 +163,8 @@ def finish(
     staging = atomic.make_staging(out)  # named after this process: cleanable if abandoned
     try:
         pq.write_table(table, staging / "runs.parquet")
-        _write_json(staging / "summary.json", summary)
-        _write_json(staging / "campaign.json", info)
+        write_json(staging / "summary.json", summary)
+        write_json(staging / "campaign.json", info)
         figures = write_figures(staging / "figures")
         written = atomic.commit_staging(staging, out, RESULT_FILES)
         if figures:

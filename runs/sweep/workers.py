@@ -21,7 +21,7 @@ the same run in a plain process does not pay (``benchmarks/sweep.py``, README "T
   the event-loop health tick every 20 ms. Slower here (:data:`CLUSTER_CONFIG`): a run's memory
   is bounded (one run's signals per worker), and none of these feeds scheduling.
 
-:data:`CLUSTER_CONFIG` is applied by ``runs.cli.sweep_cmd`` (``sweep`` and ``tune``) around the
+:data:`CLUSTER_CONFIG` is applied by ``runs.sweep.cluster`` (``sweep`` and ``tune``) around the
 start of a LocalCluster: the scheduler and the nannies read it when they are created, and
 each worker process gets :func:`worker_config` (again when its nanny restarts it after a
 crash). For a cluster started with the ``dask`` command line, the same settings come from
@@ -70,7 +70,7 @@ logger = logging.getLogger(__name__)
 def local_cluster_kwargs(workers: int) -> dict[str, Any]:
     """``distributed.LocalCluster`` arguments of a sweep's cluster, Dask's settings aside:
     ``workers`` single-threaded processes, every server on 127.0.0.1 (the dashboards on free
-    ports), quiet logs. ``runs.cli.sweep_cmd`` adds :func:`worker_config`; the throughput
+    ports), quiet logs. ``runs.sweep.cluster`` adds :func:`worker_config`; the throughput
     benchmark compares it with the same cluster without."""
     return {
         "n_workers": workers,

@@ -1002,15 +1002,15 @@ def cli_stubs(patch) -> None:
     """Stop every command where its work would start: ``patch(obj, name, value)`` (pytest's
     ``monkeypatch.setattr`` or ``unittest.mock.patch.object``-like) replaces the runs of
     ``run``/``compare``, the Dask cluster of ``sweep``/``tune`` and the viewer's process."""
-    from odin_sim.runs import cli
-    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs import comparison
     from odin_sim.runs.outputs import viewer
+    from odin_sim.runs.sweep import cluster
 
     def accepted(*args, **kwargs):
         raise Accepted
 
-    patch(cli, "_execute_and_write", accepted)
-    patch(sweep_cli, "dask_client", accepted)
+    patch(comparison, "_execute_and_write", accepted)
+    patch(cluster, "dask_client", accepted)
     patch(viewer, "_rerun_executable", lambda: "rerun")
     patch(viewer.subprocess, "call", accepted)
     patch(viewer.subprocess, "Popen", accepted)

@@ -20,10 +20,11 @@ import pytest
 from rerun.chunk import RrdReader
 
 from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller
-from odin_sim.runs import cli
+from odin_sim.runs import cli, comparison
 from odin_sim.runs.config.scenario import SCENARIO_DIR, load_scenario, scenario_names
 from odin_sim.runs.outputs import viewer
 from odin_sim.runs.outputs.recording import PLOT_SIGNALS
+from odin_sim.runs.version import package_version
 from tests.support.paths import REPO
 
 CONTRACT_KEYS = (
@@ -81,7 +82,7 @@ def no_runner(monkeypatch):
     def forbidden(*_args, **_kwargs):
         raise AssertionError("a run started although the input was invalid")
 
-    monkeypatch.setattr(cli, "_run_closed_loop", forbidden)
+    monkeypatch.setattr(comparison, "_run_closed_loop", forbidden)
 
 
 @pytest.fixture(scope="module")
@@ -248,7 +249,7 @@ def test_a_failing_run_leaves_no_output(tmp_path: Path, monkeypatch, capsys):
 
         return closed_loop.run_streaming(scenario, controller, sinks, progress)
 
-    monkeypatch.setattr(cli, "_run_closed_loop", failing)
+    monkeypatch.setattr(comparison, "_run_closed_loop", failing)
     out = tmp_path / "out"
     assert cli.main(["compare", "station-keeping", "--jobs", "1", "--out", str(out), *SHORT]) == 1
     err = capsys.readouterr().err
@@ -291,7 +292,7 @@ def test_run_end_to_end(scenario: str, controller: str, tmp_path: Path, capsys):
     meta = data["meta"]
     assert meta["scenario_file"] == f"runs/scenarios/{scenario}.toml"  # not a machine path
     assert meta["velocity_feedback"] == "water" and meta["seed"] == load_scenario(scenario).seed
-    assert meta["version"] == cli.package_version() and meta["duration_s"] == 3.0
+    assert meta["version"] == package_version() and meta["duration_s"] == 3.0
     assert meta["perturbation_window_s"] == [1.0, 2.5]
     assert data["runs"][controller]["perturbation_window_s"] == [1.0, 2.5]
 

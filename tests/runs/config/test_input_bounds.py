@@ -275,12 +275,12 @@ def test_a_hundred_million_seeds_are_refused_before_they_are_made(tmp_path):
 
 
 def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
-    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs.sweep import cluster
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused campaign")
 
-    monkeypatch.setattr(sweep_cli, "dask_client", no_cluster)
+    monkeypatch.setattr(cluster, "dask_client", no_cluster)
     path = _campaign(tmp_path, """\
         scenario = "paper-constant"
         controllers = ["smc", "stsmc", "fuzzy_smc", "region_stsmc"]
@@ -363,12 +363,12 @@ def test_trials_times_seeds_past_the_run_limit_are_refused(tmp_path):
 
 
 def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
-    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs.sweep import cluster
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused --trials")
 
-    monkeypatch.setattr(sweep_cli, "dask_client", no_cluster)
+    monkeypatch.setattr(cluster, "dask_client", no_cluster)
     out = tmp_path / "out"
     argv = ["tune", str(_tuning(tmp_path, 2)), "--trials", "100000000", "--out", str(out)]
     line = the_one_error_line(argv, out, capsys)

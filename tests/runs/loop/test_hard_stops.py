@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from odin_sim.common import atomic
-from odin_sim.runs import cli
+from odin_sim.runs import cli, comparison
 
 # The window moved inside short runs (every shipped scenario has one).
 WINDOW = [
@@ -235,7 +235,7 @@ def test_recordings_larger_than_the_free_disk_exit_2(tmp_path: Path, monkeypatch
     def forbidden(*_args, **_kwargs):
         raise AssertionError("a run started although the output cannot fit")
 
-    monkeypatch.setattr(cli, "_run_closed_loop", forbidden)
+    monkeypatch.setattr(comparison, "_run_closed_loop", forbidden)
     Usage = namedtuple("Usage", "total used free")
     monkeypatch.setattr(shutil, "disk_usage", lambda _p: Usage(10**9, 10**9 - 10**6, 10**6))
     out = tmp_path / "out"

@@ -148,12 +148,12 @@ def test_a_recording_from_the_spool_equals_one_from_the_signals(tmp_path: Path) 
     """Written chunk by chunk from the spool, or from the whole signals: the same rows."""
     import rerun as rr
 
-    from odin_sim.runs import cli
+    from odin_sim.runs.comparison import execute_run, recording_info
     from odin_sim.runs.outputs.recording import write_run_recording
 
     scenario = load_scenario("station-keeping", ["duration_s=130"])  # 6500 rows: 3 chunks
-    outcome = cli._execute(scenario, "region_stsmc", tmp_path / "spool.f64")
-    info = cli._recording_info(scenario, outcome)
+    outcome = execute_run(scenario, "region_stsmc", tmp_path / "spool.f64")
+    info = recording_info(scenario, outcome)
     signals = run(scenario, "region_stsmc").signals
     rr.set_strict_mode(True)
     try:

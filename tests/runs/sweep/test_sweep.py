@@ -26,8 +26,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.runs import cli
-from odin_sim.runs.cli import sweep_cmd as sweep_cli
 from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.sweep import cluster as sweep_cluster
 from odin_sim.runs.sweep.engine import run_campaign
 from odin_sim.runs.sweep.task import VOLATILE_COLUMNS
 from odin_sim.runs.sweep.workers import (
@@ -81,11 +81,11 @@ def assert_campaign_settings(client) -> None:
 
 @contextlib.contextmanager
 def local_client(workers: int):
-    cluster, client = sweep_cli._start_cluster(workers)
+    cluster, client = sweep_cluster.start_local_cluster(workers)
     try:
         yield client
     finally:
-        sweep_cli._close(client, cluster)
+        sweep_cluster.close_cluster(client, cluster)
 
 
 @pytest.fixture(scope="module")
@@ -367,8 +367,8 @@ def test_the_settings_note_names_what_differs_on_which_workers() -> None:
     assert f"{TRIM_VARIABLE}=65536" in differences(defaults)
     assert "distributed.worker.profile.enabled=True" in differences(defaults)
     assert differences({**campaign, "distributed.admin.tick.interval": "1000ms"}) == []
-    assert sweep_cli.settings_note(FakeClient({"a": campaign, "b": campaign})) is None
-    note = sweep_cli.settings_note(FakeClient({"a": campaign, "b": defaults}))
+    assert sweep_cluster.settings_note(FakeClient({"a": campaign, "b": campaign})) is None
+    note = sweep_cluster.settings_note(FakeClient({"a": campaign, "b": defaults}))
     assert note is not None and "1 of 2 workers" in note and f"{TRIM_VARIABLE}=65536" in note
     assert "--preload-nanny odin_sim.runs.sweep.workers" in note
 
@@ -377,8 +377,8 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
     def no_cluster(*_args, **_kwargs):
         raise AssertionError("a cluster started although the input was invalid")
 
-    monkeypatch.setattr(sweep_cli, "_start_cluster", no_cluster)
-    monkeypatch.setattr(sweep_cli, "_connect", no_cluster)
+    monkeypatch.setattr(sweep_cluster, "start_local_cluster", no_cluster)
+    monkeypatch.setattr(sweep_cluster, "connect", no_cluster)
     cases = [
         (
             CAMPAIGN.replace('"stsmc", "region_stsmc"', '"stsmc", "nope"'),

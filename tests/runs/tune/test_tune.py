@@ -21,8 +21,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.runs import cli, stopping
-from odin_sim.runs.cli import sweep_cmd as sweep_cli
 from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.sweep import cluster as sweep_cluster
 from odin_sim.runs.tune import study as tune
 
 TUNING = """
@@ -65,11 +65,11 @@ def tuning_file(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def scheduler():
     """A two-worker LocalCluster on 127.0.0.1 for the tests that pass --scheduler."""
-    cluster, client = sweep_cli._start_cluster(2)
+    cluster, client = sweep_cluster.start_local_cluster(2)
     try:
         yield cluster.scheduler_address
     finally:
-        sweep_cli._close(client, cluster)
+        sweep_cluster.close_cluster(client, cluster)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,67 @@
+"""``odin-sim compare``: the controllers on a scenario (``runs.compare``), and the table."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import odin_sim.runs as api
+from odin_sim.control import registry
+from odin_sim.runs.cli.scenario_options import add_scenario_options, overrides
+from odin_sim.runs.cli.summary import print_written
+
+
+def add_parser(commands: Any) -> None:
+    """Register ``compare`` on the CLI's sub-command parsers."""
+    p = commands.add_parser(
+        "compare",
+        help="run the controllers (default: the paper's four) on a scenario and compare them",
+        description="Run the controllers in parallel processes; write DIR/<controller>.rrd "
+        "for each, DIR/comparison.rrd (all overlaid) and DIR/metrics.json, and print the "
+        "comparison beside the paper's numbers.",
+    )
+    add_scenario_options(p)
+    p.add_argument(
+        "-c",
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="a controller to compare (repeatable; default: "
+        f"{', '.join(registry.PAPER_CONTROLLERS)}); a name or path/to/file.py:NAME",
+    )
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="parallel processes (default: min(4, CPUs)); 1 runs them in this process",
+    )
+    p.add_argument(
+        "--figures",
+        action="store_true",
+        help="also write DIR/figures/{paths_3d,error,thrusters}.png (the paper's Fig. 4-6)",
+    )
+    p.set_defaults(func=command)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run the ``compare`` command; returns the exit status."""
+    controllers = api.resolve_controllers(args.controller or registry.PAPER_CONTROLLERS)
+    if args.jobs is not None and args.jobs < 1:
+        raise api.UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
+    scenario = api.load_scenario(args.scenario, overrides(args))
+    done = api.compare(
+        scenario, list(controllers.values()), args.out, jobs=args.jobs, figures=args.figures,
+        stream=None if args.quiet else sys.stderr,
+    )  # fmt: skip
+    if not args.quiet:
+        wall = ", ".join(f"{n} {o.wall_time_s:.1f} s" for n, o in done.outcomes.items())
+        print(
+            f"{scenario.name}: {scenario.duration_s:g} s simulated per controller "
+            f"(velocity feedback: {scenario.velocity_feedback}, seed {scenario.seed}; "
+            f"wall time {wall})"
+        )
+        print(api.comparison_table({n: o.metrics for n, o in done.outcomes.items()}))
+        print_written(done.written)
+    return 0
