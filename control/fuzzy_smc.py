@@ -13,7 +13,8 @@ import numpy as np
 from numba import carray, njit
 
 from odin_sim.common.validation import require_nonnegative, require_positive
-from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface, fuzzy_gain
+from odin_sim.control.fuzzy_surface import fuzzy_gain
+from odin_sim.control.fuzzy_surface_cache import cached_fuzzy_gain_surface
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_BAD_STATE,

@@ -1,21 +1,16 @@
 """The fuzzy SMC's gain surface K_f(s, ṡ) as a table, and the compiled kernel that reads it.
 
 The table is built from the Mamdani system in ``control.fuzzy_gain`` and kept on disk
-(:func:`cached_fuzzy_gain_surface`); this module holds only what the closed loop needs at run
+(``control.fuzzy_surface_cache``); this module holds only what the closed loop needs at run
 time (no scikit-fuzzy, so a process that runs from the stored table never loads it).
 """
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
-from pathlib import Path
 
-import numba
 import numpy as np
 from numba import njit
-
-from odin_sim.common.atomic import atomic_path
 
 
 @njit(cache=True)
@@ -116,43 +111,3 @@ class FuzzyGainSurface:
             self.table,
         )
         return flat.reshape(a.shape)
-
-
-def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface:
-    """The surface of ``control.fuzzy_gain.fuzzy_gain_surface``, kept on disk between processes.
-
-    Building it needs scikit-fuzzy (about 1.3 s to import) and about 0.5 s of inference, in
-    every worker that runs the fuzzy controller; the table is the same each time. It is stored
-    as ``fuzzy_surface-<digest>.npz`` in numba's cache folder, the digest being that of the
-    kernel sources (``common.numba_cache``), which include ``control/fuzzy_gain.py``: an edit of
-    the fuzzy system gives a new file. A missing, unreadable or unwritable cache only means the
-    surface is built here.
-    """
-    from odin_sim.common.numba_cache import source_digest
-
-    folder = Path(cache_dir if cache_dir is not None else (numba.config.CACHE_DIR or ""))
-    path = folder / f"fuzzy_surface-{source_digest()[:16]}.npz" if str(folder) else None
-    if path is not None and path.is_file():
-        try:
-            with np.load(path) as stored:
-                arrays = [stored[name].copy() for name in ("s_grid", "s_dot_grid", "table")]
-            for array in arrays:
-                array.flags.writeable = False
-            return FuzzyGainSurface(*arrays)
-        except (OSError, KeyError, ValueError):
-            pass  # a damaged file: build anew below and overwrite it
-    from odin_sim.control.fuzzy_gain import fuzzy_gain_surface  # loads scikit-fuzzy
-
-    surface = fuzzy_gain_surface()
-    if path is not None:
-        with contextlib.suppress(OSError):
-            path.parent.mkdir(parents=True, exist_ok=True)
-            # a cache: atomic (readers never see half a file) but not fsynced
-            with atomic_path(path, suffix=".npz", durable=False) as partial:
-                np.savez(
-                    partial,
-                    s_grid=surface.s_grid,
-                    s_dot_grid=surface.s_dot_grid,
-                    table=surface.table,
-                )
-    return surface

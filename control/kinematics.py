@@ -18,10 +18,11 @@ so a closed loop fails loudly instead of propagating NaN. :func:`rotation_matrix
 quaternion conversions are defined everywhere and never raise for that reason.
 
 All numerical functions are numba ``@njit(cache=True)`` kernels on float64 scalars and arrays,
-so a closed-loop kernel can call them; :func:`euler_from_quat_wxyz`, which the loop's true-state
-stage calls at every tick, is a lean kernel (``common.lean_kernel``: no reference counting, no
-allocation). The ``*_into`` variants write into a caller's array and allocate nothing. MuJoCo
-quaternions are w-x-y-z.
+so a closed-loop kernel can call them. The ``*_into`` variants write into a caller's array and
+allocate nothing. The attitude conversions (:func:`rotation_matrix`, :func:`rotation_matrix_into`,
+:func:`euler_from_quat_wxyz`, :func:`quat_wxyz_from_euler`) are ``common.frames``' (the one
+module of every rotation, quaternion and Euler conversion), re-exported here for controllers
+and plug-ins. MuJoCo quaternions are w-x-y-z.
 """
 
 from __future__ import annotations
@@ -31,7 +32,12 @@ import math
 import numpy as np
 from numba import njit
 
-from odin_sim.common.lean_kernel import lean_kernel
+from odin_sim.common.frames import (
+    euler_from_quat_wxyz,
+    quat_wxyz_from_euler,
+    rotation_matrix,
+    rotation_matrix_into,
+)
 
 __all__ = [
     "COS_PITCH_MIN",
@@ -73,56 +79,6 @@ def _check_pitch(theta: float) -> float:
             "(|cos(theta)| < cos(89 deg)) or is not finite; the ZYX Euler-rate map T is undefined"
         )
     return c
-
-
-@njit(cache=True)
-def rotation_matrix_into(phi: float, theta: float, psi: float, out: np.ndarray) -> np.ndarray:
-    """Write the body-to-world rotation :math:`R = R_z(\\psi) R_y(\\theta) R_x(\\phi)` into out.
-
-    Parameters
-    ----------
-    phi, theta, psi : float
-        Roll, pitch, yaw [rad].
-    out : ndarray, shape (3, 3)
-        Destination, float64.
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        ``out``; ``v_world = out @ v_body``.
-    """
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    out[0, 0] = cp * ct
-    out[0, 1] = -sp * cf + cp * st * sf
-    out[0, 2] = sp * sf + cp * cf * st
-    out[1, 0] = sp * ct
-    out[1, 1] = cp * cf + sf * st * sp
-    out[1, 2] = -cp * sf + st * sp * cf
-    out[2, 0] = -st
-    out[2, 1] = ct * sf
-    out[2, 2] = ct * cf
-    return out
-
-
-@njit(cache=True)
-def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Body-to-world rotation :math:`R = R_z(\\psi) R_y(\\theta) R_x(\\phi)`.
-
-    This is the matrix the paper prints as :math:`J_1^{-1}` in Eq. 2 (Fossen's :math:`R_b^n`).
-
-    Parameters
-    ----------
-    phi, theta, psi : float
-        Roll, pitch, yaw [rad].
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        Proper orthogonal matrix with ``v_world = R @ v_body``.
-    """
-    return rotation_matrix_into(phi, theta, psi, np.empty((3, 3)))
 
 
 @njit(cache=True)
@@ -363,63 +319,3 @@ def wrap_angle(a: float) -> float:
     if m >= _TWO_PI:
         m -= _TWO_PI
     return math.pi - m
-
-
-@lean_kernel
-def euler_from_quat_wxyz(q: np.ndarray) -> tuple[float, float, float]:
-    """ZYX Euler angles of a body-to-world unit quaternion in MuJoCo's w-x-y-z order.
-
-    The quaternion is normalized first. At exactly θ = ±90° roll and yaw are not unique; the
-    returned pair is still a valid decomposition.
-
-    Parameters
-    ----------
-    q : ndarray, shape (4,)
-        Quaternion [w, x, y, z] (any nonzero norm).
-
-    Returns
-    -------
-    tuple of float
-        (φ, θ, ψ) [rad], φ, ψ in (-π, π], θ in [-π/2, π/2].
-
-    Raises
-    ------
-    ValueError
-        If the norm of ``q`` is zero or not finite.
-    """
-    n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
-    if not (n2 > 0.0 and n2 < math.inf):
-        raise ValueError("quaternion has zero or non-finite norm")
-    inv = 1.0 / math.sqrt(n2)
-    w, x, y, z = q[0] * inv, q[1] * inv, q[2] * inv, q[3] * inv
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    s = min(1.0, max(-1.0, s))
-    theta = math.asin(s)
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
-
-
-@njit(cache=True)
-def quat_wxyz_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Unit quaternion [w, x, y, z] of :math:`R_z(\\psi) R_y(\\theta) R_x(\\phi)` (body to world).
-
-    Parameters
-    ----------
-    phi, theta, psi : float
-        Roll, pitch, yaw [rad].
-
-    Returns
-    -------
-    ndarray, shape (4,)
-        MuJoCo-ordered quaternion (scalar first).
-    """
-    cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    q = np.empty(4)
-    q[0] = cf * ct * cp + sf * st * sp
-    q[1] = sf * ct * cp - cf * st * sp
-    q[2] = cf * st * cp + sf * ct * sp
-    q[3] = cf * ct * sp - sf * st * cp
-    return q

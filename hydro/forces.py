@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from odin_sim.common.frames import quat_rotation_entries
 from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.hydro.model import VehicleModel
 
@@ -56,28 +57,6 @@ def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
 
 
 @lean_kernel
-def rotation_entries(
-    q: np.ndarray,
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """The rotation matrix (body to world) of a unit quaternion q = [w, x, y, z], row by row
-    as nine floats (no array: the hydrodynamic force keeps it in registers)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return (
-        1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
-    )  # fmt: skip
-
-
-@lean_kernel
-def quat_to_rotation(q: np.ndarray, R: np.ndarray) -> None:
-    """Rotation matrix R (body to world) of a unit quaternion q = [w, x, y, z], written in R."""
-    (
-        R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]
-    ) = rotation_entries(q)  # fmt: skip
-
-
-@lean_kernel
 def hydro_generalized_force(
     qpos: np.ndarray,
     qvel: np.ndarray,
@@ -101,7 +80,7 @@ def hydro_generalized_force(
     coeffs : packed coefficients from ``pack_coefficients``
     out : (6,) [force at the origin in W (N); moment about the origin in B (N m)]
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(qpos[3:7])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation_entries(qpos[3:7])
     # velocity relative to the water, in B: v_r = Rᵀ (v_W − V_c)
     rel_w0 = qvel[0] - current_velocity[0]
     rel_w1 = qvel[1] - current_velocity[1]

@@ -23,12 +23,12 @@ from numba import njit, typeof
 
 from odin_sim.common import mujoco_log
 from odin_sim.common import validation as check
+from odin_sim.common.frames import euler_from_quat_wxyz, quat_to_rotation, quat_wxyz_from_euler
 from odin_sim.common.interpreted import interpreted
 from odin_sim.common.mujoco_c import addresses, mj_step
-from odin_sim.control.kinematics import euler_from_quat_wxyz, quat_wxyz_from_euler
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, CurrentSampler, NoCurrent, require_current
-from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
+from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients
 from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
 

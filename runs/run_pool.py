@@ -28,7 +28,10 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
+from numba.core.registry import cpu_target
+
 from odin_sim.runs import stopping
+from odin_sim.runs.loop.kernel_needs import compile_quietly
 
 WORKER_MODULES = (
     "odin_sim.runs.loop.closed_loop", "odin_sim.runs.metrics.stream",
@@ -55,8 +58,6 @@ def report(name: str, fraction: float) -> None:
 def prepare_worker() -> None:
     """Import the simulation and initialize numba's compiler (what a worker's first run would
     do, done while the command's process is still preparing)."""
-    from numba.core.registry import cpu_target
-
     for module in WORKER_MODULES:
         importlib.import_module(module)
     cpu_target.target_context.refresh()
@@ -112,8 +113,6 @@ class RunPool:
         for them all: each kernel is compiled once, by one worker; the others load it from
         numba's cache. A kernel that fails to compile fails again in its run, which reports
         it."""
-        from odin_sim.runs.loop.kernel_needs import compile_quietly
-
         wait_all(self.submit(compile_quietly, need) for need in needs)
 
 

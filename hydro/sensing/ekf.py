@@ -35,7 +35,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odin_sim.hydro.forces import quat_to_rotation
+from odin_sim.common.frames import (
+    quat_error,
+    quat_exp,
+    quat_multiply,
+    quat_normalize,
+    quat_to_rotation,
+)
 from odin_sim.hydro.sensing.layout import (
     E_BA,
     E_BG,
@@ -51,7 +57,6 @@ from odin_sim.hydro.sensing.layout import (
     X_Q,
     X_V,
 )
-from odin_sim.hydro.sensing.quaternion import quat_error, quat_exp, quat_multiply, quat_normalize
 
 VARIANCE_FLOOR = 1e-14
 """Smallest measurement variance [unit²] the filter assumes (a zero-noise sensor stays finite)."""

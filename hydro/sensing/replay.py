@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odin_sim.control.kinematics import rotation_matrix_into
+from odin_sim.common.frames import quat_error, quat_from_euler_into, rotation_matrix_into
 from odin_sim.hydro.sensing.layout import (
     N_ERR,
     P_DEC_IMU,
@@ -28,7 +28,6 @@ from odin_sim.hydro.sensing.layout import (
     X_Q,
     X_V,
 )
-from odin_sim.hydro.sensing.quaternion import quat_error, quat_from_euler
 from odin_sim.hydro.sensing.stage import SensorNoise, sensed_measure
 
 
@@ -40,7 +39,7 @@ def error_state(
     """dx (18) = truth ⊖ estimate (module docstring), true biases from the sensor state."""
     x = state[S_X:]
     q = np.empty(4)
-    quat_from_euler(eta[3], eta[4], eta[5], q)
+    quat_from_euler_into(eta[3], eta[4], eta[5], q)
     th = np.empty(3)
     quat_error(x[X_Q : X_Q + 4], q, th)
     for i in range(3):

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from odin_sim.common.frames import quat_exp, quat_multiply
 from odin_sim.hydro.sensing.layout import (
     P_ACCEL_NOISE,
     P_ACCEL_WALK,
@@ -37,7 +38,6 @@ from odin_sim.hydro.sensing.layout import (
     P_WT_FLOOR,
     P_WT_SCALE,
 )
-from odin_sim.hydro.sensing.quaternion import quat_exp, quat_multiply
 
 
 @njit(cache=True)

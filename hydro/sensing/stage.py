@@ -36,8 +36,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from odin_sim.control.kinematics import euler_from_quat_wxyz
-from odin_sim.hydro.forces import quat_to_rotation
+from odin_sim.common.frames import (
+    euler_from_quat_wxyz,
+    quat_exp,
+    quat_from_euler_into,
+    quat_multiply,
+    quat_to_rotation,
+)
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.ekf import (
     propagate,
@@ -119,7 +124,6 @@ from odin_sim.hydro.sensing.layout import (
     X_SIZE,
     X_V,
 )
-from odin_sim.hydro.sensing.quaternion import quat_exp, quat_from_euler, quat_multiply
 from odin_sim.hydro.sensing.sensors import (
     ahrs_sample,
     depth_sample,
@@ -322,7 +326,7 @@ def _initialize(
         state[S_X + X_BA + i] = 0.0
         state[S_X + X_C + i] = 0.0
     q = np.empty(4)
-    quat_from_euler(truth[3], truth[4], truth[5], q)
+    quat_from_euler_into(truth[3], truth[4], truth[5], q)
     e = np.empty(4)
     s = params[P_INIT_TH]
     quat_exp(s * init[12], s * init[13], s * init[14], e)
@@ -368,7 +372,7 @@ def sensed_measure(
         _initialize(truth, v_world, params, state, noise.init[0])
     dt = params[P_DT]
     q_true = np.empty(4)
-    quat_from_euler(truth[3], truth[4], truth[5], q_true)
+    quat_from_euler_into(truth[3], truth[4], truth[5], q_true)
 
     dec = int(params[P_DEC_IMU])
     omega = state[S_OMEGA_SUM : S_OMEGA_SUM + 3]

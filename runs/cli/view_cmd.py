@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from odin_sim.runs.outputs.viewer import view
+
 DEFAULT_PORT = 9876
 """gRPC port of the web viewer's data."""
 DEFAULT_WEB_VIEWER_PORT = 9090
@@ -45,6 +47,4 @@ def add_parser(commands: Any) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Open the viewer (``runs.outputs.viewer.view``); returns its exit status."""
-    from odin_sim.runs.outputs.viewer import view  # the Rerun SDK: only for this command
-
     return view(Path(args.path), args.web, args.port, args.web_viewer_port)

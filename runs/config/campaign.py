@@ -58,6 +58,17 @@ import numpy as np
 
 from odin_sim.common.limits import file_size_reason, over_limit
 from odin_sim.common.validation import describe, is_real
+from odin_sim.control.registry import check_name
+from odin_sim.runs.config.overrides import OverridesFileError, read_overrides_file, toml_value
+from odin_sim.runs.config.scenario import (
+    SCENARIO_DIR,
+    ScenarioError,
+    dotted_key,
+    is_override_key,
+    load_scenario,
+    parse_override,
+    resolve_scenario,
+)
 from odin_sim.runs.errors import UserError, expand_user, is_dir, is_file, one_line
 
 CAMPAIGN_DIR: Path = Path(__file__).resolve().parents[1] / "campaigns"
@@ -267,25 +278,6 @@ def _label_value(key: str, value: object) -> object:
     return _label(str(value)) if key == "scenario" else value
 
 
-def toml_value(value: object) -> str:
-    """``value`` as a TOML literal, for ``--set``-style overrides."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
-    raise TypeError(f"no TOML literal for {value!r}")
-
-
 # --------------------------------------------------------------------------- reading
 
 
@@ -353,8 +345,6 @@ class _Reader:
         return CampaignError(self.source, field, reason)
 
     def scenario_ref(self, value: object, field: str) -> str:
-        from odin_sim.runs.config.scenario import SCENARIO_DIR, ScenarioError, resolve_scenario
-
         if not isinstance(value, str) or not value:
             raise self.error(field, f"expected a scenario name or path, got {describe(value)}")
         text = value
@@ -369,8 +359,6 @@ class _Reader:
         return path.stem if path.parent == SCENARIO_DIR.resolve() else str(path)
 
     def controllers(self, value: object) -> tuple[str, ...]:
-        from odin_sim.control.registry import check_name
-
         if not isinstance(value, list) or not value:
             raise self.error(
                 "controllers",
@@ -424,9 +412,6 @@ class _Reader:
 
     def overrides_file(self, value: object) -> dict[str, object]:
         """``overrides = "file.toml"`` (relative: to this file), applied before ``[set]``."""
-        from odin_sim.runs.config.overrides import OverridesFileError, read_overrides_file
-        from odin_sim.runs.config.scenario import parse_override
-
         if value is None:
             return {}
         if not isinstance(value, str) or not value:
@@ -572,8 +557,6 @@ class _Reader:
         return Distribution(kind, lo_t, hi_t, only, vector)
 
     def _check_key(self, section: str, key: str) -> None:
-        from odin_sim.runs.config.scenario import is_override_key
-
         if not is_override_key(key):  # the scenario's --set rule, said at the campaign's key
             raise self.error(
                 f"{section}.{key}",
@@ -710,15 +693,11 @@ def _check_size(
 
 
 def _scenario_path(ref: str) -> Path:
-    from odin_sim.runs.config.scenario import resolve_scenario
-
     return resolve_scenario(ref)
 
 
 def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
     """Load every grid combination (sampled keys at both ends): a bad value fails before runs."""
-    from odin_sim.runs.config.scenario import ScenarioError, dotted_key, load_scenario
-
     for combo in campaign.combinations():
         scenario = str(combo.get("scenario", campaign.scenarios[0]))
         keys = campaign.applicable(scenario)

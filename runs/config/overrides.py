@@ -15,11 +15,13 @@ leaves are scalars or arrays. A mistake is one line naming the file and the key 
 
 from __future__ import annotations
 
+import math
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
 from odin_sim.common.limits import file_size_reason
+from odin_sim.runs.config.scenario import ScenarioError, parse_override
 from odin_sim.runs.errors import UserError, is_file, one_line
 
 
@@ -31,10 +33,23 @@ class OverridesFileError(UserError):
         super().__init__(one_line(f"{where}: {reason}"))
 
 
-def _toml(value: object) -> str:
-    from odin_sim.runs.config.campaign import toml_value
-
-    return toml_value(value)
+def toml_value(value: object) -> str:
+    """``value`` as a TOML literal, for ``--set``-style overrides."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML literal for {value!r}")
 
 
 def _leaves(table: Mapping, prefix: str, source: Path) -> list[str]:
@@ -46,7 +61,7 @@ def _leaves(table: Mapping, prefix: str, source: Path) -> list[str]:
         elif isinstance(value, bool | int | float | str | list):
             if isinstance(value, list) and any(isinstance(v, Mapping | list) for v in value):
                 raise OverridesFileError(source, name, "expected a scalar or a flat array")
-            out.append(f"{name}={_toml(value)}")
+            out.append(f"{name}={toml_value(value)}")
         else:
             raise OverridesFileError(source, name, f"expected a TOML value, got {value!r}")
     return out
@@ -59,8 +74,6 @@ def read_overrides_file(path: str | Path) -> list[str]:
     ------
     OverridesFileError : missing or unreadable file, invalid TOML, an empty file, a bad key
     """
-    from odin_sim.runs.config.scenario import ScenarioError, parse_override
-
     source = Path(path)
     if not is_file(source):
         raise OverridesFileError(source, None, "no such file (expected a TOML overrides file)")

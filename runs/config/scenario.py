@@ -89,6 +89,7 @@ from odin_sim.common.limits import (
     file_size_reason,
     over_limit,
 )
+from odin_sim.control import registry
 from odin_sim.control.kinematics import PITCH_LIMIT_RAD
 from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.control.reference import (
@@ -110,7 +111,7 @@ from odin_sim.hydro.currents import (
     TidalCurrent,
     WindowedCurrent,
 )
-from odin_sim.hydro.model import ThrusterParams
+from odin_sim.hydro.model import ThrusterParams, build_model
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
 from odin_sim.runs.config.faults import FaultSetup, read_fault_fields
@@ -732,10 +733,6 @@ def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSetting
 
 def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
     """Per-controller gain overrides, [controllers.common] folded in, checked by make_gains."""
-    from odin_sim.control import (
-        registry,  # the controllers are imported only when a scenario is read
-    )
-
     names = registry.registered_names()  # installed, and plug-ins loaded from files
     gains: dict[str, dict[str, object]] = {name: {} for name in names}
     if table is None:
@@ -778,8 +775,6 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
 
 def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
     """Build the vehicle once, so that an infeasible trim fails here and not in a run."""
-    from odin_sim.hydro.model import build_model
-
     try:
         build_model(scenario.hydro, scenario.thrusters, scenario.timestep_s)
     except check.InvalidValueError as exc:

@@ -41,6 +41,10 @@ from pathlib import Path
 
 from odin_sim.common.limits import file_size_reason, over_limit
 from odin_sim.common.validation import describe, is_real
+from odin_sim.control.registry import load_controller
+from odin_sim.runs.config.campaign import _Reader
+from odin_sim.runs.config.overrides import toml_value
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 from odin_sim.runs.errors import UserError, expand_user, is_file, one_line
 
 TUNING_DIR: Path = Path(__file__).resolve().parents[1] / "tuning"
@@ -127,8 +131,6 @@ class Tuning:
         ]
 
     def base_overrides(self) -> list[str]:
-        from odin_sim.runs.config.campaign import toml_value
-
         return [f"{k}={toml_value(v)}" for k, v in self.fixed.items()]
 
 
@@ -233,9 +235,6 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
     ------
     TuningError : one line naming the file, the field and what was expected
     """
-    from odin_sim.control.registry import load_controller
-    from odin_sim.runs.config.campaign import _Reader
-
     source = resolve_tuning(name_or_path)
 
     def err(field: str | None, reason: str) -> TuningError:
@@ -331,8 +330,6 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
 
 def _check_scenario(tuning: Tuning, err) -> None:
     """Load the scenario with each end of the gains' ranges: a rejected value fails now."""
-    from odin_sim.runs.config.scenario import ScenarioError, load_scenario
-
     for end in ("low", "high"):
         params = {g.name: getattr(g, end) for g in tuning.gains}
         try:

@@ -71,6 +71,7 @@ import numpy as np
 from numba import njit, typeof, types
 from numba.extending import overload
 
+from odin_sim.common.frames import euler_from_quat_wxyz, quat_to_rotation, rotation_matrices
 from odin_sim.common.interpreted import interpreted
 from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.common.mujoco_c import addresses, mj_step
@@ -92,7 +93,6 @@ from odin_sim.control.interface import (
     ControllerContext,
     ControllerError,
 )
-from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.fault_allocation import (
@@ -101,7 +101,7 @@ from odin_sim.hydro.fault_allocation import (
     allocation_slot,
     allocation_stage,
 )
-from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
+from odin_sim.hydro.forces import hydro_generalized_force
 from odin_sim.hydro.model import VehicleModel
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.stage import (
@@ -116,7 +116,7 @@ from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import apply_faults, fault_table
 from odin_sim.runs.config.faults import FaultSetup
 from odin_sim.runs.errors import SimulationUnstableError
-from odin_sim.runs.metrics.estimation import rotation_matrices
+from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
 from odin_sim.runs.signals import ChunkSink, RunSignals, SignalCollector, TimeGrid
 
 if TYPE_CHECKING:
@@ -713,8 +713,6 @@ def run_streaming(
     chunk also goes to ``sinks`` (e.g. ``runs.outputs.record_spool.RecordSpool`` for the recording),
     after the metric accumulators. Parameters and errors as :func:`run`.
     """
-    from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
-
     start = time.perf_counter()
     simulator = make_simulator(scenario, compiled=compiled)
     prepared = prepare(scenario, controller, simulator)

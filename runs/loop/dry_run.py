@@ -18,7 +18,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from odin_sim.hydro.thruster_faults import COL_AT, COL_KNOWN
 from odin_sim.runs.config.scenario import Scenario
+from odin_sim.runs.loop.closed_loop import CHUNK_TICKS, make_simulator, prepare
 
 __all__ = ["ALLOWED_INFINITY", "loop_inputs", "non_finite", "path_over_run"]
 
@@ -35,9 +37,6 @@ def loop_inputs(
     """The loop's inputs for ``controller`` on ``scenario``, by name: the prepared run and the
     first chunk's schedule and sensing noise (``max_ticks`` ticks at most; default: a run's
     chunk, ``runs.loop.closed_loop.CHUNK_TICKS``)."""
-    from odin_sim.hydro.thruster_faults import COL_AT, COL_KNOWN
-    from odin_sim.runs.loop.closed_loop import CHUNK_TICKS, make_simulator, prepare
-
     simulator = make_simulator(scenario)
     prepared = prepare(scenario, controller, simulator)
     n = min(max_ticks or CHUNK_TICKS, prepared.grid.n_samples)

@@ -27,8 +27,18 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numba
+from numba.core.caching import FunctionCache
+from numba.core.registry import cpu_target
 
+from odin_sim.common.frames import quat_to_rotation, quat_wxyz_from_euler
+from odin_sim.common.mujoco_timers import TIMER_SIGNATURE, _zero_seconds, zero_timer
+from odin_sim.control.interface import ControllerKernel
+from odin_sim.control.registry import load_controller
+from odin_sim.hydro.simulator import helper_argument_types
+from odin_sim.runs.config.overrides import toml_value
+from odin_sim.runs.config.scenario import load_scenario
 from odin_sim.runs.errors import PROG
+from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types, loop_form
 
 if TYPE_CHECKING:
     from odin_sim.runs.config.campaign import Campaign
@@ -97,7 +107,6 @@ def run_needs(scenario: Scenario, controller: str) -> frozenset[KernelNeed]:
     Python; none with ``NUMBA_DISABLE_JIT=1``."""
     if numba.config.DISABLE_JIT:
         return frozenset()
-    from odin_sim.runs.loop.closed_loop import loop_form
 
     realistic, allocator = loop_form(scenario)
     return frozenset(
@@ -118,9 +127,6 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
     runs load it) per scenario file and distinct values under those two tables, not one per
     run.
     """
-    from odin_sim.runs.config.campaign import toml_value
-    from odin_sim.runs.config.scenario import load_scenario
-
     forms: dict[tuple, Scenario] = {}
     for combo in campaign.combinations():
         scenario = str(combo.get("scenario", campaign.scenarios[0]))
@@ -141,32 +147,19 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
 def tuning_needs(tuning: Tuning) -> frozenset[KernelNeed]:
     """The kernels a tuning's trials need (``runs.config.tuning``): one scenario, one controller
     (the gains a trial sets do not change the loop's form)."""
-    from odin_sim.runs.config.scenario import load_scenario
-
     return run_needs(load_scenario(tuning.scenario, tuning.base_overrides()), tuning.controller)
 
 
 def _entries(need: KernelNeed) -> list[tuple[Any, Any]]:
     """(numba cache, signature) of each function of ``need`` that numba compiles on demand."""
     if need.kind == LOOP:
-        from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types
-
         signature = loop_argument_types(need.realistic, need.allocator)
         return [(closed_loop_chunk._cache, signature)]
     if need.kind == CONTROLLER:
-        from odin_sim.control.interface import ControllerKernel
-        from odin_sim.control.registry import load_controller
-
         kernel = load_controller(need.controller).kernel
         if not isinstance(kernel, ControllerKernel):
             return []  # a cfunc built by the plug-in itself: compiled when it was imported
         return [(kernel.cache(), kernel.signature())]
-    from numba.core.caching import FunctionCache
-
-    from odin_sim.common.mujoco_timers import TIMER_SIGNATURE, _zero_seconds
-    from odin_sim.control.kinematics import quat_wxyz_from_euler
-    from odin_sim.hydro.forces import quat_to_rotation
-    from odin_sim.hydro.simulator import helper_argument_types
 
     attitude, rotation = helper_argument_types()
     return [
@@ -179,8 +172,6 @@ def _entries(need: KernelNeed) -> list[tuple[Any, Any]]:
 def is_cached(need: KernelNeed) -> bool:
     """Whether numba's on-disk cache holds every function of ``need`` for this machine (what
     numba would load rather than compile)."""
-    from numba.core.registry import cpu_target
-
     codegen = cpu_target.target_context.codegen()
     for cache, signature in _entries(need):
         key = cache._index_key(signature, codegen)
@@ -200,22 +191,12 @@ def missing(needs: Iterable[KernelNeed]) -> list[KernelNeed]:
 def compile_need(need: KernelNeed) -> None:
     """Compile ``need`` in this process (numba saves it in its cache), or load it if cached."""
     if need.kind == LOOP:
-        from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types
-
         closed_loop_chunk.compile(loop_argument_types(need.realistic, need.allocator))
     elif need.kind == CONTROLLER:
-        from odin_sim.control.interface import ControllerKernel
-        from odin_sim.control.registry import load_controller
-
         kernel = load_controller(need.controller).kernel
         if isinstance(kernel, ControllerKernel):
             kernel.compiled  # noqa: B018  (compiles or loads it)
     else:
-        from odin_sim.common.mujoco_timers import zero_timer
-        from odin_sim.control.kinematics import quat_wxyz_from_euler
-        from odin_sim.hydro.forces import quat_to_rotation
-        from odin_sim.hydro.simulator import helper_argument_types
-
         attitude, rotation = helper_argument_types()
         quat_wxyz_from_euler.compile(attitude)
         quat_to_rotation.compile(rotation)

@@ -20,25 +20,8 @@ import math
 
 import numpy as np
 
+from odin_sim.common.frames import rotation_matrices
 from odin_sim.runs.signals import RunSignals
-
-
-def rotation_matrices(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) R = R_z(ψ) R_y(θ) R_x(φ) (body → W) of ZYX Euler angles [rad]."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    R = np.empty((phi.shape[0], 3, 3))
-    R[:, 0, 0] = cp * ct
-    R[:, 0, 1] = cp * st * sf - sp * cf
-    R[:, 0, 2] = cp * st * cf + sp * sf
-    R[:, 1, 0] = sp * ct
-    R[:, 1, 1] = sp * st * sf + cp * cf
-    R[:, 1, 2] = sp * st * cf - cp * sf
-    R[:, 2, 0] = -st
-    R[:, 2, 1] = ct * sf
-    R[:, 2, 2] = ct * cf
-    return R
 
 
 def attitude_error_rad(eta_hat: np.ndarray, eta: np.ndarray) -> np.ndarray:

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.runs.metrics.estimation import KEYS as ESTIMATION_KEYS
 from odin_sim.runs.metrics.estimation import squared_errors
 from odin_sim.runs.metrics.faults import FAULT_TOLERANCE_M, allocation_gap, fault_horizon_s
@@ -49,6 +50,7 @@ from odin_sim.runs.metrics.run_metrics import (
     target_of,
     window_rows,
 )
+from odin_sim.runs.metrics.survey import SurveyMetrics
 from odin_sim.runs.signals import MetricAccumulator, RunSignals, TimeGrid
 
 if TYPE_CHECKING:
@@ -444,9 +446,6 @@ class Keyed:
 
 def _survey(scenario: Scenario, grid: TimeGrid) -> MetricAccumulator | None:
     """``runs.metrics.survey.SurveyMetrics`` under "survey", for a lawnmower path only."""
-    from odin_sim.control.lawnmower import LawnmowerPath
-    from odin_sim.runs.metrics.survey import SurveyMetrics
-
     if not isinstance(scenario.path, LawnmowerPath):
         return None
     return Keyed("survey", SurveyMetrics(scenario.path, scenario.hydro.water_density))

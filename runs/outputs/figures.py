@@ -19,6 +19,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
 
 from odin_sim.common.atomic import atomic_path
+from odin_sim.control.interface import ControllerError
+from odin_sim.control.registry import load_controller
 from odin_sim.runs.outputs.record_spool import RecordRows
 from odin_sim.runs.signals import RunSignals
 
@@ -31,9 +33,6 @@ FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
 
 def _title(name: str) -> str:
     """The controller's label (``Controller.label``), or its name if it has none."""
-    from odin_sim.control.interface import ControllerError
-    from odin_sim.control.registry import load_controller
-
     try:
         return load_controller(name).label or name
     except ControllerError:  # a name from a results file, not loadable here

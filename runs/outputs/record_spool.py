@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from odin_sim.runs.signals import RunSignals, TimeGrid
+from odin_sim.runs.signals import RunSignals, TimeGrid, downsample_indices
 
 if TYPE_CHECKING:
     from odin_sim.control.regions import Region
@@ -117,8 +117,6 @@ class InMemoryRecord(RecordSource):
     """A whole run's signals as a record source, at ``rate_hz``."""
 
     def __init__(self, signals: RunSignals, rate_hz: float) -> None:
-        from odin_sim.runs.signals import downsample_indices
-
         self._signals = signals
         self._rows = downsample_indices(signals, rate_hz)
         self.region_radius_m = float(signals.region_radius_m)

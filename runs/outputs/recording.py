@@ -51,6 +51,7 @@ import rerun.blueprint as rrb
 from odin_sim.assets import HULL_MESH, POD_MESH
 from odin_sim.common import validation as check
 from odin_sim.common.atomic import atomic_path
+from odin_sim.common.frames import quat_xyzw_from_euler
 from odin_sim.runs.outputs.record_spool import InMemoryRecord, RecordRows, RecordSource
 from odin_sim.runs.outputs.recording_meshes import MeshArrays, mesh_arrays
 from odin_sim.runs.signals import RunSignals, downsample_indices
@@ -133,39 +134,6 @@ class RecordingInfo:
     region_size_m: float = math.nan
     recording_rate_hz: float = 50.0
     arrow_scale: float = 0.01
-
-
-def euler_zyx_to_quat_xyzw(euler: np.ndarray) -> np.ndarray:
-    r"""Quaternions of ZYX Euler angles, scalar last.
-
-    .. math:: R = R_z(\psi) R_y(\theta) R_x(\phi), \quad q = q_z(\psi) \otimes q_y(\theta)
-              \otimes q_x(\phi)
-
-    (Fossen 2021, Eqs. 2.18 and 2.83.)
-
-    Parameters
-    ----------
-    euler : (N, 3) or (3,) angles [phi, theta, psi] [rad]
-
-    Returns
-    -------
-    (N, 4) or (4,) unit quaternions [x, y, z, w] rotating B into W.
-    """
-    a = np.asarray(euler, dtype=np.float64)
-    half = 0.5 * a
-    c = np.cos(half)
-    s = np.sin(half)
-    cr, cp, cy = c[..., 0], c[..., 1], c[..., 2]
-    sr, sp, sy = s[..., 0], s[..., 1], s[..., 2]
-    return np.stack(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ],
-        axis=-1,
-    )
 
 
 def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
@@ -327,7 +295,7 @@ def _log_world(
         f"{prefix}/vehicle",
         indexes=[time],
         columns=rr.Transform3D.columns(
-            translation=eta[:, :3], quaternion=euler_zyx_to_quat_xyzw(eta[:, 3:])
+            translation=eta[:, :3], quaternion=quat_xyzw_from_euler(eta[:, 3:])
         ),
         strict=True,
     )
@@ -623,7 +591,6 @@ __all__ = [
     "TIMELINE",
     "RecordingInfo",
     "downsample_indices",
-    "euler_zyx_to_quat_xyzw",
     "write_comparison_recording",
     "write_run_recording",
 ]

@@ -14,6 +14,7 @@ writes goes through this module.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import time
@@ -69,7 +70,6 @@ class PartialStore:
         if resume:
             if not path.is_file():
                 raise UserError(f"--resume: {out} holds no partial campaign ({path} is missing)")
-            import json
 
             try:
                 found = json.loads(path.read_text())

@@ -18,6 +18,9 @@ import time
 from collections.abc import Mapping
 
 from odin_sim.runs.config.campaign import Task
+from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.errors import SimulationUnstableError
+from odin_sim.runs.loop.closed_loop import run_streaming
 
 VOLATILE_COLUMNS = (
     "wall_time_s",
@@ -56,10 +59,6 @@ def _worker_name() -> str:
 
 def run_task(task: Task) -> dict[str, object]:
     """Run one task and return its row; a failing run is a row too (status and message)."""
-    from odin_sim.runs.config.scenario import load_scenario
-    from odin_sim.runs.errors import SimulationUnstableError
-    from odin_sim.runs.loop.closed_loop import run_streaming
-
     row: dict[str, object] = {"run": task.key, "index": task.index, **task.columns}
     times = {"load_time_s": 0.0, "run_time_s": 0.0, "metrics_time_s": 0.0}
     start = time.perf_counter()

@@ -29,7 +29,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from odin_sim.common.atomic import commit_staging, make_staging
+from odin_sim.common.atomic import commit_staging, make_staging, write_text
+from odin_sim.runs.config.overrides import toml_value
 from odin_sim.runs.config.tuning import Tuning
 
 UNITS = {"_m": "m", "_N": "N", "_Nm": "N m", "_Ns": "N s", "_Nms": "N m s", "_s": "s"}
@@ -118,8 +119,6 @@ def why_no_choice(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> str |
 
 
 def best_toml(tuning: Tuning, best: Mapping[str, object], reference: Mapping | None) -> str:
-    from odin_sim.runs.config.campaign import toml_value
-
     how = "mean" if tuning.aggregate == "mean" else "worst"
     lines = [
         f"# odin-sim tune {tuning.name}: trial {best['trial']} ({tuning.controller} on "
@@ -220,8 +219,6 @@ def pareto_figure(
 
 def write_outputs(tuning: Tuning, study: Any, out: Path, reference: Mapping | None) -> list[Path]:
     """Write the four result files through a staging folder; return the paths written."""
-    from odin_sim.common.atomic import write_text
-
     rows = trial_rows(tuning, study)
     best = choose(tuning, rows)
     staging = make_staging(out)

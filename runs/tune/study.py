@@ -33,6 +33,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
+
 from odin_sim.runs.config.campaign import Task
 from odin_sim.runs.config.tuning import Tuning
 from odin_sim.runs.errors import UserError
@@ -74,7 +76,6 @@ def _sampler(tuning: Tuning, asked: int = 0) -> Any:
     """The sampler of the batch that starts after ``asked`` trials: seeded from (the tuning's
     seed, ``asked``), so that a resumed session neither replays the first session's random
     draws (repeated gains) nor differs from an uninterrupted one."""
-    import numpy as np
     import optuna
 
     seed = int(np.random.SeedSequence([tuning.seed, asked]).generate_state(1)[0])

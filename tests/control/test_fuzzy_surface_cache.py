@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from odin_sim.control.fuzzy_gain import fuzzy_gain_surface
-from odin_sim.control.fuzzy_surface import cached_fuzzy_gain_surface
+from odin_sim.control.fuzzy_surface_cache import cached_fuzzy_gain_surface
 from tests.support.paths import REPO
 
 ROOT = REPO
@@ -37,7 +37,8 @@ def test_a_damaged_file_is_rebuilt(tmp_path: Path) -> None:
 def test_a_process_reading_the_stored_surface_never_imports_scikit_fuzzy(tmp_path: Path) -> None:
     cached_fuzzy_gain_surface(tmp_path)
     code = (
-        "import sys; from control.fuzzy_surface import cached_fuzzy_gain_surface as c; "
+        "import sys; from odin_sim.control.fuzzy_surface_cache import "
+        "cached_fuzzy_gain_surface as c; "
         f"s = c({str(tmp_path)!r}); print(s.table.shape, 'skfuzzy' in sys.modules)"
     )
     out = subprocess.run(

@@ -14,8 +14,9 @@ import math
 import numpy as np
 import pytest
 
+from odin_sim.common.frames import quat_to_rotation
 from odin_sim.control.model_terms import damping_times, nominal_model
-from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients, quat_to_rotation
+from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients
 from odin_sim.hydro.model import VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.simulator import Simulator

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from odin_sim.control.kinematics import rotation_matrix
+from odin_sim.common.frames import quat_error, quat_from_euler_into, rotation_matrix
 from odin_sim.hydro.sensing.layout import (
     C_AHRS,
     C_BT,
@@ -25,7 +25,6 @@ from odin_sim.hydro.sensing.layout import (
     S_COUNT,
     S_IMU,
 )
-from odin_sim.hydro.sensing.quaternion import quat_error, quat_from_euler
 from odin_sim.hydro.sensing.replay import replay
 from odin_sim.hydro.sensing.sensors import (
     ahrs_sample,
@@ -91,7 +90,7 @@ def test_ahrs_noise_per_axis() -> None:
     params = _params(scenario)
     noise = np.random.default_rng(RNG_SEED).standard_normal((N, 3))
     q = np.empty(4)
-    quat_from_euler(0.3, -0.2, 2.0, q)
+    quat_from_euler_into(0.3, -0.2, 2.0, q)
     q_m, err = np.empty(4), np.empty((N, 3))
     for k in range(N):
         ahrs_sample(q, noise[k], params, q_m)

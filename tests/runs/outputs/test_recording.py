@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
-from scipy.spatial.transform import Rotation
 
 from odin_sim.assets import ODIN_XML
+from odin_sim.common.frames import quat_xyzw_from_euler
 from odin_sim.runs.outputs import recording
 from odin_sim.runs.outputs.recording import (
     APPLICATION_ID,
@@ -23,7 +23,6 @@ from odin_sim.runs.outputs.recording import (
     TIMELINE,
     RecordingInfo,
     downsample_indices,
-    euler_zyx_to_quat_xyzw,
     write_comparison_recording,
     write_run_recording,
 )
@@ -135,27 +134,6 @@ def properties(path: Path) -> dict[str, object]:
     return found
 
 
-def test_quaternion_of_known_rotations():
-    s = np.sqrt(0.5)
-    assert np.allclose(euler_zyx_to_quat_xyzw([0.0, 0.0, np.pi / 2]), [0, 0, s, s])  # yaw
-    assert np.allclose(euler_zyx_to_quat_xyzw([np.pi / 2, 0.0, 0.0]), [s, 0, 0, s])  # roll
-    assert np.allclose(euler_zyx_to_quat_xyzw([0.0, np.pi / 2, 0.0]), [0, s, 0, s])  # pitch
-
-
-def test_quaternion_matches_rz_ry_rx():
-    rng = np.random.default_rng(3)
-    euler = rng.uniform([-np.pi, -1.5, -np.pi], [np.pi, 1.5, np.pi], size=(50, 3))
-    q = euler_zyx_to_quat_xyzw(euler)
-    for (phi, theta, psi), qi in zip(euler, q, strict=True):
-        cx, sx, cy, sy, cz, sz = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta),
-                                  np.cos(psi), np.sin(psi))  # fmt: skip
-        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-        Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-        assert np.allclose(Rotation.from_quat(qi).as_matrix(), Rz @ Ry @ Rx)
-    assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
-
-
 def test_downsample_by_stride():
     signals = helix_signals(2.0, 1000.0)
     assert np.array_equal(downsample_indices(signals, 50.0), np.arange(0, 2001, 20))
@@ -180,7 +158,7 @@ def test_run_recording_contents(tmp_path, thrusters):
     translation = np.array(chunk_column(path, "/world/vehicle", "Transform3D:translation"))
     assert np.allclose(translation[:, 0], signals.eta[::20, :3], atol=1e-6)
     quaternion = np.array(chunk_column(path, "/world/vehicle", "Transform3D:quaternion"))
-    assert np.allclose(quaternion[:, 0], euler_zyx_to_quat_xyzw(signals.eta[::20, 3:]), atol=1e-6)
+    assert np.allclose(quaternion[:, 0], quat_xyzw_from_euler(signals.eta[::20, 3:]), atol=1e-6)
     # Eight arrows per row: direction * thrust * 0.01 m/N.
     vectors = chunk_column(path, "/world/vehicle/thrust", "Arrows3D:vectors")
     assert len(vectors) == n_rows and all(len(v) == 8 for v in vectors)
