@@ -79,7 +79,7 @@ def test_only_provably_abandoned_staging_folders_are_removed(tmp_path: Path) -> 
 
 HOLD = """
 import sys, time
-from odin_sim.hydro import atomic
+from odin_sim.common import atomic
 with atomic.output_lock(sys.argv[1]):
     print("locked", flush=True)
     time.sleep(60)

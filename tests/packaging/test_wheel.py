@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -22,8 +23,12 @@ import pytest
 
 from tests.support.paths import REPO
 
-PACKAGE_FOLDERS = {"assets": "odin_sim/assets", "hydro": "odin_sim/hydro",
-                   "control": "odin_sim/control", "runs": "odin_sim/runs"}  # fmt: skip
+PACKAGE_FOLDERS = {
+    folder: package.replace(".", "/")
+    for package, folder in tomllib.loads((REPO / "pyproject.toml").read_text())["tool"][
+        "setuptools"
+    ]["package-dir"].items()
+}
 """Repository folder -> its place in the wheel (pyproject.toml's package-dir)."""
 
 

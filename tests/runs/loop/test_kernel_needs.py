@@ -130,7 +130,7 @@ def prepared_cache(tmp_path_factory) -> Path:
     station keeping (ideal sensing, blind allocation), compiled by ``compile_need`` alone."""
     cache = tmp_path_factory.mktemp("numba-prepared")
     code = (
-        "from odin_sim.runs import kernel_needs as k\n"
+        "from odin_sim.runs.loop import kernel_needs as k\n"
         "from odin_sim.runs.config.scenario import load_scenario\n"
         f"s = load_scenario('station-keeping', {SHORT!r})\n"
         "needs = k.run_needs(s, 'smc') | k.run_needs(s, 'stsmc')\n"
