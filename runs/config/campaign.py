@@ -49,23 +49,57 @@ import hashlib
 import itertools
 import math
 import re
-import tomllib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from odin_sim.common.limits import file_size_reason, over_limit
+from odin_sim.common.limits import over_limit
 from odin_sim.common.validation import describe, is_real
-from odin_sim.runs.errors import UserError, expand_user, is_dir, is_file, one_line
+from odin_sim.runs.config.overrides import (
+    OverridesFileError,
+    check_override_key,
+    override_table,
+    read_overrides_file,
+)
+from odin_sim.runs.config.scenario import (
+    ScenarioError,
+    dotted_key,
+    load_scenario,
+    parse_override,
+    resolve_scenario,
+)
+from odin_sim.runs.config.shipped import CAMPAIGNS, SCENARIOS
+from odin_sim.runs.config.toml import (
+    ErrorFactory,
+    InputFileError,
+    Table,
+    flatten,
+    read_file,
+    toml_value,
+)
+from odin_sim.runs.errors import expand_user
 
-CAMPAIGN_DIR: Path = Path(__file__).resolve().parents[1] / "campaigns"
+__all__ = [
+    "CAMPAIGN_DIR",
+    "Campaign",
+    "CampaignError",
+    "Distribution",
+    "Task",
+    "campaign_names",
+    "derived_seed",
+    "load_campaign",
+    "resolve_campaign",
+    "toml_value",
+]
+
+CAMPAIGN_DIR: Path = CAMPAIGNS.folder
 """Folder of the shipped campaign files (package data ``runs/campaigns/*.toml``)."""
 
 DISTRIBUTIONS = ("uniform", "direction", "speed")
 _SET_PREFIX = re.compile(r"^--set '[^']*': ")  # the loader quotes the override; we name the key
-RESERVED_KEYS = ("seed",)  # set by the campaign from `seeds`
+RESERVED_KEYS = {"seed": "is set by the campaign from 'seeds' (expected another scenario key)"}
 _TOP_KEYS = (
     "description",
     "scenario",
@@ -79,13 +113,8 @@ _TOP_KEYS = (
 )
 
 
-class CampaignError(UserError):
+class CampaignError(InputFileError):
     """A campaign file is wrong: ``str()`` is one line, file: field: expectation."""
-
-    def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
-        self.source, self.field, self.reason = str(source), field, reason
-        where = f"{source}: {field}" if field else str(source)
-        super().__init__(one_line(f"{where}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -267,59 +296,18 @@ def _label_value(key: str, value: object) -> object:
     return _label(str(value)) if key == "scenario" else value
 
 
-def toml_value(value: object) -> str:
-    """``value`` as a TOML literal, for ``--set``-style overrides."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
-    raise TypeError(f"no TOML literal for {value!r}")
-
-
 # --------------------------------------------------------------------------- reading
 
 
 def campaign_names() -> tuple[str, ...]:
     """Names of the shipped campaigns, sorted."""
-    return tuple(sorted(p.stem for p in CAMPAIGN_DIR.glob("*.toml")))
+    return CAMPAIGNS.names()
 
 
 def resolve_campaign(name_or_path: str | Path) -> Path:
-    """The file of a shipped campaign name or an existing path (absolute)."""
-    text = str(name_or_path)
-    candidate = expand_user(Path(text))
-    if is_file(candidate):
-        return candidate.resolve()
-    if "/" in text or "\\" in text or text.endswith(".toml"):
-        what = "is a directory" if is_dir(candidate) else "no such file"
-        raise CampaignError(text, None, f"{what} (expected a campaign .toml file)")
-    shipped = CAMPAIGN_DIR / f"{text}.toml"
-    if is_file(shipped):
-        return shipped.resolve()
-    names = ", ".join(campaign_names()) or "none"
-    raise CampaignError(text, None, f"unknown campaign (shipped: {names}; or give a .toml path)")
-
-
-def _flatten(table: Mapping, prefix: str = "", leaf=lambda _v: False) -> dict[str, object]:
-    """Nested TOML tables as dotted keys (``a.b = 1`` and ``"a.b" = 1`` are the same key)."""
-    flat: dict[str, object] = {}
-    for key, value in table.items():
-        name = f"{prefix}.{key}" if prefix else str(key)
-        if isinstance(value, dict) and not leaf(value):
-            flat.update(_flatten(value, name, leaf))
-        else:
-            flat[name] = value
-    return flat
+    """The file of a shipped campaign name or an existing path (absolute)
+    (``runs.config.shipped``'s rules)."""
+    return CAMPAIGNS.resolve(name_or_path, CampaignError)
 
 
 def _value_kind(v: object) -> str | None:
@@ -345,245 +333,239 @@ def _normalized(v: object, integers: bool = False) -> object:
     return v
 
 
-class _Reader:
-    def __init__(self, source: Path) -> None:
-        self.source = source
+def _scenarios(top: Table, source: Path) -> tuple[str, ...]:
+    """``scenario``: one shipped name or path, or a non-empty list of them (a grid axis)."""
+    value = top.get("scenario")
+    if not isinstance(value, list):
+        return (SCENARIOS.reference(value, "scenario", source, top.error),)
+    if not value:
+        raise top.error("scenario", "expected a scenario or a non-empty list of them")
+    scenarios = tuple(
+        SCENARIOS.reference(v, f"scenario[{i}]", source, top.error) for i, v in enumerate(value)
+    )
+    if len({_label(s) for s in scenarios}) != len(scenarios):
+        raise top.error("scenario", f"expected each scenario once, got {value!r}")
+    return scenarios
 
-    def error(self, field: str | None, reason: str) -> CampaignError:
-        return CampaignError(self.source, field, reason)
 
-    def scenario_ref(self, value: object, field: str) -> str:
-        from odin_sim.runs.config.scenario import SCENARIO_DIR, ScenarioError, resolve_scenario
+def _controllers(value: object, error: ErrorFactory) -> tuple[str, ...]:
+    """``controllers``: a non-empty list of registered controller names, each once."""
+    from odin_sim.control.registry import check_name  # the controllers: when a file is read
 
-        if not isinstance(value, str) or not value:
-            raise self.error(field, f"expected a scenario name or path, got {describe(value)}")
-        text = value
-        if "/" in text or "\\" in text or text.endswith(".toml"):
-            relative = expand_user(self.source.parent / text)
-            if not Path(text).is_absolute() and is_file(relative):
-                text = str(relative)
+    if not isinstance(value, list) or not value:
+        raise error(
+            "controllers", f"expected a non-empty list of controller names, got {describe(value)}"
+        )
+    for name in value:
+        if not isinstance(name, str):
+            raise error("controllers", f"expected controller names, got {describe(name)}")
         try:
-            path = resolve_scenario(text)
-        except ScenarioError as exc:
-            raise self.error(field, exc.reason + f" ({value!r})") from None
-        return path.stem if path.parent == SCENARIO_DIR.resolve() else str(path)
+            check_name(name)
+        except ValueError as exc:
+            raise error("controllers", str(exc).removeprefix("controller: ")) from None
+    if len(set(value)) != len(value):
+        raise error("controllers", f"expected each controller once, got {value!r}")
+    return tuple(value)
 
-    def controllers(self, value: object) -> tuple[str, ...]:
-        from odin_sim.control.registry import check_name
 
-        if not isinstance(value, list) or not value:
-            raise self.error(
-                "controllers",
-                f"expected a non-empty list of controller names, got {describe(value)}",
+def _is_seed(v: object) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _seeds(value: object, n_controllers: int, error: ErrorFactory) -> tuple[int, ...]:
+    """``seeds``: ``{ start, count }`` (refused past MAX_RUNS before the seeds are made) or a
+    non-empty list of integers >= 0, each once."""
+    if isinstance(value, dict):
+        if set(value) != {"start", "count"}:
+            raise error(
+                "seeds", f"expected {{ start = N, count = M }} or a list, got keys {sorted(value)}"
             )
-        for name in value:
-            if not isinstance(name, str):
-                raise self.error("controllers", f"expected controller names, got {describe(name)}")
-            try:
-                check_name(name)
-            except ValueError as exc:
-                raise self.error("controllers", str(exc).removeprefix("controller: ")) from None
-        if len(set(value)) != len(value):
-            raise self.error("controllers", f"expected each controller once, got {value!r}")
-        return tuple(value)
+        start, count = value["start"], value["count"]
+        if not _is_seed(start):
+            raise error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
+        if not _is_seed(count) or count < 1:
+            raise error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
+        # each seed is at least one run per controller
+        too_many = over_limit(
+            n_controllers * count,
+            "MAX_RUNS",
+            "runs",
+            f"{n_controllers} controllers × {count} seeds × at least 1 run per seed",
+        )
+        if too_many:
+            raise error("seeds.count", too_many)
+        return tuple(range(start, start + count))
+    if not isinstance(value, list) or not value or not all(_is_seed(v) for v in value):
+        raise error(
+            "seeds",
+            f"expected {{ start = N, count = M }} or a non-empty list "
+            f"of integers >= 0, got {describe(value)}",
+        )
+    if len(set(value)) != len(value):
+        raise error("seeds", f"expected each seed once, got {value!r}")
+    return tuple(value)
 
-    def seeds(self, value: object, n_controllers: int = 1) -> tuple[int, ...]:
-        def integer(v: object) -> bool:
-            return isinstance(v, int) and not isinstance(v, bool) and v >= 0
 
-        if isinstance(value, dict):
-            if set(value) != {"start", "count"}:
-                raise self.error(
-                    "seeds",
-                    f"expected {{ start = N, count = M }} or a list, got keys {sorted(value)}",
-                )
-            start, count = value["start"], value["count"]
-            if not integer(start):
-                raise self.error("seeds.start", f"expected an integer >= 0, got {describe(start)}")
-            if not integer(count) or count < 1:
-                raise self.error("seeds.count", f"expected an integer >= 1, got {describe(count)}")
-            # refused before the seeds are made: each seed is at least one run per controller
-            too_many = over_limit(
-                n_controllers * count,
-                "MAX_RUNS",
-                "runs",
-                f"{n_controllers} controllers × {count} seeds × at least 1 run per seed",
+def _overrides_file(value: object, source: Path, error: ErrorFactory) -> dict[str, object]:
+    """``overrides = "file.toml"`` (relative: to the campaign file), applied before ``[set]``."""
+    if value is None:
+        return {}
+    if not isinstance(value, str) or not value:
+        raise error("overrides", f"expected a TOML file path, got {describe(value)}")
+    path = expand_user(Path(value))
+    path = path if path.is_absolute() else source.parent / path
+    try:
+        texts = read_overrides_file(path)
+    except OverridesFileError as exc:  # the overrides file's own line, after ours
+        raise error("overrides", str(exc)) from None
+    return override_table(
+        {".".join(k): v for k, v in map(parse_override, texts)}, error, RESERVED_KEYS
+    )
+
+
+def _grid(table: object, error: ErrorFactory) -> dict[str, tuple[object, ...]]:
+    """``[grid]``: per scenario key, a non-empty list of distinct values of one type."""
+    if not isinstance(table, dict):
+        raise error("grid", f"expected a table of value lists, got {describe(table)}")
+    grid: dict[str, tuple[object, ...]] = {}
+    for key, values in flatten(table).items():
+        check_override_key("grid", key, error, RESERVED_KEYS)
+        if key == "scenario":
+            raise error(
+                "grid.scenario",
+                "expected the scenarios in the top-level 'scenario' (a list of them is the grid "
+                "axis)",
             )
-            if too_many:
-                raise self.error("seeds.count", too_many)
-            return tuple(range(start, start + count))
-        if not isinstance(value, list) or not value or not all(integer(v) for v in value):
-            raise self.error(
-                "seeds",
-                f"expected {{ start = N, count = M }} or a non-empty list "
-                f"of integers >= 0, got {describe(value)}",
+        if not isinstance(values, list) or not values:
+            raise error(
+                f"grid.{key}", f"expected a non-empty list of values, got {describe(values)}"
             )
-        if len(set(value)) != len(value):
-            raise self.error("seeds", f"expected each seed once, got {value!r}")
-        return tuple(value)
-
-    def overrides_file(self, value: object) -> dict[str, object]:
-        """``overrides = "file.toml"`` (relative: to this file), applied before ``[set]``."""
-        from odin_sim.runs.config.overrides import OverridesFileError, read_overrides_file
-        from odin_sim.runs.config.scenario import parse_override
-
-        if value is None:
-            return {}
-        if not isinstance(value, str) or not value:
-            raise self.error("overrides", f"expected a TOML file path, got {describe(value)}")
-        path = expand_user(Path(value))
-        path = path if path.is_absolute() else self.source.parent / path
-        try:
-            texts = read_overrides_file(path)
-        except OverridesFileError as exc:  # the overrides file's own line, after ours
-            raise self.error("overrides", str(exc)) from None
-        return self.fixed({".".join(k): v for k, v in map(parse_override, texts)})
-
-    def fixed(self, table: object) -> dict[str, object]:
-        if not isinstance(table, dict):
-            raise self.error("set", f"expected a table of overrides, got {describe(table)}")
-        flat = _flatten(table)
-        for key, value in flat.items():
-            self._check_key("set", key)
-            try:
-                toml_value(value)
-            except TypeError:
-                raise self.error(
-                    f"set.{key}",
-                    f"expected a TOML value (number, string, boolean "
-                    f"or array), got {describe(value)}",
-                ) from None
-        return flat
-
-    def grid(self, table: object) -> dict[str, tuple[object, ...]]:
-        if not isinstance(table, dict):
-            raise self.error("grid", f"expected a table of value lists, got {describe(table)}")
-        grid: dict[str, tuple[object, ...]] = {}
-        for key, values in _flatten(table).items():
-            self._check_key("grid", key)
-            if key == "scenario":
-                raise self.error(
-                    "grid.scenario",
-                    "expected the scenarios in the top-level "
-                    "'scenario' (a list of them is the grid axis)",
-                )
-            if not isinstance(values, list) or not values:
-                raise self.error(
-                    f"grid.{key}", f"expected a non-empty list of values, got {describe(values)}"
-                )
-            kinds = {_value_kind(v) for v in values}
-            if None in kinds or len(kinds) != 1:
-                raise self.error(
-                    f"grid.{key}",
-                    "expected values of one type (numbers, strings, "
-                    f"booleans or equal-length number arrays), got {values!r}",
-                )
-            integers = all(isinstance(v, int) and not isinstance(v, bool) for v in values)
-            normalized = tuple(_normalized(v, integers) for v in values)
-            if len({toml_value(v) for v in normalized}) != len(normalized):
-                raise self.error(f"grid.{key}", f"expected each value once, got {values!r}")
-            grid[key] = normalized
-        return grid
-
-    def sample(self, table: object, labels: Sequence[str]) -> tuple[int, dict[str, Distribution]]:
-        if not isinstance(table, dict):
-            raise self.error("sample", f"expected a table, got {describe(table)}")
-
-        def is_leaf(v: dict) -> bool:  # a distribution holds no table
-            return not any(isinstance(x, dict) for x in v.values())
-
-        flat = _flatten({k: v for k, v in table.items() if k != "n"}, leaf=is_leaf)
-        n = table.get("n")
-        if flat and (not isinstance(n, int) or isinstance(n, bool) or n < 1):
-            raise self.error(
-                "sample.n",
-                f"expected an integer >= 1 (draws per seed), got "
-                f"{describe(n) if 'n' in table else 'nothing (required)'}",
+        kinds = {_value_kind(v) for v in values}
+        if None in kinds or len(kinds) != 1:
+            raise error(
+                f"grid.{key}",
+                "expected values of one type (numbers, strings, "
+                f"booleans or equal-length number arrays), got {values!r}",
             )
-        if not flat and "n" in table:
-            raise self.error("sample", "expected at least one sampled key beside n")
-        samples = {}
-        for key, spec in flat.items():
-            self._check_key("sample", key)
-            samples[key] = self._distribution(f"sample.{key}", spec, labels)
-        return (int(n) if flat else 1), samples
+        integers = all(isinstance(v, int) and not isinstance(v, bool) for v in values)
+        normalized = tuple(_normalized(v, integers) for v in values)
+        if len({toml_value(v) for v in normalized}) != len(normalized):
+            raise error(f"grid.{key}", f"expected each value once, got {values!r}")
+        grid[key] = normalized
+    return grid
 
-    def _distribution(self, field: str, spec: object, labels: Sequence[str]) -> Distribution:
-        if not isinstance(spec, dict):
-            raise self.error(
-                field,
-                f"expected {{ uniform = [lo, hi] }}, {{ direction = S }} or "
-                f"{{ speed = [lo, hi] }}, got {describe(spec)}",
-            )
-        kinds = [k for k in DISTRIBUTIONS if k in spec]
-        unknown = sorted(set(spec) - {*DISTRIBUTIONS, "only"})
-        if len(kinds) != 1 or unknown:
-            raise self.error(
-                field,
-                f"expected exactly one of {', '.join(DISTRIBUTIONS)} (and "
-                f"optionally only), got keys {sorted(spec)}",
-            )
-        kind, arg = kinds[0], spec[kinds[0]]
-        only = spec.get("only")
-        if only is not None:
-            if not isinstance(only, list) or not all(isinstance(s, str) for s in only) or not only:
-                raise self.error(
-                    f"{field}.only", f"expected a list of scenario names, got {describe(only)}"
-                )
-            missing = [s for s in only if s not in labels]
-            if missing:
-                raise self.error(
-                    f"{field}.only",
-                    f"expected scenarios of this campaign "
-                    f"({', '.join(labels)}), got {missing[0]!r}",
-                )
-            only = tuple(only)
-        where = f"{field}.{kind}"
-        if kind == "direction":
-            if not is_real(arg) or not math.isfinite(arg) or arg < 0:
-                raise self.error(where, f"expected a norm >= 0, got {describe(arg)}")
-            return Distribution(kind, (float(arg),), (float(arg),), only, True)
-        if not isinstance(arg, list) or len(arg) != 2:
-            raise self.error(where, f"expected [lo, hi], got {describe(arg)}")
-        lo, hi = arg
-        if kind == "speed" or is_real(lo):
-            if not (is_real(lo) and is_real(hi)):
-                raise self.error(where, f"expected two numbers [lo, hi], got {arg!r}")
-            lo_t, hi_t, vector = (float(lo),), (float(hi),), kind == "speed"
-        else:
-            ok = (
-                isinstance(lo, list)
-                and isinstance(hi, list)
-                and len(lo) == len(hi) >= 1
-                and all(is_real(v) for v in [*lo, *hi])
-            )
-            if not ok:
-                raise self.error(
-                    where,
-                    f"expected two numbers or two equal-length number arrays [lo, hi], got {arg!r}",
-                )
-            lo_t, hi_t, vector = tuple(map(float, lo)), tuple(map(float, hi)), True
-        if not all(math.isfinite(v) for v in (*lo_t, *hi_t)):
-            raise self.error(where, f"expected finite bounds, got {arg!r}")
-        if any(a > b for a, b in zip(lo_t, hi_t, strict=True)):
-            raise self.error(where, f"expected lo <= hi, got {arg!r}")
-        if kind == "speed" and lo_t[0] < 0:
-            raise self.error(where, f"expected speeds >= 0, got {arg!r}")
-        return Distribution(kind, lo_t, hi_t, only, vector)
 
-    def _check_key(self, section: str, key: str) -> None:
-        from odin_sim.runs.config.scenario import is_override_key
+def _sample(
+    table: object, labels: Sequence[str], error: ErrorFactory
+) -> tuple[int, dict[str, Distribution]]:
+    """``[sample]``: n (draws per seed) and the sampled keys' distributions."""
+    if not isinstance(table, dict):
+        raise error("sample", f"expected a table, got {describe(table)}")
 
-        if not is_override_key(key):  # the scenario's --set rule, said at the campaign's key
-            raise self.error(
-                f"{section}.{key}",
-                "expected a scenario key (letters, digits, _ and - parts joined by dots)",
+    def is_leaf(v: dict) -> bool:  # a distribution holds no table
+        return not any(isinstance(x, dict) for x in v.values())
+
+    flat = flatten({k: v for k, v in table.items() if k != "n"}, leaf=is_leaf)
+    n = table.get("n")
+    if flat and (not isinstance(n, int) or isinstance(n, bool) or n < 1):
+        raise error(
+            "sample.n",
+            f"expected an integer >= 1 (draws per seed), got "
+            f"{describe(n) if 'n' in table else 'nothing (required)'}",
+        )
+    if not flat and "n" in table:
+        raise error("sample", "expected at least one sampled key beside n")
+    samples = {}
+    for key, spec in flat.items():
+        check_override_key("sample", key, error, RESERVED_KEYS)
+        samples[key] = _distribution(f"sample.{key}", spec, labels, error)
+    return (int(n) if flat else 1), samples
+
+
+def _distribution(
+    field: str, spec: object, labels: Sequence[str], error: ErrorFactory
+) -> Distribution:
+    """One sampled key: exactly one of uniform, direction, speed, and optionally ``only``."""
+    if not isinstance(spec, dict):
+        raise error(
+            field,
+            f"expected {{ uniform = [lo, hi] }}, {{ direction = S }} or "
+            f"{{ speed = [lo, hi] }}, got {describe(spec)}",
+        )
+    kinds = [k for k in DISTRIBUTIONS if k in spec]
+    unknown = sorted(set(spec) - {*DISTRIBUTIONS, "only"})
+    if len(kinds) != 1 or unknown:
+        raise error(
+            field,
+            f"expected exactly one of {', '.join(DISTRIBUTIONS)} (and "
+            f"optionally only), got keys {sorted(spec)}",
+        )
+    kind, arg = kinds[0], spec[kinds[0]]
+    only = _only(f"{field}.only", spec.get("only"), labels, error)
+    where = f"{field}.{kind}"
+    if kind == "direction":
+        if not is_real(arg) or not math.isfinite(arg) or arg < 0:
+            raise error(where, f"expected a norm >= 0, got {describe(arg)}")
+        return Distribution(kind, (float(arg),), (float(arg),), only, True)
+    lo, hi, vector = _range(where, arg, kind == "speed", error)
+    return Distribution(kind, lo, hi, only, vector)
+
+
+def _only(
+    field: str, only: object, labels: Sequence[str], error: ErrorFactory
+) -> tuple[str, ...] | None:
+    """A distribution's ``only``: scenarios of this campaign (None: every scenario)."""
+    if only is None:
+        return None
+    if not isinstance(only, list) or not all(isinstance(s, str) for s in only) or not only:
+        raise error(field, f"expected a list of scenario names, got {describe(only)}")
+    missing = [s for s in only if s not in labels]
+    if missing:
+        raise error(
+            field, f"expected scenarios of this campaign ({', '.join(labels)}), got {missing[0]!r}"
+        )
+    return tuple(only)
+
+
+def _range(
+    where: str, arg: object, speed: bool, error: ErrorFactory
+) -> tuple[tuple[float, ...], tuple[float, ...], bool]:
+    """``[lo, hi]`` of a uniform or speed distribution: (lo, hi, whether a vector)."""
+    if not isinstance(arg, list) or len(arg) != 2:
+        raise error(where, f"expected [lo, hi], got {describe(arg)}")
+    lo, hi = arg
+    if speed or is_real(lo):
+        if not (is_real(lo) and is_real(hi)):
+            raise error(where, f"expected two numbers [lo, hi], got {arg!r}")
+        lo_t, hi_t, vector = (float(lo),), (float(hi),), speed
+    else:
+        ok = (
+            isinstance(lo, list)
+            and isinstance(hi, list)
+            and len(lo) == len(hi) >= 1
+            and all(is_real(v) for v in [*lo, *hi])
+        )
+        if not ok:
+            raise error(
+                where,
+                f"expected two numbers or two equal-length number arrays [lo, hi], got {arg!r}",
             )
-        if key in RESERVED_KEYS:
-            raise self.error(
-                f"{section}.{key}",
-                "is set by the campaign from 'seeds' (expected another scenario key)",
-            )
+        lo_t, hi_t, vector = tuple(map(float, lo)), tuple(map(float, hi)), True
+    if not all(math.isfinite(v) for v in (*lo_t, *hi_t)):
+        raise error(where, f"expected finite bounds, got {arg!r}")
+    if any(a > b for a, b in zip(lo_t, hi_t, strict=True)):
+        raise error(where, f"expected lo <= hi, got {arg!r}")
+    if speed and lo_t[0] < 0:
+        raise error(where, f"expected speeds >= 0, got {arg!r}")
+    return lo_t, hi_t, vector
+
+
+def _one_section_each(error: ErrorFactory, **sections: Mapping[str, object]) -> None:
+    """Refuse a key set in two of [set], [grid] and [sample]."""
+    for (a, keys_a), (b, keys_b) in itertools.combinations(sections.items(), 2):
+        both = sorted(set(keys_a) & set(keys_b))
+        if both:
+            raise error(f"{b}.{both[0]}", f"expected a key in one section only (also in [{a}])")
 
 
 def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> Campaign:
@@ -600,59 +582,29 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     CampaignError : one line naming the file, the field and what was expected
     """
     source = resolve_campaign(name_or_path)
-    reader = _Reader(source)
-    too_big = file_size_reason(source)
-    if too_big:
-        raise reader.error(None, too_big)
-    try:
-        data = source.read_bytes()
-        raw = tomllib.loads(data.decode("utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise reader.error(None, f"invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise reader.error(None, f"cannot read the file: {exc}") from None
-    unknown = [k for k in raw if k not in _TOP_KEYS]
-    if unknown:
-        raise reader.error(unknown[0], f"unknown key (expected one of: {', '.join(_TOP_KEYS)})")
-    for key in ("scenario", "controllers", "seeds"):
-        if key not in raw:
-            raise reader.error(key, "missing (required)")
-    description = raw.get("description", "")
-    if not isinstance(description, str):
-        raise reader.error("description", f"expected a string, got {describe(description)}")
-    scenario_value = raw["scenario"]
-    if isinstance(scenario_value, list):
-        if not scenario_value:
-            raise reader.error("scenario", "expected a scenario or a non-empty list of them")
-        scenarios = tuple(
-            reader.scenario_ref(v, f"scenario[{i}]") for i, v in enumerate(scenario_value)
-        )
-        if len({_label(s) for s in scenarios}) != len(scenarios):
-            raise reader.error("scenario", f"expected each scenario once, got {scenario_value!r}")
-    else:
-        scenarios = (reader.scenario_ref(scenario_value, "scenario"),)
-    controllers = reader.controllers(raw["controllers"])
-    seeds = reader.seeds(raw["seeds"], len(controllers))
-    seed = raw.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise reader.error("seed", f"expected an integer >= 0, got {describe(seed)}")
-    fixed = {**reader.overrides_file(raw.get("overrides")), **reader.fixed(raw.get("set", {}))}
-    grid = reader.grid(raw.get("grid", {}))
-    labels = [_label(s) for s in scenarios]
-    n_samples, samples = reader.sample(raw.get("sample", {}), labels)
-    sections = {"set": set(fixed), "grid": set(grid), "sample": set(samples)}
-    for (a, keys_a), (b, keys_b) in itertools.combinations(sections.items(), 2):
-        both = sorted(keys_a & keys_b)
-        if both:
-            raise reader.error(
-                f"{b}.{both[0]}", f"expected a key in one section only (also in [{a}])"
-            )
+
+    def error(field: str | None, reason: str) -> CampaignError:
+        return CampaignError(source, field, reason)
+
+    raw, data = read_file(source, error)
+    top = Table(error, raw)
+    top.only(_TOP_KEYS)
+    top.require(("scenario", "controllers", "seeds"))
+    description = top.string("description", "")
+    scenarios = _scenarios(top, source)
+    controllers = _controllers(raw["controllers"], error)
+    seeds = _seeds(raw["seeds"], len(controllers), error)
+    seed = top.integer("seed", 0)
+    fixed = {
+        **_overrides_file(raw.get("overrides"), source, error),
+        **override_table(raw.get("set", {}), error, RESERVED_KEYS),
+    }
+    grid = _grid(raw.get("grid", {}), error)
+    n_samples, samples = _sample(raw.get("sample", {}), [_label(s) for s in scenarios], error)
+    _one_section_each(error, set=fixed, grid=grid, sample=samples)
     if len(scenarios) > 1:
         grid = {"scenario": scenarios, **grid}
-    _check_size(reader, scenarios, len(controllers), len(seeds), grid, n_samples, samples)
-    scenario_hashes = {
-        s: hashlib.sha256(_scenario_path(s).read_bytes()).hexdigest() for s in scenarios
-    }
+    _check_size(error, scenarios, len(controllers), len(seeds), grid, n_samples, samples)
     campaign = Campaign(
         name=source.stem,
         source=source,
@@ -666,15 +618,17 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
         samples=samples,
         n_samples=n_samples,
         sha256=hashlib.sha256(data).hexdigest(),
-        scenario_sha256=scenario_hashes,
+        scenario_sha256={
+            s: hashlib.sha256(resolve_scenario(s).read_bytes()).hexdigest() for s in scenarios
+        },
     )
     if check_scenarios:
-        _check_scenarios(campaign, reader)
+        _check_scenarios(campaign, error)
     return campaign
 
 
 def _check_size(
-    reader: _Reader,
+    error: ErrorFactory,
     scenarios: Sequence[str],
     n_controllers: int,
     n_seeds: int,
@@ -690,7 +644,7 @@ def _check_size(
     axes = " × ".join(f"{len(v)} {k}" for k, v in grid.items()) or "1"
     too_many = over_limit(combos, "MAX_GRID_COMBINATIONS", "grid combinations", axes)
     if too_many:
-        raise reader.error("grid", too_many)
+        raise error("grid", too_many)
     per_scenario = combos // len(scenarios)  # the scenario axis, if any, is one of the grid's
     per_seed = 0
     for scenario in scenarios:
@@ -706,19 +660,11 @@ def _check_size(
         factors = {"controllers": n_controllers, "seeds": n_seeds, "grid": combos}
         if samples:
             factors["sample.n"] = n_samples
-        raise reader.error(max(factors, key=lambda k: factors[k]), too_many)
+        raise error(max(factors, key=lambda k: factors[k]), too_many)
 
 
-def _scenario_path(ref: str) -> Path:
-    from odin_sim.runs.config.scenario import resolve_scenario
-
-    return resolve_scenario(ref)
-
-
-def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
+def _check_scenarios(campaign: Campaign, error: ErrorFactory) -> None:
     """Load every grid combination (sampled keys at both ends): a bad value fails before runs."""
-    from odin_sim.runs.config.scenario import ScenarioError, dotted_key, load_scenario
-
     for combo in campaign.combinations():
         scenario = str(combo.get("scenario", campaign.scenarios[0]))
         keys = campaign.applicable(scenario)
@@ -738,7 +684,7 @@ def _check_scenarios(campaign: Campaign, reader: _Reader) -> None:
                     f"{k}={toml_value(_label_value(k, v))}" for k, v in combo.items()
                 )
                 where = f" at {values}" if values else ""
-                raise reader.error(
+                raise error(
                     field,
                     f"gives an invalid scenario{where}: "
                     f"{_SET_PREFIX.sub('', exc.reason).removesuffix(' (from --set)')} "

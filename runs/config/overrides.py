@@ -11,30 +11,24 @@
 ``--set`` (``odin-sim run``/``compare``) or a campaign's ``[set]``. The scenario validates the
 values when it loads them; this module only checks the file: readable TOML, a table whose
 leaves are scalars or arrays. A mistake is one line naming the file and the key (exit 2).
+
+:func:`override_table` reads the same kind of table inside another file (a campaign's or a
+tuning's ``[set]``), with that file's errors.
 """
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
-from odin_sim.common.limits import file_size_reason
-from odin_sim.runs.errors import UserError, is_file, one_line
+from odin_sim.common.validation import describe
+from odin_sim.runs.config.scenario import ScenarioError, is_override_key, parse_override
+from odin_sim.runs.config.toml import ErrorFactory, InputFileError, flatten, read_file, toml_value
+from odin_sim.runs.errors import is_file
 
 
-class OverridesFileError(UserError):
+class OverridesFileError(InputFileError):
     """An overrides file is wrong: ``<file>: <key>: <expectation>``."""
-
-    def __init__(self, source: str | Path, key: str | None, reason: str) -> None:
-        where = f"{source}: {key}" if key else str(source)
-        super().__init__(one_line(f"{where}: {reason}"))
-
-
-def _toml(value: object) -> str:
-    from odin_sim.runs.config.campaign import toml_value
-
-    return toml_value(value)
 
 
 def _leaves(table: Mapping, prefix: str, source: Path) -> list[str]:
@@ -46,7 +40,7 @@ def _leaves(table: Mapping, prefix: str, source: Path) -> list[str]:
         elif isinstance(value, bool | int | float | str | list):
             if isinstance(value, list) and any(isinstance(v, Mapping | list) for v in value):
                 raise OverridesFileError(source, name, "expected a scalar or a flat array")
-            out.append(f"{name}={_toml(value)}")
+            out.append(f"{name}={toml_value(value)}")
         else:
             raise OverridesFileError(source, name, f"expected a TOML value, got {value!r}")
     return out
@@ -59,26 +53,60 @@ def read_overrides_file(path: str | Path) -> list[str]:
     ------
     OverridesFileError : missing or unreadable file, invalid TOML, an empty file, a bad key
     """
-    from odin_sim.runs.config.scenario import ScenarioError, parse_override
-
     source = Path(path)
+
+    def error(key: str | None, reason: str) -> OverridesFileError:
+        return OverridesFileError(source, key, reason)
+
     if not is_file(source):
-        raise OverridesFileError(source, None, "no such file (expected a TOML overrides file)")
-    too_big = file_size_reason(source)
-    if too_big:
-        raise OverridesFileError(source, None, too_big)
-    try:
-        raw = tomllib.loads(source.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise OverridesFileError(source, None, f"invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise OverridesFileError(source, None, f"cannot read the file: {exc}") from None
+        raise error(None, "no such file (expected a TOML overrides file)")
+    raw, _ = read_file(source, error)
     overrides = _leaves(raw, "", source)
     if not overrides:
-        raise OverridesFileError(source, None, "expected at least one key = value")
+        raise error(None, "expected at least one key = value")
     for text in overrides:
         try:
             parse_override(text, source)
         except ScenarioError as exc:
-            raise OverridesFileError(source, text.partition("=")[0], exc.reason) from None
+            raise error(text.partition("=")[0], exc.reason) from None
     return overrides
+
+
+def override_table(
+    table: object, error: ErrorFactory, reserved: Mapping[str, str], section: str = "set"
+) -> dict[str, object]:
+    """A table of scenario overrides (a campaign's or a tuning's ``[set]``) as dotted keys.
+
+    Each key is a ``--set`` key (``runs.config.scenario.is_override_key``), not one of
+    ``reserved`` (key -> who sets it, in words), and each value has a TOML literal.
+
+    Raises
+    ------
+    error(field, reason) : not a table, a malformed or reserved key, a value with no literal
+    """
+    if not isinstance(table, dict):
+        raise error(section, f"expected a table of overrides, got {describe(table)}")
+    flat = flatten(table)
+    for key, value in flat.items():
+        check_override_key(section, key, error, reserved)
+        try:
+            toml_value(value)
+        except TypeError:
+            raise error(
+                f"{section}.{key}",
+                f"expected a TOML value (number, string, boolean or array), got {describe(value)}",
+            ) from None
+    return flat
+
+
+def check_override_key(
+    section: str, key: str, error: ErrorFactory, reserved: Mapping[str, str]
+) -> None:
+    """Refuse ``key`` of ``section`` unless it is a ``--set`` key that is not ``reserved``."""
+    if not is_override_key(key):  # the scenario's --set rule, said at the file's key
+        raise error(
+            f"{section}.{key}",
+            "expected a scenario key (letters, digits, _ and - parts joined by dots)",
+        )
+    if key in reserved:
+        raise error(f"{section}.{key}", reserved[key])

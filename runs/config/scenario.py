@@ -72,10 +72,10 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import Literal
 
 import numpy as np
 
@@ -86,7 +86,6 @@ from odin_sim.common.limits import (
     MAX_LAWNMOWER_LEGS,
     MAX_PHYSICS_STEPS,
     MAX_SPEED_MPS,
-    file_size_reason,
     over_limit,
 )
 from odin_sim.control.kinematics import PITCH_LIMIT_RAD
@@ -114,7 +113,8 @@ from odin_sim.hydro.model import ThrusterParams
 from odin_sim.hydro.params import QUADRATIC_DRAG_FORMS, HydroParams
 from odin_sim.hydro.sensing.config import SensingConfig, read_sensing
 from odin_sim.runs.config.faults import FaultSetup, read_fault_fields
-from odin_sim.runs.errors import expand_user, is_dir, is_file, one_line
+from odin_sim.runs.config.shipped import SCENARIOS
+from odin_sim.runs.config.toml import REQUIRED, ErrorFactory, InputFileError, Table, read_file
 from odin_sim.runs.metrics.run_metrics import MetricSettings
 
 __all__ = [
@@ -132,7 +132,7 @@ __all__ = [
 NO_FAULTS = FaultSetup()
 """The blind allocator and no faults: a scenario without ``[[faults]]``."""
 
-SCENARIO_DIR: Path = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIO_DIR: Path = SCENARIOS.folder
 """Folder of the shipped scenario files (package data ``runs/scenarios/*.toml``)."""
 
 VELOCITY_FEEDBACK = ("ground", "water")
@@ -142,32 +142,17 @@ CURRENT_KINDS = ("none", "constant", "sine_noise", "per_axis", "tidal")
 _KEY_PART = re.compile(r"^[A-Za-z0-9_\-]+$")
 _INDEX = re.compile(r"^[0-9]+$")
 _BRACKET_INDEX = re.compile(r"\[([0-9]+)\]")
-_REQUIRED = object()
 
 D = MAX_DISTANCE_M  # |position|, length, radius, region size [m] (common.limits)
 V = MAX_SPEED_MPS  # path speed, current speed [m/s] (common.limits)
-T = TypeVar("T")
 
 DesiredPath = PaperPath | PointPath | HelixPath | LawnmowerPath
 RegionShape = SphereRegion | BoxRegion | EllipsoidRegion
 
 
-class ScenarioError(ValueError):
-    """A scenario file or override is wrong. ``str()`` is one line: file, field, expectation.
-
-    Attributes
-    ----------
-    source : the file (or scenario name) concerned
-    field : dotted path of the offending field, or None for whole-file problems
-    reason : what was expected and what was found
-    """
-
-    def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
-        self.source = str(source)
-        self.field = field
-        self.reason = reason
-        where = f"{self.source}: {field}" if field else self.source
-        super().__init__(one_line(f"{where}: {reason}"))
+class ScenarioError(InputFileError, ValueError):
+    """A scenario file or override is wrong. ``str()`` is one line: file, field, expectation
+    (``runs.config.toml.InputFileError``: ``source``, ``field``, ``reason``)."""
 
 
 @dataclass(frozen=True)
@@ -263,31 +248,18 @@ class Scenario:
 
 def scenario_names() -> tuple[str, ...]:
     """Names of the shipped scenarios, sorted."""
-    return tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+    return SCENARIOS.names()
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
-    """The file of a shipped scenario name, or an existing TOML file path (absolute).
+    """The file of a shipped scenario name, or an existing TOML file path (absolute)
+    (``runs.config.shipped``'s rules).
 
     Raises
     ------
     ScenarioError : neither a shipped name nor an existing file
     """
-    text = str(name_or_path)
-    candidate = expand_user(Path(text))
-    if is_file(candidate):
-        return candidate.resolve()
-    looks_like_path = "/" in text or "\\" in text or text.endswith(".toml")
-    if looks_like_path:
-        what = "is a directory" if is_dir(candidate) else "no such file"
-        raise ScenarioError(text, None, f"{what} (expected a scenario .toml file)")
-    shipped = SCENARIO_DIR / f"{text}.toml"
-    if _KEY_PART.match(text) and is_file(shipped):
-        return shipped.resolve()
-    names = ", ".join(scenario_names()) or "none"
-    raise ScenarioError(
-        text, None, f"unknown scenario (shipped: {names}; or give the path of a .toml file)"
-    )
+    return SCENARIOS.resolve(name_or_path, ScenarioError)
 
 
 # --------------------------------------------------------------------------- overrides
@@ -405,134 +377,24 @@ def _apply_overrides(
 # --------------------------------------------------------------------------- typed reading
 
 
-class _Context:
-    """Where errors point: the file, and which fields came from ``--set``."""
+def _error_factory(source: Path, touched: set[str]) -> ErrorFactory:
+    """Errors of ``source``; a field set (or inside a table set) by ``--set`` says so."""
 
-    def __init__(self, source: Path, touched: set[str]) -> None:
-        self.source = source
-        self.touched = touched
-
-    def error(self, field: str | None, reason: str) -> ScenarioError:
+    def error(field: str | None, reason: str) -> ScenarioError:
         if field is not None:
             # every enclosing field: "faults[0].at_s" is inside "faults[0]" and "faults"
             ends = [m.start() for m in re.finditer(r"[.\[]", field)] + [len(field)]
-            if any(field[:end] in self.touched for end in ends):
+            if any(field[:end] in touched for end in ends):
                 reason += " (from --set)"
-        return ScenarioError(self.source, field, reason)
+        return ScenarioError(source, field, reason)
 
-
-class _Table:
-    """Typed access to one TOML table; ``finish()`` rejects the keys nobody read."""
-
-    def __init__(self, ctx: _Context, data: Mapping[str, object], prefix: str) -> None:
-        self.ctx = ctx
-        self.data = data
-        self.prefix = prefix
-        self.read: set[str] = set()
-
-    def path(self, key: str) -> str:
-        return f"{self.prefix}.{key}" if self.prefix else key
-
-    def error(self, key: str | None, reason: str) -> ScenarioError:
-        return self.ctx.error(self.path(key) if key is not None else self.prefix or None, reason)
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def _get(self, key: str, default: object) -> object:
-        self.read.add(key)
-        if key in self.data:
-            return self.data[key]
-        if default is _REQUIRED:
-            raise self.error(key, "missing (required)")
-        return default
-
-    def checked(self, key: str, rule: Callable[..., T], value: object, **bounds: object) -> T:
-        """``rule(key, value, **bounds)`` (a common.validation check), its error made ours.
-
-        A ``note`` in ``bounds`` says what the value is for, in words; the rule's expectation
-        follows it in brackets.
-        """
-        note = bounds.pop("note", "")
-        try:
-            return rule(key, value, **bounds)
-        except check.InvalidValueError as exc:
-            reason = (
-                f"expected {note} ({exc.expected}), got {check.describe(exc.got)}"
-                if note
-                else exc.reason
-            )
-            raise self.error(key, reason) from None
-
-    def number(self, key: str, default: object = _REQUIRED, **bounds: object) -> float:
-        """A finite real number; ``bounds``: gt, ge, lt, le, note (see common.validation.real).
-
-        A default of None is returned as is (the field is optional).
-        """
-        value = self._get(key, default)
-        if value is None and default is None:
-            return None  # type: ignore[return-value]
-        return self.checked(key, check.real, value, **bounds)
-
-    def integer(
-        self, key: str, default: object = _REQUIRED, *, ge: int = 0, le: int | None = None
-    ) -> int:
-        """An integer >= ``ge`` (and <= ``le``; not a float, not a boolean)."""
-        return self.checked(key, check.integer, self._get(key, default), ge=ge, le=le)
-
-    def string(self, key: str, default: object = _REQUIRED) -> str:
-        value = self._get(key, default)
-        if not isinstance(value, str):
-            raise self.error(key, f"expected a string, got {check.describe(value)}")
-        return value
-
-    def choice(self, key: str, choices: Sequence[str], default: object = _REQUIRED) -> str:
-        """One of ``choices``."""
-        return self.checked(key, check.choice, self._get(key, default), options=choices)
-
-    def boolean(self, key: str, default: object = _REQUIRED) -> bool:
-        """true or false."""
-        return self.checked(key, check.boolean, self._get(key, default))
-
-    def vector3(
-        self,
-        key: str,
-        default: object = _REQUIRED,
-        *,
-        scalar_ok: bool = False,
-        **bounds: object,
-    ) -> tuple[float, float, float]:
-        """Three numbers [x, y, z] (or one number broadcast, if ``scalar_ok``); ``bounds``:
-        gt, ge, lt, le, allow_inf (see common.validation.vector)."""
-        array = self.checked(
-            key, check.vector, self._get(key, default), length=3, broadcast=scalar_ok, **bounds
-        )
-        x, y, z = array.tolist()
-        return (x, y, z)
-
-    def table(self, key: str, *, required: bool = False) -> _Table | None:
-        self.read.add(key)
-        if key not in self.data:
-            if required:
-                raise self.error(key, "missing table (required)")
-            return None
-        value = self.data[key]
-        if not isinstance(value, dict):
-            raise self.error(key, f"expected a table, got {check.describe(value)}")
-        return _Table(self.ctx, value, self.path(key))
-
-    def finish(self, what: str = "") -> None:
-        unknown = [k for k in self.data if k not in self.read]
-        if unknown:
-            allowed = ", ".join(sorted(self.read)) or "none"
-            scope = f" {what}" if what else ""
-            raise self.error(unknown[0], f"unknown key{scope} (expected one of: {allowed})")
+    return error
 
 
 # --------------------------------------------------------------------------- sections
 
 
-def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
+def _read_path(table: Table, timestep_s: float) -> tuple[str, dict]:
     """Path kind and the constructor arguments (the initial point is added later).
 
     A ramp or a leg of the timing shorter than one physics step would be a jump, whose
@@ -556,7 +418,7 @@ def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
     elif kind == "point":
         args["position_m"] = table.vector3("position_m", ge=-D, le=D)
     elif kind == "lawnmower":
-        origin = table._get("origin_m", _REQUIRED)
+        origin = table.get("origin_m", REQUIRED)
         args["origin_m"] = table.checked("origin_m", check.vector, origin, length=2, ge=-D, le=D)
         args["depth_m"] = table.number("depth_m", ge=0, le=D)
         args["heading_rad"] = math.radians(table.number("heading_deg", 0.0))
@@ -597,7 +459,7 @@ def _read_path(table: _Table, timestep_s: float) -> tuple[str, dict]:
     return kind, args
 
 
-def _read_region(table: _Table) -> tuple[str, RegionShape]:
+def _read_region(table: Table) -> tuple[str, RegionShape]:
     shape = table.choice("shape", REGION_SHAPES)
     if shape == "sphere":
         radius = table.number("radius_m", gt=0, le=D)
@@ -612,7 +474,7 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
             )
         if not any(math.isfinite(h) for h in half):
             raise table.error("half_sizes_m", "expected at least one finite half-size")
-        kp_value = table._get("kp", 1.0)
+        kp_value = table.get("kp", 1.0)
         if check.is_real(kp_value):
             kp: object = table.checked("kp", check.real, kp_value, gt=0)
         else:
@@ -627,7 +489,7 @@ def _read_region(table: _Table) -> tuple[str, RegionShape]:
 
 
 def _read_current(
-    table: _Table,
+    table: Table,
     seed: int,
     duration_s: float,
     windows: list[tuple[float, float]],
@@ -691,29 +553,36 @@ def _read_current(
 
     window = table.table("window")
     if window is not None:
-        inside = f"a time inside the run, duration_s = {duration_s:g} s"
-        start = window.number("start_s", ge=0, lt=duration_s, note=inside)
-        end = window.number("end_s", gt=start, note=f"a time after start_s = {start:g} s")
-        window.checked("end_s", check.real, end, le=duration_s, note=inside)
-        args = {"start_s": start, "end_s": end}
-        # The ramp up must end by end_s, where the ramp down starts: a longer ramp makes the
-        # current jump (the envelope is cut off below full strength), an impulse in V̇_c that
-        # the sampled derivative misses (hydro.currents.WindowedCurrent). Default: 1 s.
-        args["ramp_s"] = window.number(
-            "ramp_s",
-            1.0,
-            ge=0,
-            le=end - start,
-            note=f"a ramp that fits inside the window, end_s - start_s = {end - start:g} s",
-        )
-        window.finish()
-        current = WindowedCurrent(inner=current, **args)  # type: ignore[arg-type]
-        windows.append((start, end))
+        current = _read_window(window, current, duration_s, windows)
     table.finish(f'for current kind "{kind}"')
     return kind, current
 
 
-def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSettings:
+def _read_window(
+    window: Table, current: Current, duration_s: float, windows: list[tuple[float, float]]
+) -> WindowedCurrent:
+    """``[current.window]``: ``current`` on from start_s to end_s [s] with ramps of ramp_s;
+    appends (start_s, end_s) to ``windows``."""
+    inside = f"a time inside the run, duration_s = {duration_s:g} s"
+    start = window.number("start_s", ge=0, lt=duration_s, note=inside)
+    end = window.number("end_s", gt=start, note=f"a time after start_s = {start:g} s")
+    window.checked("end_s", check.real, end, le=duration_s, note=inside)
+    # The ramp up must end by end_s, where the ramp down starts: a longer ramp makes the
+    # current jump (the envelope is cut off below full strength), an impulse in V̇_c that
+    # the sampled derivative misses (hydro.currents.WindowedCurrent). Default: 1 s.
+    ramp_s = window.number(
+        "ramp_s",
+        1.0,
+        ge=0,
+        le=end - start,
+        note=f"a ramp that fits inside the window, end_s - start_s = {end - start:g} s",
+    )
+    window.finish()
+    windows.append((start, end))
+    return WindowedCurrent(inner=current, start_s=start, end_s=end, ramp_s=ramp_s)
+
+
+def _read_metrics(table: Table | None, control_rate_hz: float) -> MetricSettings:
     if table is None:
         return MetricSettings()
     args = {}
@@ -730,7 +599,7 @@ def _read_metrics(table: _Table | None, control_rate_hz: float) -> MetricSetting
     return MetricSettings(**args)
 
 
-def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
+def _read_controllers(table: Table | None) -> dict[str, dict[str, object]]:
     """Per-controller gain overrides, [controllers.common] folded in, checked by make_gains."""
     from odin_sim.control import (
         registry,  # the controllers are imported only when a scenario is read
@@ -742,7 +611,7 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
         return gains
     common = table.table("common")
     common_values = dict(common.data) if common is not None else {}
-    specific: dict[str, _Table] = {}
+    specific: dict[str, Table] = {}
     for name in names:
         sub = table.table(name)
         if sub is not None:
@@ -776,7 +645,7 @@ def _read_controllers(table: _Table | None) -> dict[str, dict[str, object]]:
     return gains
 
 
-def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
+def _check_vehicle(error: ErrorFactory, scenario: Scenario) -> None:
     """Build the vehicle once, so that an infeasible trim fails here and not in a run."""
     from odin_sim.hydro.model import build_model
 
@@ -790,58 +659,39 @@ def _check_vehicle(ctx: _Context, scenario: Scenario) -> None:
             "time_constant": "thrusters.time_constant_s",
             "timestep": "timestep_s",
         }.get(exc.field)
-        raise ctx.error(field, exc.reason if field else str(exc)) from None
+        raise error(field, exc.reason if field else str(exc)) from None
     except ValueError as exc:  # not a field's value (e.g. the MJCF's own dry mass)
-        raise ctx.error(None, str(exc)) from None
+        raise error(None, str(exc)) from None
 
 
-# --------------------------------------------------------------------------- entry point
+@dataclass(frozen=True)
+class _Timing:
+    """The top-level numbers every section is checked against."""
+
+    duration_s: float
+    seed: int
+    timestep_s: float
+    control_rate_hz: float
+    record_rate_hz: float
 
 
-def load_scenario(
-    name_or_path: str | Path, overrides: Sequence[str] = (), *, check_vehicle: bool = True
-) -> Scenario:
-    """Read, override and validate a scenario.
+def _read_timing(top: Table) -> _Timing:
+    """duration_s, seed, timestep_s and the rates, each on its own (:func:`_check_timing`
+    checks them together)."""
+    return _Timing(
+        duration_s=top.number("duration_s", gt=0),
+        seed=top.integer("seed", 0),
+        timestep_s=top.number("timestep_s", 0.001, gt=0),
+        control_rate_hz=top.number("control_rate_hz", 1000.0, gt=0),
+        record_rate_hz=top.number("record_rate_hz", 50.0, gt=0),
+    )
 
-    Parameters
-    ----------
-    name_or_path : a shipped scenario name (``runs/scenarios/<name>.toml``) or a TOML file
-    overrides : ``"dotted.key=value"`` strings, applied in order to the raw TOML table before
-        validation (the value is a TOML value; bare words are strings)
-    check_vehicle : also build the vehicle model, to reject an infeasible trim now
 
-    Returns
-    -------
-    The validated scenario.
-
-    Raises
-    ------
-    ScenarioError : one message naming the file, the field and what was expected
-    """
-    source = resolve_scenario(name_or_path)
-    too_big = file_size_reason(source)
-    if too_big:
-        raise ScenarioError(source, None, too_big)
-    try:
-        raw = tomllib.loads(source.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, None, f"invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(source, None, f"cannot read the file: {exc}") from None
-    touched, applied = _apply_overrides(raw, overrides, source)
-    ctx = _Context(source, touched)
-    fault_setup, rest = read_fault_fields(raw, ctx.error)
-    top = _Table(ctx, rest, "")
-
-    description = top.string("description", "")
-    duration_s = top.number("duration_s", gt=0)
-    seed = top.integer("seed", 0)
-    timestep_s = top.number("timestep_s", 0.001, gt=0)
-    control_rate_hz = top.number("control_rate_hz", 1000.0, gt=0)
-    record_rate_hz = top.number("record_rate_hz", 50.0, gt=0)
-    velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
-    model_error = top.number("model_error", 0.0, ge=-0.9, le=9.0)  # nominal 0.1-10 × true
-
+def _check_timing(top: Table, timing: _Timing, touched: set[str]) -> None:
+    """The bounds between the timing fields: whole physics steps per control tick, at least
+    two ticks, ``common.limits``' step, duration and sample counts."""
+    duration_s, timestep_s = timing.duration_s, timing.timestep_s
+    control_rate_hz, record_rate_hz = timing.control_rate_hz, timing.record_rate_hz
     physics_steps = duration_s / timestep_s
     if not physics_steps <= MAX_PHYSICS_STEPS:
         only_step_set = "timestep_s" in touched and "duration_s" not in touched
@@ -894,97 +744,149 @@ def load_scenario(
     if too_many:
         raise top.error("record_rate_hz", too_many)
 
-    hydro_table = top.table("hydro")
+
+def _read_hydro(table: Table | None) -> HydroParams:
     hydro = HydroParams()
-    if hydro_table is not None:
-        hydro = HydroParams(
-            water_density=hydro_table.number(
-                "water_density_kg_m3", hydro.water_density, gt=0, le=1e5
-            ),
-            net_buoyancy=hydro_table.number("net_buoyancy_N", hydro.net_buoyancy),
-            quadratic_drag=hydro_table.choice(
-                "quadratic_drag", QUADRATIC_DRAG_FORMS, hydro.quadratic_drag
-            ),
+    if table is None:
+        return hydro
+    hydro = HydroParams(
+        water_density=table.number("water_density_kg_m3", hydro.water_density, gt=0, le=1e5),
+        net_buoyancy=table.number("net_buoyancy_N", hydro.net_buoyancy),
+        quadratic_drag=table.choice("quadratic_drag", QUADRATIC_DRAG_FORMS, hydro.quadratic_drag),
+    )
+    table.finish()
+    return hydro
+
+
+def _read_thrusters(table: Table | None) -> ThrusterParams:
+    if table is None:
+        return ThrusterParams()
+    thrusters = ThrusterParams(
+        max_thrust=table.number("max_thrust_N", None, gt=0),
+        time_constant=table.number("time_constant_s", None, gt=0),
+    )
+    table.finish()
+    return thrusters
+
+
+def _read_initial(table: Table | None) -> tuple[tuple[float, ...] | None, tuple[float, ...]]:
+    """The initial position [m] (None: the path's) and Euler angles [deg]."""
+    euler_deg: tuple[float, ...] = (0.0, 0.0, 0.0)
+    if table is None:
+        return None, euler_deg
+    position = table.vector3("position_m", ge=-D, le=D) if table.has("position_m") else None
+    euler_deg = table.vector3("euler_deg", euler_deg)
+    pitch_limit_deg = math.degrees(PITCH_LIMIT_RAD)
+    if not abs(euler_deg[1]) < pitch_limit_deg:
+        raise table.error(
+            "euler_deg",
+            f"expected a pitch (second angle) inside ±{pitch_limit_deg:g} deg, got "
+            f"{euler_deg[1]!r} (the Euler-angle kinematics are singular at ±90°)",
         )
-        hydro_table.finish()
+    table.finish()
+    return position, euler_deg
 
-    thruster_table = top.table("thrusters")
-    thrusters = ThrusterParams()
-    if thruster_table is not None:
-        thrusters = ThrusterParams(
-            max_thrust=thruster_table.number("max_thrust_N", None, gt=0),
-            time_constant=thruster_table.number("time_constant_s", None, gt=0),
-        )
-        thruster_table.finish()
 
-    path_table = top.table("path", required=True)
-    path_kind, path_args = _read_path(path_table, timestep_s)  # type: ignore[arg-type]
-
-    initial_table = top.table("initial")
-    initial_position: tuple[float, ...] | None = None
-    euler_deg = (0.0, 0.0, 0.0)
-    if initial_table is not None:
-        if initial_table.has("position_m"):
-            initial_position = initial_table.vector3("position_m", ge=-D, le=D)
-        euler_deg = initial_table.vector3("euler_deg", euler_deg)
-        pitch_limit_deg = math.degrees(PITCH_LIMIT_RAD)
-        if not abs(euler_deg[1]) < pitch_limit_deg:
-            raise initial_table.error(
-                "euler_deg",
-                f"expected a pitch (second angle) inside ±{pitch_limit_deg:g} deg, got "
-                f"{euler_deg[1]!r} (the Euler-angle kinematics are singular at ±90°)",
-            )
-        initial_table.finish()
-
+def _make_path(
+    kind: str, args: dict, position: tuple[float, ...] | None, euler_deg: tuple[float, ...]
+) -> tuple[DesiredPath, np.ndarray]:
+    """The desired path and the initial pose η(0) [m, rad] (read-only): the given position,
+    else the paper's initial point or the path's p_d(0)."""
     path: DesiredPath
-    if path_kind == "paper":
-        initial = initial_position if initial_position is not None else PAPER_INITIAL_M
-        path = PaperPath(initial_m=np.array(initial), **_arrays(path_args))
-    elif path_kind == "point":
-        path = PointPath(**_arrays(path_args))
-    elif path_kind == "lawnmower":
-        path = LawnmowerPath(**path_args)
+    if kind == "paper":
+        initial = position if position is not None else PAPER_INITIAL_M
+        path = PaperPath(initial_m=np.array(initial), **_arrays(args))
+    elif kind == "point":
+        path = PointPath(**_arrays(args))
+    elif kind == "lawnmower":
+        path = LawnmowerPath(**args)
     else:
-        path = HelixPath(**_arrays(path_args))
-    if initial_position is None:
-        initial_position = (
-            PAPER_INITIAL_M if path_kind == "paper" else tuple(path.sample(0.0)[0][0])
-        )
-    initial_eta = np.array([*initial_position, *np.radians(euler_deg)], dtype=float)
+        path = HelixPath(**_arrays(args))
+    if position is None:
+        position = PAPER_INITIAL_M if kind == "paper" else tuple(path.sample(0.0)[0][0])
+    initial_eta = np.array([*position, *np.radians(euler_deg)], dtype=float)
     initial_eta.setflags(write=False)
+    return path, initial_eta
 
+
+def _read_source(source: Path) -> dict:
+    """The raw TOML table of a scenario file (``runs.config.toml.read_file``)."""
+
+    def error(field: str | None, reason: str) -> ScenarioError:
+        return ScenarioError(source, field, reason)
+
+    return read_file(source, error)[0]
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def load_scenario(
+    name_or_path: str | Path, overrides: Sequence[str] = (), *, check_vehicle: bool = True
+) -> Scenario:
+    """Read, override and validate a scenario.
+
+    Parameters
+    ----------
+    name_or_path : a shipped scenario name (``runs/scenarios/<name>.toml``) or a TOML file
+    overrides : ``"dotted.key=value"`` strings, applied in order to the raw TOML table before
+        validation (the value is a TOML value; bare words are strings)
+    check_vehicle : also build the vehicle model, to reject an infeasible trim now
+
+    Returns
+    -------
+    The validated scenario.
+
+    Raises
+    ------
+    ScenarioError : one message naming the file, the field and what was expected
+    """
+    source = resolve_scenario(name_or_path)
+    raw = _read_source(source)
+    touched, applied = _apply_overrides(raw, overrides, source)
+    error = _error_factory(source, touched)
+    fault_setup, rest = read_fault_fields(raw, error)
+    top = Table(error, rest)
+
+    description = top.string("description", "")
+    timing = _read_timing(top)
+    velocity_feedback = top.choice("velocity_feedback", VELOCITY_FEEDBACK)
+    model_error = top.number("model_error", 0.0, ge=-0.9, le=9.0)  # nominal 0.1-10 × true
+    _check_timing(top, timing, touched)
+    hydro = _read_hydro(top.table("hydro"))
+    thrusters = _read_thrusters(top.table("thrusters"))
+    path_kind, path_args = _read_path(top.table("path", required=True), timing.timestep_s)  # type: ignore[arg-type]
+    path, initial_eta = _make_path(path_kind, path_args, *_read_initial(top.table("initial")))
     region_shape, region = _read_region(top.table("region", required=True))  # type: ignore[arg-type]
-
     windows: list[tuple[float, float]] = []
     current_kind, current = _read_current(
-        top.table("current", required=True),
-        seed,
-        duration_s,
-        windows,  # type: ignore[arg-type]
-        timestep_s,
+        top.table("current", required=True),  # type: ignore[arg-type]
+        timing.seed,
+        timing.duration_s,
+        windows,
+        timing.timestep_s,
     )
     window = (
         (min(w[0] for w in windows), max(w[1] for w in windows))
         if windows
         else (math.nan, math.nan)
     )
-
-    metrics = _read_metrics(top.table("metrics"), control_rate_hz)
+    metrics = _read_metrics(top.table("metrics"), timing.control_rate_hz)
     controller_gains = _read_controllers(top.table("controllers"))
     sensing_table = top.table("sensing")
     sensing_data = None if sensing_table is None else sensing_table.data
-    sensing = read_sensing(sensing_data, ctx.error, control_rate_hz)
+    sensing = read_sensing(sensing_data, error, timing.control_rate_hz)
     top.finish()
 
     scenario = Scenario(
         name=source.stem,
         source=source,
         description=description,
-        duration_s=duration_s,
-        seed=seed,
-        timestep_s=timestep_s,
-        control_rate_hz=control_rate_hz,
-        record_rate_hz=record_rate_hz,
+        duration_s=timing.duration_s,
+        seed=timing.seed,
+        timestep_s=timing.timestep_s,
+        control_rate_hz=timing.control_rate_hz,
+        record_rate_hz=timing.record_rate_hz,
         velocity_feedback=velocity_feedback,  # type: ignore[arg-type]
         model_error=model_error,
         hydro=hydro,
@@ -1005,7 +907,7 @@ def load_scenario(
         sensing=sensing,
     )
     if check_vehicle:
-        _check_vehicle(ctx, scenario)
+        _check_vehicle(error, scenario)
     return scenario
 
 

@@ -34,16 +34,19 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from odin_sim.common.limits import file_size_reason, over_limit
+from odin_sim.common.limits import over_limit
 from odin_sim.common.validation import describe, is_real
-from odin_sim.runs.errors import UserError, expand_user, is_file, one_line
+from odin_sim.runs.config.overrides import override_table
+from odin_sim.runs.config.scenario import ScenarioError, load_scenario
+from odin_sim.runs.config.shipped import SCENARIOS, TUNINGS
+from odin_sim.runs.config.toml import ErrorFactory, InputFileError, Table, read_file, toml_value
+from odin_sim.runs.errors import is_file
 
-TUNING_DIR: Path = Path(__file__).resolve().parents[1] / "tuning"
+TUNING_DIR: Path = TUNINGS.folder
 """Folder of the shipped tuning files (package data ``runs/tuning/*.toml``)."""
 
 _TOP_KEYS = (
@@ -63,12 +66,11 @@ METRICS = (
 """Numeric metrics of ``metrics.json`` a tuning may name (``whole_run.<name>`` too)."""
 
 
-class TuningError(UserError):
-    """A tuning file is wrong: ``<file>: <field>: <expectation>``."""
+RESERVED_KEYS = {"seed": "is set by the tuning from 'seeds' (expected another scenario key)"}
 
-    def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
-        where = f"{source}: {field}" if field else str(source)
-        super().__init__(one_line(f"{where}: {reason}"))
+
+class TuningError(InputFileError):
+    """A tuning file is wrong: ``<file>: <field>: <expectation>``."""
 
 
 @dataclass(frozen=True)
@@ -127,27 +129,19 @@ class Tuning:
         ]
 
     def base_overrides(self) -> list[str]:
-        from odin_sim.runs.config.campaign import toml_value
-
+        """``--set`` strings of the tuning's ``[set]``."""
         return [f"{k}={toml_value(v)}" for k, v in self.fixed.items()]
 
 
 def tuning_names() -> tuple[str, ...]:
     """Names of the shipped tuning files, sorted."""
-    return tuple(sorted(p.stem for p in TUNING_DIR.glob("*.toml")))
+    return TUNINGS.names()
 
 
 def resolve_tuning(name_or_path: str | Path) -> Path:
-    """The file of a shipped tuning name, or an existing file path (absolute)."""
-    text = str(name_or_path)
-    candidate = expand_user(Path(text))
-    if is_file(candidate):
-        return candidate.resolve()
-    shipped = TUNING_DIR / f"{text}.toml"
-    if "/" not in text and not text.endswith(".toml") and is_file(shipped):
-        return shipped.resolve()
-    names = ", ".join(tuning_names()) or "none"
-    raise TuningError(text, None, f"no such tuning (shipped: {names}; or a .toml file path)")
+    """The file of a shipped tuning name, or an existing file path (absolute)
+    (``runs.config.shipped``'s rules)."""
+    return TUNINGS.resolve(name_or_path, TuningError)
 
 
 def _int(err, field: str, value: object, low: int) -> int:
@@ -226,6 +220,45 @@ def _constraints(err, table: object) -> tuple[Bound, ...]:
     return tuple(out)
 
 
+def _controller(top: Table, source: Path):
+    """``controller``: a registered name, or ``file.py:NAME`` (relative: to the tuning file)."""
+    from odin_sim.control.registry import load_controller  # the controllers: when read
+
+    spec = top.get("controller")
+    if not isinstance(spec, str) or not spec:
+        raise top.error("controller", f"expected a controller name, got {spec!r}")
+    if spec.endswith(".py") or ".py:" in spec:
+        path = Path(spec.partition(":")[0])
+        if not path.is_absolute() and is_file(source.parent / path):
+            spec = str((source.parent / path).resolve()) + spec[len(spec.partition(":")[0]) :]
+    try:
+        return spec, load_controller(spec)
+    except Exception as exc:  # ControllerError and what a plug-in raises: one line
+        raise top.error("controller", str(exc).splitlines()[0]) from None
+
+
+def _seeds(value: object, err: ErrorFactory) -> tuple[int, ...]:
+    if not isinstance(value, list) or not value:
+        raise err("seeds", f"expected a non-empty list of integers >= 0, got {value!r}")
+    for s in value:
+        _int(err, "seeds", s, 0)
+    if len(set(value)) != len(value):
+        raise err("seeds", f"expected each seed once, got {value!r}")
+    return tuple(value)
+
+
+def _objectives(table: object, err: ErrorFactory) -> dict[str, str]:
+    if not isinstance(table, dict) or not table:
+        raise err("objectives", 'expected a table of metric = "minimize" | "maximize"')
+    objectives: dict[str, str] = {}
+    for name, direction in table.items():
+        _metric(err, f"objectives.{name}", name)
+        if direction not in DIRECTIONS:
+            raise err(f"objectives.{name}", f'expected "minimize" or "maximize", got {direction!r}')
+        objectives[name] = direction
+    return objectives
+
+
 def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tuning:
     """Read and validate a tuning file (see the module docstring).
 
@@ -233,93 +266,44 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
     ------
     TuningError : one line naming the file, the field and what was expected
     """
-    from odin_sim.control.registry import load_controller
-    from odin_sim.runs.config.campaign import _Reader
-
     source = resolve_tuning(name_or_path)
 
     def err(field: str | None, reason: str) -> TuningError:
         return TuningError(source, field, reason)
 
-    too_big = file_size_reason(source)
-    if too_big:
-        raise err(None, too_big)
-    try:
-        data = source.read_bytes()
-        raw = tomllib.loads(data.decode("utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise err(None, f"invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise err(None, f"cannot read the file: {exc}") from None
-    unknown = [k for k in raw if k not in _TOP_KEYS]
-    if unknown:
-        raise err(unknown[0], f"unknown key (expected one of: {', '.join(_TOP_KEYS)})")
-    for key in ("scenario", "controller", "seeds", "trials", "gains", "objectives"):
-        if key not in raw:
-            raise err(key, "missing (required)")
-    reader = _Reader(source)
-    try:
-        scenario = reader.scenario_ref(raw["scenario"], "scenario")
-        fixed = reader.fixed(raw.get("set", {}))
-    except UserError as exc:
-        raise TuningError(source, None, str(exc).removeprefix(f"{source}: ")) from None
-    spec = raw["controller"]
-    if not isinstance(spec, str) or not spec:
-        raise err("controller", f"expected a controller name, got {spec!r}")
-    if spec.endswith(".py") or ".py:" in spec:
-        path = Path(spec.partition(":")[0])
-        if not path.is_absolute() and is_file(source.parent / path):
-            spec = str((source.parent / path).resolve()) + spec[len(spec.partition(":")[0]) :]
-    try:
-        controller = load_controller(spec)
-    except Exception as exc:  # ControllerError and what a plug-in raises: one line
-        raise err("controller", str(exc).splitlines()[0]) from None
+    raw, data = read_file(source, err)
+    top = Table(err, raw)
+    top.only(_TOP_KEYS)
+    top.require(("scenario", "controller", "seeds", "trials", "gains", "objectives"))
+    scenario = SCENARIOS.reference(top.get("scenario"), "scenario", source, err)
+    fixed = override_table(raw.get("set", {}), err, RESERVED_KEYS)
+    spec, controller = _controller(top, source)
     gain_fields = tuple(f.name for f in dataclasses.fields(controller.gains))
-    seeds = raw["seeds"]
-    if not isinstance(seeds, list) or not seeds:
-        raise err("seeds", f"expected a non-empty list of integers >= 0, got {seeds!r}")
-    for s in seeds:
-        _int(err, "seeds", s, 0)
-    if len(set(seeds)) != len(seeds):
-        raise err("seeds", f"expected each seed once, got {seeds!r}")
-    aggregate = raw.get("aggregate", "mean")
-    if aggregate not in AGGREGATES:
-        raise err("aggregate", f"expected one of {', '.join(AGGREGATES)}, got {aggregate!r}")
-    sampler = raw.get("sampler", "nsga2")
-    if sampler not in SAMPLERS:
-        raise err("sampler", f"expected one of {', '.join(SAMPLERS)}, got {sampler!r}")
-    trials = _int(err, "trials", raw["trials"], 1)
+    seeds = _seeds(raw["seeds"], err)
+    aggregate = top.choice("aggregate", AGGREGATES, "mean")
+    sampler = top.choice("sampler", SAMPLERS, "nsga2")
+    trials = top.integer("trials", ge=1)
     check_budget(err, "trials", trials, len(seeds))
-    batch = _int(err, "batch", raw.get("batch", 4), 2 if sampler == "nsga2" else 1)
+    batch = top.integer("batch", 4, ge=2 if sampler == "nsga2" else 1)
     too_many = over_limit(batch, "MAX_TUNING_TRIALS", "trials per batch")
     if too_many:
         raise err("batch", too_many)
-    seed = _int(err, "seed", raw.get("seed", 0), 0)
+    seed = top.integer("seed", 0)
     gains = _gains(err, raw["gains"], gain_fields)
-    objectives_raw = raw["objectives"]
-    if not isinstance(objectives_raw, dict) or not objectives_raw:
-        raise err("objectives", 'expected a table of metric = "minimize" | "maximize"')
-    objectives: dict[str, str] = {}
-    for name, direction in objectives_raw.items():
-        _metric(err, f"objectives.{name}", name)
-        if direction not in DIRECTIONS:
-            raise err(f"objectives.{name}", f'expected "minimize" or "maximize", got {direction!r}')
-        objectives[name] = direction
+    objectives = _objectives(raw["objectives"], err)
     constraints = _constraints(err, raw.get("constraints", {}))
     choose = raw.get("choose", next(iter(objectives)))
     if choose not in objectives:
         raise err(
             "choose", f"expected one of the objectives ({', '.join(objectives)}), got {choose!r}"
         )
-    description = raw.get("description", "")
-    if not isinstance(description, str):
-        raise err("description", f"expected a string, got {description!r}")
+    description = top.string("description", "")
     for key in fixed:
-        if key == "seed" or any(key == g.override_key(controller.name) for g in gains):
+        if any(key == g.override_key(controller.name) for g in gains):
             raise err(f"set.{key}", "set by the tuning itself (seeds, gains)")
     tuning = Tuning(
         name=source.stem, source=source, description=description, scenario=scenario,
-        controller=spec, controller_name=controller.name, seeds=tuple(seeds),
+        controller=spec, controller_name=controller.name, seeds=seeds,
         aggregate=aggregate, trials=trials, batch=batch, sampler=sampler, seed=seed,
         choose=choose, fixed=fixed, gains=gains, objectives=objectives,
         constraints=constraints, sha256=hashlib.sha256(data).hexdigest(),
@@ -331,8 +315,6 @@ def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tun
 
 def _check_scenario(tuning: Tuning, err) -> None:
     """Load the scenario with each end of the gains' ranges: a rejected value fails now."""
-    from odin_sim.runs.config.scenario import ScenarioError, load_scenario
-
     for end in ("low", "high"):
         params = {g.name: getattr(g, end) for g in tuning.gains}
         try:
