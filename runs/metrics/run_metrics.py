@@ -93,6 +93,7 @@ when none), ``perturbation_is_whole_run`` and
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Protocol
 
@@ -555,6 +556,161 @@ def _render(title: str, headers: list[str], rows: list[list[str]]) -> str:
     return "\n".join([title, rule, line(headers), rule, *(line(r) for r in rows), rule])
 
 
+@dataclass(frozen=True)
+class _Figures:
+    """What the comparison tables read: the measured and the paper's figures, by controller."""
+
+    measured: Mapping[str, dict]
+    paper: Mapping[str, dict]
+    names: tuple[str, ...]  # the rows, in order
+    ref: str = REFERENCE_CONTROLLER
+
+    def sim(self, name: str, key: str, axis: str | None = None) -> float | None:
+        """A measured figure (a per-axis one with ``axis``); None if missing."""
+        m = self.measured.get(name)
+        if m is None:
+            return None
+        value = m.get(key)
+        if axis is not None:
+            value = None if value is None else value.get(axis)
+        return value
+
+    def pap(self, name: str, key: str) -> float | None:
+        """The paper's figure; None if it does not state one."""
+        return self.paper.get(name, {}).get(key)
+
+    def sim_ratio(self, name: str, key: str) -> float | None:
+        """Measured figure / the reference controller's [-]."""
+        return _ratio(self.sim(name, key), self.sim(self.ref, key))
+
+    def pap_ratio(self, name: str, key: str) -> float | None:
+        """The paper's figure / the paper's reference controller's [-]."""
+        return _ratio(self.pap(name, key), self.pap(self.ref, key))
+
+
+def _norm_block(f: _Figures, key: str, rms_key: str, unit: str, what: str, rate: str) -> str:
+    """Force or moment two-norm (Table 3) and its RMS, measured beside the paper's."""
+    rows = [
+        [
+            n,
+            _fmt(f.sim(n, key), 2),
+            _fmt(f.pap(n, key), 2),
+            _fmt(f.sim_ratio(n, key), 2),
+            _fmt(f.pap_ratio(n, key), 2),
+            _fmt(f.sim(n, rms_key), 3),
+            _fmt(f.sim_ratio(n, rms_key), 2),
+        ]
+        for n in f.names
+    ]
+    headers = [
+        "controller",
+        f"sim [{unit}]",
+        f"paper [{unit}]",
+        f"sim / {f.ref} [-]",
+        f"paper / {f.ref} [-]",
+        f"sim RMS [{unit}]",
+        f"sim RMS / {f.ref} [-]",
+    ]
+    title = (
+        f"{what} two-norm over the perturbation (Table 3); sim sampled at {rate} Hz, "
+        "the paper's rate is not given"
+    )
+    return _render(title, headers, rows)
+
+
+def _error_block(f: _Figures) -> str:
+    """Maximum error [m] and the excess beyond the region."""
+    key = "max_error_m"
+    rows = [
+        [
+            n,
+            _fmt(f.sim(n, key), 3),
+            _fmt(f.pap(n, key), 3),
+            _fmt(f.sim_ratio(n, key), 2),
+            _fmt(f.pap_ratio(n, key), 2),
+            _fmt(f.sim(n, "max_excess_m"), 3),
+        ]
+        for n in f.names
+    ]
+    headers = [
+        "controller",
+        "sim [m]",
+        "paper [m]",
+        f"sim / {f.ref} [-]",
+        f"paper / {f.ref} [-]",
+        "sim beyond r [m]",
+    ]
+    return _render("Maximum error ||p - p_d|| over the perturbation", headers, rows)
+
+
+def _convergence_block(f: _Figures) -> str:
+    """Convergence (overall and along z), settling and recovery times [s]."""
+    key = "convergence_time_s"
+
+    def sim_time(name: str, axis: str | None = None) -> str:
+        if name not in f.measured:
+            return "n/a"
+        value = f.sim(name, "convergence_time_axis_s", axis) if axis else f.sim(name, key)
+        return _fmt(value, 1, none="never")
+
+    rows = [
+        [
+            n,
+            sim_time(n),
+            _fmt(f.pap(n, key), 1),
+            _fmt(f.sim_ratio(n, key), 2),
+            _fmt(f.pap_ratio(n, key), 2),
+            sim_time(n, "z"),
+            _fmt(f.pap(n, "convergence_time_z_s"), 1),
+            _fmt(f.sim(n, "settling_time_s"), 1, none="never"),
+            _fmt(f.sim(n, "recovery_time_s"), 1, none="never"),
+        ]
+        for n in f.names
+    ]
+    headers = [
+        "controller",
+        "sim [s]",
+        "paper [s]",
+        f"sim / {f.ref} [-]",
+        f"paper / {f.ref} [-]",
+        "sim z [s]",
+        "paper z [s]",
+        "sim settling [s]",
+        "sim recovery [s]",
+    ]
+    title = (
+        "Convergence time after the perturbation starts (within the window); settling: from "
+        "the window start to the end of the run; recovery: after the window ends"
+    )
+    return _render(title, headers, rows)
+
+
+def _simulation_block(f: _Figures) -> str:
+    """Figures the paper does not give: chattering, effort, inside fraction."""
+    rows = [
+        [
+            n,
+            _fmt(f.sim(n, "chattering"), 2),
+            _fmt(f.sim_ratio(n, "chattering"), 2),
+            _fmt(f.sim(n, "chattering_command"), 2),
+            _fmt(f.sim(n, "thruster_effort"), 2),
+            _fmt(f.sim_ratio(n, "thruster_effort"), 2),
+            _fmt(f.sim(n, "inside_region_fraction"), 3),
+        ]
+        for n in f.names
+    ]
+    headers = [
+        "controller",
+        "chattering [N/s]",
+        f"/ {f.ref} [-]",
+        "chattering cmd [N/s]",
+        "effort [N s]",
+        f"/ {f.ref} [-]",
+        "inside fraction [-]",
+    ]
+    return _render("Simulation only, over the perturbation", headers, rows)
+
+
 def comparison_table(
     metrics_by_controller: dict[str, dict], paper: dict[str, dict] | None = None
 ) -> str:
@@ -574,140 +730,18 @@ def comparison_table(
     paper = PAPER_TABLE if paper is None else paper
     names = [c for c in CONTROLLER_NAMES if c in metrics_by_controller or c in paper]
     names += sorted(c for c in metrics_by_controller if c not in names)
-    ref = REFERENCE_CONTROLLER
-
-    def sim(name: str, key: str, axis: str | None = None) -> float | None:
-        m = metrics_by_controller.get(name)
-        if m is None:
-            return None
-        value = m.get(key)
-        if axis is not None:
-            value = None if value is None else value.get(axis)
-        return value
-
-    def pap(name: str, key: str) -> float | None:
-        return paper.get(name, {}).get(key)
-
+    figures = _Figures(metrics_by_controller, paper, tuple(names))
     rates = sorted({m.get("norm_sample_rate_hz") for m in metrics_by_controller.values()} - {None})
-    rate_txt = ", ".join(f"{r:g}" for r in rates) or "n/a"
-    blocks = []
-
-    for key, rms_key, unit, what in (
-        ("force_norm_N", "force_rms_N", "N", "Force"),
-        ("moment_norm_Nm", "moment_rms_Nm", "N m", "Moment"),
-    ):
-        rows = [
+    rate = ", ".join(f"{r:g}" for r in rates) or "n/a"
+    return (
+        "\n\n".join(
             [
-                n,
-                _fmt(sim(n, key), 2),
-                _fmt(pap(n, key), 2),
-                _fmt(_ratio(sim(n, key), sim(ref, key)), 2),
-                _fmt(_ratio(pap(n, key), pap(ref, key)), 2),
-                _fmt(sim(n, rms_key), 3),
-                _fmt(_ratio(sim(n, rms_key), sim(ref, rms_key)), 2),
+                _norm_block(figures, "force_norm_N", "force_rms_N", "N", "Force", rate),
+                _norm_block(figures, "moment_norm_Nm", "moment_rms_Nm", "N m", "Moment", rate),
+                _error_block(figures),
+                _convergence_block(figures),
+                _simulation_block(figures),
             ]
-            for n in names
-        ]
-        headers = [
-            "controller",
-            f"sim [{unit}]",
-            f"paper [{unit}]",
-            f"sim / {ref} [-]",
-            f"paper / {ref} [-]",
-            f"sim RMS [{unit}]",
-            f"sim RMS / {ref} [-]",
-        ]
-        title = (
-            f"{what} two-norm over the perturbation (Table 3); sim sampled at {rate_txt} Hz, "
-            "the paper's rate is not given"
         )
-        blocks.append(_render(title, headers, rows))
-
-    key = "max_error_m"
-    rows = [
-        [
-            n,
-            _fmt(sim(n, key), 3),
-            _fmt(pap(n, key), 3),
-            _fmt(_ratio(sim(n, key), sim(ref, key)), 2),
-            _fmt(_ratio(pap(n, key), pap(ref, key)), 2),
-            _fmt(sim(n, "max_excess_m"), 3),
-        ]
-        for n in names
-    ]
-    headers = [
-        "controller",
-        "sim [m]",
-        "paper [m]",
-        f"sim / {ref} [-]",
-        f"paper / {ref} [-]",
-        "sim beyond r [m]",
-    ]
-    blocks.append(_render("Maximum error ||p - p_d|| over the perturbation", headers, rows))
-
-    key = "convergence_time_s"
-
-    def sim_time(name: str, axis: str | None = None) -> str:
-        if name not in metrics_by_controller:
-            return "n/a"
-        return _fmt(
-            sim(name, "convergence_time_axis_s", axis) if axis else sim(name, key), 1, none="never"
-        )
-
-    rows = [
-        [
-            n,
-            sim_time(n),
-            _fmt(pap(n, key), 1),
-            _fmt(_ratio(sim(n, key), sim(ref, key)), 2),
-            _fmt(_ratio(pap(n, key), pap(ref, key)), 2),
-            sim_time(n, "z"),
-            _fmt(pap(n, "convergence_time_z_s"), 1),
-            _fmt(sim(n, "settling_time_s"), 1, none="never"),
-            _fmt(sim(n, "recovery_time_s"), 1, none="never"),
-        ]
-        for n in names
-    ]
-    headers = [
-        "controller",
-        "sim [s]",
-        "paper [s]",
-        f"sim / {ref} [-]",
-        f"paper / {ref} [-]",
-        "sim z [s]",
-        "paper z [s]",
-        "sim settling [s]",
-        "sim recovery [s]",
-    ]
-    blocks.append(
-        _render(
-            "Convergence time after the perturbation starts (within the window); settling: from "
-            "the window start to the end of the run; recovery: after the window ends",
-            headers,
-            rows,
-        )
+        + "\n"
     )
-
-    rows = [
-        [
-            n,
-            _fmt(sim(n, "chattering"), 2),
-            _fmt(_ratio(sim(n, "chattering"), sim(ref, "chattering")), 2),
-            _fmt(sim(n, "chattering_command"), 2),
-            _fmt(sim(n, "thruster_effort"), 2),
-            _fmt(_ratio(sim(n, "thruster_effort"), sim(ref, "thruster_effort")), 2),
-            _fmt(sim(n, "inside_region_fraction"), 3),
-        ]
-        for n in names
-    ]
-    headers = [
-        "controller",
-        "chattering [N/s]",
-        f"/ {ref} [-]",
-        "chattering cmd [N/s]",
-        "effort [N s]",
-        f"/ {ref} [-]",
-        "inside fraction [-]",
-    ]
-    blocks.append(_render("Simulation only, over the perturbation", headers, rows))
-    return "\n\n".join(blocks) + "\n"
