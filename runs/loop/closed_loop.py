@@ -103,7 +103,6 @@ from odin_sim.hydro.fault_allocation import (
 )
 from odin_sim.hydro.forces import hydro_generalized_force, quat_to_rotation
 from odin_sim.hydro.model import VehicleModel
-from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.stage import (
     NoiseStream,
     SensorNoise,
@@ -114,7 +113,6 @@ from odin_sim.hydro.sensing.stage import (
 )
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.thruster_faults import apply_faults, fault_table
-from odin_sim.runs.config.faults import FaultSetup
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.metrics.estimation import rotation_matrices
 from odin_sim.runs.signals import ChunkSink, RunSignals, SignalCollector, TimeGrid
@@ -580,10 +578,10 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )
     slot = ControllerSlot(plugin.parameter_vector(gains, context), np.zeros(plugin.state_size))
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    config = sensing_config(scenario)
+    config = scenario.sensing
     rate = scenario.control_rate_hz
     noise = NoiseStream(config, scenario.seed, grid.n_samples, rate) if config.realistic else None
-    setup = fault_setup(scenario)
+    setup = scenario.faults
     faults = fault_table(setup.faults)
     thrusters = ThrusterSlot(faults, np.zeros(0))
     vehicle = simulator.vehicle
@@ -599,15 +597,10 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
     )  # fmt: skip
 
 
-def sensing_config(scenario: Scenario) -> SensingConfig:
-    """The scenario's sensing; ideal if it has no field (tests build such scenarios)."""
-    return getattr(scenario, "sensing", None) or SensingConfig()
-
-
 def loop_form(scenario: Scenario) -> tuple[bool, str]:
     """What chooses the compiled loop a run of ``scenario`` calls: (realistic sensing, the
     allocator's name); the slot types of :func:`prepare` follow from it."""
-    return sensing_config(scenario).realistic, fault_setup(scenario).allocator
+    return scenario.sensing.realistic, scenario.faults.allocator
 
 
 def loop_argument_types(realistic: bool, allocator: str) -> tuple:
@@ -628,11 +621,6 @@ def loop_argument_types(realistic: bool, allocator: str) -> tuple:
         schedule, 0, 0, allocate_scratch(), allocate_outputs(1),
     )  # fmt: skip
     return (types.FunctionType(KERNEL_SIGNATURE), *(typeof(value) for value in values))
-
-
-def fault_setup(scenario: Scenario) -> FaultSetup:
-    """The scenario's allocator and faults; none (and the blind allocator) if it has no field."""
-    return getattr(scenario, "faults", None) or FaultSetup()
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
@@ -793,7 +781,7 @@ def chunk_signals(
         region=region,
         wrench_allocated=out.wrench_allocated[rows],
         allocation_attainable=out.allocation_attainable[rows],
-        fault_onset_s=fault_setup(scenario).first_fault_s,
+        fault_onset_s=scenario.faults.first_fault_s,
         nu_measured_truth=(
             nu_measured  # ideal sensing: the measurement is its own truth
             if prepared.sensing_parameters[1] == 0.0

@@ -19,42 +19,29 @@ These catch wrong or swapped gains and a fuzzy gain replaced by a constant.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
 from odin_sim.control.fuzzy_gain import fuzzy_gain_direct
-from odin_sim.control.reference import PointPath
-from odin_sim.control.regions import SphereRegion
 from odin_sim.control.registry import make_gains
 from odin_sim.hydro.currents import ConstantCurrent
-from odin_sim.hydro.model import ThrusterParams
-from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.config.scenario import Scenario
 from odin_sim.runs.loop.closed_loop import run
+from tests.support.scenarios import make_scenario
 
 START = [1.2, -0.9, 0.6, 0.1, -0.08, 0.3]  # [m, rad]: off the set point, tilted, yawed
 LAW_TOL = 1e-9  # [N, m/s]: the same arithmetic in another order
 
 
-def scenario(duration_s: float, **overrides: object) -> SimpleNamespace:
+def scenario(duration_s: float, **overrides: object) -> Scenario:
     values: dict[str, object] = {
         "duration_s": duration_s,
-        "timestep_s": 0.001,
-        "control_rate_hz": 1000.0,
         "velocity_feedback": "ground",
-        "model_error": 0.0,
-        "hydro": HydroParams(),
-        "thrusters": ThrusterParams(),
-        "path": PointPath((0.0, 0.0, 0.0)),
         "initial_eta": START,
-        "region": SphereRegion(0.2),
         "current": ConstantCurrent((0.05, 0.05, 0.05)),
         "perturbation_window_s": (0.0, duration_s),
-        "controller_gains": {},
     }
-    values.update(overrides)
-    return SimpleNamespace(**values)
+    return make_scenario(**{**values, **overrides})
 
 
 def rotation(eta: np.ndarray) -> np.ndarray:

@@ -13,17 +13,14 @@ rest (ṗ = 0, water-relative velocity −V_c) the reference must equal −V_c:
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
-from odin_sim.control.reference import PointPath
 from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
-from odin_sim.hydro.model import ThrusterParams
-from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.config.scenario import Scenario
 from odin_sim.runs.loop.closed_loop import run
+from tests.support.scenarios import make_scenario
 
 V_C = np.array([0.05, 0.05, 0.05])  # [m/s] in W
 RADIUS = 0.2  # [m]
@@ -32,24 +29,15 @@ RADIUS = 0.2  # [m]
 CURRENT = WindowedCurrent(ConstantCurrent(tuple(V_C)), start_s=1.0, end_s=1e6, ramp_s=1.0)
 
 
-def scenario(duration_s: float, **overrides: object) -> SimpleNamespace:
+def scenario(duration_s: float, **overrides: object) -> Scenario:
     values: dict[str, object] = {
         "duration_s": duration_s,
-        "timestep_s": 0.001,
-        "control_rate_hz": 1000.0,
         "velocity_feedback": "water",
-        "model_error": 0.0,
-        "hydro": HydroParams(),
-        "thrusters": ThrusterParams(),
-        "path": PointPath((0.0, 0.0, 0.0)),
-        "initial_eta": [0.0] * 6,
         "region": SphereRegion(RADIUS),
         "current": CURRENT,
         "perturbation_window_s": (0.0, duration_s),
-        "controller_gains": {},
     }
-    values.update(overrides)
-    return SimpleNamespace(**values)
+    return make_scenario(**{**values, **overrides})
 
 
 def drift_root(alpha: float, kp: float, r: float, speed: float) -> float:

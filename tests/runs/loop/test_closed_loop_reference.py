@@ -32,64 +32,15 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from odin_sim.control.reference import PaperPath
-from odin_sim.control.regions import SphereRegion
-from odin_sim.hydro.currents import ConstantCurrent, SineNoiseCurrent, WindowedCurrent
-from odin_sim.hydro.model import ThrusterParams
-from odin_sim.hydro.params import HydroParams
 from odin_sim.runs.loop.closed_loop import run
 from tests.support.paths import REPO
+from tests.support.reference_cases import CASES, DURATION_S
 
 TOLERANCE = 1e-9
-DURATION_S = 2.0
-
-
-def _scenario(
-    velocity_feedback: str,
-    current: object,
-    control_rate_hz: float = 1000.0,
-    model_error: float = 0.0,
-    initial_eta: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0),
-) -> SimpleNamespace:
-    return SimpleNamespace(
-        duration_s=DURATION_S,
-        timestep_s=0.001,
-        control_rate_hz=control_rate_hz,
-        velocity_feedback=velocity_feedback,
-        model_error=model_error,
-        hydro=HydroParams(),
-        thrusters=ThrusterParams(),
-        path=PaperPath.from_paper("smooth", 1.0, 240.0),
-        initial_eta=list(initial_eta),
-        region=SphereRegion(0.2),
-        current=current,
-        perturbation_window_s=(0.5, 1.5),
-        controller_gains={},
-    )
-
-
-SINE_NOISE = SineNoiseCurrent(
-    amplitude_mps=(0.05, 0.04, 0.02),
-    frequency_hz=0.5,
-    mean_mps=(0.02, 0.0, 0.0),
-    noise_std_mps=(0.01, 0.01, 0.005),
-    noise_filter_time_s=0.05,
-    seed=3,
-)
-WINDOWED = WindowedCurrent(ConstantCurrent((0.05, 0.05, 0.05)), 0.5, 1.5, ramp_s=0.3)
-
-CASES = {
-    # controller: scenario (feedback, current, and a few non-default settings between them)
-    "smc": _scenario("water", SINE_NOISE),
-    "fuzzy_smc": _scenario("ground", WINDOWED, initial_eta=(0.0, 1.0, 0.0, 0.1, -0.05, 0.3)),
-    "stsmc": _scenario("water", WINDOWED, control_rate_hz=250.0),
-    "region_stsmc": _scenario("ground", SINE_NOISE, model_error=0.1),
-}
 
 
 def _max_abs_difference(a: np.ndarray, b: np.ndarray) -> float:
@@ -124,26 +75,11 @@ def test_compiled_loop_equals_reference(controller: str) -> None:
     assert differences[worst] <= TOLERANCE, f"{worst}: {differences[worst]:.3g} > {TOLERANCE}"
 
 
-def write_reference_signals(folder: str) -> None:
-    """Run every case with ``compiled=False`` and save its signals (called in the subprocess)."""
-    import numba
-
-    assert numba.config.DISABLE_JIT, "expected NUMBA_DISABLE_JIT=1"
-    for controller, scenario in CASES.items():
-        signals = run(scenario, controller, compiled=False).signals
-        arrays = {
-            f.name: getattr(signals, f.name)
-            for f in dataclasses.fields(signals)
-            if isinstance(getattr(signals, f.name), np.ndarray)
-        }
-        np.savez(Path(folder) / f"{controller}.npz", **arrays)
-
-
 @pytest.fixture(scope="module")
 def interpreted_signals(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("interpreted")
     code = (
-        "from tests.runs.loop.test_closed_loop_reference import write_reference_signals\n"
+        "from tests.support.reference_cases import write_reference_signals\n"
         f"write_reference_signals({str(folder)!r})\n"
     )
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

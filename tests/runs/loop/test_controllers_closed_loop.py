@@ -9,18 +9,18 @@ Every run is 1 kHz control on the 1 ms physics step, velocity over ground fed ba
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
-from odin_sim.control.reference import PaperPath, PointPath
+from odin_sim.control.reference import PaperPath
 from odin_sim.control.regions import SphereRegion
 from odin_sim.control.registry import PAPER_CONTROLLERS, make_gains
 from odin_sim.hydro.currents import ConstantCurrent, NoCurrent
 from odin_sim.hydro.model import ThrusterParams, build_model
 from odin_sim.hydro.params import HydroParams
+from odin_sim.runs.config.scenario import Scenario
 from odin_sim.runs.loop.closed_loop import run
+from tests.support.scenarios import make_scenario
 
 RADIUS = 0.2
 CURRENT = (0.05, 0.05, 0.05)
@@ -36,24 +36,15 @@ STATION_GUARD = 1e-4  # [m]
 REGION_GUARD = 2e-3  # [m]
 
 
-def scenario(**overrides: object) -> SimpleNamespace:
+def scenario(**overrides: object) -> Scenario:
     values: dict[str, object] = {
         "duration_s": 60.0,
-        "timestep_s": 0.001,
-        "control_rate_hz": 1000.0,
         "velocity_feedback": "ground",
-        "model_error": 0.0,
-        "hydro": HydroParams(),
-        "thrusters": ThrusterParams(),
-        "path": PointPath((0.0, 0.0, 0.0)),
-        "initial_eta": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         "region": SphereRegion(RADIUS),
         "current": ConstantCurrent(CURRENT),
         "perturbation_window_s": (0.0, 60.0),
-        "controller_gains": {},
     }
-    values.update(overrides)
-    return SimpleNamespace(**values)
+    return make_scenario(**{**values, **overrides})
 
 
 def _error(signals) -> np.ndarray:

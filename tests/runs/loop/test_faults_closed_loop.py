@@ -12,23 +12,19 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from odin_sim.control.reference import PointPath
-from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
-from odin_sim.hydro.model import ThrusterParams
-from odin_sim.hydro.params import HydroParams
 from odin_sim.hydro.thruster_faults import ThrusterFault
 from odin_sim.runs.config.faults import FaultSetup
-from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.config.scenario import Scenario, load_scenario
 from odin_sim.runs.loop.closed_loop import run
 from odin_sim.runs.metrics.run_metrics import compute_metrics
 from tests.support.paths import REPO
-from tests.support.user_errors import the_one_error_line
+from tests.support.scenarios import make_scenario
 
 ROOT = REPO
 EVERY_KIND = (
@@ -39,21 +35,14 @@ EVERY_KIND = (
 )
 
 
-def _scenario(allocator: str) -> SimpleNamespace:
-    return SimpleNamespace(
+def _scenario(allocator: str) -> Scenario:
+    return make_scenario(
         duration_s=1.2,
-        timestep_s=0.001,
-        control_rate_hz=1000.0,
         velocity_feedback="water",
-        model_error=0.0,
-        hydro=HydroParams(),
-        thrusters=ThrusterParams(),
         path=PointPath(np.array([0.3, -0.2, -0.8])),
         initial_eta=[0.0, 0.0, -1.0, 0.0, 0.0, 0.0],
-        region=SphereRegion(0.2),
         current=WindowedCurrent(ConstantCurrent((0.05, 0.05, 0.05)), 0.2, 1.0, ramp_s=0.2),
         perturbation_window_s=(0.2, 1.0),
-        controller_gains={},
         faults=FaultSetup(allocator, EVERY_KIND),
     )
 
@@ -156,9 +145,9 @@ BAD_FAULTS = [
 
 @pytest.mark.parametrize(("override", "expected"), BAD_FAULTS, ids=[b[1] for b in BAD_FAULTS])
 def test_bad_fault_entries_exit_2_with_one_line(
-    override: str, expected: str, tmp_path: Path, capsys
+    override: str, expected: str, tmp_path: Path, user_error
 ) -> None:
     out = tmp_path / "out"
     argv = ["run", "station-keeping-stuck", "-c", "smc", "--set", override, "--out", str(out)]
-    line = the_one_error_line(argv, out, capsys)
+    line = user_error(argv, out)
     assert "station-keeping-stuck.toml: " + expected in line, line
