@@ -188,17 +188,12 @@ def test_cli_run_and_compare_with_plugins(tmp_path) -> None:
         (f"{PLUGINS}:WRONG_STATE", "kernel rejected its state vector (length 5)"),
     ],
 )
-def test_cli_bad_controller_is_one_line_exit_2(tmp_path, monkeypatch, capsys, spec, message):
-    from odin_sim.runs import cli as odin_cli
-
+def test_cli_bad_controller_is_one_line_exit_2(tmp_path, monkeypatch, user_error, spec, message):
     monkeypatch.chdir(tmp_path)
     sets = [f"--set={s}" for s in TINY]
     argv = ["run", "station-keeping", "--controller", spec, "-q", "--out", "out", *sets]
-    status = odin_cli.main(argv)
-    assert status == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], lines
-    assert not (tmp_path / "out").exists()
+    line = user_error(argv, tmp_path / "out")
+    assert message in line, line
 
 
 def test_installed_package_entry_point(tmp_path) -> None:

@@ -26,19 +26,15 @@ moves these figures by far more. A deliberate change: regenerate with
 from __future__ import annotations
 
 import json
-import math
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from tests.runs.metrics.test_metric_stream import metric_differences
+from tests.support.metric_differences import committed_differences, metric_differences
 from tests.support.paths import REPO
 
 RESULTS = REPO / "docs" / "results"
-REL_TOL = 1e-6
-ABS_TOL = 1e-9
-SAMPLE_S = 1e-3  # one control step [s]: a threshold crossing may move by one sample
 REGENERATE = "if the change is deliberate, regenerate with `python tools/report.py`"
 
 
@@ -72,30 +68,6 @@ def _metrics_of(job: tuple[str, list[str], str]) -> tuple[dict, dict]:
     collector, stream = SignalCollector(prepared.grid), RunMetrics(prepared.grid, scenario.metrics)
     drive(scenario, simulator, prepared, [collector, stream], None, True, STREAM_CHUNK_TICKS)
     return compute_metrics(collector.signals(), scenario.metrics), stream.result()
-
-
-def _differences(committed: object, fresh: object, where: str) -> list[str]:
-    """Every leaf where ``fresh`` differs from ``committed`` beyond the tolerances."""
-    if isinstance(committed, dict):
-        if not isinstance(fresh, dict) or set(committed) != set(fresh):
-            return [f"{where}: keys {sorted(committed)} != {sorted(fresh or {})}"]  # type: ignore[arg-type]
-        return [d for k in committed for d in _differences(committed[k], fresh[k], f"{where}.{k}")]
-    if isinstance(committed, list):
-        if not isinstance(fresh, list) or len(committed) != len(fresh):
-            return [f"{where}: {committed!r} != {fresh!r}"]
-        return [d for i, (a, b) in enumerate(zip(committed, fresh, strict=True))
-                for d in _differences(a, b, f"{where}[{i}]")]  # fmt: skip
-    if isinstance(committed, bool) or not isinstance(committed, int | float):
-        return [] if committed == fresh else [f"{where}: {committed!r} != {fresh!r}"]
-    if not isinstance(fresh, int | float) or isinstance(fresh, bool):
-        return [f"{where}: {committed!r} != {fresh!r}"]
-    is_time = "time" in where and where.endswith(("_s", ".x", ".y", ".z"))
-    tol = max(REL_TOL * abs(committed), ABS_TOL, SAMPLE_S if is_time else 0.0)
-    return (
-        []
-        if math.isclose(committed, fresh, rel_tol=0, abs_tol=tol)
-        else [f"{where}: committed {committed!r}, now {fresh!r}"]
-    )
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +104,7 @@ def test_paper_comparison_reproduces_the_committed_metrics(
 ) -> None:
     whole, streamed = fresh_metrics[(folder, controller)]
     for label, fresh in (("whole signals", whole), ("streamed", streamed)):
-        differences = _differences(committed, fresh, "metrics")
+        differences = committed_differences(committed, fresh, "metrics")
         assert not differences, (
             f"docs/results/{folder}/metrics.json, {controller} ({label}): {len(differences)} "
             f"figure(s) changed ({REGENERATE}):\n  " + "\n  ".join(differences[:15])

@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from tests.results.test_paper_results import _differences
+from tests.support.metric_differences import committed_differences
 from tests.support.paths import REPO
 
 COMMITTED = REPO / "docs/results/missions/survey/metrics.json"
@@ -63,7 +63,7 @@ def test_the_committed_survey_holds_the_four_controllers_and_the_whole_mission(
 def test_the_survey_reproduces_the_committed_metrics(
     committed: dict, fresh: dict, controller: str
 ) -> None:
-    differences = _differences(committed["runs"][controller], fresh[controller], "metrics")
+    differences = committed_differences(committed["runs"][controller], fresh[controller], "metrics")
     assert not differences, (
         f"{COMMITTED.relative_to(COMMITTED.parents[3])}, {controller}: {len(differences)} "
         f"figure(s) changed ({REGENERATE}):\n  " + "\n  ".join(differences[:15])

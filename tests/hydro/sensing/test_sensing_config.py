@@ -6,7 +6,6 @@ import pytest
 
 from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.stage import decimations
-from odin_sim.runs import cli
 from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
 
@@ -57,12 +56,9 @@ def test_bad_sensing_parameters_name_the_file_and_the_field(
     assert "station-keeping.toml" in str(error) and "\n" not in str(error)
 
 
-def test_the_cli_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys) -> None:
+def test_the_cli_exits_2_with_one_line_and_writes_nothing(tmp_path, user_error) -> None:
     out = tmp_path / "out"
     argv = ["run", "station-keeping", "--controller", "smc", "--out", str(out), "-q",
             "--set", "sensing.mode=realistic", "--set", "sensing.depth.rate_hz=-10"]  # fmt: skip
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert "sensing.depth.rate_hz" in err and "station-keeping.toml" in err
-    assert not out.exists()
+    line = user_error(argv, out)
+    assert "sensing.depth.rate_hz" in line and "station-keeping.toml" in line

@@ -143,7 +143,7 @@ MISTAKES = [
 
 @pytest.mark.parametrize(("argv", "words"), MISTAKES, ids=[" ".join(m[0]) for m in MISTAKES])
 def test_user_mistakes_are_one_line_status_2_and_write_nothing(
-    argv, words, tmp_path: Path, capsys, no_runner
+    argv, words, tmp_path: Path, user_error, no_runner
 ):
     (tmp_path / "afile").write_text("not a recording\n")
     (tmp_path / "empty").mkdir()
@@ -154,15 +154,9 @@ def test_user_mistakes_are_one_line_status_2_and_write_nothing(
         argv += ["--out", str(out)]
     before = sorted(p.name for p in tmp_path.iterdir())
 
-    assert cli.main(argv) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.splitlines()
-    assert len(lines) == 1, captured.err
-    assert lines[0].startswith("odin-sim: error: ")
+    line = user_error(argv, out)
     for word in words:
-        assert word in lines[0], lines[0]
-    assert captured.out == ""
-    assert not out.exists()
+        assert word in line, line
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert (tmp_path / "afile").read_text() == "not a recording\n"
 

@@ -29,7 +29,6 @@ from odin_sim.runs.config.tuning import TuningError, load_tuning, tuning_names
 from odin_sim.runs.errors import one_line
 from odin_sim.runs.loop.dry_run import loop_inputs, non_finite, path_over_run
 from tests.support import fuzz_inputs as fz
-from tests.support.user_errors import the_one_error_line
 
 
 def _refused(name: str, *overrides: str) -> ScenarioError:
@@ -81,7 +80,7 @@ def test_the_largest_lawnmower_has_finite_geometry():
 # --------------------------------------------------------------------------- found by fuzzing
 
 
-def test_a_key_with_a_line_break_gives_a_one_line_error(tmp_path, capsys):
+def test_a_key_with_a_line_break_gives_a_one_line_error(tmp_path, user_error):
     # shrunk: a top-level key '\x07\'\x0b...' (and 'a\nb'), echoed raw as "unknown key"
     raw = tomllib.loads((Path(fz.SCENARIO_DIR) / "station-keeping.toml").read_text())
     raw["a\nb\x0b\x85\u2028"] = 1
@@ -90,7 +89,7 @@ def test_a_key_with_a_line_break_gives_a_one_line_error(tmp_path, capsys):
     error = _refused(str(path))
     assert "a\\nb\\x0b\\x85\\u2028" in str(error)
     out = tmp_path / "out"
-    line = the_one_error_line(["run", str(path), "-c", "smc", "--out", str(out)], out, capsys)
+    line = user_error(["run", str(path), "-c", "smc", "--out", str(out)], out)
     assert "unknown key" in line
 
 
@@ -100,14 +99,14 @@ def test_a_very_long_value_gives_a_short_line(tmp_path):
     assert one_line("x" * 5000).count("characters cut") == 1
 
 
-def test_a_file_past_the_size_limit_is_refused_before_it_is_parsed(tmp_path, capsys):
+def test_a_file_past_the_size_limit_is_refused_before_it_is_parsed(tmp_path, user_error):
     # shrunk: an overrides file 'Inf = [0.5, 0.5, ...]' (100 000 numbers, 500 kB), refused
     # as an unknown key after 3.9 s of parsing it four times
     path = tmp_path / "overrides.toml"
     path.write_text("Inf = [" + "0.5, " * 100_000 + "0.5]\n")
     out = tmp_path / "out"
     argv = ["run", "station-keeping", "-c", "smc", "--overrides", str(path), "--out", str(out)]
-    line = the_one_error_line(argv, out, capsys)
+    line = user_error(argv, out)
     assert f"{path}: expected at most 262144 bytes (common.limits.MAX_FILE_BYTES)" in line
     assert f"= {path.stat().st_size} bytes" in line
 
@@ -123,14 +122,10 @@ def test_an_unusable_file_name_is_refused_not_an_oserror(loader, error, name):
         loader(name)
 
 
-def test_an_unusable_out_folder_is_refused_not_an_oserror(tmp_path, capsys):
-    from odin_sim.runs import cli
-
+def test_an_unusable_out_folder_is_refused_not_an_oserror(tmp_path, user_error):
     out = tmp_path / ("x" * 300)  # a name past NAME_MAX: OSError from Path.exists()
-    assert cli.main(["run", "station-keeping", "-c", "smc", "--out", str(out)]) == 2
-    captured = capsys.readouterr()
-    assert captured.err.startswith("odin-sim: error: --out ") and captured.out == ""
-    assert len(captured.err.splitlines()) == 1 and "not a usable path" in captured.err
+    line = user_error(["run", "station-keeping", "-c", "smc", "--out", str(out)])
+    assert line.startswith("odin-sim: error: --out ") and "not a usable path" in line
     assert list(tmp_path.iterdir()) == []
 
 
@@ -274,7 +269,7 @@ def test_a_hundred_million_seeds_are_refused_before_they_are_made(tmp_path):
     assert "MAX_RUNS" in line and "100000" in line
 
 
-def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
+def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeypatch, user_error):
     from odin_sim.runs.cli import sweep_cmd as sweep_cli
 
     def no_cluster(*args, **kwargs):
@@ -287,7 +282,7 @@ def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeyp
         seeds = { start = 0, count = 100000000 }
     """)  # fmt: skip
     out = tmp_path / "out"
-    line = the_one_error_line(["sweep", str(path), "--out", str(out)], out, capsys)
+    line = user_error(["sweep", str(path), "--out", str(out)], out)
     assert "seeds.count" in line and "100000 runs" in line
 
 
@@ -362,7 +357,7 @@ def test_trials_times_seeds_past_the_run_limit_are_refused(tmp_path):
         load_tuning(_tuning(tmp_path, 10_000, seeds))
 
 
-def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
+def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monkeypatch, user_error):
     from odin_sim.runs.cli import sweep_cmd as sweep_cli
 
     def no_cluster(*args, **kwargs):
@@ -371,7 +366,7 @@ def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monke
     monkeypatch.setattr(sweep_cli, "dask_client", no_cluster)
     out = tmp_path / "out"
     argv = ["tune", str(_tuning(tmp_path, 2)), "--trials", "100000000", "--out", str(out)]
-    line = the_one_error_line(argv, out, capsys)
+    line = user_error(argv, out)
     assert line.startswith("odin-sim: error: --trials: expected at most 10000 trials")
 
 

@@ -231,7 +231,9 @@ def test_an_over_long_duration_exits_2_before_anything_runs(tmp_path: Path) -> N
         assert time.monotonic() - started < 60
 
 
-def test_recordings_larger_than_the_free_disk_exit_2(tmp_path: Path, monkeypatch, capsys):
+def test_recordings_larger_than_the_free_disk_exit_2(
+    tmp_path: Path, monkeypatch, capsys, user_error
+):
     def forbidden(*_args, **_kwargs):
         raise AssertionError("a run started although the output cannot fit")
 
@@ -239,10 +241,8 @@ def test_recordings_larger_than_the_free_disk_exit_2(tmp_path: Path, monkeypatch
     Usage = namedtuple("Usage", "total used free")
     monkeypatch.setattr(shutil, "disk_usage", lambda _p: Usage(10**9, 10**9 - 10**6, 10**6))
     out = tmp_path / "out"
-    assert cli.main(["compare", "station-keeping", "--out", str(out)]) == 2
-    err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and "duration_s: the recordings would take about" in err[0]
-    assert "0.001 GB free" in err[0] and not out.exists()
+    line = user_error(["compare", "station-keeping", "--out", str(out)], out)
+    assert "duration_s: the recordings would take about" in line and "0.001 GB free" in line
     # the same scenario fits when the disk has room
     monkeypatch.setattr(shutil, "disk_usage", lambda _p: Usage(10**12, 0, 10**12))
     assert cli.main(["compare", "station-keeping", "--jobs", "1", "-q", "--out", str(out)]) == 1

@@ -26,7 +26,7 @@ from odin_sim.runs.loop.closed_loop import drive, make_simulator, prepare
 from odin_sim.runs.metrics.run_metrics import compute_metrics
 from odin_sim.runs.metrics.stream import RunMetrics
 from odin_sim.runs.signals import RunSignals, SignalCollector
-from tests.runs.metrics.test_metric_stream import metric_differences
+from tests.support.metric_differences import metric_differences
 
 TWO_HOURS = [
     "duration_s=7200",

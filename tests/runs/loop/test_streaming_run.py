@@ -29,7 +29,7 @@ from odin_sim.runs.metrics.run_metrics import compute_metrics
 from odin_sim.runs.metrics.stream import RunMetrics
 from odin_sim.runs.outputs.record_spool import OVERVIEW_ROWS, SPOOL_FIELDS, RecordSpool, record_rows
 from odin_sim.runs.signals import SignalCollector, downsample_indices
-from tests.runs.metrics.test_metric_stream import metric_differences
+from tests.support.metric_differences import metric_differences
 
 SENSED_SINE = ("paper-sine-noise-sensed", ["duration_s=10", "current.window.start_s=2",
                "current.window.end_s=8", "current.window.ramp_s=1"])  # fmt: skip

@@ -19,35 +19,9 @@ from odin_sim.control.regions import BoxRegion, EllipsoidRegion, RegionSet, Sphe
 from odin_sim.runs.metrics.run_metrics import MetricSettings, compute_metrics
 from odin_sim.runs.metrics.stream import RunMetrics, RunningSum
 from odin_sim.runs.signals import RunSignals, TimeGrid, iter_chunks
+from tests.support.metric_differences import metric_differences
 
 NAN = float("nan")
-SUMMED = {
-    "mean_error_m", "rms_error_m", "force_norm_N", "moment_norm_Nm", "force_rms_N",
-    "moment_rms_Nm", "force_integral_Ns", "moment_integral_Nms", "chattering",
-    "chattering_command", "thruster_effort", "thruster_effort_sq", "estimation_error_rms_m",
-    "estimation_error_rms_mps", "estimation_error_rms_deg",
-}  # fmt: skip
-"""Figures that are sums over samples: equal to rounding. Everything else: bit for bit."""
-REL = 1e-12
-
-
-def metric_differences(whole: object, stream: object, where: str = "metrics") -> list[str]:
-    """Every leaf where ``stream`` is not ``whole`` (exactly, or within REL for SUMMED keys)."""
-    if isinstance(whole, dict):
-        if not isinstance(stream, dict) or list(whole) != list(stream):
-            return [f"{where}: keys {list(whole)} != {list(stream or {})}"]  # type: ignore[arg-type]
-        return [d for k in whole for d in metric_differences(whole[k], stream[k], f"{where}.{k}")]
-    if isinstance(whole, list):
-        if not isinstance(stream, list) or len(whole) != len(stream):
-            return [f"{where}: {whole!r} != {stream!r}"]
-        return [d for i, (a, b) in enumerate(zip(whole, stream, strict=True))
-                for d in metric_differences(a, b, f"{where}[{i}]")]  # fmt: skip
-    key = where.rsplit(".", 1)[-1]
-    if key in SUMMED and isinstance(whole, float) and isinstance(stream, float):
-        ok = math.isclose(whole, stream, rel_tol=REL, abs_tol=1e-300)
-    else:
-        ok = type(whole) is type(stream) and (whole == stream or whole is stream)
-    return [] if ok else [f"{where}: whole {whole!r}, stream {stream!r}"]
 
 
 def streamed(signals: RunSignals, grid: TimeGrid, rows: int, settings=None) -> dict:

@@ -393,3 +393,30 @@ def test_comparison_table_marks_missing_figures() -> None:
     assert stsmc_row.split()[1] == "never"
     fuzzy_row = next(line for line in convergence.splitlines() if line.startswith("fuzzy_smc "))
     assert fuzzy_row.split()[1:3] == ["n/a", "n/a"]
+
+
+def test_comparison_table_puts_each_figure_under_its_own_header() -> None:
+    """Every measured figure a distinct number, so that a cell under the wrong header (or a
+    ratio to the wrong controller) shows: each block's stsmc row, cell by cell."""
+    keys = [
+        "force_norm_N", "force_rms_N", "moment_norm_Nm", "moment_rms_Nm", "max_error_m",
+        "max_excess_m", "convergence_time_s", "settling_time_s", "recovery_time_s",
+        "chattering", "chattering_command", "thruster_effort", "inside_region_fraction",
+    ]  # fmt: skip
+    mine = {k: 1.0 + i for i, k in enumerate(keys)}
+    mine["convergence_time_axis_s"] = {"x": 50.0, "y": 60.0, "z": 70.0}
+    reference = {k: 2.0 * v for k, v in mine.items() if k != "convergence_time_axis_s"}
+    reference["convergence_time_axis_s"] = {"x": 1.0, "y": 1.0, "z": 1.0}
+    for figures in (mine, reference):
+        figures["norm_sample_rate_hz"] = 10.0
+    paper = {"stsmc": {"force_norm_N": 300.0, "convergence_time_z_s": 12.0},
+             "region_stsmc": {"force_norm_N": 100.0}}  # fmt: skip
+    text = comparison_table({"stsmc": mine, "region_stsmc": reference}, paper)
+    rows = [line.split()[1:] for line in text.splitlines() if line.startswith("stsmc ")]
+    assert rows == [
+        ["1.00", "300.00", "0.50", "3.00", "2.000", "0.50"],  # force: sim, paper, ratios, RMS
+        ["3.00", "n/a", "0.50", "n/a", "4.000", "0.50"],  # moment
+        ["5.000", "n/a", "0.50", "n/a", "6.000"],  # maximum error, beyond r
+        ["7.0", "n/a", "0.50", "n/a", "70.0", "12.0", "8.0", "9.0"],  # times: z, settle, recover
+        ["10.00", "0.50", "11.00", "12.00", "0.50", "13.000"],  # simulation only
+    ]

@@ -32,7 +32,6 @@ from odin_sim.runs.metrics.survey import PROPELLER_DIAMETER_M, SurveyMetrics, su
 from odin_sim.runs.outputs.survey_figures import write_survey_figures
 from odin_sim.runs.signals import RunSignals
 from odin_sim.runs.sweep.engine import run_campaign
-from tests.runs.sweep.test_sweep import local_client  # the sweep tests' Dask cluster on 127.0.0.1
 
 RHO = 1025.0
 DT = 0.01  # [s]: the synthetic runs' sample period
@@ -254,7 +253,7 @@ duration_s = 30.0
 """
 
 
-def test_the_survey_runs_in_a_campaign_with_its_metrics_as_columns(tmp_path: Path):
+def test_the_survey_runs_in_a_campaign_with_its_metrics_as_columns(tmp_path: Path, local_client):
     campaign_file = tmp_path / "survey-campaign.toml"
     campaign_file.write_text(CAMPAIGN)
     out = tmp_path / "out"

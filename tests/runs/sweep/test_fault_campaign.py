@@ -23,7 +23,6 @@ from odin_sim.runs.config.scenario import SCENARIO_DIR, dotted_key, load_scenari
 from odin_sim.runs.loop.closed_loop import run
 from odin_sim.runs.metrics.run_metrics import compute_metrics
 from odin_sim.runs.sweep.task import flatten_metrics
-from tests.support.user_errors import the_one_error_line
 
 FAULT_SCENARIO = "paper-constant-fault"  # one entry: thruster 1 dead at 150 s, known at +0.5 s
 
@@ -88,11 +87,11 @@ BAD_KEYS = [
 
 @pytest.mark.parametrize(("override", "expected"), BAD_KEYS, ids=[b[0] for b in BAD_KEYS])
 def test_bad_fault_keys_exit_2_with_one_line_and_write_nothing(
-    override: str, expected: str, tmp_path: Path, capsys
+    override: str, expected: str, tmp_path: Path, user_error
 ) -> None:
     out = tmp_path / "out"
     argv = ["run", FAULT_SCENARIO, "-c", "smc", "--set", override, "--out", str(out)]
-    line = the_one_error_line(argv, out, capsys)
+    line = user_error(argv, out)
     source = SCENARIO_DIR / f"{FAULT_SCENARIO}.toml"
     assert line.startswith(f"odin-sim: error: {source}: {expected}"), line
 
@@ -180,15 +179,11 @@ def test_bad_fault_axes_name_the_campaign_file_the_key_and_the_expectation(
     assert "\n" not in str(info.value) and "--set" not in str(info.value)
 
 
-def test_a_bad_fault_axis_stops_sweep_with_exit_2_and_writes_nothing(tmp_path: Path, capsys):
+def test_a_bad_fault_axis_stops_sweep_with_exit_2_and_writes_nothing(tmp_path: Path, user_error):
     path = write(tmp_path, CAMPAIGN.replace("[1, 5]", "[1, 9]"))
     out = tmp_path / "out"
-    assert cli.main(["sweep", str(path), "--out", str(out), "--workers", "1", "-q"]) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.splitlines()
-    assert len(lines) == 1
-    assert lines[0].startswith(f"odin-sim: error: {path}: grid.faults.0.thruster: ")
-    assert "Traceback" not in captured.err and not out.exists()
+    line = user_error(["sweep", str(path), "--out", str(out), "--workers", "1", "-q"], out)
+    assert line.startswith(f"odin-sim: error: {path}: grid.faults.0.thruster: ")
 
 
 # --------------------------------------------------------------------------- a tiny campaign

@@ -79,15 +79,6 @@ def assert_campaign_settings(client) -> None:
     assert {a: differences(s) for a, s in settings.items()} == {a: [] for a in settings}
 
 
-@contextlib.contextmanager
-def local_client(workers: int):
-    cluster, client = sweep_cli._start_cluster(workers)
-    try:
-        yield client
-    finally:
-        sweep_cli._close(client, cluster)
-
-
 @pytest.fixture(scope="module")
 def campaign_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("campaign") / "ci.toml"
@@ -96,7 +87,7 @@ def campaign_file(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def reference(campaign_file: Path, tmp_path_factory) -> pa.Table:
+def reference(campaign_file: Path, tmp_path_factory, local_client) -> pa.Table:
     """The campaign on one worker: the table every other way of running it must equal."""
     out = tmp_path_factory.mktemp("one-worker") / "out"
     with local_client(1) as client:
@@ -108,7 +99,9 @@ def reference(campaign_file: Path, tmp_path_factory) -> pa.Table:
     return table
 
 
-def test_two_workers_give_the_complete_one_worker_table(campaign_file, reference, tmp_path):
+def test_two_workers_give_the_complete_one_worker_table(
+    campaign_file, reference, tmp_path, local_client
+):
     out = tmp_path / "out"
     with local_client(2) as client:
         result = run_campaign(load_campaign(campaign_file), out, client)
@@ -125,7 +118,7 @@ def test_two_workers_give_the_complete_one_worker_table(campaign_file, reference
 
 
 def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
-    campaign_file, reference, tmp_path, monkeypatch
+    campaign_file, reference, tmp_path, monkeypatch, local_client
 ):
     out = tmp_path / "out"
     monkeypatch.setenv(TRIM_VARIABLE, "65536")  # as a nanny of Dask's defaults leaves it here
@@ -151,7 +144,7 @@ def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
 
 
 def test_resume_after_an_interruption_runs_only_the_missing_rows(
-    campaign_file, reference, tmp_path
+    campaign_file, reference, tmp_path, local_client
 ):
     out = tmp_path / "out"
     campaign = load_campaign(campaign_file)
@@ -373,7 +366,7 @@ def test_the_settings_note_names_what_differs_on_which_workers() -> None:
     assert "--preload-nanny odin_sim.runs.sweep.workers" in note
 
 
-def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, monkeypatch):
+def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, user_error, monkeypatch):
     def no_cluster(*_args, **_kwargs):
         raise AssertionError("a cluster started although the input was invalid")
 
@@ -411,14 +404,10 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, capsys, mon
         (tmp_path / "bad.toml").write_text(text)
         before = sorted(p.name for p in tmp_path.iterdir())
         out = tmp_path / "out"
-        assert cli.main(["sweep", str(tmp_path / "bad.toml"), "--out", str(out), *extra]) == 2
-        err = capsys.readouterr().err.splitlines()
-        assert len(err) == 1 and err[0].startswith("odin-sim: error: "), err
-        assert message in err[0], err[0]
-        assert "Traceback" not in err[0]
-        assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == before
-    assert cli.main(["sweep", "no-such-campaign"]) == 2
-    assert "unknown campaign" in capsys.readouterr().err
+        line = user_error(["sweep", str(tmp_path / "bad.toml"), "--out", str(out), *extra], out)
+        assert message in line, line
+        assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert "unknown campaign" in user_error(["sweep", "no-such-campaign"])
 
 
 def test_record_reruns_the_worst_and_best_run_of_each_controller(
@@ -440,7 +429,7 @@ def test_record_reruns_the_worst_and_best_run_of_each_controller(
     assert all(p.stat().st_size > 10_000 for p in written)
 
 
-def test_second_writer_to_one_folder_is_refused(tmp_path: Path, capsys) -> None:
+def test_second_writer_to_one_folder_is_refused(tmp_path: Path, user_error) -> None:
     """One writer per output folder: a held lock makes a sweep exit 2 before any cluster."""
     from odin_sim.common import atomic
 
@@ -448,7 +437,6 @@ def test_second_writer_to_one_folder_is_refused(tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     out.mkdir()
     with atomic.output_lock(out):
-        assert cli.main(["sweep", str(tmp_path / "camp.toml"), "--out", str(out), "-q"]) == 2
-    err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and "another --out" in err[0], err
+        line = user_error(["sweep", str(tmp_path / "camp.toml"), "--out", str(out), "-q"])
+    assert "another --out" in line, line
     assert sorted(p.name for p in out.iterdir()) == []  # nothing written, the lock file gone

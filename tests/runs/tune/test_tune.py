@@ -23,6 +23,7 @@ import pytest
 from odin_sim.runs import cli, stopping
 from odin_sim.runs.cli import sweep_cmd as sweep_cli
 from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.config.tuning import TuningError, load_tuning
 from odin_sim.runs.tune import study as tune
 
 TUNING = """
@@ -266,15 +267,26 @@ def _study(out: Path) -> optuna.Study:
         ('controller = "smc"', 'controller = "smc"\nchoose = "chattering"', "choose"),
     ],
 )
-def test_bad_tuning_files_exit_2_and_write_nothing(tmp_path, capsys, old, new, field) -> None:
+def test_bad_tuning_files_exit_2_and_write_nothing(tmp_path, user_error, old, new, field) -> None:
     assert old in TUNING
     path = tmp_path / "bad.toml"
     path.write_text(TUNING.replace(old, new, 1))
     out = tmp_path / "out"
-    assert cli.main(["tune", str(path), "--out", str(out), "-q"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(f"odin-sim: error: {path}: {field}: "), err
-    assert not out.exists()
+    line = user_error(["tune", str(path), "--out", str(out), "-q"], out)
+    assert line.startswith(f"odin-sim: error: {path}: {field}: "), line
+
+
+def test_the_tunings_own_keys_are_refused_in_its_set(tmp_path) -> None:
+    path = tmp_path / "t.toml"
+    path.write_text(TUNING.replace("duration_s = 3.0", "duration_s = 3.0\nseed = 4"))
+    with pytest.raises(TuningError) as info:
+        load_tuning(path, check_scenario=False)
+    assert str(info.value) == (
+        f"{path}: set.seed: is set by the tuning from 'seeds' (expected another scenario key)"
+    )
+    path.write_text(TUNING.replace("duration_s = 3.0", 'duration_s = 3.0\n"controllers.smc.K" = 2'))
+    with pytest.raises(TuningError, match=r": set\.controllers\.smc\.K: set by the tuning itself"):
+        load_tuning(path, check_scenario=False)
 
 
 def test_resume_and_overwrite_mistakes_exit_2(tuning_file, finished, tmp_path, capsys) -> None:
@@ -294,16 +306,14 @@ def test_resume_and_overwrite_mistakes_exit_2(tuning_file, finished, tmp_path, c
         ("", None),
     ],
 )
-def test_bad_overrides_files_exit_2(tmp_path, capsys, text, field) -> None:
+def test_bad_overrides_files_exit_2(tmp_path, user_error, text, field) -> None:
     path = tmp_path / "o.toml"
     path.write_text(text)
     out = tmp_path / "out"
     argv = ["run", "station-keeping", "-c", "smc", "--overrides", str(path), "--out", str(out)]
-    assert cli.main([*argv, "-q"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    line = user_error([*argv, "-q"], out)
     prefix = f"odin-sim: error: {path}: " + (f"{field}: " if field else "")
-    assert len(err) == 1 and err[0].startswith(prefix), err
-    assert not out.exists()
+    assert line.startswith(prefix), line
 
 
 def test_a_campaign_takes_an_overrides_file_before_its_set(tmp_path) -> None:
