@@ -13,6 +13,8 @@ rest (ṗ = 0, water-relative velocity −V_c) the reference must equal −V_c:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -20,7 +22,6 @@ from odin_sim.control.regions import SphereRegion
 from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
 from odin_sim.runs.config.scenario import Scenario
 from odin_sim.runs.loop.closed_loop import run
-from tests.support.scenarios import make_scenario
 
 V_C = np.array([0.05, 0.05, 0.05])  # [m/s] in W
 RADIUS = 0.2  # [m]
@@ -29,15 +30,21 @@ RADIUS = 0.2  # [m]
 CURRENT = WindowedCurrent(ConstantCurrent(tuple(V_C)), start_s=1.0, end_s=1e6, ramp_s=1.0)
 
 
-def scenario(duration_s: float, **overrides: object) -> Scenario:
-    values: dict[str, object] = {
-        "duration_s": duration_s,
-        "velocity_feedback": "water",
-        "region": SphereRegion(RADIUS),
-        "current": CURRENT,
-        "perturbation_window_s": (0.0, duration_s),
-    }
-    return make_scenario(**{**values, **overrides})
+@pytest.fixture
+def scenario(scenario_factory) -> Callable[..., Scenario]:
+    """``scenario(duration_s, **fields)``: water feedback in CURRENT, a sphere of RADIUS."""
+
+    def make(duration_s: float, **overrides: object) -> Scenario:
+        values: dict[str, object] = {
+            "duration_s": duration_s,
+            "velocity_feedback": "water",
+            "region": SphereRegion(RADIUS),
+            "current": CURRENT,
+            "perturbation_window_s": (0.0, duration_s),
+        }
+        return scenario_factory(**{**values, **overrides})
+
+    return make
 
 
 def drift_root(alpha: float, kp: float, r: float, speed: float) -> float:
@@ -52,7 +59,7 @@ def late_error(signals, since_s: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", ["smc", "fuzzy_smc", "stsmc"])
-def test_point_controllers_settle_at_vc_over_lambda(name: str) -> None:
+def test_point_controllers_settle_at_vc_over_lambda(name: str, scenario) -> None:
     result = run(scenario(30.0), name)
     lam = result.gains.lam
     dp = late_error(result.signals, 20.0)
@@ -61,7 +68,7 @@ def test_point_controllers_settle_at_vc_over_lambda(name: str) -> None:
     assert np.linalg.norm(V_C) / lam == pytest.approx(0.0866, abs=1e-4)
 
 
-def test_region_controller_settles_at_the_drift_root() -> None:
+def test_region_controller_settles_at_the_drift_root(scenario) -> None:
     result = run(scenario(90.0), "region_stsmc")
     g = result.gains
     x = drift_root(g.alpha, 1.0, RADIUS, float(np.linalg.norm(V_C)))
@@ -73,7 +80,7 @@ def test_region_controller_settles_at_the_drift_root() -> None:
     assert np.min(direction @ (V_C / np.linalg.norm(V_C))) > 0.999  # drifted downstream
 
 
-def test_printed_eq21_region_controller_settles_at_vc_over_lambda_p() -> None:
+def test_printed_eq21_region_controller_settles_at_vc_over_lambda_p(scenario) -> None:
     sc = scenario(90.0, controller_gains={"region_stsmc": {"lam_p": 1.0}})
     result = run(sc, "region_stsmc")
     dp = late_error(result.signals, 70.0)

@@ -20,11 +20,10 @@ from odin_sim.control.reference import PointPath
 from odin_sim.hydro.currents import ConstantCurrent, WindowedCurrent
 from odin_sim.hydro.thruster_faults import ThrusterFault
 from odin_sim.runs.config.faults import FaultSetup
-from odin_sim.runs.config.scenario import Scenario, load_scenario
+from odin_sim.runs.config.scenario import load_scenario
 from odin_sim.runs.loop.closed_loop import run
 from odin_sim.runs.metrics.run_metrics import compute_metrics
 from tests.support.paths import REPO
-from tests.support.scenarios import make_scenario
 
 ROOT = REPO
 EVERY_KIND = (
@@ -35,8 +34,9 @@ EVERY_KIND = (
 )
 
 
-def _scenario(allocator: str) -> Scenario:
-    return make_scenario(
+@pytest.mark.parametrize("allocator", ["pseudo_inverse", "box_qp"])
+def test_compiled_equals_interpreted_with_faults(allocator: str, scenario_factory) -> None:
+    scenario = scenario_factory(
         duration_s=1.2,
         velocity_feedback="water",
         path=PointPath(np.array([0.3, -0.2, -0.8])),
@@ -45,11 +45,6 @@ def _scenario(allocator: str) -> Scenario:
         perturbation_window_s=(0.2, 1.0),
         faults=FaultSetup(allocator, EVERY_KIND),
     )
-
-
-@pytest.mark.parametrize("allocator", ["pseudo_inverse", "box_qp"])
-def test_compiled_equals_interpreted_with_faults(allocator: str) -> None:
-    scenario = _scenario(allocator)
     compiled = run(scenario, "stsmc").signals
     reference = run(scenario, "stsmc", compiled=False).signals
     for field in dataclasses.fields(compiled):
