@@ -41,6 +41,15 @@ TINY = [  # 1 s, the current from 0.2 s to 0.8 s
 ]
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _plugins_stay_in_this_module():
+    """The plug-ins this module loads (``registry.load_controller``, in-process CLI runs) are
+    forgotten after it: else ``odin-sim list`` in a later test module lists them too."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(registry, "_LOADED", dict(registry._LOADED))
+        yield
+
+
 def station_keeping(*extra: str, timing: list[str] = SHORT):
     return load_scenario("station-keeping", [*timing, "velocity_feedback=ground", *extra])
 
