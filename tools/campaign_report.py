@@ -66,7 +66,53 @@ def wilson(k: int, n: int) -> tuple[float, float]:
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+VOLATILE = ("status", "message", "wall_time_s", "load_time_s", "run_time_s", "metrics_time_s",
+            "worker")  # fmt: skip
+"""Columns that say how a run went, not which run it is."""
+
+
+def matched_runs(table) -> dict[tuple, dict[str, dict]]:
+    """The campaign's ok runs grouped by everything but the controller (same scenario, grid
+    values, seed and draw): the paired comparisons.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        A campaign's ``runs.parquet``.
+
+    Returns
+    -------
+    dict[tuple, dict[str, dict]]
+        The run's condition (its other columns' values) → controller → row.
+    """
+    matched: dict[tuple, dict[str, dict]] = defaultdict(dict)
+    for r in table.to_pylist():
+        if r["status"] != "ok":
+            continue
+        other = tuple(
+            r[k] if not isinstance(r[k], list) else tuple(r[k])
+            for k in table.column_names
+            if k not in ("run", "index", "controller")
+            and not k.startswith("metrics.")
+            and k not in VOLATILE
+        )
+        matched[other][r["controller"]] = r
+    return matched
+
+
 def markdown(folder: Path) -> str:
+    """A finished campaign's ``summary.md``: the groups' means and the paired verdicts.
+
+    Parameters
+    ----------
+    folder : Path
+        A campaign folder with ``summary.json``, ``campaign.json`` and ``runs.parquet``.
+
+    Returns
+    -------
+    str
+        The page's Markdown.
+    """
     summary = json.loads((folder / "summary.json").read_text())
     info = json.loads((folder / "campaign.json").read_text())
     table = pq.read_table(folder / "runs.parquet")
@@ -100,27 +146,7 @@ def markdown(folder: Path) -> str:
 
     rows = table.to_pylist()
     grid = [k for k in ("scenario", "velocity_feedback") if k in table.column_names]
-    matched: dict[tuple, dict[str, dict]] = defaultdict(dict)
-    for r in rows:
-        if r["status"] != "ok":
-            continue
-        other = tuple(
-            r[k] if not isinstance(r[k], list) else tuple(r[k])
-            for k in table.column_names
-            if k not in ("run", "index", "controller")
-            and not k.startswith("metrics.")
-            and k
-            not in (
-                "status",
-                "message",
-                "wall_time_s",
-                "load_time_s",
-                "run_time_s",
-                "metrics_time_s",
-                "worker",
-            )
-        )
-        matched[other][r["controller"]] = r
+    matched = matched_runs(table)
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     lines += [
         "Paired verdicts: share of matched runs in which the controller is the lowest "
@@ -160,6 +186,79 @@ def markdown(folder: Path) -> str:
         f"{info.get('workers', '?')} workers ({info.get('cpu_count')} CPUs)."
     )
     return "\n".join(lines) + "\n"
+
+
+MEANS = (
+    ("metrics.force_norm_N", "force 2-norm [N]"),
+    ("metrics.moment_norm_Nm", "moment 2-norm [N m]"),
+    ("metrics.max_error_m", "max error [m]"),
+    ("metrics.max_excess_m", "beyond r [m]"),
+    ("metrics.inside_region_fraction", "inside [-]"),
+    ("metrics.settling_time_s", "settling [s]"),
+    ("metrics.chattering", "chattering [N/s]"),
+)
+"""The columns of the paper-claims table of a campaign (``means`` block)."""
+CASE_NAMES = {"paper-constant": "(a)", "paper-sine-noise": "(b)"}
+"""The paper's two cases by the letters the pages give them."""
+
+
+def _mean_cell(statistics: dict | None) -> str:
+    s = statistics or {}
+    if not s.get("count"):
+        return "n/a"
+    return f"{_num(s['mean'])} [{_num(s['ci95'][0])}, {_num(s['ci95'][1])}]"
+
+
+def means_block(context, campaign: str) -> str:
+    """A campaign's groups by case, velocity reading and controller: mean [95 % bootstrap CI]
+    of the paper's metrics (``docs/results/campaigns/<campaign>/summary.json``)."""
+    summary = json.loads((context.results / "campaigns" / campaign / "summary.json").read_text())
+    groups = summary["groups"]
+    conditions = list(dict.fromkeys(tuple(g["condition"].items()) for g in groups))
+    controllers = list(dict.fromkeys(g["controller"] for g in groups))
+    by_key = {(tuple(g["condition"].items()), g["controller"]): g for g in groups}
+    lines = [
+        "| case | velocity | controller | " + " | ".join(h for _, h in MEANS) + " |",
+        "|" + " --- |" * (3 + len(MEANS)),
+    ]
+    for condition in conditions:
+        values = dict(condition)
+        case = CASE_NAMES.get(values.get("scenario", ""), values.get("scenario", ""))
+        for controller in controllers:
+            g = by_key[(condition, controller)]
+            cells = [_mean_cell(g["metrics"].get(m)) for m, _ in MEANS]
+            lines.append(
+                f"| {case} | {values.get('velocity_feedback', '')} | {controller} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    return "\n".join(lines)
+
+
+def wall_times_block(context, *campaigns: str) -> str:
+    """The campaigns' runs, failures and wall times (their ``campaign.json``)."""
+    lines = ["| campaign | runs | failed | wall time | workers |", "|" + " --- |" * 5]
+    for name in campaigns:
+        info = json.loads((context.results / "campaigns" / name / "campaign.json").read_text())
+        wall = info["wall_time_s_this_session"]
+        lines.append(
+            f"| `{name}` | {info['runs']} | {info['failed']} | {wall / 60:.1f} min ({wall:.0f} s) "
+            f"| {info['workers']} ({info['engine']}, {info['cpu_count']} CPUs) |"
+        )
+    return "\n".join(lines)
+
+
+BLOCKS = {"campaign-means": means_block, "campaign-wall-times": wall_times_block}
+"""The generated blocks of the results pages (``tools/pages.py``)."""
+
+
+def files(results: Path) -> dict[Path, str]:
+    """Every committed campaign's ``summary.md``, from its data (``tools/pages.py``)."""
+    return {
+        folder / "summary.md": markdown(folder)
+        for folder in sorted((results / "campaigns").iterdir())
+        if (folder / "summary.json").is_file()
+    }
 
 
 def main(folders: list[str]) -> int:

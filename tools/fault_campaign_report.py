@@ -4,10 +4,13 @@
 
 ``FOLDER`` (default ``docs/results/campaigns/thruster-faults``) is a finished campaign whose
 grid varies ``faults.0.thruster``, ``faults.0.at_s`` and ``thrusters.allocator``
-(``runs/campaigns/thruster-faults.toml``). Writes ``FOLDER/faults.md`` (every controller,
-allocator and thruster, the three onsets side by side; then the paired verdicts) and
-``FOLDER/figures/faults_by_thruster.png``, and prints the Markdown README quotes.
-``tools/campaign_report.py`` calls it for a campaign with these axes.
+(``runs/campaigns/thruster-faults.toml``). Runs the same scenario without the fault (eight
+runs) into ``FOLDER/fault-free.json``, writes ``FOLDER/faults.md`` (every controller,
+allocator and thruster, the three onsets side by side; then the paired verdicts and the
+fault-free baseline) and ``FOLDER/figures/faults_by_thruster.png``, and prints the tables.
+``tools/campaign_report.py`` calls it for a campaign with these axes; ``tools/pages.py``
+renders ``faults.md`` and the results page's tables again from the committed files (``BLOCKS``,
+``files``), running nothing.
 
 Figures are over the perturbation window (100–200 s) unless marked "whole run"; the
 deviation and recovery are over the 30 s after the fault (``runs/metrics/faults.py``).
@@ -151,7 +154,21 @@ def readme_table(rows: list[dict]) -> str:
 def fault_free(rows: list[dict], scenario_name: str) -> dict[tuple[str, str], dict]:
     """The campaign's scenario without its fault, per controller and allocator: the window's
     figures, and what the deviation and recovery metrics give at each onset when nothing
-    fails (a baseline that moves, e.g. while the path speeds up, shows there too)."""
+    fails (a baseline that moves, e.g. while the path speeds up, shows there too).
+
+    Parameters
+    ----------
+    rows : list[dict]
+        The campaign's rows (for its controllers and onsets).
+    scenario_name : str
+        The campaign's scenario, run with ``faults=[]``.
+
+    Returns
+    -------
+    dict[tuple[str, str], dict]
+        (controller, allocator) → flattened metrics, with ``("deviation", t)`` [m] and
+        ``("recovery", t)`` [s] for each onset t [s].
+    """
     from dataclasses import replace
 
     from odin_sim.runs.config.scenario import load_scenario
@@ -171,6 +188,38 @@ def fault_free(rows: list[dict], scenario_name: str) -> dict[tuple[str, str], di
                 at = fault_metrics(replace(signals, fault_onset_s=t))
                 entry[("deviation", t)] = at["fault_deviation_max_m"]
                 entry[("recovery", t)] = at["fault_recovery_time_s"]
+            out[(controller, allocator)] = entry
+    return out
+
+
+FAULT_FREE = "fault-free.json"
+"""The fault-free baseline beside a fault campaign's table (run by :func:`write_fault_report`)."""
+
+
+def save_fault_free(reference: dict[tuple[str, str], dict], path: Path) -> None:
+    """Write :func:`fault_free`'s result as JSON: controller → allocator → metrics, with the
+    deviation [m] and recovery [s] from each onset under ``"from_onset_s"``."""
+    out: dict[str, dict[str, dict]] = defaultdict(dict)
+    for (controller, allocator), entry in reference.items():
+        metrics = {k: v for k, v in entry.items() if isinstance(k, str)}
+        onsets = sorted({t for k in entry if isinstance(k, tuple) for t in [k[1]]})
+        metrics["from_onset_s"] = {
+            f"{t:g}": {"deviation_m": entry[("deviation", t)], "recovery_s": entry[("recovery", t)]}
+            for t in onsets
+        }
+        out[controller][allocator] = metrics
+    path.write_text(json.dumps(out, indent=1) + "\n")
+
+
+def load_fault_free(path: Path) -> dict[tuple[str, str], dict]:
+    """:func:`fault_free`'s result from the file :func:`save_fault_free` wrote."""
+    out = {}
+    for controller, by_allocator in json.loads(path.read_text()).items():
+        for allocator, metrics in by_allocator.items():
+            entry = {k: v for k, v in metrics.items() if k != "from_onset_s"}
+            for t, at in metrics["from_onset_s"].items():
+                entry[("deviation", float(t))] = at["deviation_m"]
+                entry[("recovery", float(t))] = at["recovery_s"]
             out[(controller, allocator)] = entry
     return out
 
@@ -230,12 +279,21 @@ def figure(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def write_fault_report(folder: Path) -> str:
-    """Write ``faults.md`` and the figure into ``folder``; return the README's Markdown."""
+def faults_page(folder: Path) -> str:
+    """``faults.md`` from the committed campaign and its fault-free baseline.
+
+    Parameters
+    ----------
+    folder : Path
+        The campaign folder, with ``runs.parquet`` and ``fault-free.json``.
+
+    Returns
+    -------
+    str
+        The page's Markdown.
+    """
     rows = load_rows(folder)
-    figure(rows, folder / "figures" / "faults_by_thruster.png")
-    (scenario,) = json.loads((folder / "campaign.json").read_text())["scenario_sha256"]
-    reference = fault_free_table(rows, fault_free(rows, scenario))
+    reference = fault_free_table(rows, load_fault_free(folder / FAULT_FREE))
     text = "\n\n".join(
         [
             f"# {folder.name}: per controller, allocator and dead thruster",
@@ -250,8 +308,56 @@ def write_fault_report(folder: Path) -> str:
             reference,
         ]
     )
-    (folder / "faults.md").write_text(text + "\n")
+    return text + "\n"
+
+
+def write_fault_report(folder: Path) -> str:
+    """Run the fault-free baseline, write it, ``faults.md`` and the figure into ``folder``;
+    return the results page's Markdown tables."""
+    rows = load_rows(folder)
+    figure(rows, folder / "figures" / "faults_by_thruster.png")
+    (scenario,) = json.loads((folder / "campaign.json").read_text())["scenario_sha256"]
+    save_fault_free(fault_free(rows, scenario), folder / FAULT_FREE)
+    (folder / "faults.md").write_text(faults_page(folder))
+    reference = fault_free_table(rows, load_fault_free(folder / FAULT_FREE))
     return "\n\n".join([readme_table(rows), verdict_table(rows), reference])
+
+
+def _campaign(context, name: str) -> Path:
+    return context.results / "campaigns" / name
+
+
+def ranges_block(context, name: str) -> str:
+    """Per controller and allocator, the range of each figure over the campaign's faults."""
+    return readme_table(load_rows(_campaign(context, name)))
+
+
+def verdicts_block(context, name: str) -> str:
+    """Per allocator and onset, how often the region controller spends the least."""
+    return verdict_table(load_rows(_campaign(context, name)))
+
+
+def fault_free_block(context, name: str) -> str:
+    """The campaign's scenario without the fault (its ``fault-free.json``)."""
+    folder = _campaign(context, name)
+    return fault_free_table(load_rows(folder), load_fault_free(folder / FAULT_FREE))
+
+
+BLOCKS = {
+    "fault-campaign-ranges": ranges_block,
+    "fault-campaign-verdicts": verdicts_block,
+    "fault-campaign-fault-free": fault_free_block,
+}
+"""The generated blocks of the results pages (``tools/pages.py``)."""
+
+
+def files(results: Path) -> dict[Path, str]:
+    """``faults.md`` of every committed fault campaign, from its data (``tools/pages.py``)."""
+    return {
+        folder / "faults.md": faults_page(folder)
+        for folder in sorted((results / "campaigns").iterdir())
+        if (folder / FAULT_FREE).is_file()
+    }
 
 
 def main(argv: list[str]) -> int:

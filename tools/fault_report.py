@@ -1,13 +1,14 @@
-"""README's "Thruster faults" results: two fault scenarios, four controllers, two allocators.
+"""The "Thruster faults" results: two fault scenarios, four controllers, two allocators.
 
 ``python tools/fault_report.py [DIR] [--tables-only]`` runs ``odin-sim compare`` on
 ``paper-constant-fault`` and ``station-keeping-stuck`` with ``thrusters.allocator`` =
 ``pseudo_inverse`` (blind) and = ``box_qp`` (fault-tolerant), keeps each ``metrics.json`` in
 ``DIR/<scenario>-<allocator>/`` (default ``docs/results/faults``), draws the region
 controller's thrusts through the fault (``DIR/region_thrusts.png``) and prints the Markdown
-tables README quotes: the comparison, and each single fault's rank and attainable-wrench
-margin (``hydro.thruster_faults.single_fault_capability``). ``--tables-only`` prints the
-tables from the kept files and runs nothing.
+tables: the comparison, and each single fault's rank and attainable-wrench margin
+(``hydro.thruster_faults.single_fault_capability``). ``--tables-only`` prints the tables from
+the kept files and runs nothing; ``BLOCKS`` renders them into the results pages
+(``tools/pages.py``).
 """
 
 from __future__ import annotations
@@ -103,6 +104,25 @@ def thrust_figure(path: Path) -> None:
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+
+
+def comparison_block(context, scenario: str) -> str:
+    """One fault scenario's comparison from ``docs/results/faults/<scenario>-<allocator>/``."""
+    results = {}
+    for allocator in ALLOCATORS:
+        path = context.results / "faults" / f"{scenario}-{allocator}" / "metrics.json"
+        runs = json.loads(path.read_text())["runs"]
+        for controller in PAPER_CONTROLLERS:
+            results[(allocator, controller)] = runs[controller]
+    return comparison_table(results)
+
+
+BLOCKS = {
+    "fault-comparison": comparison_block,
+    "fault-capability": lambda context: capability_table(),
+}
+"""The generated blocks of the results pages (``tools/pages.py``); the capability table is
+computed from the vehicle's configuration matrix, which is cheap and runs no simulation."""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,10 +1,11 @@
-"""Regenerate README's "Survey mission" section: the survey comparison, its figure and tables.
+"""The survey mission's results: the survey comparison, its figure and tables.
 
 ``python tools/survey_report.py [DIR] [--jobs N]`` runs ``odin-sim compare survey --figures``
 (the four controllers over the whole 4760 s mission), keeps ``metrics.json`` and
 ``figures/survey.png`` in ``DIR`` (default ``docs/results/missions/survey``; the recordings
-and the other three figures are left out) and prints the Markdown tables README quotes.
-``--tables`` prints them from an existing ``DIR/metrics.json`` without running anything.
+and the other three figures are left out) and prints the Markdown tables. ``--tables``
+prints them from an existing ``DIR/metrics.json`` without running anything; ``BLOCKS`` renders
+them into the results pages (``tools/pages.py``).
 
 The folder is two levels under ``docs/results`` on purpose: ``tests/test_paper_results.py``
 reruns every ``docs/results/*/metrics.json`` (paper-length runs), and
@@ -108,6 +109,27 @@ def thrust_check() -> str:
                 f"| {direction @ wrench[:3]:.1f} |"
             )
     return "\n".join(lines)
+
+
+SURVEY = "missions/survey/metrics.json"
+
+
+def _survey_runs(context) -> dict:
+    return json.loads((context.results / SURVEY).read_text())["runs"]
+
+
+def per_leg_block(context, key: str, digits: str, scale: str = "1") -> str:
+    """One per-leg figure of the committed survey, legs as rows (``per_leg_table``)."""
+    return per_leg_table(_survey_runs(context), key, int(digits), float(scale))
+
+
+BLOCKS = {
+    "survey-summary": lambda context: summary_table(_survey_runs(context)),
+    "survey-per-leg": per_leg_block,
+    "survey-thrust-check": lambda context: thrust_check(),
+}
+"""The generated blocks of the results pages (``tools/pages.py``); the thrust check is a
+closed form of the shipped scenario, and runs no simulation."""
 
 
 def print_tables(metrics_file: Path) -> None:

@@ -1,4 +1,4 @@
-"""Tuning results for the README: the four shipped tunings' fronts on one figure, and numbers.
+"""Tuning results: the four shipped tunings' fronts on one figure, and their numbers.
 
     python tools/tuning_report.py TUNE_DIR
 
@@ -11,7 +11,8 @@ of the four studies), each controller's non-dominated set in those two as a line
 (Table 2) gains as a diamond and its best.toml as a star; ``summary.json``: per controller,
 the default gains' and the best trial's figures, and the least force RMS among the trials
 whose max error is within the 0.2 m region plus 0.02 m (the region tuning's constraint,
-applied to every controller's error).
+applied to every controller's error). ``BLOCKS`` renders the results page's tables from
+those files and the case (b) reruns in ``docs/results/tuning/sine-*/`` (``tools/pages.py``).
 """
 
 from __future__ import annotations
@@ -40,6 +41,86 @@ KEPT = ("force_rms_N", "max_error_m", "max_excess_m", "inside_region_fraction", 
 def _worst(row: dict, name: str, seeds: list[str]) -> float:
     values = [row[f"seed={s}.{name}"] for s in seeds]
     return max(values) if name != "inside_region_fraction" else min(values)
+
+
+SYMBOLS = {"K": "K", "lam": "λ", "lam_p": "λ_p", "k_s": "k_s", "kappa": "κ", "alpha": "α"}
+"""The gains' symbols as the paper writes them."""
+
+
+def _gain(value: float) -> str:
+    return (
+        f"{value:.2g}"
+        if abs(value) < 0.1
+        else f"{value:.2f}"
+        if abs(value) < 10
+        else (f"{value:.3g}")
+    )
+
+
+def _figures(m: dict, region: bool) -> str:
+    """Force RMS [N] and max error [m] (and, for the region controller, the inside share)."""
+    text = f"{m['force_rms_N']:.3f} N, {m['max_error_m']:.3f} m"
+    return text + (f", {round(100 * m['inside_region_fraction'], 1):g} % inside" if region else "")
+
+
+def fronts_block(context) -> str:
+    """Per controller: Table 2 gains, the chosen best.toml, and the least force within 0.22 m
+    (``docs/results/tuning/summary.json``)."""
+    summary = json.loads((context.results / "tuning" / "summary.json").read_text())
+    lines = [
+        "| controller | Table 2 gains | best.toml (least force on the front) "
+        f"| least force within {WITHIN_M:g} m |",
+        "|" + " --- |" * 4,
+    ]
+    for c in CONTROLLERS:
+        s = summary[c]
+        region = c == "region_stsmc"
+        least = s["least_force_within_region"]
+        if least is None:
+            within = "none"
+        elif least["trial"] == s["best_trial"]:
+            within = "the same trial"
+        else:
+            within = _figures(least, region)
+        if least is not None:
+            gains = ", ".join(
+                f"{SYMBOLS.get(k.removeprefix('gain.'), k)} = {_gain(v)}"
+                for k, v in least["gains"].items()
+            )
+            within += f" ({gains})"
+        lines.append(
+            f"| {c} | {_figures(s['default_gains'], region)} | {_figures(s['best'], region)} "
+            f"| {within} |"
+        )
+    return "\n".join(lines)
+
+
+def sine_block(context) -> str:
+    """Case (b) with the default and the tuned gains (``docs/results/tuning/sine-*/``)."""
+    lines = [
+        "| controller | gains | force RMS [N] | force 2-norm [N] | max error [m] "
+        "| beyond region [m] | inside [-] |",
+        "|" + " --- |" * 7,
+    ]
+    runs = {
+        label: json.loads((context.results / "tuning" / folder / "metrics.json").read_text())[
+            "runs"
+        ]
+        for label, folder in (("Table 2", "sine-default"), ("tuned", "sine-tuned"))
+    }
+    for c in ("stsmc", "region_stsmc"):
+        for label, by_controller in runs.items():
+            m = by_controller[c]
+            lines.append(
+                f"| {c} | {label} | {m['force_rms_N']:.3f} | {m['force_norm_N']:.1f} "
+                f"| {m['max_error_m']:.3f} | {m['max_excess_m']:.3f} "
+                f"| {m['inside_region_fraction']:.3f} |"
+            )
+    return "\n".join(lines)
+
+
+BLOCKS = {"tuning-fronts": fronts_block, "tuning-sine": sine_block}
+"""The generated blocks of the results pages (``tools/pages.py``)."""
 
 
 def main(tune_dir: Path) -> None:

@@ -1,0 +1,90 @@
+"""The documentation's results are the data's: every generated page equals its rendering.
+
+``tools/pages.py`` renders the tables and figure links of the results pages (and README's
+claims table) from the committed data under ``docs/results/``. Here every page is rendered
+again and compared with the committed text, so a number in a page that is not the data's
+number fails; and a change in the data, or in a page, is shown to be seen.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+import pages  # noqa: E402  (tools/ is not installed)
+
+RESULTS_PAGES = (
+    "docs/results/paper.md",
+    "docs/results/monte-carlo.md",
+    "docs/results/envelope.md",
+    "docs/results/tuned-gains.md",
+    "docs/results/thruster-faults.md",
+    "docs/results/sensed.md",
+    "docs/results/survey.md",
+)
+
+
+@pytest.fixture(scope="module")
+def expected() -> dict[Path, str]:
+    return pages.expected(ROOT)
+
+
+def test_every_page_is_its_data_rendered(expected: dict[Path, str]) -> None:
+    diffs = pages.differences(ROOT)
+    assert not diffs, "pages that are not their data (run python tools/pages.py):\n" + "\n".join(
+        diffs
+    )
+
+
+def test_every_renderer_is_used_and_every_results_page_is_generated(
+    expected: dict[Path, str],
+) -> None:
+    used = {name for page in pages.pages(ROOT) for name in pages.block_names(page.read_text())}
+    assert used == set(pages.renderers()), "renderers no page uses, or blocks of no renderer"
+    for name in RESULTS_PAGES:
+        assert ROOT / name in expected, f"{name} holds no generated block"
+    assert "claims" in pages.block_names((ROOT / "README.md").read_text())
+    summaries = sorted((ROOT / "docs/results/campaigns").glob("*/summary.md"))
+    assert summaries and all(path in expected for path in summaries)
+
+
+def test_a_number_changed_in_a_page_is_caught(expected: dict[Path, str]) -> None:
+    page = ROOT / "docs/results/paper.md"
+    text = expected[page]
+    assert "| region_stsmc | 27.3 (356.7) |" in text  # the region controller's force, case (a)
+    mutated = text.replace("| region_stsmc | 27.3 (356.7) |", "| region_stsmc | 27.4 (356.7) |", 1)
+    rendered = pages.render_page(mutated, pages.Context(ROOT / "docs/results", page))
+    assert rendered == text  # the rendering puts the data's number back: the check sees it
+
+
+def test_a_number_changed_in_the_data_changes_the_pages(tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    shutil.copytree(ROOT / "docs/results", results)
+    metrics = results / "paper-constant-water" / "metrics.json"
+    data = json.loads(metrics.read_text())
+    data["runs"]["region_stsmc"]["force_norm_N"] *= 3.0  # no longer the least force
+    metrics.write_text(json.dumps(data))
+    for name in ("docs/results/paper.md", "README.md"):
+        page = ROOT / name
+        text = page.read_text()
+        changed = pages.render_page(text, pages.Context(results, page))
+        assert changed != text, f"{name} does not follow the data"
+
+
+def test_figure_links_point_at_the_data(expected: dict[Path, str]) -> None:
+    for page, text in expected.items():
+        for link in pages.figure_links(text):
+            assert (page.parent / link).resolve().is_file(), f"{page}: {link}"
+
+
+def test_a_missing_figure_is_refused(tmp_path: Path) -> None:
+    context = pages.Context(tmp_path, tmp_path / "page.md")
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        pages.figure_block(context, "nowhere/figure.png", "a", "figure")
