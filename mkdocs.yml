@@ -21,6 +21,9 @@ theme:
     - content.code.copy
     - toc.follow
 
+extra_css:
+  - stylesheets/extra.css
+
 hooks:
   - tools/mkdocs_hooks.py
 

@@ -40,7 +40,13 @@ def _entry_points() -> dict[str, metadata.EntryPoint]:
 
 
 def installed_names() -> tuple[str, ...]:
-    """Names of the installed controllers: the paper's four first, then the others sorted."""
+    """Names of the installed controllers: the paper's four first, then the others sorted.
+
+    Returns
+    -------
+    tuple[str, ...]
+        The names of the entry points of :data:`ENTRY_POINT_GROUP`.
+    """
     names = set(_entry_points())
     return tuple(n for n in PAPER_CONTROLLERS if n in names) + tuple(
         sorted(names - set(PAPER_CONTROLLERS))
@@ -48,7 +54,13 @@ def installed_names() -> tuple[str, ...]:
 
 
 def registered_names() -> tuple[str, ...]:
-    """Installed controllers and those loaded from files in this process."""
+    """Installed controllers and those loaded from files in this process.
+
+    Returns
+    -------
+    tuple[str, ...]
+        :func:`installed_names`, then the names of file plug-ins loaded so far, sorted.
+    """
     installed = installed_names()
     loaded = sorted({c.name for c in _LOADED.values()} - set(installed))
     return installed + tuple(loaded)
@@ -59,7 +71,18 @@ CONTROLLER_NAMES: tuple[str, ...] = installed_names()
 
 
 def is_file_spec(spec: str) -> bool:
-    """Whether ``spec`` names a controller in a file (``path/to/file.py:NAME``)."""
+    """Whether ``spec`` names a controller in a file (``path/to/file.py:NAME``).
+
+    Parameters
+    ----------
+    spec : str
+        A controller's name or file spec.
+
+    Returns
+    -------
+    bool
+        True when ``spec`` is ``<something>.py:<attribute>``.
+    """
     path, sep, _attr = spec.rpartition(":")
     return bool(sep) and path.endswith(".py")
 
@@ -139,6 +162,20 @@ def _load_entry_point(name: str) -> Controller:
 def load_controller(spec: str) -> Controller:
     """The controller named ``spec``: an installed name or ``path/to/file.py:NAME``.
 
+    Loaded once per process: a second call with the same spec (or the loaded controller's
+    name) returns the same object.
+
+    Parameters
+    ----------
+    spec : str
+        An installed controller's name (``odin-sim list``) or ``path/to/file.py:NAME``, the
+        module attribute ``NAME`` of that file holding a :class:`Controller`.
+
+    Returns
+    -------
+    Controller
+        The controller's declaration (gains, state size, kernel).
+
     Raises
     ------
     ControllerError
@@ -156,13 +193,36 @@ def load_controller(spec: str) -> Controller:
 
 
 def check_name(spec: str) -> str:
-    """``spec`` if it names a loadable controller, else ControllerError (kept for callers)."""
+    """``spec`` if it names a loadable controller, else ControllerError (kept for callers).
+
+    Parameters
+    ----------
+    spec : str
+        As for :func:`load_controller`.
+
+    Returns
+    -------
+    str
+        ``spec`` itself.
+    """
     load_controller(spec)
     return spec
 
 
 def make_gains(spec: str, overrides: Mapping[str, object] | None = None) -> object:
     """The gain object of controller ``spec``: its defaults with ``overrides`` applied.
+
+    Parameters
+    ----------
+    spec : str
+        As for :func:`load_controller`.
+    overrides : Mapping[str, object], optional
+        Gain field name → value, in the field's unit (its dataclass says it).
+
+    Returns
+    -------
+    object
+        The controller's frozen gains dataclass, validated.
 
     Raises
     ------
@@ -173,5 +233,11 @@ def make_gains(spec: str, overrides: Mapping[str, object] | None = None) -> obje
 
 
 def controller_table() -> list[tuple[str, str]]:
-    """(name, description) of every registered controller, for ``odin-sim list``."""
+    """(name, description) of every registered controller, for ``odin-sim list``.
+
+    Returns
+    -------
+    list[tuple[str, str]]
+        In the order of :func:`registered_names`.
+    """
     return [(name, load_controller(name).description) for name in registered_names()]

@@ -46,7 +46,18 @@ class CurrentSampler(Protocol):
     """The samples of one current on the grid k·dt, handed out in order, piece by piece."""
 
     def next(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """V_c and V̇_c (n, 3) [m/s, m/s²] at the next n grid times (k = taken … taken + n − 1)."""
+        """V_c and V̇_c at the next n grid times (k = taken … taken + n − 1).
+
+        Parameters
+        ----------
+        n : int
+            Samples to hand out, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         ...
 
 
@@ -54,17 +65,54 @@ class Current(Protocol):
     """Anything that can produce the current's samples on a uniform time grid."""
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Velocity V_c (n, 3) [m/s] and acceleration V̇_c (n, 3) [m/s^2] at t = k dt."""
+        """Velocity and acceleration of the water at t = k·dt, k = 0 … n − 1.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s] (the physics step).
+        n : int
+            Samples, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         ...
 
     def sampler(self, dt: float) -> CurrentSampler:
-        """A sampler of the grid k·dt from k = 0: its pieces concatenate to ``realize``."""
+        """A sampler of the grid k·dt from k = 0: its pieces concatenate to ``realize``.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s].
+
+        Returns
+        -------
+        CurrentSampler
+            Its ``next(n)`` hands out the next n samples.
+        """
         ...
 
 
 def require_current(name: str, value: object) -> Current:
     """``value`` if it is a current (``realize`` and ``sampler``); else a ValueError naming
-    ``name``."""
+    ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The field the value was given for (the error names it).
+    value : object
+        The candidate current.
+
+    Returns
+    -------
+    Current
+        ``value`` itself.
+    """
     if not all(callable(getattr(value, m, None)) for m in ("realize", "sampler")):
         raise ValueError(
             f"{name}: expected a current (NoCurrent, ConstantCurrent, WindowedCurrent, "
@@ -116,7 +164,18 @@ class TimeFunctionCurrent:
     """
 
     def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-        """V_c and V̇_c (n, 3) [m/s, m/s²] at the times ``t`` (n,) [s]."""
+        """The current at the given times.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         raise NotImplementedError
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +196,13 @@ class NoCurrent(TimeFunctionCurrent):
 
 @dataclass(frozen=True)
 class ConstantCurrent(TimeFunctionCurrent):
-    """A uniform current of constant velocity ``velocity_mps`` [m/s] in W."""
+    """A uniform current of constant velocity ``velocity_mps`` [m/s] in W.
+
+    Attributes
+    ----------
+    velocity_mps : tuple[float, float, float]
+        V_c in W [m/s]; one number is broadcast to the three axes.
+    """
 
     velocity_mps: tuple[float, float, float]
 
@@ -155,6 +220,17 @@ class WindowedCurrent:
 
     The ramp up ends at ``start_s + ramp_s``; the ramp down starts at ``end_s``. Outside the
     window the water is still.
+
+    Attributes
+    ----------
+    inner : Current
+        The current while the window is open.
+    start_s : float
+        Start of the ramp up [s], >= 0.
+    end_s : float
+        Start of the ramp down [s], > ``start_s``.
+    ramp_s : float
+        Duration of each raised-cosine ramp [s], 0 <= ramp_s <= end_s − start_s.
     """
 
     inner: Current
@@ -173,7 +249,18 @@ class WindowedCurrent:
         check.real("ramp_s", self.ramp_s, ge=0.0, le=self.end_s - self.start_s)
 
     def envelope(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Window weight w(t) in [0, 1] and its derivative ẇ(t) [1/s]."""
+        """Window weight w(t) in [0, 1] and its derivative ẇ(t) [1/s].
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            w (n,) [-] and ẇ (n,) [1/s].
+        """
         w = np.zeros_like(t)
         w_dot = np.zeros_like(t)
         ramp = self.ramp_s
@@ -218,15 +305,23 @@ class SineNoiseCurrent:
 
     Attributes
     ----------
-    amplitude_mps : (3,) sine amplitude [m/s]
-    frequency_hz : sine frequency f [Hz]
-    mean_mps : (3,) constant part [m/s]
-    phase_rad : sine phase [rad]
-    noise_std_mps : (3,) stationary standard deviation of the Gauss–Markov process [m/s]
-    noise_correlation_time_s : its correlation time T_c [s]
-    noise_filter_time_s : time constant T_f of the low-pass filter after it [s]; bounds
-        |d/dt noise| by |n − n_f| / T_f
-    seed : seed of the noise (NumPy PCG64)
+    amplitude_mps : tuple[float, float, float]
+        Sine amplitude per axis [m/s].
+    frequency_hz : float
+        Sine frequency f [Hz], >= 0.
+    mean_mps : tuple[float, float, float]
+        Constant part per axis [m/s].
+    phase_rad : float
+        Sine phase [rad].
+    noise_std_mps : tuple[float, float, float]
+        Stationary standard deviation of the Gauss–Markov process per axis [m/s], >= 0.
+    noise_correlation_time_s : float
+        Its correlation time T_c [s], > 0.
+    noise_filter_time_s : float
+        Time constant T_f of the low-pass filter after it [s], > 0; bounds |d/dt noise| by
+        |n − n_f| / T_f.
+    seed : int
+        Seed of the noise (NumPy PCG64), >= 0.
     """
 
     amplitude_mps: tuple[float, float, float]
@@ -306,7 +401,13 @@ class _SineNoiseSampler:
 
 @dataclass(frozen=True)
 class PerAxisCurrent:
-    """Each world axis from its own current: x from ``x``'s x component, and so on."""
+    """Each world axis from its own current: x from ``x``'s x component, and so on.
+
+    Attributes
+    ----------
+    x, y, z : Current
+        The currents whose x, y and z components [m/s] make this one (default: still water).
+    """
 
     x: Current = field(default_factory=NoCurrent)
     y: Current = field(default_factory=NoCurrent)
@@ -396,13 +497,18 @@ class TidalCurrent(TimeFunctionCurrent):
 
     Attributes
     ----------
-    major_mps : a, current speed along the major axis at full strength [m/s], >= 0
-    minor_mps : b, along the minor axis [m/s], 0 <= b <= a
-    orientation_rad : θ, direction of the major axis from +x, counterclockwise seen from above
-        [rad]
-    phase_rad : φ, the phase at t = 0 is −φ [rad]
-    period_s : T [s], > 0; default :data:`M2_PERIOD_S`
-    counterclockwise : σ = +1 if true, −1 if false
+    major_mps : float
+        a, the current's speed along the major axis at full strength [m/s], >= 0.
+    minor_mps : float
+        b, along the minor axis [m/s], 0 <= b <= a.
+    orientation_rad : float
+        θ, the direction of the major axis from +x, counterclockwise seen from above [rad].
+    phase_rad : float
+        φ: the phase at t = 0 is −φ [rad].
+    period_s : float
+        T [s], > 0; default :data:`M2_PERIOD_S`.
+    counterclockwise : bool
+        σ = +1 if true, −1 if false.
     """
 
     major_mps: float
@@ -426,7 +532,18 @@ class TidalCurrent(TimeFunctionCurrent):
         check.boolean("counterclockwise", self.counterclockwise)
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] at the times ``t`` (n,) [s]."""
+        """The tide at the given times.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         t = np.asarray(t, dtype=np.float64)
         omega = 2.0 * math.pi / self.period_s
         angle = omega * t - self.phase_rad
@@ -448,6 +565,20 @@ class TidalCurrent(TimeFunctionCurrent):
 
         Each row is computed from its own k alone, so any split of a run into ranges gives
         the whole run's rows bit for bit.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+        first : int
+            The first row's step index k, >= 0.
+        n : int
+            Rows, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
         """
         check.positive("dt", dt)
         first = check.integer("first", first, ge=0)
@@ -455,5 +586,16 @@ class TidalCurrent(TimeFunctionCurrent):
         return self.at(np.arange(first, first + n) * dt)
 
     def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`at`: a pure function of time (``realize`` and ``sampler`` from it)."""
+        """:meth:`at`: a pure function of time (``realize`` and ``sampler`` from it).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         return self.at(t)

@@ -76,7 +76,20 @@ class RecordRows(NamedTuple):
 
 
 def record_rows(signals: RunSignals, rows: np.ndarray | slice) -> RecordRows:
-    """The rows ``rows`` of ``signals`` as RecordRows (copies)."""
+    """The rows ``rows`` of ``signals`` as RecordRows (copies).
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals, or a chunk of them.
+    rows : numpy.ndarray or slice
+        Row indices (relative to ``signals``).
+
+    Returns
+    -------
+    RecordRows
+        The recorded fields at those rows, in the signals' units.
+    """
     return RecordRows(
         *(np.array(getattr(signals, name)[rows]) for name, _ in SPOOL_FIELDS[:-1]),
         None if signals.eta_measured is None else np.array(signals.eta_measured[rows]),
@@ -87,7 +100,20 @@ def record_rows(signals: RunSignals, rows: np.ndarray | slice) -> RecordRows:
 
 
 def record_stride(grid: TimeGrid, rate_hz: float) -> int:
-    """``downsample_indices``' stride: round(f_s / rate), at least 1 (all rows of short runs)."""
+    """``downsample_indices``' stride: round(f_s / rate), at least 1 (all rows of short runs).
+
+    Parameters
+    ----------
+    grid : TimeGrid
+        The run's time grid (f_s: its sample rate [Hz]).
+    rate_hz : float
+        The record rate [Hz].
+
+    Returns
+    -------
+    int
+        Rows of the run per recorded row.
+    """
     if grid.n_samples < 2:
         return 1
     return max(1, round(grid.sample_rate_hz / rate_hz))
@@ -180,11 +206,20 @@ class RecordedRun(RecordSource):
 class RecordSpool:
     """The sink that writes a run's recorded rows to ``path`` (module docstring).
 
+    Hand it to ``run_streaming(..., sinks=[spool])``; each chunk's rows at the record rate go
+    to the file (:data:`SPOOL_BYTES_PER_ROW` bytes per row), a coarser overview stays in
+    memory, and :meth:`close` returns the :class:`RecordedRun` a recording is written from.
+
     Parameters
     ----------
-    path : the spool file (created, replaced if it exists)
-    grid : the run's time grid
-    rate_hz : the record rate [Hz]
+    path : Path
+        The spool file (created, replaced if it exists).
+    grid : TimeGrid
+        The run's time grid (``runs.loop.closed_loop.time_grid(scenario)``): its sample rate
+        [Hz] and row count.
+    rate_hz : float
+        The record rate [Hz] (a scenario's ``record_rate_hz``); every
+        round(f_s / rate_hz)-th row of the run is kept.
     """
 
     def __init__(self, path: Path, grid: TimeGrid, rate_hz: float) -> None:
@@ -198,6 +233,14 @@ class RecordSpool:
         self._first: RunSignals | None = None
 
     def update(self, chunk: RunSignals) -> None:
+        """Append the recorded rows of the next chunk of the run.
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            Consecutive rows of the run (``chunk.first_row`` its first row's index), in
+            order; read here and not kept.
+        """
         first, n = chunk.first_row, chunk.n_samples
         if self._first is None:
             self._first = chunk
@@ -223,7 +266,18 @@ class RecordSpool:
             self._overview.append(record_rows(chunk, coarse))
 
     def close(self) -> RecordedRun:
-        """Finish the file; the recorded run (the file stays until ``RecordedRun.remove``)."""
+        """Finish the file; the recorded run (the file stays until ``RecordedRun.remove``).
+
+        Returns
+        -------
+        RecordedRun
+            The file, its row count and the overview: what ``write_run_recording`` reads.
+
+        Raises
+        ------
+        ValueError
+            When no chunk was recorded.
+        """
         self._file.close()
         first = self._first
         if first is None:
