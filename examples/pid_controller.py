@@ -1,7 +1,7 @@
 """A plain PID controller on the body-frame pose error: a baseline the paper lacks.
 
-A complete controller plug-in, written exactly as the built-in ones are (see README, "Writing a
-controller"). Run it without installing anything::
+A complete controller plug-in, written exactly as the built-in ones are (see the guide
+``docs/how-to/controller.md``, "Write a controller"). Run it without installing anything::
 
     odin-sim run station-keeping --controller examples/pid_controller.py:PID
     odin-sim compare paper-constant --controller smc --controller examples/pid_controller.py:PID

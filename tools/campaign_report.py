@@ -1,4 +1,4 @@
-"""Campaign results for the README: copy a finished campaign and write its tables in Markdown.
+"""Campaign results: copy a finished campaign into docs/results and write its tables in Markdown.
 
     python tools/campaign_report.py OUT_DIR [OUT_DIR ...]
 
@@ -10,6 +10,8 @@ paper's metrics over the window, and the paired verdicts: the share of matched r
 seed, draw and condition) in which each controller is lowest on a metric, with a 95 % Wilson
 interval. A campaign over which thruster fails and when (``thruster-faults``) also gets
 ``faults.md`` and ``figures/faults_by_thruster.png`` (``tools/fault_campaign_report.py``).
+``files`` and ``BLOCKS`` render ``summary.md`` and the results pages' campaign tables again from
+the committed files (``tools/pages.py``), running nothing.
 """
 
 from __future__ import annotations
