@@ -109,6 +109,13 @@ class ControllerKernel(WrapperAddressProtocol):
     (``numba.core.types.WrapperAddressProtocol``): numba asks for :meth:`__wrapper_address__`
     when the call starts, which compiles the kernel, or loads it from numba's on-disk cache,
     once per process.
+
+    Parameters
+    ----------
+    func : Callable
+        The kernel's Python function, ``kernel(parameters, n_parameters, state, n_state, tick,
+        out) -> status`` on C pointers (``carray`` views inside), as :data:`KERNEL_SIGNATURE`
+        types it.
     """
 
     def __init__(self, func: Callable) -> None:
@@ -117,7 +124,13 @@ class ControllerKernel(WrapperAddressProtocol):
         self._compiled: CFunc | None = None
 
     def signature(self) -> Any:
-        """The kernel's numba signature (:data:`KERNEL_SIGNATURE`)."""
+        """The kernel's numba signature.
+
+        Returns
+        -------
+        numba.core.typing.templates.Signature
+            :data:`KERNEL_SIGNATURE`.
+        """
         return KERNEL_SIGNATURE
 
     @property
@@ -134,7 +147,14 @@ class ControllerKernel(WrapperAddressProtocol):
         return self._compiled is not None
 
     def cache(self) -> FunctionCache:
-        """numba's on-disk cache of the kernel (what :attr:`compiled` loads from or fills)."""
+        """numba's on-disk cache of the kernel (what :attr:`compiled` loads from or fills).
+
+        Returns
+        -------
+        numba.core.caching.FunctionCache
+            The cache of ``func``, keyed like numba's own (``runs.loop.kernel_needs`` asks it
+            whether the kernel is there).
+        """
         return FunctionCache(self.py_func)
 
     def __wrapper_address__(self) -> int:
@@ -151,6 +171,16 @@ def controller_kernel(func: Callable) -> Any:
     Use it at module level: a kernel built inside a function misses numba's cache in every new
     process. With ``NUMBA_DISABLE_JIT=1`` (the interpreted reference) nothing is compiled and
     ``func`` is returned as it is; only the ``tick`` function is called then.
+
+    Parameters
+    ----------
+    func : Callable
+        The kernel's Python function (:class:`ControllerKernel`, ``func``).
+
+    Returns
+    -------
+    ControllerKernel or Callable
+        The lazily compiled kernel, or ``func`` itself when numba's JIT is disabled.
     """
     if numba.config.DISABLE_JIT:
         return func
@@ -159,7 +189,18 @@ def controller_kernel(func: Callable) -> Any:
 
 def is_controller_kernel(kernel: object) -> bool:
     """Whether ``kernel`` is a kernel of :data:`KERNEL_SIGNATURE`: a :class:`ControllerKernel`,
-    or a numba ``cfunc`` compiled with that signature."""
+    or a numba ``cfunc`` compiled with that signature.
+
+    Parameters
+    ----------
+    kernel : object
+        What a :class:`Controller` declares as its kernel.
+
+    Returns
+    -------
+    bool
+        True for a kernel the compiled loop can call.
+    """
     if isinstance(kernel, ControllerKernel):
         return True
     return isinstance(kernel, CFunc) and kernel._sig == KERNEL_SIGNATURE
@@ -171,9 +212,14 @@ class ControllerContext:
 
     Attributes
     ----------
-    nominal : the controller's nominal model of the vehicle (M̂, coefficients of Ĉ, D̂, ĝ)
-    region : the scenario's objective region as kernel arrays (kinds, params (n, 3), kp)
-    dt_control : control period [s]
+    nominal : NominalModel
+        The controller's nominal model of the vehicle: M̂ [kg, kg m²] and the coefficients of
+        Ĉ, D̂ and ĝ, in SI units (``control.model_terms``).
+    region : RegionArrays
+        The scenario's objective region as kernel arrays: kinds, parameters (n, 3) [m] and
+        the gain k_p [1/m²] (``control.regions``).
+    dt_control : float
+        The control period [s].
     """
 
     nominal: NominalModel
@@ -182,7 +228,20 @@ class ControllerContext:
 
 
 def gain_vector(gains: object, context: ControllerContext | None = None) -> np.ndarray:
-    """The gain dataclass's fields in declaration order, as float64: the default parameters."""
+    """The gain dataclass's fields in declaration order, as float64: the default parameters.
+
+    Parameters
+    ----------
+    gains : object
+        A controller's frozen gains dataclass (each field in its own unit).
+    context : ControllerContext, optional
+        Ignored by this default.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_fields,) float64, in the fields' units.
+    """
     del context  # the default ignores it
     return np.array([float(getattr(gains, f.name)) for f in dataclasses.fields(gains)])
 
@@ -245,6 +304,16 @@ class Controller:
     def make_gains(self, overrides: Mapping[str, object] | None = None) -> Any:
         """The gain object: the dataclass defaults with ``overrides`` applied and validated.
 
+        Parameters
+        ----------
+        overrides : Mapping[str, object], optional
+            Gain field name → value, in the field's unit (the dataclass says it).
+
+        Returns
+        -------
+        Any
+            An instance of :attr:`gains`, validated by its ``__post_init__``.
+
         Raises
         ------
         ValueError
@@ -259,7 +328,25 @@ class Controller:
         return self.gains(**overrides)
 
     def parameter_vector(self, gains: object, context: ControllerContext) -> np.ndarray:
-        """``parameters(gains, context)`` as a contiguous float64 vector, checked finite."""
+        """``parameters(gains, context)`` as a contiguous float64 vector, checked finite.
+
+        Parameters
+        ----------
+        gains : object
+            The controller's gains (:meth:`make_gains`).
+        context : ControllerContext
+            The run's nominal model, region and control period.
+
+        Returns
+        -------
+        numpy.ndarray
+            The kernel's constant vector (n_parameters,), float64.
+
+        Raises
+        ------
+        ControllerError
+            When ``parameters`` returns anything but a finite 1-D vector.
+        """
         vector = np.ascontiguousarray(self.parameters(gains, context), dtype=np.float64)
         if vector.ndim != 1 or not np.all(np.isfinite(vector)):
             raise ControllerError(
