@@ -35,6 +35,8 @@ plugins:
         python:
           paths: [build/api-source]  # tools/mkdocs_hooks.py lays it out from pyproject.toml
           options:
+            extensions:
+              - tools/griffe_roles.py:SphinxRolesToMarkdown
             docstring_style: numpy
             show_source: false
             show_root_heading: true
