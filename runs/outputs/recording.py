@@ -109,17 +109,28 @@ class RecordingInfo:
 
     Attributes
     ----------
-    scenario : scenario name
-    controller : controller name
-    gains : controller gains, name -> value (scalar or sequence) [units of each gain]
-    seed : random seed of the run
-    version : odin-sim version that produced the run
-    region_shape : shape of the objective region ("sphere"), or "none" for point controllers
-    region_size_m : size of the region (radius for a sphere) [m], NaN when none
-    thruster_positions_body : (8, 3) thruster positions in B [m]
-    thruster_directions_body : (8, 3) thrust directions in B (unit vectors)
-    recording_rate_hz : rate the full-rate signals are downsampled to [Hz]
-    arrow_scale : length of a thrust arrow per newton [m/N]
+    scenario : str
+        The scenario's name.
+    controller : str
+        The controller's name.
+    gains : Mapping[str, float | Sequence[float]]
+        The controller's gains, name → value (a scalar or a sequence), each in its own unit.
+    seed : int
+        The run's random seed.
+    version : str
+        The odin-sim version that produced the run.
+    thruster_positions_body : numpy.ndarray
+        (8, 3) thruster positions in B [m].
+    thruster_directions_body : numpy.ndarray
+        (8, 3) thrust directions in B, unit vectors [-].
+    region_shape : str
+        The objective region's shape ("sphere", ...), or "none" for point controllers.
+    region_size_m : float
+        The region's size (a sphere's radius) [m], NaN when there is none.
+    recording_rate_hz : float
+        The rate the full-rate signals are downsampled to [Hz].
+    arrow_scale : float
+        The length of a thrust arrow per newton [m/N].
     """
 
     scenario: str
@@ -587,14 +598,18 @@ def write_run_recording(path: Path, signals: Recorded, info: RecordingInfo) -> N
 
     Parameters
     ----------
-    path : destination ``.rrd`` file; its folder must exist
-    signals : full-rate signals of the run, or its record source (a spool,
-        ``runs.outputs.record_spool.RecordedRun``, read in chunks)
-    info : metadata and drawing parameters of the run
+    path : Path
+        The destination ``.rrd`` file; its folder must exist.
+    signals : RunSignals or RecordSource
+        The run's full-rate signals, or its record source (a spool's
+        ``runs.outputs.record_spool.RecordedRun``, read in chunks); SI units, as recorded.
+    info : RecordingInfo
+        The run's metadata and drawing parameters.
 
     Raises
     ------
-    ValueError : signals or info of the wrong shape (nothing is written)
+    ValueError
+        Signals or info of the wrong shape (nothing is written).
     """
     _write_atomically(Path(path), {info.controller: (signals, info)}, comparison=False)
 
