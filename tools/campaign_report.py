@@ -292,4 +292,9 @@ def main(folders: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    status = main(sys.argv[1:])
+    if status == 0:  # the results pages from the new data (tools/pages.py, beside this file)
+        import pages
+
+        status = pages.main([])
+    sys.exit(status)

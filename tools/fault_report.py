@@ -163,4 +163,9 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     np.set_printoptions(precision=4, suppress=True)
-    raise SystemExit(main())
+    status = main()
+    if status == 0:  # the results pages from the new data (tools/pages.py, beside this file)
+        import pages
+
+        status = pages.main([])
+    raise SystemExit(status)

@@ -236,4 +236,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    status = main()
+    if status == 0:  # the results pages from the new data (tools/pages.py, beside this file)
+        import pages
+
+        status = pages.main([])
+    raise SystemExit(status)

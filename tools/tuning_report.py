@@ -221,3 +221,6 @@ def main(tune_dir: Path) -> None:
 
 if __name__ == "__main__":
     main(Path(sys.argv[1]))
+    import pages  # the results pages from the new data (tools/pages.py, beside this file)
+
+    sys.exit(pages.main([]))
