@@ -35,8 +35,8 @@ from odin_sim.common.mujoco_timers import TIMER_SIGNATURE, _zero_seconds, zero_t
 from odin_sim.control.interface import ControllerKernel
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.simulator import helper_argument_types
-from odin_sim.runs.config.overrides import toml_value
 from odin_sim.runs.config.scenario import load_scenario
+from odin_sim.runs.config.toml import toml_value
 from odin_sim.runs.errors import PROG
 from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types, loop_form
 

@@ -30,7 +30,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from odin_sim.common.atomic import commit_staging, make_staging, write_text
-from odin_sim.runs.config.overrides import toml_value
+from odin_sim.runs.config.toml import toml_value
 from odin_sim.runs.config.tuning import Tuning
 
 UNITS = {"_m": "m", "_N": "N", "_Nm": "N m", "_Ns": "N s", "_Nms": "N m s", "_s": "s"}
