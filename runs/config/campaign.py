@@ -57,6 +57,7 @@ import numpy as np
 
 from odin_sim.common.limits import over_limit
 from odin_sim.common.validation import describe, is_real
+from odin_sim.control.registry import check_name
 from odin_sim.runs.config.overrides import (
     OverridesFileError,
     check_override_key,
@@ -350,8 +351,6 @@ def _scenarios(top: Table, source: Path) -> tuple[str, ...]:
 
 def _controllers(value: object, error: ErrorFactory) -> tuple[str, ...]:
     """``controllers``: a non-empty list of registered controller names, each once."""
-    from odin_sim.control.registry import check_name  # the controllers: when a file is read
-
     if not isinstance(value, list) or not value:
         raise error(
             "controllers", f"expected a non-empty list of controller names, got {describe(value)}"
