@@ -91,6 +91,9 @@ KERNEL_BAD_PARAMETERS = 1
 """Kernel status: the parameter vector's length is not the kernel's."""
 KERNEL_BAD_STATE = 2
 """Kernel status: the state vector's length is not the kernel's."""
+KERNEL_PYTHON_FAILED = -1
+"""Kernel status, reserved: a plain-Python tick raised, or returned no int status
+(``control.python_tick``: the adapter keeps what happened and the run reports it)."""
 
 _DOUBLE_P = types.CPointer(types.float64)
 KERNEL_SIGNATURE = types.int64(_DOUBLE_P, types.int64, _DOUBLE_P, types.int64, _DOUBLE_P, _DOUBLE_P)
@@ -191,6 +194,11 @@ class ControllerError(ValueError):
     """A controller that cannot be found, loaded or used (one line for the user)."""
 
 
+class ControllerRaisedError(RuntimeError):
+    """A plain-Python tick raised during a run: the run has no result (one line naming the
+    file, the line and the exception; the CLI exits 1, as for any run that failed)."""
+
+
 @dataclass(frozen=True)
 class Controller:
     """A controller plug-in.
@@ -202,9 +210,12 @@ class Controller:
     gains : a frozen dataclass type whose fields (all with defaults) are the tunable gains;
         its ``__post_init__`` validates them (``odin_sim.common.validation``)
     state_size : length of the kernel's state vector [-]
-    kernel : the compiled kernel (:func:`controller_kernel`)
+    kernel : the compiled kernel (:func:`controller_kernel`); omitted (None) for a controller
+        in plain Python
     tick : the ``@njit`` function of arrays the kernel wraps,
-        ``tick(parameters, state, tick_record, out) -> status``
+        ``tick(parameters, state, tick_record, out) -> status``; without a kernel, a plain
+        Python function of the same signature, which the compiled loop calls at each control
+        tick (``control.python_tick``) with numpy views of its records
     parameters : ``(gains, context) -> float64 vector`` for the kernel (default
         :func:`gain_vector`)
     tracks_region : whether the controller tracks the scenario's region rather than the point
@@ -216,8 +227,8 @@ class Controller:
     description: str
     gains: type
     state_size: int
-    kernel: Any
-    tick: Callable
+    kernel: Any = None
+    tick: Callable = None  # type: ignore[assignment]  (required: checked in __post_init__)
     parameters: Callable[[Any, ControllerContext], np.ndarray] = gain_vector
     tracks_region: bool = False
     label: str = ""
@@ -236,11 +247,22 @@ class Controller:
             raise ControllerError(f"{owner}: state_size must be >= 0, got {self.state_size}")
         if not callable(self.tick) or not callable(self.parameters):
             raise ControllerError(f"{owner}: tick and parameters must be callable")
-        if not numba.config.DISABLE_JIT and not is_controller_kernel(self.kernel):
+        if self.kernel is None:
+            from odin_sim.control.python_tick import check_tick_signature
+
+            check_tick_signature(owner, self.tick)
+        elif not numba.config.DISABLE_JIT and not is_controller_kernel(self.kernel):
             raise ControllerError(
                 f"{owner}: kernel must be built with odin_sim.control.interface.controller_kernel "
-                f"(a numba cfunc of signature {KERNEL_SIGNATURE})"
+                f"(a numba cfunc of signature {KERNEL_SIGNATURE}), or omitted for a tick in "
+                "plain Python"
             )
+
+    @property
+    def is_python(self) -> bool:
+        """Whether the tick is plain Python (no kernel declared): the loop calls it through
+        ``control.python_tick``'s C callback."""
+        return self.kernel is None
 
     def make_gains(self, overrides: Mapping[str, object] | None = None) -> Any:
         """The gain object: the dataclass defaults with ``overrides`` applied and validated.

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from odin_sim.common import atomic
-from odin_sim.control.interface import ControllerError
+from odin_sim.control.interface import ControllerError, ControllerRaisedError
 from odin_sim.runs import stopping
 from odin_sim.runs.config.scenario import (
     SCENARIO_DIR,
@@ -360,7 +360,7 @@ def _run_all(
                 raise
             except ControllerError as exc:  # a malformed plug-in: the user's to fix
                 raise UserError(str(exc)) from None
-            except SimulationUnstableError as exc:
+            except (SimulationUnstableError, ControllerRaisedError) as exc:  # one line each
                 raise _RunFailedError(name, str(exc), has_traceback=False) from None
             except Exception:
                 raise _RunFailedError(name, traceback.format_exc()) from None
@@ -383,7 +383,7 @@ def _run_all(
             error = future.exception()
             if isinstance(error, ControllerError):
                 raise UserError(str(error))
-            if isinstance(error, SimulationUnstableError):
+            if isinstance(error, SimulationUnstableError | ControllerRaisedError):
                 raise _RunFailedError(name, str(error), has_traceback=False)
             if error is not None:
                 detail = "".join(
@@ -888,7 +888,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except _RunFailedError as exc:
         if not exc.has_traceback:
-            print(f"{PROG}: error: {exc.detail}; no output was written", file=sys.stderr)
+            print(f"{PROG}: error: {one_line(exc.detail)}; no output was written", file=sys.stderr)
             return 1
         print(exc.detail.rstrip(), file=sys.stderr)
         print(

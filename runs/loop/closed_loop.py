@@ -94,6 +94,7 @@ from odin_sim.control.interface import (
 )
 from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
+from odin_sim.control.python_tick import PythonKernel, failure_error, guarded, loop_kernel
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.fault_allocation import (
     REPORT_SIZE,
@@ -532,6 +533,7 @@ class PreparedRun:
     path: object  # the scenario's desired path (``control.reference``: ``sample(t)``)
     current: CurrentSampler
     noise: NoiseStream | None
+    kernel: object = None  # what the loop calls: the controller's kernel, or a PythonKernel
 
     def inputs(self, first_tick: int, n_ticks: int) -> tuple[Schedule, SensingSlot]:
         """The schedule and the sensing slot of ticks ``first_tick`` … ``+ n_ticks − 1`` (each
@@ -595,7 +597,7 @@ def prepare(scenario: Scenario, controller: Controller | str, simulator: Simulat
         plugin, gains, slot,
         parameter_vector(config, mode, rate, vehicle.gravity, scenario.timestep_s),
         state_vector(config), thrusters, allocation, grid, steps_per_tick, scenario.path,
-        simulator.current_sampler(), noise,
+        simulator.current_sampler(), noise, loop_kernel(plugin),
     )  # fmt: skip
 
 
@@ -812,14 +814,18 @@ def measured_truth(eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: 
     return truth
 
 
-def _kernel_error(prepared: PreparedRun, status: int, tick: int) -> ControllerError:
+def _kernel_error(prepared: PreparedRun, status: int, tick: int) -> BaseException:
+    failed = failure_error(prepared.kernel, tick, prepared.grid.dt_s)  # a plain-Python tick's
+    if failed is not None:
+        return failed
     what = {
         KERNEL_BAD_PARAMETERS: f"parameter vector (length {prepared.slot.parameters.shape[0]})",
         KERNEL_BAD_STATE: f"state vector (length {prepared.slot.state.shape[0]})",
     }.get(status, f"inputs (status {status})")
+    code = "tick" if prepared.controller.is_python else "kernel"
     return ControllerError(
-        f"controller {prepared.controller.name!r}: its kernel rejected its {what} at tick "
-        f"{tick}: the declaration (gains, parameters, state_size) does not match the kernel"
+        f"controller {prepared.controller.name!r}: its {code} rejected its {what} at tick "
+        f"{tick}: the declaration (gains, parameters, state_size) does not match the {code}"
     )
 
 
@@ -858,9 +864,10 @@ def _compiled_chunk(
     scratch: LoopScratch,
     out: LoopOutputs,
 ) -> tuple[int, int]:
-    return closed_loop_chunk(
-        *loop_arguments(simulator, prepared, schedule, sensing, first, count, scratch, out)
-    )
+    with guarded(prepared.kernel):  # a plain-Python tick: no exception lost in ctypes
+        return closed_loop_chunk(
+            *loop_arguments(simulator, prepared, schedule, sensing, first, count, scratch, out)
+        )
 
 
 def loop_arguments(
@@ -882,7 +889,7 @@ def loop_arguments(
     vehicle = simulator.vehicle
     plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
     return (
-        prepared.controller.kernel, prepared.slot, sensing, prepared.thrusters,
+        prepared.kernel, prepared.slot, sensing, prepared.thrusters,
         prepared.allocation, mj, plant, schedule, first, count, scratch, out,
     )  # fmt: skip
 
@@ -906,7 +913,10 @@ def _reference_chunk(
     data = simulator.data
     first_step = simulator.steps_taken - first * schedule.steps_per_tick  # the chunk's step 0
     configuration = simulator.vehicle.configuration_matrix
-    tick_function = interpreted(prepared.controller.tick)
+    kernel = prepared.kernel  # a plain-Python tick: through the same guard as the callback
+    tick_function = (
+        kernel.call if isinstance(kernel, PythonKernel) else interpreted(prepared.controller.tick)
+    )
     parameters, state = prepared.slot
     for k in range(first, first + count):
         step = k * schedule.steps_per_tick
