@@ -34,6 +34,11 @@ Write the kernel at module level with :func:`controller_kernel`, around an ``@nj
 arrays (the ``tick`` function) that does the work: the ``tick`` function is what the
 interpreted reference loop calls.
 
+A controller in plain Python declares no kernel: its ``tick`` is an ordinary Python function of
+numpy arrays with the same signature, which the compiled loop calls through a C callback of
+:data:`KERNEL_SIGNATURE` (``control.python_tick``); :data:`KERNEL_PYTHON_FAILED` is reserved
+for that callback (the tick raised, or returned no int status).
+
 The kernel is compiled (or loaded from numba's on-disk cache) when a run first needs its
 address, not when its module is imported (:class:`ControllerKernel`): listing the controllers,
 or running one, compiles no other controller's kernel. The loop sees it as numba's first-class

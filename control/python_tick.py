@@ -61,7 +61,7 @@ _CALLBACK_TYPE = ctypes.CFUNCTYPE(
 )  # fmt: skip
 """The C signature of :data:`KERNEL_SIGNATURE` for ctypes, pointers as ``void*`` (ints)."""
 
-_INT64 = (-(2**63), 2**63)
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
@@ -152,10 +152,14 @@ class PythonKernel(WrapperAddressProtocol):
         except BaseException as exc:  # Ctrl-C too: nothing unwinds through C
             self.failure = exc
             return KERNEL_PYTHON_FAILED
-        if isinstance(status, int | np.integer) and not isinstance(status, bool):
-            status = int(status)
-            if _INT64[0] <= status < _INT64[1]:
-                return status
+        if type(status) is int and _INT64_MIN <= status <= _INT64_MAX:
+            return status
+        return self._status(status)
+
+    def _status(self, status: object) -> int:
+        """A status that is not a plain int: a numpy integer's value, or the failure kept."""
+        if isinstance(status, np.integer) and _INT64_MIN <= status <= _INT64_MAX:
+            return int(status)
         self.failure = _BadStatusError(status)
         return KERNEL_PYTHON_FAILED
 
@@ -168,13 +172,19 @@ class PythonKernel(WrapperAddressProtocol):
         tick: int | None,
         out: int | None,
     ) -> int:
-        """The C callback: the views of the loop's records (bound once), then :meth:`call`."""
+        """The C callback: :meth:`call` on the views of the loop's records (bound once; again
+        only if an address changes), written out here (one Python call less per tick)."""
         try:
             if (parameters, state, tick, out) != self._addresses:
                 self._bind(parameters, n_parameters, state, n_state, tick, out)
+            if self.failure is not None:
+                return KERNEL_PYTHON_FAILED
             views = self._views
-            return self.call(views[0], views[1], views[2], views[3])
-        except BaseException as exc:  # a signal between two bytecodes
+            status = self.tick(views[0], views[1], views[2], views[3])
+            if type(status) is int and _INT64_MIN <= status <= _INT64_MAX:
+                return status
+            return self._status(status)
+        except BaseException as exc:  # the tick's, or a signal between two bytecodes
             if self.failure is None:
                 self.failure = exc
             return KERNEL_PYTHON_FAILED

@@ -11,7 +11,8 @@ with one job and a named record between it and the next:
 3. **reference** (:func:`reference`): time, period and the desired p_d, v_d, a_d, completing the
    tick record (``control.interface.TICK_*``);
 4. **controller** (:func:`control_stage`): the plug-in's compiled kernel
-   (``control.interface``), passed to the loop as a C function pointer: τ and s;
+   (``control.interface``), passed to the loop as a C function pointer: τ and s (for a tick
+   in plain Python, the pointer is a C callback into it: ``control.python_tick``);
 5. **allocation** (``hydro.fault_allocation``: ``blind_allocation`` or
    ``fault_tolerant_allocation``): τ to eight thrust commands, blind (the scaled pseudo-inverse,
    default) or fault-tolerant (box-constrained, ``box_qp``), with the wrench it expects to
