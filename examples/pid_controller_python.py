@@ -3,7 +3,7 @@
 A controller plug-in whose ``tick`` is an ordinary Python function (README, "Writing a
 controller", "In plain Python"). The closed loop stays compiled and calls it at each control
 tick (``odin_sim.control.python_tick``); its signals equal the compiled PID's to 1e-12
-(``tests/test_python_controllers.py``). Run it as any controller::
+(``tests/control/test_python_controllers.py``). Run it as any controller::
 
     odin-sim run station-keeping --controller examples/pid_controller_python.py:PID_PY
     odin-sim compare station-keeping --controller examples/pid_controller.py:PID \\

@@ -48,12 +48,12 @@ from odin_sim.control.python_tick import PythonKernel, failure_error
 from odin_sim.runs import cli as odin_cli
 from odin_sim.runs.config.scenario import load_scenario
 from odin_sim.runs.loop.closed_loop import run, run_streaming
-from tests.python_plugin_controllers import HOLD_PY, HoldGains
+from tests.support.paths import REPO
+from tests.support.python_plugin_controllers import HOLD_PY, HoldGains
 
-REPO = Path(__file__).resolve().parents[1]
 PID_SPEC = f"{REPO / 'examples' / 'pid_controller.py'}:PID"
 PID_PY_SPEC = f"{REPO / 'examples' / 'pid_controller_python.py'}:PID_PY"
-PLUGINS = REPO / "tests" / "python_plugin_controllers.py"
+PLUGINS = REPO / "tests" / "support" / "python_plugin_controllers.py"
 TINY = [  # 1 s, the current from 0.2 s to 0.8 s
     "duration_s=1",
     "current.window.start_s=0.2",
