@@ -26,7 +26,8 @@ itself (Ctrl-C, SIGTERM: ``runs.stopping``) unchanged. A signal's handler can al
 very entry of the callback, before any ``try`` (Python checks for pending signals when a
 function starts); ctypes then reports the exception to ``sys.unraisablehook`` and returns to
 the loop. While a loop with a Python tick runs, :func:`guarded` puts a hook there that hands
-such an exception to its callback, which fails on the next tick.
+such an exception to its callback, which fails on the next tick (or, at the last tick of the
+loop's call, :func:`settled` makes it the status the loop returns).
 """
 
 from __future__ import annotations
@@ -308,6 +309,15 @@ def guarded(kernel: object) -> Iterator[None]:
                 if sys.unraisablehook is _unraisable:
                     sys.unraisablehook = _previous_hook or sys.__unraisablehook__
                 _previous_hook = None
+
+
+def settled(kernel: object, status: int, row: int, last_row: int) -> tuple[int, int]:
+    """The loop's (status, row), with a failure that ctypes could not return to it (kept by
+    :func:`guarded`'s hook while the loop went on to its end) made the status of ``last_row``,
+    so that the run still stops with it."""
+    if status == 0 and isinstance(kernel, PythonKernel) and kernel.failure is not None:
+        return KERNEL_PYTHON_FAILED, last_row
+    return status, row
 
 
 def loop_kernel(controller: Controller) -> Any:

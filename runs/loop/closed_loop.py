@@ -95,7 +95,13 @@ from odin_sim.control.interface import (
 )
 from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
-from odin_sim.control.python_tick import PythonKernel, failure_error, guarded, loop_kernel
+from odin_sim.control.python_tick import (
+    PythonKernel,
+    failure_error,
+    guarded,
+    loop_kernel,
+    settled,
+)
 from odin_sim.control.registry import load_controller
 from odin_sim.hydro.fault_allocation import (
     REPORT_SIZE,
@@ -866,9 +872,10 @@ def _compiled_chunk(
     out: LoopOutputs,
 ) -> tuple[int, int]:
     with guarded(prepared.kernel):  # a plain-Python tick: no exception lost in ctypes
-        return closed_loop_chunk(
+        status, row = closed_loop_chunk(
             *loop_arguments(simulator, prepared, schedule, sensing, first, count, scratch, out)
         )
+    return settled(prepared.kernel, status, row, first + count - 1)
 
 
 def loop_arguments(

@@ -477,3 +477,33 @@ def test_ctrl_c_stops_a_python_ticks_run_with_no_output(tmp_path) -> None:
     assert process.returncode == 130, stderr
     assert stderr.splitlines() == ["odin-sim: interrupted (SIGINT); no output was written"]
     assert not (tmp_path / "o").exists()
+
+
+def test_an_exception_ctypes_drops_is_kept_while_the_loop_runs() -> None:
+    """What ctypes reports to ``sys.unraisablehook`` from the callback (a signal handled at
+    its entry) becomes the kernel's failure inside ``guarded``; a loop call that then ran to
+    its end still returns the failure; anything else goes to the previous hook, which is
+    back after the block."""
+    from types import SimpleNamespace
+
+    from odin_sim.control.python_tick import guarded, settled
+
+    kernel, other = PythonKernel(HOLD_PY), PythonKernel(HOLD_PY)
+    seen = []
+    previous, hook = sys.unraisablehook, seen.append
+    sys.unraisablehook = hook
+    try:
+        stop = KeyboardInterrupt()
+        unrelated = SimpleNamespace(object=print, exc_value=ValueError("not ours"))
+        with guarded(kernel), guarded(other):  # nested: one hook, put back once
+            sys.unraisablehook(SimpleNamespace(object=kernel._from_c, exc_value=stop))
+            sys.unraisablehook(unrelated)
+        assert sys.unraisablehook is hook
+        assert kernel.failure is stop and other.failure is None
+        assert seen == [unrelated]
+        assert settled(kernel, 0, -1, 9) == (KERNEL_PYTHON_FAILED, 9)
+        assert settled(other, 0, -1, 9) == (0, -1)
+        assert settled(kernel, KERNEL_BAD_STATE, 3, 9) == (KERNEL_BAD_STATE, 3)
+        assert failure_error(kernel, 9, 0.001) is stop  # a stop signal is raised as it is
+    finally:
+        sys.unraisablehook = previous
