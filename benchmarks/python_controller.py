@@ -20,9 +20,13 @@ In one process, after a warm-up call of each item, it measures the median (and t
    ≤ 3× at 100 Hz), and the cost per tick on top of the function's own time seen in a whole
    run: (run_py − run_compiled) / ticks − ((d) − (a)).
 
-Rounds are interleaved (one of each item per round, each round starting one item later), so
-that load from other processes spreads over all items. Time depends on what else the machine
-runs: the load average is printed at the start and at the end.
+Every figure is this process's CPU time (``time.process_time``), not the wall clock: on a
+shared machine (the 2-core machine with other jobs running) the wall clock counts the time
+spent waiting for a core, which says nothing of the controller; the wall-clock medians are
+printed beside the runs. Rounds are interleaved (one of each item per round, each round
+starting one item later), so that load from other processes (cache and memory contention,
+which CPU time does not remove) spreads over all items. The load average is printed at the
+start and at the end.
 """
 
 from __future__ import annotations
@@ -94,7 +98,7 @@ def tick_record() -> np.ndarray:
 
 
 def per_call_items(calls: int) -> dict[str, Callable[[], float]]:
-    """Each item: µs per call of ``calls`` calls."""
+    """Each item: CPU µs per call of ``calls`` calls."""
     compiled, twin = load_controller(PID_SPEC), load_controller(PID_PY_SPEC)
     gains = np.array([40.0, 4.0, 80.0, 20.0, 1.0, 10.0])
     tick, out = tick_record(), np.zeros(OUT_SIZE)
@@ -112,19 +116,19 @@ def per_call_items(calls: int) -> dict[str, Callable[[], float]]:
     def through(key: str) -> Callable[[], float]:
         def measure() -> float:
             controller = slot()
-            start = time.perf_counter()
+            start = time.process_time()
             call_kernel(calls, kernels[key], controller, tick, out)
-            return (time.perf_counter() - start) / calls * 1e6
+            return (time.process_time() - start) / calls * 1e6
 
         return measure
 
     def direct() -> float:
         parameters, state = gains.copy(), np.zeros(6)
         function = twin.tick
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(calls):
             function(parameters, state, tick, out)
-        return (time.perf_counter() - start) / calls * 1e6
+        return (time.process_time() - start) / calls * 1e6
 
     return {
         "(a) compiled PID kernel": through("a"),
@@ -134,8 +138,20 @@ def per_call_items(calls: int) -> dict[str, Callable[[], float]]:
     }
 
 
+WALL: dict[str, list[float]] = {}
+"""The runs' wall times [s], by item (printed beside their CPU times)."""
+
+
+def timed_run(name: str, scenario: object, spec: str) -> float:
+    """CPU seconds of one run (its wall time kept in :data:`WALL`)."""
+    start = time.process_time()
+    wall = run(scenario, spec).wall_time_s
+    WALL.setdefault(name, []).append(wall)
+    return time.process_time() - start
+
+
 def run_items(duration_s: float) -> tuple[dict[str, Callable[[], float]], dict[str, int]]:
-    """Each item: a run's wall time [s]; and each rate's number of ticks."""
+    """Each item: a run's CPU time [s]; and each rate's number of ticks."""
     items: dict[str, Callable[[], float]] = {}
     ticks: dict[str, int] = {}
     for rate in (100, 1000):
@@ -151,7 +167,8 @@ def run_items(duration_s: float) -> tuple[dict[str, Callable[[], float]], dict[s
         )
         ticks[f"{rate} Hz"] = round(duration_s * rate)
         for label, spec in (("compiled PID", PID_SPEC), ("numpy PID twin", PID_PY_SPEC)):
-            items[f"run {rate} Hz, {label}"] = lambda s=scenario, c=spec: run(s, c).wall_time_s
+            name = f"run {rate} Hz, {label}"
+            items[name] = lambda n=name, s=scenario, c=spec: timed_run(n, s, c)
     return items, ticks
 
 
@@ -188,7 +205,8 @@ def main() -> int:
     samples = interleaved({**calls, **runs}, max(3, args.repeats))
     median = {name: statistics.median(values) for name, values in samples.items()}
 
-    print(f"\nper call, {args.calls} calls, median (min) over {len(samples[next(iter(calls))])}:")
+    rounds = len(samples[next(iter(calls))])
+    print(f"\nper call, {args.calls} calls, CPU time, median (min) over {rounds} rounds:")
     for name in calls:
         print(f"  {name:<46} {median[name]:8.3f} µs  ({min(samples[name]):.3f})")
     overhead = (
@@ -199,7 +217,8 @@ def main() -> int:
           f"(target ≤ {TARGET_TICK_US:g} µs: {met})")  # fmt: skip
     own_extra = median["(d) numpy PID twin, called directly"] - median["(a) compiled PID kernel"]
 
-    print(f"\nruns of {args.duration:g} s of station keeping, end to end, median (min):")
+    print(f"\nruns of {args.duration:g} s of station keeping, end to end, CPU time, median (min):")
+    labels = ("compiled PID", "numpy PID twin")
     for rate in ("100 Hz", "1000 Hz"):
         compiled = median[f"run {rate}, compiled PID"]
         python = median[f"run {rate}, numpy PID twin"]
@@ -216,6 +235,8 @@ def main() -> int:
             f" Python {python:.3f} s ({fastest_python:.3f}):"
             f" {ratio:.2f}×{target}; beyond the function's own time {per_tick:.2f} µs per tick"
         )
+        walls = [statistics.median(WALL[f"run {rate}, {k}"][1:]) for k in labels]
+        print(f"           wall clock, median: compiled {walls[0]:.3f} s, Python {walls[1]:.3f} s")
     print(f"\n{load()}")
     return 0
 
