@@ -42,7 +42,7 @@ import numpy as np
 
 from odin_sim.common import atomic
 from odin_sim.control import registry
-from odin_sim.control.interface import ControllerError
+from odin_sim.control.interface import ControllerError, ControllerRaisedError
 from odin_sim.runs import stopping
 from odin_sim.runs.config.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
 from odin_sim.runs.errors import RunFailedError, SimulationUnstableError, UserError
@@ -230,7 +230,7 @@ def _run_all(
                 raise
             except ControllerError as exc:  # a malformed plug-in: the user's to fix
                 raise UserError(str(exc)) from None
-            except SimulationUnstableError as exc:
+            except (SimulationUnstableError, ControllerRaisedError) as exc:  # one line each
                 raise RunFailedError(name, str(exc), has_traceback=False) from None
             except Exception:
                 raise RunFailedError(name, traceback.format_exc()) from None
@@ -253,7 +253,7 @@ def _run_all(
             error = future.exception()
             if isinstance(error, ControllerError):
                 raise UserError(str(error))
-            if isinstance(error, SimulationUnstableError):
+            if isinstance(error, SimulationUnstableError | ControllerRaisedError):
                 raise RunFailedError(name, str(error), has_traceback=False)
             if error is not None:
                 detail = "".join(

@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except RunFailedError as exc:
         if not exc.has_traceback:
-            print(f"{PROG}: error: {exc.detail}; no output was written", file=sys.stderr)
+            print(f"{PROG}: error: {one_line(exc.detail)}; no output was written", file=sys.stderr)
             return 1
         print(exc.detail.rstrip(), file=sys.stderr)
         print(
