@@ -50,22 +50,11 @@ from odin_sim.control.interface import (
     KERNEL_SIGNATURE,
     ControllerError,
 )
-from odin_sim.hydro.fault_allocation import allocation_slot
-from odin_sim.hydro.sensing.stage import empty_noise
 from odin_sim.hydro.simulator import Simulator
 from odin_sim.hydro.stepping import MuJoCoState, mujoco_state
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.loop.pipeline import STAGES, Stage, check_stages
-from odin_sim.runs.loop.records import (
-    ControllerSlot,
-    IdealSensing,
-    LoopOutputs,
-    Plant,
-    RealisticSensing,
-    Schedule,
-    ThrusterSlot,
-    allocate_outputs,
-)
+from odin_sim.runs.loop.records import LoopOutputs, Plant, Schedule, allocate_outputs
 from odin_sim.runs.loop.stages import ReferenceTick, fault_setup
 from odin_sim.runs.metrics.estimation import rotation_matrices
 from odin_sim.runs.signals import ChunkSink, RunSignals
@@ -388,26 +377,22 @@ def loop_arguments(
     )  # fmt: skip
 
 
-def loop_argument_types(realistic: bool, allocator: str) -> tuple:
-    """numba's types of :data:`closed_loop_chunk`'s arguments in a run of this loop form
-    (``runs.loop.run.loop_form``): the key of its compiled code, in memory and in numba's
-    on-disk cache.
+def loop_argument_types(realistic: bool, allocator: str, stages: Sequence[Stage] = STAGES) -> tuple:
+    """numba's types of the chunk loop's arguments (:data:`closed_loop_chunk` for the shipped
+    ``stages``) in a run of this loop form (``runs.loop.run.loop_form``): the key of its
+    compiled code, in memory and in numba's on-disk cache.
 
     Made from stand-in values of the same kinds as :func:`loop_arguments`' (the types depend
-    on the records' kinds, dtypes and dimensions, not on their sizes or values).
+    on the records' kinds, dtypes and dimensions, not on their sizes or values): each slot's
+    from its stage's ``stand_in`` (or ``make_slot(None)``).
     """
     vector, matrix = np.empty(2), np.empty((2, 2))
     configuration = np.empty((2, 2), order="F")  # B as VehicleModel holds it
-    sensing = (RealisticSensing if realistic else IdealSensing)(vector, vector, empty_noise())
-    allocation = allocation_slot(allocator, matrix, matrix, vector, matrix)
-    stand_in = {
-        "sensing": sensing,
-        "controller": ControllerSlot(vector, vector),
-        "allocation": allocation,
-        "thrusters": ThrusterSlot(matrix, vector),
-    }
-    loop = loop_of(STAGES)
-    slots = tuple(stand_in[stage.slot] for stage in loop.slot_stages)  # type: ignore[index]
+    loop = loop_of(stages)
+    slots = tuple(
+        stage.stand_in(realistic, allocator) if stage.stand_in else stage.make_slot(None)  # type: ignore[misc]
+        for stage in loop.slot_stages
+    )
     schedule = Schedule(1, 1.0, vector, matrix, matrix, matrix, matrix, matrix)
     values = (
         slots, MuJoCoState(0, 0, vector, vector, vector, vector, vector),

@@ -19,6 +19,9 @@ A :class:`Stage` names
   ``make_slot(RunSetup)``; ``chunk_slot`` turns it into each chunk's slot if that changes;
 - ``outputs``: its diagnostic outputs (name: shape of one row), one row per tick, which reach
   every sink as ``RunSignals.diagnostics[name]``;
+- ``stand_in``: a value of its slot's type for a loop form (realistic sensing, allocator),
+  from which ``driver.loop_argument_types`` predicts the compiled loop's types (what
+  ``runs.loop.kernel_needs`` checks in numba's cache); default the slot of ``make_slot(None)``;
 - ``python``: its Python form for the reference loop, made from a ``ReferenceTick``; default
   the kernel's Python function;
 - ``status``: it returns a status, and a non-zero one ends the chunk (the controller's).
@@ -44,6 +47,7 @@ from odin_sim.runs.loop.stages import (
     record_allocation,
     reference,
     sensing_source,
+    stand_in_slots,
     thruster_slot,
     thruster_stage,
     true_state,
@@ -70,6 +74,11 @@ LOOP_NAMES = {
 """The names the loop gives every stage (beyond the slots, records and outputs of the stages)."""
 
 
+def _stand_in(slot: str) -> Callable[[bool, str], object]:
+    """The stand-in of one of the four slots of ``stages.stand_in_slots``."""
+    return lambda realistic, allocator: stand_in_slots(realistic, allocator)[slot]
+
+
 @dataclass(frozen=True, eq=False)
 class Stage:
     """One stage of the tick (module docstring). Compared by identity."""
@@ -82,6 +91,7 @@ class Stage:
     make_slot: Callable | None = None
     chunk_slot: Callable | None = None
     outputs: Mapping[str, tuple[int, ...]] = field(default_factory=dict)
+    stand_in: Callable | None = None
     python: Callable | None = None
     status: bool = False
     zeroed: tuple[str, ...] = ()
@@ -97,25 +107,26 @@ STAGES: tuple[Stage, ...] = (
         "measure", measure,
         ("truth", "rotation", "current_velocity", "step", "sensing", "estimate", "tick"),
         records={"estimate": (12,), "tick": (TICK_SIZE,)},
-        slot="sensing", make_slot=sensing_source,
+        slot="sensing", stand_in=_stand_in("sensing"), make_slot=sensing_source,
         chunk_slot=lambda source, first, count: source.chunk(first, count),
     ),
     Stage("reference", reference, ("schedule", "row", "tick")),
     Stage(
         "control_stage", control_stage, ("kernel", "controller", "tick", "control_out"),
         records={"control_out": (OUT_SIZE,)}, zeroed=("control_out",),
-        slot="controller", make_slot=controller_slot, python=controller_reference, status=True,
+        slot="controller", stand_in=_stand_in("controller"), make_slot=controller_slot,
+        python=controller_reference, status=True,
     ),
     Stage(
         "allocation_stage", allocation_stage,
         ("tick[TICK_TIME]", "control_out", "allocation", "thrust_command", "report"),
         records={"thrust_command": (8,), "report": (REPORT_SIZE,)},
-        slot="allocation", make_slot=allocation_slot_of,
+        slot="allocation", stand_in=_stand_in("allocation"), make_slot=allocation_slot_of,
     ),
     Stage(
         "thruster_stage", thruster_stage,
         ("tick[TICK_TIME]", "thrust_command", "thrusters", "ctrl"),
-        slot="thrusters", make_slot=thruster_slot,
+        slot="thrusters", stand_in=_stand_in("thrusters"), make_slot=thruster_slot,
     ),
     Stage(
         "record", record,

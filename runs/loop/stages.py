@@ -365,6 +365,21 @@ def allocation_slot_of(setup: RunSetup) -> AllocationSlot:
     )  # fmt: skip
 
 
+def stand_in_slots(realistic: bool, allocator: str) -> dict[str, object]:
+    """Values of the types the four slots above have in a run of this loop form (realistic
+    sensing, the allocator's name), by slot name: what ``runs.loop.driver.loop_argument_types``
+    predicts the compiled loop from (the types depend on the records' kinds, dtypes and
+    dimensions, not on their sizes or values)."""
+    vector, matrix = np.empty(2), np.empty((2, 2))
+    sensing = (RealisticSensing if realistic else IdealSensing)(vector, vector, empty_noise())
+    return {
+        "sensing": sensing,
+        "controller": ControllerSlot(vector, vector),
+        "allocation": allocation_slot(allocator, matrix, matrix, vector, matrix),
+        "thrusters": ThrusterSlot(matrix, vector),
+    }
+
+
 # --------------------------------------------------------------------------- Python forms
 
 

@@ -17,10 +17,23 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
+from numba import typeof
 
 from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.runs.config.scenario import load_scenario
-from odin_sim.runs.loop.closed_loop import STAGES, Stage, loop_of, run, run_streaming
+from odin_sim.runs.loop.closed_loop import (
+    STAGES,
+    Stage,
+    allocate_outputs,
+    loop_argument_types,
+    loop_arguments,
+    loop_form,
+    loop_of,
+    make_simulator,
+    prepare,
+    run,
+    run_streaming,
+)
 from odin_sim.runs.loop.pipeline import check_stages
 
 SHORT = [
@@ -109,6 +122,20 @@ def test_streaming_sinks_get_the_added_stages_outputs(scenario) -> None:
 
     streamed = run_streaming(scenario, "smc", [Sink()], chunk_ticks=100, stages=WITH_COUNTER)
     np.testing.assert_array_equal(np.concatenate(seen), np.arange(1, streamed.grid.n_samples + 1))
+
+
+def test_the_predicted_loop_types_hold_for_the_added_stage(scenario) -> None:
+    """What ``runs.loop.kernel_needs`` would check in numba's cache is the real loop's key."""
+    simulator = make_simulator(scenario)
+    prepared = prepare(scenario, "smc", simulator, WITH_COUNTER)
+    schedule, slots = prepared.chunk_inputs(0, 10)
+    loop = prepared.loop
+    arguments = loop_arguments(
+        simulator, prepared, schedule, slots, 0, 10, loop.allocate_records(),
+        allocate_outputs(10), loop.allocate_diagnostics(10),
+    )  # fmt: skip
+    predicted = loop_argument_types(*loop_form(scenario), WITH_COUNTER)
+    assert tuple(typeof(value) for value in arguments) == predicted
 
 
 def test_the_generated_loop_calls_the_stages_in_the_lists_order() -> None:
