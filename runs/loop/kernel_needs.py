@@ -2,7 +2,7 @@
 one line the CLI prints while they compile.
 
 A run calls a few compiled functions from Python, and every other kernel is compiled into one
-of them: the closed loop in the form its scenario asks for (``runs.loop.closed_loop.loop_form``:
+of them: the closed loop in the form its scenario asks for (``runs.loop.run.loop_form``:
 ideal or realistic sensing, blind or fault-tolerant allocation; one entry of
 ``closed_loop_chunk`` per form), its controller's kernel (``control.interface.ControllerKernel``)
 and three small helpers (the initial attitude's quaternion, the rotation of a quaternion,
@@ -97,7 +97,7 @@ def run_needs(scenario: Scenario, controller: str) -> frozenset[KernelNeed]:
     Python; none with ``NUMBA_DISABLE_JIT=1``."""
     if numba.config.DISABLE_JIT:
         return frozenset()
-    from odin_sim.runs.loop.closed_loop import loop_form
+    from odin_sim.runs.loop.run import loop_form
 
     realistic, allocator = loop_form(scenario)
     return frozenset(
@@ -149,7 +149,7 @@ def tuning_needs(tuning: Tuning) -> frozenset[KernelNeed]:
 def _entries(need: KernelNeed) -> list[tuple[Any, Any]]:
     """(numba cache, signature) of each function of ``need`` that numba compiles on demand."""
     if need.kind == LOOP:
-        from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types
+        from odin_sim.runs.loop.driver import closed_loop_chunk, loop_argument_types
 
         signature = loop_argument_types(need.realistic, need.allocator)
         return [(closed_loop_chunk._cache, signature)]
@@ -200,7 +200,7 @@ def missing(needs: Iterable[KernelNeed]) -> list[KernelNeed]:
 def compile_need(need: KernelNeed) -> None:
     """Compile ``need`` in this process (numba saves it in its cache), or load it if cached."""
     if need.kind == LOOP:
-        from odin_sim.runs.loop.closed_loop import closed_loop_chunk, loop_argument_types
+        from odin_sim.runs.loop.driver import closed_loop_chunk, loop_argument_types
 
         closed_loop_chunk.compile(loop_argument_types(need.realistic, need.allocator))
     elif need.kind == CONTROLLER:
