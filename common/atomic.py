@@ -117,29 +117,6 @@ def write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True)
     write_bytes(path, text.encode("utf-8"), durable=durable)
 
 
-def create_text(path: str | os.PathLike[str], text: str) -> bool:
-    """Create ``path`` with ``text`` (UTF-8) unless it exists; never replace it.
-
-    Written beside and hard-linked into place, so a reader never sees a partial file and the
-    file keeps its first writer's modification time (what numba's cache index is stamped
-    with, for generated source). Returns whether this call created it.
-    """
-    target = Path(path)
-    tmp = _temporary_name(target, "")
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        with os.fdopen(fd, "wb") as f:
-            f.write(text.encode("utf-8"))
-        try:
-            os.link(tmp, target)
-        except FileExistsError:
-            return False
-        return True
-    finally:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-
-
 # --------------------------------------------------------------------------- staging
 
 

@@ -4,10 +4,10 @@ run driven chunk by chunk through them.
 From a stage list (``runs.loop.pipeline.STAGES``, or one with more stages) :class:`Loop` writes
 the source of one function, ``closed_loop_chunk``: the records taken out of their tuples once,
 then for each tick of the chunk every stage's call in the list's order, the controller's
-status checked after it. The source is a module in numba's cache folder named by its hash
-(and by the contents of the files its kernels come from), so that numba caches the compiled
-function on disk like any other kernel and a new process loads it. The compiled loop is that
-function compiled; the reference loop (``compiled=False``) is the same function run by the
+status checked after it (:attr:`Loop.source`). It is compiled under the name of this file and
+a name of its own hash (:func:`_chunk_function`), so that numba caches it on disk like any
+other kernel and a new process loads it. The compiled loop is that function compiled; the
+reference loop (``compiled=False``) is the same function run by the
 interpreter (``common.interpreted.rebound``) with each stage's Python form in place of its
 kernel, one tick per call with fresh records (a stage that read a record left over from the
 previous tick would differ), over the simulator's callback path.
@@ -28,20 +28,16 @@ are bit-identical to those of one whole-run chunk, whatever the chunk size (test
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import inspect
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from types import ModuleType
 from typing import TYPE_CHECKING
 
 import mujoco
-import numba
 import numpy as np
 from numba import njit, typeof, types
 
-from odin_sim.common.atomic import create_text
 from odin_sim.common.interpreted import interpreted, rebound
 from odin_sim.common.mujoco_timers import timers_off
 from odin_sim.control.interface import (
@@ -70,16 +66,14 @@ CHUNK_TICKS = 30_000
 its inputs at one physics step per tick). Our choice: large enough that the per-chunk work
 (inputs, sinks) is a small part of the run, small enough to bound memory."""
 
-GENERATED_FOLDER = "stage-lists"
-"""Where in numba's cache folder the chunk loops of stage lists are written."""
+CHUNK_NAME = "closed_loop_chunk"
+"""The chunk function's name; compiled, ``closed_loop_chunk_<hash>`` (:func:`_chunk_function`)."""
 
-_HEADER = '''"""The chunk loop of a stage list, written by odin_sim.runs.loop.driver (do not edit:
-the name is the hash of this text and of the files its kernels come from)."""
-
+_HEADER = """
 from odin_sim.control.interface import (  # noqa: F401  (indices for stages' arguments)
     TICK_A_D, TICK_DT, TICK_ETA, TICK_NU, TICK_P_D, TICK_SIZE, TICK_TIME, TICK_V_D,
 )
-'''
+"""
 
 _PRELUDE = """\
     qpos, qvel, ctrl, act = mj.qpos, mj.qvel, mj.ctrl, mj.act
@@ -112,7 +106,7 @@ def chunk_source(stages: Sequence[Stage]) -> str:
     outputs = [name for stage in stages for name in stage.outputs]
     lines += [
         "\n",
-        "def closed_loop_chunk(",
+        f"def {CHUNK_NAME}(",
         "    kernel, slots, mj, plant, schedule, first_row, n_rows, records, out, diagnostics",
         "):",
         '    """One chunk\'s ticks of the stage list (``runs.loop.pipeline``), each in order."""',
@@ -139,26 +133,23 @@ def chunk_source(stages: Sequence[Stage]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _module(source: str, stages: Sequence[Stage]) -> ModuleType:
-    """The module of ``source``, written once into numba's cache folder and imported."""
+def _chunk_function(source: str, stages: Sequence[Stage]) -> Callable:
+    """The chunk function of ``source``, named after its hash (and after the files its
+    kernels come from, so that an edit of a stage anywhere gives a new name).
+
+    It is compiled under this file's name: numba keys its on-disk cache by a function's
+    source file (the folder of its index, and the file's time and size), and this file sits
+    where the package is installed, wherever numba's cache folder is or is moved to. The
+    unique name keeps the entries of different stage lists apart in that cache.
+    """
     digest = hashlib.sha256(source.encode())
-    files = {inspect.getfile(interpreted(stage.kernel)) for stage in stages}
-    for file in sorted(files):
+    for file in sorted({inspect.getfile(interpreted(stage.kernel)) for stage in stages}):
         digest.update(Path(file).read_bytes())
-    name = f"chunk_{digest.hexdigest()[:16]}"
-    if name in sys.modules:
-        return sys.modules[name]
-    folder = Path(numba.config.CACHE_DIR) / GENERATED_FOLDER
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.py"
-    if not path.exists():
-        create_text(path, source)
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    name = f"{CHUNK_NAME}_{digest.hexdigest()[:16]}"
+    text = source.replace(f"def {CHUNK_NAME}(", f"def {name}(", 1)
+    namespace: dict[str, object] = {"__name__": __name__}
+    exec(compile(text, __file__, "exec"), namespace)
+    return namespace[name]  # type: ignore[return-value]
 
 
 class Loop:
@@ -183,8 +174,7 @@ class Loop:
     def compiled(self) -> Callable:
         """``closed_loop_chunk`` compiled (numba, cached on disk); made at the first use."""
         if self._compiled is None:
-            function = _module(self.source, self.stages).closed_loop_chunk
-            self._compiled = njit(cache=True)(function)
+            self._compiled = njit(cache=True)(_chunk_function(self.source, self.stages))
         return self._compiled
 
     def allocate_records(self) -> tuple[np.ndarray, ...]:

@@ -47,16 +47,6 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> 
     assert [p.name for p in tmp_path.iterdir()] == ["metrics.json"]
 
 
-def test_create_text_never_replaces_and_leaves_no_temporary(tmp_path: Path) -> None:
-    target = tmp_path / "chunk.py"
-    assert atomic.create_text(target, "first\n")
-    stamp = target.stat().st_mtime_ns
-    time.sleep(0.01)
-    assert not atomic.create_text(target, "second\n")
-    assert target.read_text() == "first\n" and target.stat().st_mtime_ns == stamp
-    assert [p.name for p in tmp_path.iterdir()] == ["chunk.py"]
-
-
 def test_commit_moves_the_staged_set(tmp_path: Path) -> None:
     staging = atomic.make_staging(tmp_path)
     assert staging.name.startswith(f"{atomic.STAGING_PREFIX}{os.getpid()}-")

@@ -47,7 +47,7 @@ FORMS = [
     ["sensing.mode=realistic", "thrusters.allocator=box_qp"],
 ]
 NOTICE = "compiling the simulation kernels"
-LOOP_INDEX = "chunk_*.closed_loop_chunk-*.nbi"  # the stage list's loop (runs.loop.driver)
+LOOP_INDEX = "driver.closed_loop_chunk_*-*.nbi"  # the stage list's loop (runs.loop.driver)
 
 CHILD = r"""
 import json, sys
@@ -218,7 +218,7 @@ def test_compare_compiles_in_its_workers_and_says_so_once(cache: Path, tmp_path:
     assert "the stsmc controller" in notices[0] and "the smc controller" not in notices[0]
     assert report["compiled"] == []  # the workers compiled, not this process
     compilers = {line.split()[0] for line in log.read_text().splitlines()
-                 if line.split()[1] == "closed_loop_chunk"}  # fmt: skip
+                 if line.split()[1].startswith("closed_loop_chunk")}  # fmt: skip
     assert len(compilers) == 1, log.read_text()  # by one worker, not by each
     assert (tmp_path / "out" / "comparison.rrd").is_file()
     _report, stderr = _odin_sim(cache, tmp_path, *argv)
