@@ -51,7 +51,7 @@ from odin_sim.hydro.stepping import MuJoCoState, mujoco_state
 from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.loop.pipeline import STAGES, Stage, check_stages
 from odin_sim.runs.loop.records import LoopOutputs, Plant, Schedule, allocate_outputs
-from odin_sim.runs.loop.stages import ReferenceTick, fault_setup
+from odin_sim.runs.loop.stages import ReferenceTick
 from odin_sim.runs.metrics.estimation import rotation_matrices
 from odin_sim.runs.signals import ChunkSink, RunSignals
 
@@ -290,7 +290,7 @@ def chunk_signals(
         region=region,
         wrench_allocated=out.wrench_allocated[rows],
         allocation_attainable=out.allocation_attainable[rows],
-        fault_onset_s=fault_setup(scenario).first_fault_s,
+        fault_onset_s=scenario.faults.first_fault_s,
         nu_measured_truth=(
             nu_measured  # ideal sensing: the measurement is its own truth
             if prepared.sensing_parameters[1] == 0.0

@@ -24,7 +24,7 @@ from odin_sim.hydro.simulator import Simulator
 from odin_sim.runs.loop.driver import CHUNK_TICKS, Loop, drive, loop_of
 from odin_sim.runs.loop.pipeline import STAGES, Stage
 from odin_sim.runs.loop.records import ControllerSlot, Schedule, SensingSlot, ThrusterSlot
-from odin_sim.runs.loop.stages import RunSetup, fault_setup, sensing_config
+from odin_sim.runs.loop.stages import RunSetup
 from odin_sim.runs.signals import ChunkSink, RunSignals, SignalCollector, TimeGrid
 
 if TYPE_CHECKING:
@@ -172,7 +172,7 @@ def prepare(
 def loop_form(scenario: Scenario) -> tuple[bool, str]:
     """What chooses the compiled loop a run of ``scenario`` calls: (realistic sensing, the
     allocator's name); the slot types of :func:`prepare` follow from it."""
-    return sensing_config(scenario).realistic, fault_setup(scenario).allocator
+    return scenario.sensing.realistic, scenario.faults.allocator
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:

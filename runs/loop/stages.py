@@ -66,7 +66,6 @@ from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.hydro.fault_allocation import AllocationSlot, allocation_slot
 from odin_sim.hydro.forces import quat_to_rotation
-from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.hydro.sensing.stage import (
     NoiseStream,
     empty_noise,
@@ -75,7 +74,6 @@ from odin_sim.hydro.sensing.stage import (
     state_vector,
 )
 from odin_sim.hydro.thruster_faults import apply_faults, fault_table
-from odin_sim.runs.config.faults import FaultSetup
 from odin_sim.runs.loop.records import (
     VELOCITY_GROUND,
     VELOCITY_WATER,
@@ -289,16 +287,6 @@ class RunSetup:
     steps_per_tick: int
 
 
-def sensing_config(scenario: Scenario) -> SensingConfig:
-    """The scenario's sensing; ideal if it has no field (tests build such scenarios)."""
-    return getattr(scenario, "sensing", None) or SensingConfig()
-
-
-def fault_setup(scenario: Scenario) -> FaultSetup:
-    """The scenario's allocator and faults; none (and the blind allocator) if it has no field."""
-    return getattr(scenario, "faults", None) or FaultSetup()
-
-
 def controller_slot(setup: RunSetup) -> ControllerSlot:
     """The controller's parameter vector (its gains on the nominal model) and zero state."""
     scenario, plugin = setup.scenario, setup.controller
@@ -338,7 +326,7 @@ def sensing_source(setup: RunSetup) -> SensingSource:
     """The measurement's parameters (velocity mode, sensor models), state and noise stream."""
     scenario = setup.scenario
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
-    config = sensing_config(scenario)
+    config = scenario.sensing
     rate = scenario.control_rate_hz
     n = setup.grid.n_samples
     noise = NoiseStream(config, scenario.seed, n, rate) if config.realistic else None
@@ -352,12 +340,12 @@ def sensing_source(setup: RunSetup) -> SensingSource:
 
 def thruster_slot(setup: RunSetup) -> ThrusterSlot:
     """The scenario's thruster faults as the (8, 4) table of ``hydro.thruster_faults``."""
-    return ThrusterSlot(fault_table(fault_setup(setup.scenario).faults), np.zeros(0))
+    return ThrusterSlot(fault_table(setup.scenario.faults.faults), np.zeros(0))
 
 
 def allocation_slot_of(setup: RunSetup) -> AllocationSlot:
     """The scenario's allocator (``thrusters.allocator``) for the vehicle and its faults."""
-    faults = fault_setup(setup.scenario)
+    faults = setup.scenario.faults
     vehicle = setup.simulator.vehicle
     return allocation_slot(
         faults.allocator, vehicle.configuration_matrix, setup.simulator.allocation,
