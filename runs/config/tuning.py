@@ -40,6 +40,7 @@ from pathlib import Path
 
 from odin_sim.common.limits import over_limit
 from odin_sim.common.validation import describe, is_real
+from odin_sim.control.registry import load_controller
 from odin_sim.runs.config.overrides import override_table
 from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 from odin_sim.runs.config.shipped import SCENARIOS, TUNINGS
@@ -222,8 +223,6 @@ def _constraints(err, table: object) -> tuple[Bound, ...]:
 
 def _controller(top: Table, source: Path):
     """``controller``: a registered name, or ``file.py:NAME`` (relative: to the tuning file)."""
-    from odin_sim.control.registry import load_controller  # the controllers: when read
-
     spec = top.get("controller")
     if not isinstance(spec, str) or not spec:
         raise top.error("controller", f"expected a controller name, got {spec!r}")

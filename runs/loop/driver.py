@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 from numba import njit, typeof, types
 
+from odin_sim.common.frames import rotation_matrices
 from odin_sim.common.interpreted import interpreted, rebound
 from odin_sim.common.mujoco_timers import timers_off
 from odin_sim.control.interface import (
@@ -52,7 +53,6 @@ from odin_sim.runs.errors import SimulationUnstableError
 from odin_sim.runs.loop.pipeline import STAGES, Stage, check_stages
 from odin_sim.runs.loop.records import LoopOutputs, Plant, Schedule, allocate_outputs
 from odin_sim.runs.loop.stages import ReferenceTick
-from odin_sim.runs.metrics.estimation import rotation_matrices
 from odin_sim.runs.signals import ChunkSink, RunSignals
 
 if TYPE_CHECKING:

@@ -25,6 +25,7 @@ from odin_sim.runs.loop.driver import CHUNK_TICKS, Loop, drive, loop_of
 from odin_sim.runs.loop.pipeline import STAGES, Stage
 from odin_sim.runs.loop.records import ControllerSlot, Schedule, SensingSlot, ThrusterSlot
 from odin_sim.runs.loop.stages import RunSetup
+from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
 from odin_sim.runs.signals import ChunkSink, RunSignals, SignalCollector, TimeGrid
 
 if TYPE_CHECKING:
@@ -246,8 +247,6 @@ def run_streaming(
     Every chunk also goes to ``sinks`` (e.g. ``runs.outputs.record_spool.RecordSpool`` for the
     recording), after the metric accumulators. Parameters and errors as :func:`run`.
     """
-    from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
-
     start = time.perf_counter()
     simulator = make_simulator(scenario, compiled=compiled)
     prepared = prepare(scenario, controller, simulator, stages)

@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
+from odin_sim.common.frames import euler_from_quat_wxyz, quat_to_rotation
 from odin_sim.common.interpreted import interpreted
 from odin_sim.common.lean_kernel import lean_kernel
 from odin_sim.control.interface import (
@@ -62,10 +63,8 @@ from odin_sim.control.interface import (
     Controller,
     ControllerContext,
 )
-from odin_sim.control.kinematics import euler_from_quat_wxyz
 from odin_sim.control.model_terms import nominal_model
 from odin_sim.hydro.fault_allocation import AllocationSlot, allocation_slot
-from odin_sim.hydro.forces import quat_to_rotation
 from odin_sim.hydro.sensing.stage import (
     NoiseStream,
     empty_noise,

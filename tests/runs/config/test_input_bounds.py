@@ -270,7 +270,7 @@ def test_a_hundred_million_seeds_are_refused_before_they_are_made(tmp_path):
 
 
 def test_sweep_refuses_a_huge_campaign_before_a_cluster_starts(tmp_path, monkeypatch, user_error):
-    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs.sweep import cluster as sweep_cli
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused campaign")
@@ -358,7 +358,7 @@ def test_trials_times_seeds_past_the_run_limit_are_refused(tmp_path):
 
 
 def test_tune_refuses_huge_trials_option_before_a_cluster_starts(tmp_path, monkeypatch, user_error):
-    from odin_sim.runs.cli import sweep_cmd as sweep_cli
+    from odin_sim.runs.sweep import cluster as sweep_cli
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started for a refused --trials")
