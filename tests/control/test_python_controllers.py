@@ -224,13 +224,10 @@ max_error_m = "minimize"
 @pytest.fixture(scope="module")
 def dask_scheduler():
     """A LocalCluster of two worker processes on 127.0.0.1 (stopped here)."""
-    from odin_sim.runs.cli import sweep_cmd
+    from tests.support.dask_cluster import local_client
 
-    cluster, client = sweep_cmd._start_cluster(2)
-    try:
+    with local_client(2) as client:
         yield client
-    finally:
-        sweep_cmd._close(client, cluster)
 
 
 def test_a_local_dask_sweep_runs_python_controllers_on_its_workers(
