@@ -29,7 +29,7 @@ from pathlib import Path
 import numba
 
 _ROOT = Path(__file__).resolve().parent.parent
-KERNEL_SOURCES = ("common", "hydro", "hydro/sensing", "control", "runs/loop")
+KERNEL_SOURCES = ("common", "hydro", "hydro/sensing", "control", "runs/loop", "envs")
 """Files (or folders of ``*.py`` files) whose kernels may be compiled into one another."""
 DIGEST_LENGTH = 16
 """Hex digits of the source digest in the folder name."""

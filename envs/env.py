@@ -1,0 +1,270 @@
+"""The single-vehicle Gymnasium environment shared by the three ids (``envs.__init__``).
+
+Spaces
+------
+Observation: ``Box(float64, (18,))`` — what the controllers are given, and the target:
+
+====== ========================================== ================ =====================
+index  quantity                                   unit             bounds
+====== ========================================== ================ =====================
+0-2    measured position p (W, z up)              m                (−inf, inf)
+3-5    measured roll φ, pitch θ, yaw ψ (ZYX)      rad              [−π, π], [−π/2, π/2],
+                                                                   [−π, π]
+6-8    measured linear velocity (body)            m/s              (−inf, inf)
+9-11   measured angular velocity (body)           rad/s            (−inf, inf)
+12-14  error to p_d in the body frame Rᵀ(p_d − p) m                (−inf, inf)
+15-17  desired velocity v_d (W)                   m/s              (−inf, inf)
+====== ========================================== ================ =====================
+
+"Measured" is what the scenario's sensing gives the controllers (ideal: the true state, ν
+relative to the water if ``velocity_feedback = "water"``; realistic: the sensors and the
+estimator). Angles outside their bounds (an estimate) are clipped to the box.
+
+Action: ``Box(float32, [−1, 1]^6)`` (``action="wrench"``): the body wrench
+τ_i = a_i · τ_max,i [N, N m] (``envs.agent.wrench_limits``: the largest pure wrench per axis
+the blind allocation realizes unscaled), then the scenario's allocation. ``action="thrusts"``:
+``Box(float32, [−1, 1]^8)``, thrust u_k = a_k · u_max,k [N] to the thrusters directly. An
+action outside the box is clipped to it, counted in ``info["clipped_steps"]``
+(``info["action_clipped"]`` for the step); a non-finite action raises ``ValueError``.
+
+Reward, per agent step, from the true state after the step:
+r = −``error_weight`` · e − ``effort_weight`` · E, with e [m] the distance beyond the region
+(``reward_error="region"``, 0 inside) or to p_d (``"point"``), and E [-] the wrench effort
+Σ_i (τ_i/τ_max,i)² / 6 (``reward_effort="wrench"``) or the thrust effort Σ_k (u_k/u_max,k)² / 8
+of the realized thrusts (``"power"``: the quadratic power model of ``runs.metrics``).
+
+Termination: the true distance to p_d beyond ``max_error_m``, or MuJoCo's state not finite or
+flagged unstable; the step's reward then also takes −``error_weight`` · ``max_error_m`` for
+each step left (ending early never pays). Truncation: at the episode's duration.
+
+Info: every step ``tick``, ``time_s`` [s], ``action_clipped``, ``clipped_steps``,
+``error_m`` (e), ``effort`` (E); at reset the episode's ``overrides`` (the scenario overrides
+that rerun it with ``odin-sim run``) and ``scenario``; at the episode's end ``metrics``, the
+dict ``odin-sim run`` writes per controller in metrics.json (``runs.metrics.stream``) over the
+ticks run, and ``unstable``.
+
+Timing: ``control_period_s`` [s] (the agent period, default 0.05) and ``timestep_s`` [s]
+(physics, the scenario's: 1 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from odin_sim.envs.agent import wrench_limits
+from odin_sim.envs.kernels import NEEDS_INPUTS, OBSERVATION_SIZE, UNSTABLE, act
+from odin_sim.envs.options import parse_options
+from odin_sim.envs.sources import (
+    EpisodeSource,
+    PaperTrackSource,
+    ScenarioSource,
+    StationKeepingSource,
+)
+from odin_sim.envs.vehicle import Vehicle
+
+_UNSTABLE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADCTRL),
+    ]
+)
+"""MuJoCo's warnings that mean an unstable simulation (``runs.loop.closed_loop``'s own)."""
+
+
+def observation_space() -> gym.spaces.Box:
+    """The observation box (module docstring)."""
+    high = np.full(OBSERVATION_SIZE, np.inf)
+    high[3:6] = (math.pi, math.pi / 2, math.pi)
+    return gym.spaces.Box(-high, high, dtype=np.float64)
+
+
+def action_space(action: str) -> gym.spaces.Box:
+    """[−1, 1]^6 (wrench) or [−1, 1]^8 (thrusts), float32."""
+    return gym.spaces.Box(-1.0, 1.0, (6 if action == "wrench" else 8,), dtype=np.float32)
+
+
+class RewardTerms:
+    """The reward's pieces for a batch of vehicles (rows)."""
+
+    def __init__(self, options: dict, region: Any) -> None:
+        self.region = region if options["reward_error"] == "region" else None
+        self.effort_column = 3 if options["reward_effort"] == "wrench" else 4
+        self.error_weight = options["error_weight"]
+        self.effort_weight = options["effort_weight"]
+        self.max_error_m = options["max_error_m"]
+
+    def __call__(self, measures: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(reward, e [m], E [-]) of each row of ``measures`` (``envs.kernels.MEASURE_SIZE``)."""
+        dp = measures[:, :3]
+        if self.region is None:
+            error = np.linalg.norm(dp, axis=1)
+        else:
+            error = np.maximum(np.asarray(self.region.distance(dp), dtype=float).reshape(-1), 0)
+        effort = measures[:, self.effort_column]
+        return -self.error_weight * error - self.effort_weight * effort, error, effort
+
+    def beyond(self, measures: np.ndarray) -> np.ndarray:
+        """Rows whose true distance to p_d exceeds ``max_error_m`` (or is not finite)."""
+        distance = np.linalg.norm(measures[:, :3], axis=1)
+        return ~(distance <= self.max_error_m)
+
+
+class OdinEnv(gym.Env):
+    """ODIN in the project's closed loop with the agent as its controller (module docstring).
+
+    Built by ``gymnasium.make(id, **options)`` from an :class:`envs.sources.EpisodeSource`
+    subclass (``envs.__init__``); the options are checked at construction.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": []}
+
+    def __init__(self, source: type[EpisodeSource], **options: Any) -> None:
+        self.options = parse_options(source.env_id, source.options, options)
+        self.source = source(self.options)
+        base = self.source.base
+        self.control_period_s = 1.0 / base.control_rate_hz
+        self.timestep_s = float(base.timestep_s)
+        self.vehicle = Vehicle(
+            base, self.options["action"], self.options["reward_error"] == "region"
+        )
+        self.observation_space = observation_space()
+        self.action_space = action_space(self.options["action"])
+        self.limits = np.concatenate(
+            [wrench_limits(self.vehicle.simulator.allocation, self.vehicle.max_thrust),
+             self.vehicle.max_thrust]
+        )  # fmt: skip
+        self.wrench_max = self.limits[:6].copy()
+        self.reward_terms = RewardTerms(self.options, base.region)
+        self._clipped = 0
+        self._done = True
+
+    # -- Gymnasium API ---------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(
+                f"{self.source.env_id}: reset options: expected none (options are given to "
+                f"gymnasium.make), got {sorted(options)}"
+            )
+        scenario, overrides = self.source.episode(self.np_random)
+        self.vehicle.reset(scenario, self.limits)
+        self._clipped = 0
+        self._done = False
+        info = {"scenario": scenario.name, "overrides": overrides, "tick": 0, "time_s": 0.0}
+        return self._observation(), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._done:
+            raise RuntimeError(f"{self.source.env_id}: step() after the episode ended; reset()")
+        clipped = self._write_action(action)
+        vehicle = self.vehicle
+        status = act(*vehicle.act_arguments())
+        vehicle.row += 1
+        unstable = status == UNSTABLE or self._flagged()
+        if status not in (0, NEEDS_INPUTS, UNSTABLE):
+            raise RuntimeError(f"{self.source.env_id}: the agent's kernel returned {status}")
+        if status == NEEDS_INPUTS:
+            vehicle.next_inputs()
+        measures = vehicle.io.measures[None, :]
+        reward, error, effort = self.reward_terms(measures)
+        terminated = bool(unstable or self.reward_terms.beyond(measures)[0])
+        truncated = not terminated and vehicle.tick >= vehicle.n_ticks
+        reward = float(reward[0])
+        if terminated:
+            left = vehicle.n_ticks - vehicle.tick
+            reward -= self.options["error_weight"] * self.options["max_error_m"] * left
+        info = {
+            "tick": vehicle.tick, "time_s": vehicle.tick * self.control_period_s,
+            "action_clipped": clipped, "clipped_steps": self._clipped,
+            "error_m": float(error[0]), "effort": float(effort[0]),
+        }  # fmt: skip
+        if terminated or truncated:
+            self._done = True
+            info["metrics"] = vehicle.metrics()
+            info["unstable"] = unstable
+        return self._observation(), reward, terminated, truncated, info
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _write_action(self, action: Any) -> bool:
+        """The scaled, clipped action into the agent's parameter vector; whether it was
+        clipped."""
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise ValueError(
+                f"{self.source.env_id}: action: expected shape {self.action_space.shape}, got "
+                f"{np.shape(action)}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{self.source.env_id}: action: expected finite numbers, got {a}")
+        clipped_action = np.clip(a, -1.0, 1.0)
+        clipped = bool(np.any(clipped_action != a))
+        self._clipped += clipped
+        parameters = self.vehicle.parameters
+        if self.options["action"] == "wrench":
+            parameters[:6] = clipped_action * self.wrench_max
+        else:
+            thrusts = clipped_action * self.vehicle.max_thrust
+            parameters[6:] = thrusts
+            parameters[:6] = self.vehicle.configuration @ thrusts
+        return clipped
+
+    def _flagged(self) -> bool:
+        """Whether MuJoCo flagged a NaN/Inf/huge state or control (it then resets and carries
+        on, ``runs.loop.closed_loop._check_stable``)."""
+        return bool(np.any(self.vehicle.simulator.data.warning.number[_UNSTABLE_WARNINGS] > 0))
+
+    def _observation(self) -> np.ndarray:
+        space = self.observation_space
+        observation = np.nan_to_num(self.vehicle.io.observation, nan=0.0)
+        return np.clip(observation, space.low, space.high)
+
+
+class StationKeepingEnv(OdinEnv):
+    """``odin_sim/StationKeeping-v0``: hold a point in a current drawn per episode.
+
+    API (stable: a learned policy is trained on it). Observation ``Box(float64, (18,))``,
+    action ``Box(float32, [−1, 1]^6)`` (normalized body wrench; ``action="thrusts"``: eight),
+    reward, termination, truncation and info as in the module docstring; 60 s episodes of
+    1200 agent steps at the default 0.05 s period. Each episode (``reset(seed=...)``
+    reproduces it bit for bit) draws, from the environment's generator, a start within
+    ``initial_offset_m`` of ``position_m``, a current of speed uniform in
+    [0, ``max_current_mps``] and direction uniform on the sphere (``current_direction=
+    "horizontal"``: in the horizontal plane), with Gauss–Markov gusts of ``gust_std_mps``, and a
+    seed; the scenario is ``runs/scenarios/station-keeping.toml`` (water-relative velocity
+    feedback, 50 N thrusters, the paper's 0.2 m sphere as the region) with those overrides.
+
+    Options (``gymnasium.make(SK, **options)``; name (default): meaning [unit]):
+
+    control_period_s (0.05) [s], timestep_s (None: 1 ms) [s], duration_s (60) [s],
+    action ("wrench" | "thrusts"), reward_error ("region" | "point"), reward_effort ("wrench" |
+    "power"), error_weight (1.0) [1/m], effort_weight (0.1) [-], max_error_m (2.0) [m],
+    sensing (None | "ideal" | "realistic"), set (() scenario overrides, e.g. faults),
+    position_m ((0, 0, −1)) [m], initial_offset_m (0.25) [m], max_current_mps (0.1) [m/s],
+    current_direction ("sphere"), gust_std_mps (0.0) [m/s], gust_correlation_time_s (5.0) [s].
+    """
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(StationKeepingSource, **options)
+
+
+class PaperTrackEnv(OdinEnv):
+    """``odin_sim/PaperTrack-v0`` (``envs.sources.PaperTrackSource``)."""
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(PaperTrackSource, **options)
+
+
+class ScenarioEnv(OdinEnv):
+    """``odin_sim/Scenario-v0`` (``envs.sources.ScenarioSource``)."""
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(ScenarioSource, **options)
