@@ -56,6 +56,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from odin_sim.common.mujoco_timers import timers_off
 from odin_sim.envs.agent import wrench_limits
 from odin_sim.envs.kernels import NEEDS_INPUTS, OBSERVATION_SIZE, UNSTABLE, act
 from odin_sim.envs.options import parse_options
@@ -65,7 +66,7 @@ from odin_sim.envs.sources import (
     ScenarioSource,
     StationKeepingSource,
 )
-from odin_sim.envs.vehicle import Vehicle
+from odin_sim.envs.vehicle import Vehicle, make_vehicles
 
 _UNSTABLE_WARNINGS = np.array(
     [
@@ -76,6 +77,11 @@ _UNSTABLE_WARNINGS = np.array(
     ]
 )
 """MuJoCo's warnings that mean an unstable simulation (``runs.loop.closed_loop``'s own)."""
+
+
+def flagged(vehicle: Vehicle) -> bool:
+    """Whether MuJoCo flagged ``vehicle``'s state or control as NaN, Inf or huge."""
+    return bool(np.any(vehicle.simulator.data.warning.number[_UNSTABLE_WARNINGS] > 0))
 
 
 def observation_space() -> gym.spaces.Box:
@@ -131,9 +137,7 @@ class OdinEnv(gym.Env):
         base = self.source.base
         self.control_period_s = 1.0 / base.control_rate_hz
         self.timestep_s = float(base.timestep_s)
-        self.vehicle = Vehicle(
-            base, self.options["action"], self.options["reward_error"] == "region"
-        )
+        self.vehicle = make_vehicles(base, self.options, 1)[0]
         self.observation_space = observation_space()
         self.action_space = action_space(self.options["action"])
         self.limits = np.concatenate(
@@ -167,8 +171,9 @@ class OdinEnv(gym.Env):
             raise RuntimeError(f"{self.source.env_id}: step() after the episode ended; reset()")
         clipped = self._write_action(action)
         vehicle = self.vehicle
-        status = act(*vehicle.act_arguments())
-        vehicle.row += 1
+        with timers_off():
+            status = act(*vehicle.act_arguments())
+        vehicle.advanced()
         unstable = status == UNSTABLE or self._flagged()
         if status not in (0, NEEDS_INPUTS, UNSTABLE):
             raise RuntimeError(f"{self.source.env_id}: the agent's kernel returned {status}")
@@ -220,7 +225,7 @@ class OdinEnv(gym.Env):
     def _flagged(self) -> bool:
         """Whether MuJoCo flagged a NaN/Inf/huge state or control (it then resets and carries
         on, ``runs.loop.closed_loop._check_stable``)."""
-        return bool(np.any(self.vehicle.simulator.data.warning.number[_UNSTABLE_WARNINGS] > 0))
+        return flagged(self.vehicle)
 
     def _observation(self) -> np.ndarray:
         space = self.observation_space

@@ -27,12 +27,13 @@ from typing import NamedTuple
 import numpy as np
 from llvmlite import ir
 from numba import carray, njit, prange, types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
-import odin_sim.envs.agent  # noqa: F401  (registers the direct-thrust allocation)
 from odin_sim.control.interface import TICK_ETA, TICK_NU, TICK_P_D, TICK_V_D
 from odin_sim.control.kinematics import rotation_matrix_into
+from odin_sim.envs.agent import DirectThrustSlot  # also registers its allocation stage
 from odin_sim.hydro.fault_allocation import BlindAllocationSlot, allocation_stage
+from odin_sim.hydro.sensing.stage import SensorNoise
 from odin_sim.runs.loop.closed_loop import (
     ControllerSlot,
     IdealSensing,
@@ -241,26 +242,84 @@ def _vehicle(fleet: Fleet, i: int, steps_per_tick: int, dt_control: float):
     return mj, schedule, scratch, out, controller
 
 
+def vehicle_allocation(allocation, parameters: np.ndarray):
+    """A vehicle's allocation slot in the fleet: the shared blind slot, or a
+    :class:`envs.agent.DirectThrustSlot` over the vehicle's own parameter vector."""
+    if isinstance(allocation, DirectThrustSlot):
+        return allocation._replace(controller_parameters=parameters)
+    return allocation
+
+
+@overload(vehicle_allocation)
+def _vehicle_allocation(allocation, parameters):
+    if getattr(allocation, "instance_class", None) is DirectThrustSlot:
+
+        def direct(allocation, parameters):
+            return DirectThrustSlot(allocation.configuration, allocation.max_thrust, parameters)
+
+        return direct
+    if getattr(allocation, "instance_class", None) is BlindAllocationSlot:
+        return lambda allocation, parameters: allocation
+    return None
+
+
 @njit(cache=True, parallel=True)
 def fleet_act(
     kernel,
     fleet: Fleet,
-    sensing: IdealSensing,
+    sensing_parameters: np.ndarray,
+    sensing_state: np.ndarray,
+    noise: tuple,
     thrusters,
-    allocation: BlindAllocationSlot,
+    allocation,
     plant: Plant,
     steps_per_tick: int,
     dt_control: float,
     limits: np.ndarray,
+    status: np.ndarray,
 ) -> None:
-    """:func:`act` for every active vehicle of ``fleet``, in parallel; statuses into
-    ``fleet.status``. Ideal sensing and the blind allocation (their slots hold no state, so
-    the vehicles share them)."""
+    """:func:`act` for every active vehicle of ``fleet``, in parallel.
+
+    Statuses go into ``status`` (``fleet.status``, passed on its own: numba 0.68's parallel
+    loop loses writes to an array taken from a record inside the loop; the test of the vector
+    environment against the single one fails then). Ideal sensing (its slot, made from its
+    parameters and the empty ``noise`` arrays, holds no state) and the blind allocation or the
+    agent's thrusts: the vehicles share those slots. numba's parallel loop takes records of
+    arrays, not records of records, so the sensing slot is made inside the loop's body.
+    """
     for i in prange(fleet.rows.shape[0]):
         if fleet.active[i]:
-            mj, schedule, scratch, out, controller = _vehicle(fleet, i, steps_per_tick, dt_control)
-            io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
-            fleet.status[i] = act(
-                kernel, controller, sensing, thrusters, allocation, mj, plant, schedule,
-                fleet.rows[i], scratch, out, io,
+            status[i] = _fleet_vehicle_act(
+                i, kernel, fleet, sensing_parameters, sensing_state, noise, thrusters,
+                allocation, plant, steps_per_tick, dt_control, limits,
             )  # fmt: skip
+
+
+@njit(cache=True)
+def _fleet_vehicle_act(
+    i: int,
+    kernel,
+    fleet: Fleet,
+    sensing_parameters: np.ndarray,
+    sensing_state: np.ndarray,
+    noise: tuple,
+    thrusters,
+    allocation,
+    plant: Plant,
+    steps_per_tick: int,
+    dt_control: float,
+    limits: np.ndarray,
+) -> int:
+    """:func:`act` of vehicle ``i`` of the fleet (the body of :func:`fleet_act`'s loop, a
+    function of its own: numba's parallel loop is kept to the loop itself)."""
+    imu, ahrs, dvl, depth, usbl, init, offsets = noise
+    sensing = IdealSensing(
+        sensing_parameters, sensing_state, SensorNoise(imu, ahrs, dvl, depth, usbl, init, offsets)
+    )
+    mj, schedule, scratch, out, controller = _vehicle(fleet, i, steps_per_tick, dt_control)
+    io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
+    own = vehicle_allocation(allocation, fleet.parameters[i])
+    return act(
+        kernel, controller, sensing, thrusters, own, mj, plant, schedule, fleet.rows[i],
+        scratch, out, io,
+    )  # fmt: skip

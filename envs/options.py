@@ -73,7 +73,8 @@ COMMON: dict[str, Option] = {
     "sensing": Option(
         None,
         lambda n, v: None if v is None else check.choice(n, v, ("ideal", "realistic")),
-        "what the agent measures; None: the scenario's",
+        "what the agent measures; None: the scenario's (realistic: IMU and AHRS faster than "
+        "the agent sample once per agent tick)",
     ),
     "set": Option((), _overrides, 'scenario overrides, "dotted.key=value" (e.g. faults)'),
 }

@@ -16,6 +16,7 @@ import numpy as np
 
 from odin_sim.common import validation as check
 from odin_sim.envs.options import COMMON, EnvOptionError, Option
+from odin_sim.hydro.sensing.config import SensingConfig
 from odin_sim.runs.config.scenario import Scenario, ScenarioError, load_scenario
 
 _SEED_RANGE = 2**31 - 1
@@ -23,6 +24,14 @@ _SEED_RANGE = 2**31 - 1
 
 def _toml(values: Sequence[float]) -> str:
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def sensor_rate_caps(rate_hz: float) -> list[str]:
+    """Overrides that slow the sensors faster than the agent (``hydro.sensing.config``'s
+    defaults: IMU 200 Hz, AHRS 50 Hz) to one sample per agent tick: the sensors sample on
+    control ticks, and the agent's tick is the control tick."""
+    defaults = {"imu": SensingConfig().imu.rate_hz, "ahrs": SensingConfig().ahrs.rate_hz}
+    return [f"sensing.{name}.rate_hz={rate_hz!r}" for name, hz in defaults.items() if hz > rate_hz]
 
 
 class EpisodeSource:
@@ -44,6 +53,8 @@ class EpisodeSource:
             fixed.append(f"timestep_s={options['timestep_s']!r}")
         if options["sensing"] is not None:
             fixed.append(f'sensing.mode="{options["sensing"]}"')
+        if options["sensing"] == "realistic":
+            fixed += sensor_rate_caps(rate)
         self.fixed = [*self.base_overrides(), *fixed, *options["set"]]
         self.base = self.load(self.fixed)  # checks the options against the scenario now
         period = 1.0 / self.base.control_rate_hz

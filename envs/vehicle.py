@@ -12,25 +12,34 @@ import dataclasses
 
 import numpy as np
 
+from odin_sim.control.interface import OUT_SIZE, TICK_SIZE
 from odin_sim.envs.agent import AGENT, AGENT_PARAMETERS, DirectThrustSlot
-from odin_sim.envs.kernels import MEASURE_SIZE, OBSERVATION_SIZE, AgentIO
+from odin_sim.envs.kernels import (
+    MEASURE_SIZE,
+    MJ_ARRAYS,
+    OBSERVATION_SIZE,
+    AgentIO,
+    Fleet,
+    observe,
+)
+from odin_sim.hydro.fault_allocation import REPORT_SIZE
 from odin_sim.hydro.sensing.stage import NoiseStream
 from odin_sim.runs.config.scenario import Scenario
 from odin_sim.runs.loop.closed_loop import (
     ControllerSlot,
     LoopOutputs,
+    LoopScratch,
     MuJoCoState,
     Plant,
     PreparedRun,
     RealisticSensing,
     Schedule,
     SensingSlot,
-    allocate_outputs,
-    allocate_scratch,
     chunk_signals,
     make_simulator,
     prepare,
     sensing_config,
+    time_grid,
 )
 from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
 from odin_sim.runs.signals import RunSignals, SignalCollector, TimeGrid
@@ -52,10 +61,42 @@ def _copied(chunk: RunSignals) -> RunSignals:
     return RunSignals(**values)
 
 
-class Vehicle:
-    """One vehicle: a simulator built once, and the current episode's state."""
+def allocate_fleet(n: int, chunk_ticks: int, steps_per_tick: int, sizes: tuple[int, ...]) -> Fleet:
+    """Zeroed records of ``n`` vehicles (``envs.kernels.Fleet``) for chunks of
+    ``chunk_ticks`` ticks of ``steps_per_tick`` physics steps; ``sizes``: the lengths of
+    ``envs.kernels.MJ_ARRAYS``."""
+    c, steps = chunk_ticks, chunk_ticks * steps_per_tick
+    z = np.zeros
+    return Fleet(
+        mujoco=z((n, 2 + len(MJ_ARRAYS)), dtype=np.int64),
+        sizes=np.array(sizes, dtype=np.int64),
+        parameters=z((n, AGENT_PARAMETERS)), controller_state=z((n, 0)),
+        time_s=z((n, c)), p_d=z((n, c, 3)), v_d=z((n, c, 3)), a_d=z((n, c, 3)),
+        current_velocity=z((n, steps, 3)), current_acceleration=z((n, steps, 3)),
+        rows=z(n, dtype=np.int64), lengths=z(n, dtype=np.int64),
+        rotation=z((n, 3, 3)), truth=z((n, 12)), tick=z((n, TICK_SIZE)),
+        control_out=z((n, OUT_SIZE)), estimate=z((n, 12)), thrust_command=z((n, 8)),
+        report=z((n, REPORT_SIZE)), force=z((n, 6)),
+        out_eta=z((n, c, 6)), out_nu=z((n, c, 6)), out_eta_measured=z((n, c, 6)),
+        out_nu_measured=z((n, c, 6)), out_wrench_command=z((n, c, 6)),
+        out_wrench_realized=z((n, c, 6)), out_thrust_command=z((n, c, 8)),
+        out_thrust=z((n, c, 8)), out_sliding=z((n, c, 6)), out_wrench_allocated=z((n, c, 6)),
+        out_allocation_attainable=z((n, c)),
+        observation=z((n, OBSERVATION_SIZE)), measures=z((n, MEASURE_SIZE)),
+        status=z(n, dtype=np.int64), active=z(n, dtype=np.bool_),
+    )  # fmt: skip
 
-    def __init__(self, scenario: Scenario, action: str, tracks_region: bool) -> None:
+
+class Vehicle:
+    """Vehicle ``index`` of ``fleet``: a simulator built once, the current episode's state,
+    and its records, which are views of row ``index`` of the fleet's stacked arrays (so that
+    the single-vehicle kernels and the fleet kernel work on the same memory)."""
+
+    def __init__(
+        self, index: int, fleet: Fleet, scenario: Scenario, action: str, tracks_region: bool
+    ) -> None:
+        self.index = index
+        self.fleet = fleet
         self.simulator = make_simulator(scenario)
         self.action = action
         self.controller = AGENT_REGION if tracks_region else AGENT
@@ -67,7 +108,25 @@ class Vehicle:
             int(self.simulator.model._address), int(data._address), data.qpos, data.qvel,
             data.qfrc_applied, data.ctrl, data.act,
         )  # fmt: skip
+        fleet.mujoco[index, :2] = self.mj[:2]
+        for k, name in enumerate(MJ_ARRAYS):
+            array = getattr(data, name)
+            assert array.flags.c_contiguous and array.dtype == np.float64
+            assert array.shape[0] == fleet.sizes[k], name
+            fleet.mujoco[index, 2 + k] = array.ctypes.data
         self.plant = Plant(vehicle.configuration_matrix, self.simulator.coefficients)
+        i = index
+        self.parameters = fleet.parameters[i]
+        self.scratch = LoopScratch(
+            fleet.rotation[i], fleet.truth[i], fleet.tick[i], fleet.control_out[i],
+            fleet.estimate[i], fleet.thrust_command[i], fleet.report[i], fleet.force[i],
+        )  # fmt: skip
+        self.out = LoopOutputs(
+            fleet.out_eta[i], fleet.out_nu[i], fleet.out_eta_measured[i],
+            fleet.out_nu_measured[i], fleet.out_wrench_command[i], fleet.out_wrench_realized[i],
+            fleet.out_thrust_command[i], fleet.out_thrust[i], fleet.out_sliding[i],
+            fleet.out_wrench_allocated[i], fleet.out_allocation_attainable[i],
+        )  # fmt: skip
         self.io: AgentIO | None = None
         self.scenario: Scenario | None = None
 
@@ -79,22 +138,51 @@ class Vehicle:
         simulator.reset(np.asarray(scenario.initial_eta, dtype=float))
         self.scenario = scenario
         self.prepared: PreparedRun = prepare(scenario, self.controller, simulator)
-        self.parameters = np.zeros(AGENT_PARAMETERS)
-        self.slot = ControllerSlot(self.parameters, self.prepared.slot.state)
+        if (
+            self.prepared.steps_per_tick * self.fleet.time_s.shape[1]
+            != (self.fleet.current_velocity.shape[1])
+        ):
+            raise ValueError("Vehicle.reset: the episode's physics steps per tick changed")
+        self.parameters[:] = 0.0
+        self.slot = ControllerSlot(self.parameters, self.fleet.controller_state[self.index])
         self.allocation = (
             DirectThrustSlot(self.configuration, self.max_thrust, self.parameters)
             if self.action == "thrusts"
             else self.prepared.allocation
         )
         self.n_ticks = self.prepared.grid.n_samples
-        self.io = AgentIO(limits, np.zeros(OBSERVATION_SIZE), np.zeros(MEASURE_SIZE))
-        self.scratch = allocate_scratch()
-        self.out = allocate_outputs(min(CHUNK_TICKS, self.n_ticks))
+        fleet, i = self.fleet, self.index
+        self.io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
+        for array in self.scratch:
+            array[...] = 0.0
         self.chunks: list[RunSignals] = []
         self.first = 0  # the run's tick of the chunk's row 0
         self.row = 0  # the chunk's row of the tick the agent acts on next
-        self.schedule, self.sensing = self.prepared.inputs(0, min(CHUNK_TICKS, self.n_ticks))
+        self.place(*self.prepared.inputs(0, min(self.chunk_ticks, self.n_ticks)))
         self.observe()
+
+    @property
+    def chunk_ticks(self) -> int:
+        """Ticks per chunk of inputs (the fleet's rows)."""
+        return self.fleet.time_s.shape[1]
+
+    def place(self, schedule: Schedule, sensing: SensingSlot) -> None:
+        """Copy a chunk's inputs into the fleet's rows; ``schedule`` becomes views of them."""
+        fleet, i = self.fleet, self.index
+        n = schedule.time_s.shape[0]
+        steps = n * schedule.steps_per_tick
+        fleet.time_s[i, :n] = schedule.time_s
+        for name in ("p_d", "v_d", "a_d"):
+            getattr(fleet, name)[i, :n] = getattr(schedule, name)
+        for name in ("current_velocity", "current_acceleration"):
+            getattr(fleet, name)[i, :steps] = getattr(schedule, name)
+        fleet.lengths[i] = n
+        self.schedule = Schedule(
+            schedule.steps_per_tick, schedule.dt_control, fleet.time_s[i, :n],
+            fleet.p_d[i, :n], fleet.v_d[i, :n], fleet.a_d[i, :n],
+            fleet.current_velocity[i, :steps], fleet.current_acceleration[i, :steps],
+        )  # fmt: skip
+        self.sensing = sensing
 
     @property
     def tick(self) -> int:
@@ -103,9 +191,8 @@ class Vehicle:
 
     def observe(self) -> None:
         """Tick ``row``'s record and observation (:func:`envs.kernels.observe`)."""
-        from odin_sim.envs.kernels import observe
-
         observe(self.sensing, self.mj, self.schedule, self.row, self.scratch, self.io)
+        self.fleet.rows[self.index] = self.row
 
     def act_arguments(self) -> tuple:
         """The arguments of :func:`envs.kernels.act` for the next tick."""
@@ -115,6 +202,11 @@ class Vehicle:
             self.out, self.io,
         )  # fmt: skip
 
+    def advanced(self) -> None:
+        """After the compiled step acted on row ``row``: the next row."""
+        self.row += 1
+        self.fleet.rows[self.index] = self.row
+
     def next_inputs(self) -> None:
         """After the chunk's last row: keep its signals, fetch the next chunk (or, after the
         episode's last tick, the one tick past it that the final observation needs), observe."""
@@ -123,11 +215,10 @@ class Vehicle:
         self.first += count
         self.row = 0
         if self.first < self.n_ticks:
-            self.schedule, self.sensing = self.prepared.inputs(
-                self.first, min(CHUNK_TICKS, self.n_ticks - self.first)
-            )
+            n = min(self.chunk_ticks, self.n_ticks - self.first)
+            self.place(*self.prepared.inputs(self.first, n))
         else:
-            self.schedule, self.sensing = self.final_inputs()
+            self.place(*self.final_inputs())
         self.observe()
 
     def keep_rows(self, count: int) -> None:
@@ -152,8 +243,8 @@ class Vehicle:
         stream = NoiseStream(
             sensing_config(scenario), scenario.seed, self.n_ticks + 1, scenario.control_rate_hz
         )  # type: ignore[union-attr]
-        for first in range(0, self.n_ticks, CHUNK_TICKS):
-            stream.chunk(first, min(CHUNK_TICKS, self.n_ticks - first))
+        for first in range(0, self.n_ticks, self.chunk_ticks):
+            stream.chunk(first, min(self.chunk_ticks, self.n_ticks - first))
         noise = stream.chunk(self.n_ticks, 1)
         return schedule, RealisticSensing(
             prepared.sensing_parameters, prepared.sensing_state, noise
@@ -163,7 +254,7 @@ class Vehicle:
         """The episode's metrics (``runs.metrics.stream``, as ``odin-sim run``'s metrics.json)
         over the ticks acted on so far; the rows of a chunk cut short are kept first."""
         done = self.tick
-        if self.row > 0 and self.first < self.n_ticks:
+        if self.row > 0 and self.first < self.n_ticks:  # cut short: keep the rows run
             self.keep_rows(self.row)
             self.first += self.row
             self.row = 0
@@ -182,6 +273,14 @@ class Vehicle:
             accumulator.update(signals)
         return merged_results(accumulators)
 
-    @property
-    def outputs(self) -> LoopOutputs:
-        return self.out
+
+def make_vehicles(scenario: Scenario, options: dict, n: int) -> list[Vehicle]:
+    """``n`` vehicles for episodes like ``scenario`` (its duration and rates), on one fleet of
+    records (``options``: the environment's ``action`` and ``reward_error``)."""
+    steps_per_tick = scenario.physics_steps_per_control
+    chunk = min(CHUNK_TICKS, time_grid(scenario).n_samples)
+    probe = make_simulator(scenario)
+    sizes = tuple(getattr(probe.data, name).shape[0] for name in MJ_ARRAYS)
+    fleet = allocate_fleet(n, chunk, steps_per_tick, sizes)
+    region = options["reward_error"] == "region"
+    return [Vehicle(i, fleet, scenario, options["action"], region) for i in range(n)]

@@ -120,3 +120,100 @@ def test_episode_metrics_equal_a_run_of_the_same_scenario_and_constant_wrench() 
     streamed = run_streaming(scenario, constant_agent(wrench, tracks_region=True))
     assert streamed.metrics["n_samples"] == 120
     assert _same(info["metrics"], streamed.metrics)
+
+
+SENSED_WITH_FAULT = [
+    'current={kind="constant", velocity_mps=[0.05, 0.0, 0.02]}',
+    "faults.0.thruster=3",
+    'faults.0.kind="dead"',
+    "faults.0.at_s=2.0",
+    "faults.0.detected_after_s=0.5",
+]
+
+
+def test_sensing_and_faults_pass_through_to_the_episode_and_its_metrics() -> None:
+    """Realistic sensing and a dead thruster (``set=``): the episode is the run of the same
+    scenario (its noise, estimator and fault included), metrics and all."""
+    env = gym.make(
+        "odin_sim/Scenario-v0", scenario="station-keeping", sensing="realistic",
+        duration_s=4.0, set=SENSED_WITH_FAULT, max_error_m=50.0,
+    ).unwrapped  # fmt: skip
+    _, info = env.reset(seed=5)
+    action = np.array([0.1, 0.2, -0.1, 0.0, 0.0, 0.01], dtype=np.float32)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, step_info = env.step(action)
+        done = terminated or truncated
+    assert truncated and step_info["tick"] == 80
+    scenario = load_scenario("station-keeping", info["overrides"])
+    assert scenario.sensing.realistic and scenario.faults.faults
+    streamed = run_streaming(scenario, constant_agent(action.astype(float) * env.wrench_max, True))
+    assert _same(step_info["metrics"], streamed.metrics)
+    assert "estimation" in str(sorted(streamed.metrics)) or streamed.metrics.get("n_samples") == 80
+    assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize(
+    ("env_id", "options"),
+    [
+        ("odin_sim/PaperTrack-v0", {"case": "a"}),
+        ("odin_sim/PaperTrack-v0", {"case": "b"}),
+        ("odin_sim/Scenario-v0", {"scenario": "helix", "reward_error": "point"}),
+    ],
+)
+def test_the_other_environments_pass_gymnasiums_checker(env_id: str, options: dict) -> None:
+    env = gym.make(env_id, **options)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_scenario_env_needs_a_well_formed_scenario() -> None:
+    with pytest.raises(EnvOptionError, match=r"option scenario: expected a shipped scenario"):
+        gym.make("odin_sim/Scenario-v0")
+    with pytest.raises(EnvOptionError, match=r"option scenario/set: .*no-such-scenario"):
+        gym.make("odin_sim/Scenario-v0", scenario="no-such-scenario")
+    with pytest.raises(EnvOptionError, match=r"option scenario: expected a shipped scenario"):
+        gym.make("odin_sim/Scenario-v0", scenario=3)
+
+
+def _vector_rollout(n: int, steps: int, actions: np.ndarray, **options: object) -> tuple:
+    venv = gym.make_vec(SK, num_envs=n, vectorization_mode="vector_entry_point", **options)
+    obs, _ = venv.reset(seed=20)
+    observations, rewards, ends, infos = [obs], [], [], []
+    for k in range(steps):
+        obs, reward, terminated, truncated, info = venv.step(actions[k])
+        observations.append(obs)
+        rewards.append(reward)
+        ends.append(terminated | truncated)
+        infos.append(info)
+    return np.array(observations), np.array(rewards), np.array(ends), infos
+
+
+def test_vector_env_steps_each_vehicle_as_the_single_env_with_seed_plus_i() -> None:
+    """Sub-environment i of ``make_vec`` (one compiled call for all) is the single
+    environment reset with seed 20 + i, bit for bit, through an autoreset (next-step mode:
+    the step after the end returns the next episode's first observation, reward 0)."""
+    n, steps, options = 3, 45, {"duration_s": 1.0, "gust_std_mps": 0.05}
+    actions = np.random.default_rng(1).uniform(-0.5, 0.5, (steps, n, 6)).astype(np.float32)
+    observations, rewards, ends, infos = _vector_rollout(n, steps, actions, **options)
+    assert ends[19].all() and not ends[20].any() and np.all(rewards[20] == 0.0)
+    assert infos[19]["_metrics"].all() and np.all(infos[19]["metrics"]["n_samples"] == 20)
+    for i in range(n):
+        env = gym.make(SK, **options)
+        obs, _ = env.reset(seed=20 + i)
+        single, single_rewards = [obs], []
+        for k in range(steps):
+            if k > 0 and ends[k - 1, i]:  # the vector env's autoreset: the next episode starts
+                obs, _ = env.reset()
+                single.append(obs)
+                single_rewards.append(0.0)
+                continue
+            obs, reward, _, _, _ = env.step(actions[k, i])
+            single.append(obs)
+            single_rewards.append(reward)
+        assert np.array_equal(np.array(single), observations[:, i])
+        assert np.array_equal(np.array(single_rewards), rewards[:, i])
+
+
+def test_vector_env_refuses_what_its_shared_slots_cannot_run() -> None:
+    with pytest.raises(EnvOptionError, match=r"vector_entry_point: expected ideal sensing"):
+        gym.make_vec(SK, num_envs=2, vectorization_mode="vector_entry_point", sensing="realistic")
