@@ -296,6 +296,31 @@ def fleet_act(
 
 
 @njit(cache=True)
+def fleet_act_serial(
+    kernel,
+    fleet: Fleet,
+    sensing_parameters: np.ndarray,
+    sensing_state: np.ndarray,
+    noise: tuple,
+    thrusters,
+    allocation,
+    plant: Plant,
+    steps_per_tick: int,
+    dt_control: float,
+    limits: np.ndarray,
+    status: np.ndarray,
+) -> None:
+    """:func:`fleet_act` on the calling thread (one vehicle, or one numba thread: no
+    thread-pool hand-off, which costs milliseconds on a loaded machine)."""
+    for i in range(fleet.rows.shape[0]):
+        if fleet.active[i]:
+            status[i] = _fleet_vehicle_act(
+                i, kernel, fleet, sensing_parameters, sensing_state, noise, thrusters,
+                allocation, plant, steps_per_tick, dt_control, limits,
+            )  # fmt: skip
+
+
+@njit(cache=True)
 def _fleet_vehicle_act(
     i: int,
     kernel,

@@ -6,8 +6,9 @@ own episode, whose records are rows of one set of stacked arrays (``envs.kernels
 Each ``step`` writes the N actions and makes one call of ``envs.kernels.fleet_act``, which
 runs every vehicle's agent step (the same :func:`envs.kernels.act` as the single environment)
 in a numba ``prange`` over numba's threads; MuJoCo's C ``mj_step`` runs there without the
-GIL. Sub-environment i with ``reset(seed=s)`` runs the episode of the single environment with
-``reset(seed=s + i)``, bit for bit (tested).
+GIL (one vehicle, or one numba thread: the same loop on the calling thread). Sub-environment
+i with ``reset(seed=s)`` runs the episode of the single environment with ``reset(seed=s + i)``,
+bit for bit (tested).
 
 Autoreset: Gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP`` (``metadata
 ["autoreset_mode"]``): the step after a sub-environment's episode ended ignores its action,
@@ -29,6 +30,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
@@ -44,7 +46,7 @@ from odin_sim.envs.env import (
     flagged,
     observation_space,
 )
-from odin_sim.envs.kernels import NEEDS_INPUTS, UNSTABLE, fleet_act
+from odin_sim.envs.kernels import NEEDS_INPUTS, UNSTABLE, fleet_act, fleet_act_serial
 from odin_sim.envs.options import EnvOptionError, parse_options
 from odin_sim.envs.sources import EpisodeSource
 from odin_sim.envs.vehicle import make_vehicles
@@ -125,8 +127,9 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         clipped = self._write_actions(actions, stepping)
         self.fleet.active[:] = stepping
         fleet_arguments = self._fleet_arguments()
+        parallel = self.num_envs > 1 and numba.get_num_threads() > 1
         with timers_off():
-            fleet_act(*fleet_arguments)
+            (fleet_act if parallel else fleet_act_serial)(*fleet_arguments)
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
