@@ -84,6 +84,11 @@ def flagged(vehicle: Vehicle) -> bool:
     return bool(np.any(vehicle.simulator.data.warning.number[_UNSTABLE_WARNINGS] > 0))
 
 
+def finite(values: np.ndarray) -> np.ndarray:
+    """``values`` with NaN as 0 (an unstable step's observation), as a new array."""
+    return np.where(np.isnan(values), 0.0, values)
+
+
 def observation_space() -> gym.spaces.Box:
     """The observation box (module docstring)."""
     high = np.full(OBSERVATION_SIZE, np.inf)
@@ -229,7 +234,7 @@ class OdinEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         space = self.observation_space
-        observation = np.nan_to_num(self.vehicle.io.observation, nan=0.0)
+        observation = finite(self.vehicle.io.observation)
         return np.clip(observation, space.low, space.high)
 
 

@@ -166,14 +166,30 @@ def _as_pointer(typingctx, address):
     return signature, codegen
 
 
+@intrinsic
+def _as_int32_pointer(typingctx, address):
+    """An int64 address as an int32 pointer (MuJoCo's warning counters)."""
+    signature = types.CPointer(types.int32)(types.int64)
+
+    def codegen(context, builder, sig, args):
+        return builder.inttoptr(args[0], ir.PointerType(ir.IntType(32)))
+
+    return signature, codegen
+
+
 MJ_ARRAYS = ("qpos", "qvel", "qfrc_applied", "ctrl", "act")
-"""The MuJoCo arrays of a vehicle the fleet kernel reads (columns 2 … of ``Fleet.mujoco``)."""
+"""The MuJoCo arrays of a vehicle the fleet kernel reads (columns 2 … 6 of ``Fleet.mujoco``;
+column 7 is the address of ``warning[0].number``)."""
+UNSTABLE_WARNINGS = (5, 4, 3, 6)
+"""MuJoCo's mjWARN_BADQACC, BADQVEL, BADQPOS, BADCTRL (``mjtWarning``): the warnings that mean
+an unstable simulation (``runs.loop.closed_loop``'s check); ``mjWarningStat`` is two int32,
+so warning k's count is int32 number 2k from ``warning[0].number``."""
 
 
 class Fleet(NamedTuple):
     """N vehicles' records, stacked along the first axis (vehicle i is row i of each)."""
 
-    mujoco: np.ndarray  # (N, 7) int64: model, data, then the addresses of MJ_ARRAYS
+    mujoco: np.ndarray  # (N, 8) int64: model, data, the addresses of MJ_ARRAYS, warnings
     sizes: np.ndarray  # (5,) int64: lengths of MJ_ARRAYS
     parameters: np.ndarray  # (N, 14) the agents' parameter vectors
     controller_state: np.ndarray  # (N, 0)
@@ -344,7 +360,12 @@ def _fleet_vehicle_act(
     mj, schedule, scratch, out, controller = _vehicle(fleet, i, steps_per_tick, dt_control)
     io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
     own = vehicle_allocation(allocation, fleet.parameters[i])
-    return act(
+    status = act(
         kernel, controller, sensing, thrusters, own, mj, plant, schedule, fleet.rows[i],
         scratch, out, io,
     )  # fmt: skip
+    warnings = carray(_as_int32_pointer(fleet.mujoco[i, 7]), (14,))  # 7 mjWarningStat
+    for k in UNSTABLE_WARNINGS:
+        if warnings[2 * k] > 0 and (status == 0 or status == NEEDS_INPUTS):
+            return UNSTABLE
+    return status

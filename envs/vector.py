@@ -43,7 +43,7 @@ from odin_sim.envs.env import (
     ScenarioSource,
     StationKeepingSource,
     action_space,
-    flagged,
+    finite,
     observation_space,
 )
 from odin_sim.envs.kernels import NEEDS_INPUTS, UNSTABLE, fleet_act, fleet_act_serial
@@ -121,8 +121,6 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         return self._observations(), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        n = self.num_envs
-        infos: dict = {}
         stepping = ~self._autoreset
         clipped = self._write_actions(actions, stepping)
         self.fleet.active[:] = stepping
@@ -130,19 +128,17 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         parallel = self.num_envs > 1 and numba.get_num_threads() > 1
         with timers_off():
             (fleet_act if parallel else fleet_act_serial)(*fleet_arguments)
-        rewards = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        unstable = np.zeros(n, dtype=bool)
+        statuses = self.fleet.status
         for i in np.flatnonzero(stepping):
-            vehicle = self.vehicles[i]
-            status = int(self.fleet.status[i])
-            vehicle.advanced()
-            if status not in (0, NEEDS_INPUTS, UNSTABLE):
-                raise RuntimeError(f"{self.source.env_id}: the agent's kernel returned {status}")
-            unstable[i] = status == UNSTABLE or flagged(vehicle)
-            if status == NEEDS_INPUTS:
-                vehicle.next_inputs()
+            self.vehicles[i].advanced()
+        bad = stepping & ~np.isin(statuses, (0, NEEDS_INPUTS, UNSTABLE))
+        if bad.any():
+            raise RuntimeError(
+                f"{self.source.env_id}: the agent's kernel returned {statuses[bad][0]}"
+            )
+        unstable = stepping & (statuses == UNSTABLE)  # the kernel checks MuJoCo's warnings too
+        for i in np.flatnonzero(stepping & (statuses == NEEDS_INPUTS)):
+            self.vehicles[i].next_inputs()
         measures = self.fleet.measures
         reward, error, effort = self.reward_terms(measures)
         terminated = stepping & (unstable | self.reward_terms.beyond(measures))
@@ -152,16 +148,17 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         rewards = np.where(stepping, reward, 0.0)
         weight, bound = self.options["error_weight"], self.options["max_error_m"]
         rewards -= np.where(terminated, weight * bound * (lengths - ticks), 0.0)
-        for i in np.flatnonzero(stepping):
-            info = {
-                "tick": int(ticks[i]), "time_s": ticks[i] * self.control_period_s,
-                "action_clipped": bool(clipped[i]), "clipped_steps": int(self._clipped[i]),
-                "error_m": float(error[i]), "effort": float(effort[i]),
-            }  # fmt: skip
-            if terminated[i] or truncated[i]:
-                info["metrics"] = self.vehicles[i].metrics()
-                info["unstable"] = bool(unstable[i])
-            infos = self._add_info(infos, info, i)
+        infos: dict = {}
+        step_info = {
+            "tick": ticks, "time_s": ticks * self.control_period_s, "action_clipped": clipped,
+            "clipped_steps": self._clipped.copy(), "error_m": error, "effort": effort,
+        }  # fmt: skip
+        for key, values in step_info.items():
+            infos[key] = np.where(stepping, values, np.zeros_like(values))
+            infos[f"_{key}"] = stepping.copy()
+        for i in np.flatnonzero(terminated | truncated):
+            ended = {"metrics": self.vehicles[i].metrics(), "unstable": bool(unstable[i])}
+            infos = self._add_info(infos, ended, i)
         for i in np.flatnonzero(self._autoreset):
             infos = self._add_info(infos, self._reset_vehicle(i), i)
         self._autoreset = terminated | truncated
@@ -212,7 +209,7 @@ class OdinVectorEnv(gym.vector.VectorEnv):
 
     def _observations(self) -> np.ndarray:
         space = self.single_observation_space
-        return np.clip(np.nan_to_num(self.fleet.observation, nan=0.0), space.low, space.high)
+        return np.clip(finite(self.fleet.observation), space.low, space.high)
 
 
 class StationKeepingVectorEnv(OdinVectorEnv):

@@ -68,7 +68,7 @@ def allocate_fleet(n: int, chunk_ticks: int, steps_per_tick: int, sizes: tuple[i
     c, steps = chunk_ticks, chunk_ticks * steps_per_tick
     z = np.zeros
     return Fleet(
-        mujoco=z((n, 2 + len(MJ_ARRAYS)), dtype=np.int64),
+        mujoco=z((n, 3 + len(MJ_ARRAYS)), dtype=np.int64),
         sizes=np.array(sizes, dtype=np.int64),
         parameters=z((n, AGENT_PARAMETERS)), controller_state=z((n, 0)),
         time_s=z((n, c)), p_d=z((n, c, 3)), v_d=z((n, c, 3)), a_d=z((n, c, 3)),
@@ -114,6 +114,9 @@ class Vehicle:
             assert array.flags.c_contiguous and array.dtype == np.float64
             assert array.shape[0] == fleet.sizes[k], name
             fleet.mujoco[index, 2 + k] = array.ctypes.data
+        warnings = data.warning.number
+        assert warnings.dtype == np.int32 and warnings.strides == (8,) and warnings.size == 7
+        fleet.mujoco[index, 2 + len(MJ_ARRAYS)] = warnings.ctypes.data
         self.plant = Plant(vehicle.configuration_matrix, self.simulator.coefficients)
         i = index
         self.parameters = fleet.parameters[i]
