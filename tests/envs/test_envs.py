@@ -11,8 +11,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import odin_sim.envs
+from odin_sim.control.kinematics import rotation_matrix_into
 from odin_sim.envs.agent import constant_agent
 from odin_sim.envs.options import EnvOptionError
+from odin_sim.hydro.allocation import allocate
 from odin_sim.runs.config.scenario import load_scenario
 from odin_sim.runs.loop.closed_loop import run_streaming
 
@@ -219,3 +221,97 @@ def test_vector_env_steps_each_vehicle_as_the_single_env_with_seed_plus_i(n: int
 def test_vector_env_refuses_what_its_shared_slots_cannot_run() -> None:
     with pytest.raises(EnvOptionError, match=r"vector_entry_point: expected ideal sensing"):
         gym.make_vec(SK, num_envs=2, vectorization_mode="vector_entry_point", sensing="realistic")
+
+
+def test_the_wrench_scale_is_what_the_blind_allocation_gives_unscaled_per_axis() -> None:
+    """τ_max,i e_i is allocated without scaling, 1.01 τ_max,i e_i is not: the action's
+    scale is the largest pure wrench per axis the thrusters give through the allocation."""
+    env = gym.make(SK).unwrapped
+    simulator = env.vehicle.simulator
+    for i in range(6):
+        for factor, attainable in ((1.0 - 1e-9, True), (1.01, False)):
+            tau = np.zeros(6)
+            tau[i] = factor * env.wrench_max[i]
+            scale = allocate(tau, simulator.allocation, env.vehicle.max_thrust, np.empty(8))
+            assert (scale >= 1.0) is attainable, (i, factor)
+
+
+def test_an_action_commands_its_scaled_wrench_and_the_observation_is_laid_out_as_documented():
+    """After a step: the commanded wrench recorded by the loop is a ⊙ τ_max; the observation
+    is the measured η, ν (ideal sensing over ground: the true state), Rᵀ(p_d − p) and v_d."""
+    env = gym.make(
+        SK, set=['velocity_feedback="ground"'], initial_offset_m=0.5, max_current_mps=0.0
+    ).unwrapped  # fmt: skip
+    env.reset(seed=2)
+    action = np.array([0.3, -0.2, 0.1, 0.05, -0.04, 0.02], dtype=np.float32)
+    for _ in range(5):
+        obs, *_ = env.step(action)
+    vehicle = env.vehicle
+    row = vehicle.row - 1  # the row of the last tick acted on
+    assert np.array_equal(vehicle.out.wrench_command[row], action.astype(float) * env.wrench_max)
+    eta, nu = vehicle.simulator.eta, vehicle.simulator.nu
+    np.testing.assert_allclose(obs[0:6], eta, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(obs[6:12], nu, rtol=0, atol=1e-12)
+    R = rotation_matrix_into(eta[3], eta[4], eta[5], np.empty((3, 3)))
+    p_d = np.array([0.0, 0.0, -1.0])
+    np.testing.assert_allclose(obs[12:15], R.T @ (p_d - eta[:3]), rtol=0, atol=1e-12)
+    assert np.all(obs[15:18] == 0.0)  # a set point: v_d = 0
+    assert abs(obs[12:15]).max() > 0.01  # the start is off the point: the test can see a sign
+
+
+@pytest.mark.parametrize(("error", "effort"), [("region", "wrench"), ("point", "power")])
+def test_the_reward_is_the_documented_sum_of_error_and_effort(error: str, effort: str) -> None:
+    options = {"reward_error": error, "reward_effort": effort, "initial_offset_m": 0.6}
+    env = gym.make(SK, error_weight=2.0, effort_weight=0.5, **options).unwrapped
+    env.reset(seed=4)
+    action = np.array([0.4, 0.0, -0.3, 0.0, 0.1, 0.0], dtype=np.float32)
+    for _ in range(3):
+        _, reward, _, _, info = env.step(action)
+    distance = float(np.linalg.norm(env.vehicle.simulator.eta[:3] - np.array([0.0, 0.0, -1.0])))
+    e = max(0.0, distance - 0.2) if error == "region" else distance
+    if effort == "wrench":
+        E = float(np.sum(action.astype(float) ** 2) / 6)
+    else:
+        thrust = env.vehicle.simulator.data.act  # the thrusters' lagged state after the step
+        E = float(np.sum((thrust / env.vehicle.max_thrust) ** 2) / 8)
+    assert e > 0.05 and E > 1e-3
+    assert info["error_m"] == pytest.approx(e, abs=1e-12)
+    assert info["effort"] == pytest.approx(E, rel=1e-12)
+    assert reward == pytest.approx(-2.0 * e - 0.5 * E, rel=1e-12)
+
+
+def test_an_episode_beyond_the_bound_terminates_with_the_rest_of_its_error_as_penalty() -> None:
+    env = gym.make(SK, max_error_m=0.5, initial_offset_m=0.0, max_current_mps=0.0).unwrapped
+    env.reset(seed=1)
+    push = np.array([1.0, 0, 0, 0, 0, 0], dtype=np.float32)
+    step, terminated, truncated = 0, False, False
+    while not (terminated or truncated) and step < 400:
+        _, reward, terminated, truncated, info = env.step(push)
+        step += 1
+    assert terminated and not truncated
+    assert np.linalg.norm(env.vehicle.simulator.eta[:3] - [0, 0, -1]) > 0.5
+    left = 1200 - step
+    assert reward < -0.5 * left and info["metrics"]["n_samples"] == step
+    with pytest.raises(RuntimeError, match="after the episode ended"):
+        env.step(push)
+
+
+def test_episodes_across_chunks_of_inputs_equal_the_run(monkeypatch) -> None:
+    """Inputs made 50 ticks at a time (3 chunks, the last short): the same signals as the run's
+    one chunk, with realistic sensing's noise stream too."""
+    monkeypatch.setattr("odin_sim.envs.vehicle.CHUNK_TICKS", 50)
+    env = gym.make(
+        "odin_sim/Scenario-v0", scenario="station-keeping", sensing="realistic",
+        duration_s=6.0, set=SENSED_WITH_FAULT, max_error_m=50.0,
+    ).unwrapped  # fmt: skip
+    assert env.vehicle.chunk_ticks == 50
+    _, info = env.reset(seed=8)
+    action = np.array([0.1, -0.2, 0.1, 0.0, 0.02, 0.0], dtype=np.float32)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, step_info = env.step(action)
+        done = terminated or truncated
+    assert truncated and len(env.vehicle.chunks) == 3 and np.all(np.isfinite(obs))
+    scenario = load_scenario("station-keeping", info["overrides"])
+    streamed = run_streaming(scenario, constant_agent(action.astype(float) * env.wrench_max, True))
+    assert _same(step_info["metrics"], streamed.metrics)
