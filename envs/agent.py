@@ -154,3 +154,9 @@ def wrench_limits(pinv: np.ndarray, max_thrust: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore"):
         ratio = np.asarray(max_thrust, float)[:, None] / np.abs(np.asarray(pinv, float))
     return ratio.min(axis=0)
+
+
+def thrust_wrench(configuration: np.ndarray, thrusts: np.ndarray) -> np.ndarray:
+    """τ = B u (n, 6) [N, N m] of each row of ``thrusts`` (n, 8) [N], summed in the same order
+    whatever n (so that the single and the vector environment agree bit for bit)."""
+    return np.sum(configuration[None, :, :] * thrusts[:, None, :], axis=2)

@@ -57,7 +57,7 @@ import mujoco
 import numpy as np
 
 from odin_sim.common.mujoco_timers import timers_off
-from odin_sim.envs.agent import wrench_limits
+from odin_sim.envs.agent import thrust_wrench, wrench_limits
 from odin_sim.envs.kernels import NEEDS_INPUTS, OBSERVATION_SIZE, UNSTABLE, act
 from odin_sim.envs.options import parse_options
 from odin_sim.envs.sources import (
@@ -224,7 +224,7 @@ class OdinEnv(gym.Env):
         else:
             thrusts = clipped_action * self.vehicle.max_thrust
             parameters[6:] = thrusts
-            parameters[:6] = self.vehicle.configuration @ thrusts
+            parameters[:6] = thrust_wrench(self.vehicle.configuration, thrusts[None, :])[0]
         return clipped
 
     def _flagged(self) -> bool:

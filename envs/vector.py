@@ -36,7 +36,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from odin_sim.common.mujoco_timers import timers_off
-from odin_sim.envs.agent import DirectThrustSlot, wrench_limits
+from odin_sim.envs.agent import DirectThrustSlot, thrust_wrench, wrench_limits
 from odin_sim.envs.env import (
     PaperTrackSource,
     RewardTerms,
@@ -204,7 +204,7 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         else:
             thrusts = clipped_actions[rows] * self.vehicles[0].max_thrust
             parameters[rows, 6:] = thrusts
-            parameters[rows, :6] = thrusts @ self.vehicles[0].configuration.T
+            parameters[rows, :6] = thrust_wrench(self.vehicles[0].configuration, thrusts)
         return clipped
 
     def _observations(self) -> np.ndarray:

@@ -190,14 +190,17 @@ def _vector_rollout(n: int, steps: int, actions: np.ndarray, **options: object) 
     return np.array(observations), np.array(rewards), np.array(ends), infos
 
 
-@pytest.mark.parametrize("n", [1, 3])
-def test_vector_env_steps_each_vehicle_as_the_single_env_with_seed_plus_i(n: int) -> None:
+@pytest.mark.parametrize(("n", "action"), [(1, "wrench"), (3, "wrench"), (2, "thrusts")])
+def test_vector_env_steps_each_vehicle_as_the_single_env_with_seed_plus_i(
+    n: int, action: str
+) -> None:
     """Sub-environment i of ``make_vec`` (one compiled call for all: in parallel for n > 1,
     on the calling thread for n = 1) is the single environment reset with seed 20 + i, bit
     for bit, through autoresets (next-step mode: the step after the end returns the next
     episode's first observation, reward 0)."""
-    steps, options = 45, {"duration_s": 1.0, "gust_std_mps": 0.05}
-    actions = np.random.default_rng(1).uniform(-0.5, 0.5, (steps, n, 6)).astype(np.float32)
+    steps, options = 45, {"duration_s": 1.0, "gust_std_mps": 0.05, "action": action}
+    size = 6 if action == "wrench" else 8
+    actions = np.random.default_rng(1).uniform(-0.5, 0.5, (steps, n, size)).astype(np.float32)
     observations, rewards, ends, infos = _vector_rollout(n, steps, actions, **options)
     assert ends[19].all() and not ends[20].any() and np.all(rewards[20] == 0.0)
     assert infos[19]["_metrics"].all() and np.all(infos[19]["metrics"]["n_samples"] == 20)
