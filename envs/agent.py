@@ -25,15 +25,17 @@ what the thrusters give; the allocation then scales it down as it does for every
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import carray, njit
-from numba.extending import overload
+from numba import carray, njit, types
+from numba.core.types import WrapperAddressProtocol
+from numba.extending import overload, typeof_impl
 
 from odin_sim.control.interface import (
     KERNEL_BAD_PARAMETERS,
     KERNEL_OK,
+    KERNEL_SIGNATURE,
     OUT_SIZE,
     TICK_SIZE,
     Controller,
@@ -106,6 +108,34 @@ def constant_agent(wrench: np.ndarray, tracks_region: bool = False) -> Controlle
         name="agent", description=AGENT.description, gains=AgentGains, state_size=0,
         kernel=agent_kernel, tick=agent_tick, parameters=parameters, tracks_region=tracks_region,
     )  # fmt: skip
+
+
+class TypedKernel(WrapperAddressProtocol):
+    """A controller kernel whose numba type is made once: numba types a function-pointer
+    argument anew at every call (``numba.experimental.function_type``: a new ``FunctionType``,
+    a sizeable part of a single agent step's Python cost); this handle's type is cached
+    (:func:`_typeof_typed_kernel`), the same type, so the same compiled code."""
+
+    def __init__(self, kernel: Any) -> None:
+        self.kernel = kernel
+
+    def __wrapper_address__(self) -> int:
+        return self.kernel.__wrapper_address__()
+
+    def signature(self) -> Any:
+        return KERNEL_SIGNATURE
+
+
+_KERNEL_TYPE = types.FunctionType(KERNEL_SIGNATURE)
+
+
+@typeof_impl.register(TypedKernel)
+def _typeof_typed_kernel(val: TypedKernel, c: Any) -> Any:
+    return _KERNEL_TYPE
+
+
+AGENT_KERNEL = TypedKernel(agent_kernel)
+""":data:`AGENT`'s kernel as the agent step passes it (:class:`TypedKernel`)."""
 
 
 class DirectThrustSlot(NamedTuple):

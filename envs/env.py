@@ -53,12 +53,18 @@ import math
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 from odin_sim.common.mujoco_timers import timers_off
+from odin_sim.control.regions import SphereRegion
 from odin_sim.envs.agent import thrust_wrench, wrench_limits
-from odin_sim.envs.kernels import NEEDS_INPUTS, OBSERVATION_SIZE, UNSTABLE, act
+from odin_sim.envs.kernels import (
+    NEEDS_INPUTS,
+    OBSERVATION_SIZE,
+    UNSTABLE,
+    UNSTABLE_WARNINGS,
+    act,
+)
 from odin_sim.envs.options import parse_options
 from odin_sim.envs.sources import (
     EpisodeSource,
@@ -66,22 +72,7 @@ from odin_sim.envs.sources import (
     ScenarioSource,
     StationKeepingSource,
 )
-from odin_sim.envs.vehicle import Vehicle, make_vehicles
-
-_UNSTABLE_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADCTRL),
-    ]
-)
-"""MuJoCo's warnings that mean an unstable simulation (``runs.loop.closed_loop``'s own)."""
-
-
-def flagged(vehicle: Vehicle) -> bool:
-    """Whether MuJoCo flagged ``vehicle``'s state or control as NaN, Inf or huge."""
-    return bool(np.any(vehicle.simulator.data.warning.number[_UNSTABLE_WARNINGS] > 0))
+from odin_sim.envs.vehicle import make_vehicles
 
 
 def finite(values: np.ndarray) -> np.ndarray:
@@ -102,10 +93,14 @@ def action_space(action: str) -> gym.spaces.Box:
 
 
 class RewardTerms:
-    """The reward's pieces for a batch of vehicles (rows)."""
+    """The reward's pieces, for a batch of vehicles (rows, the vector env) or one (the single
+    env, in Python floats: numpy's per-call cost was most of a step's). Both compute |Δp| as
+    √(Δx² + Δy² + Δz²) in that order, and a sphere's excess as max(|Δp| − r, 0), so they agree
+    bit for bit; other regions use their own ``distance``."""
 
     def __init__(self, options: dict, region: Any) -> None:
         self.region = region if options["reward_error"] == "region" else None
+        self.sphere_m = region.radius_m if isinstance(self.region, SphereRegion) else None
         self.effort_column = 3 if options["reward_effort"] == "wrench" else 4
         self.error_weight = options["error_weight"]
         self.effort_weight = options["effort_weight"]
@@ -113,18 +108,35 @@ class RewardTerms:
 
     def __call__(self, measures: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(reward, e [m], E [-]) of each row of ``measures`` (``envs.kernels.MEASURE_SIZE``)."""
-        dp = measures[:, :3]
+        dx, dy, dz = measures[:, 0], measures[:, 1], measures[:, 2]
+        distance = np.sqrt(dx * dx + dy * dy + dz * dz)
         if self.region is None:
-            error = np.linalg.norm(dp, axis=1)
+            error = distance
+        elif self.sphere_m is not None:
+            error = np.maximum(distance - self.sphere_m, 0.0)
         else:
-            error = np.maximum(np.asarray(self.region.distance(dp), dtype=float).reshape(-1), 0)
+            error = np.maximum(np.asarray(self.region.distance(measures[:, :3]), float), 0.0)
         effort = measures[:, self.effort_column]
         return -self.error_weight * error - self.effort_weight * effort, error, effort
 
+    def one(self, measures: np.ndarray) -> tuple[float, float, float, bool]:
+        """(reward, e [m], E [-], beyond ``max_error_m``) of one vehicle's ``measures``."""
+        dx, dy, dz = float(measures[0]), float(measures[1]), float(measures[2])
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if self.region is None:
+            error = distance
+        elif self.sphere_m is not None:
+            error = max(distance - self.sphere_m, 0.0)
+        else:
+            error = max(float(self.region.distance(np.array([dx, dy, dz]))), 0.0)
+        effort = float(measures[self.effort_column])
+        reward = -self.error_weight * error - self.effort_weight * effort
+        return reward, error, effort, not distance <= self.max_error_m
+
     def beyond(self, measures: np.ndarray) -> np.ndarray:
         """Rows whose true distance to p_d exceeds ``max_error_m`` (or is not finite)."""
-        distance = np.linalg.norm(measures[:, :3], axis=1)
-        return ~(distance <= self.max_error_m)
+        dx, dy, dz = measures[:, 0], measures[:, 1], measures[:, 2]
+        return ~(np.sqrt(dx * dx + dy * dy + dz * dz) <= self.max_error_m)
 
 
 class OdinEnv(gym.Env):
@@ -151,6 +163,7 @@ class OdinEnv(gym.Env):
         )  # fmt: skip
         self.wrench_max = self.limits[:6].copy()
         self.reward_terms = RewardTerms(self.options, base.region)
+        self._warnings = self.vehicle.simulator.data.warning.number
         self._clipped = 0
         self._done = True
 
@@ -184,24 +197,22 @@ class OdinEnv(gym.Env):
             raise RuntimeError(f"{self.source.env_id}: the agent's kernel returned {status}")
         if status == NEEDS_INPUTS:
             vehicle.next_inputs()
-        measures = vehicle.io.measures[None, :]
-        reward, error, effort = self.reward_terms(measures)
-        terminated = bool(unstable or self.reward_terms.beyond(measures)[0])
+        reward, error, effort, beyond = self.reward_terms.one(vehicle.io.measures)
+        terminated = unstable or beyond
         truncated = not terminated and vehicle.tick >= vehicle.n_ticks
-        reward = float(reward[0])
         if terminated:
             left = vehicle.n_ticks - vehicle.tick
             reward -= self.options["error_weight"] * self.options["max_error_m"] * left
         info = {
             "tick": vehicle.tick, "time_s": vehicle.tick * self.control_period_s,
             "action_clipped": clipped, "clipped_steps": self._clipped,
-            "error_m": float(error[0]), "effort": float(effort[0]),
+            "error_m": error, "effort": effort,
         }  # fmt: skip
         if terminated or truncated:
             self._done = True
             info["metrics"] = vehicle.metrics()
             info["unstable"] = unstable
-        return self._observation(), reward, terminated, truncated, info
+        return self._observation(unstable), reward, terminated, truncated, info
 
     # -- helpers ---------------------------------------------------------------------------
     def _write_action(self, action: Any) -> bool:
@@ -230,11 +241,15 @@ class OdinEnv(gym.Env):
     def _flagged(self) -> bool:
         """Whether MuJoCo flagged a NaN/Inf/huge state or control (it then resets and carries
         on, ``runs.loop.closed_loop._check_stable``)."""
-        return flagged(self.vehicle)
+        counts = self._warnings  # MuJoCo's counts, a view of mjWarningStat.number
+        return any(counts[k] > 0 for k in UNSTABLE_WARNINGS)
 
-    def _observation(self) -> np.ndarray:
+    def _observation(self, unstable: bool = False) -> np.ndarray:
+        """The observation clipped to the box (NaN, after an unstable step only, as 0)."""
+        observation = self.vehicle.io.observation
+        if unstable:
+            observation = finite(observation)
         space = self.observation_space
-        observation = finite(self.vehicle.io.observation)
         return np.clip(observation, space.low, space.high)
 
 

@@ -36,7 +36,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from odin_sim.common.mujoco_timers import timers_off
-from odin_sim.envs.agent import DirectThrustSlot, thrust_wrench, wrench_limits
+from odin_sim.envs.agent import AGENT_KERNEL, DirectThrustSlot, thrust_wrench, wrench_limits
 from odin_sim.envs.env import (
     PaperTrackSource,
     RewardTerms,
@@ -179,7 +179,7 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         if isinstance(allocation, DirectThrustSlot):
             allocation = allocation._replace(controller_parameters=self.fleet.parameters[0])
         return (
-            prepared.controller.kernel, self.fleet, prepared.sensing_parameters,
+            AGENT_KERNEL, self.fleet, prepared.sensing_parameters,
             prepared.sensing_state, noise, prepared.thrusters, allocation,
             first.plant, prepared.steps_per_tick, prepared.grid.dt_s, self.limits,
             self.fleet.status,

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from odin_sim.control.interface import OUT_SIZE, TICK_SIZE
-from odin_sim.envs.agent import AGENT, AGENT_PARAMETERS, DirectThrustSlot
+from odin_sim.envs.agent import AGENT, AGENT_KERNEL, AGENT_PARAMETERS, DirectThrustSlot
 from odin_sim.envs.kernels import (
     MEASURE_SIZE,
     MJ_ARRAYS,
@@ -200,7 +200,7 @@ class Vehicle:
     def act_arguments(self) -> tuple:
         """The arguments of :func:`envs.kernels.act` for the next tick."""
         return (
-            self.prepared.controller.kernel, self.slot, self.sensing, self.prepared.thrusters,
+            AGENT_KERNEL, self.slot, self.sensing, self.prepared.thrusters,
             self.allocation, self.mj, self.plant, self.schedule, self.row, self.scratch,
             self.out, self.io,
         )  # fmt: skip
