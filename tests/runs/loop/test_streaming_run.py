@@ -29,7 +29,7 @@ from odin_sim.runs.metrics.run_metrics import compute_metrics
 from odin_sim.runs.metrics.stream import RunMetrics
 from odin_sim.runs.outputs.record_spool import OVERVIEW_ROWS, SPOOL_FIELDS, RecordSpool, record_rows
 from odin_sim.runs.signals import SignalCollector, downsample_indices
-from tests.runs.metrics.test_metric_stream import metric_differences
+from tests.support.metric_differences import metric_differences
 
 SENSED_SINE = ("paper-sine-noise-sensed", ["duration_s=10", "current.window.start_s=2",
                "current.window.end_s=8", "current.window.ramp_s=1"])  # fmt: skip
@@ -148,12 +148,12 @@ def test_a_recording_from_the_spool_equals_one_from_the_signals(tmp_path: Path) 
     """Written chunk by chunk from the spool, or from the whole signals: the same rows."""
     import rerun as rr
 
-    from odin_sim.runs import cli
+    from odin_sim.runs.comparison import execute_run, recording_info
     from odin_sim.runs.outputs.recording import write_run_recording
 
     scenario = load_scenario("station-keeping", ["duration_s=130"])  # 6500 rows: 3 chunks
-    outcome = cli._execute(scenario, "region_stsmc", tmp_path / "spool.f64")
-    info = cli._recording_info(scenario, outcome)
+    outcome = execute_run(scenario, "region_stsmc", tmp_path / "spool.f64")
+    info = recording_info(scenario, outcome)
     signals = run(scenario, "region_stsmc").signals
     rr.set_strict_mode(True)
     try:
