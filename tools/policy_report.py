@@ -1,0 +1,231 @@
+"""The learned policy against the region controller: README's "A learned policy" results.
+
+``python tools/policy_report.py [DIR] [--tables-only] [--no-campaign]`` (default DIR
+``docs/results/learned_policy``), from the repository root:
+
+1. single runs, ``odin-sim compare`` of :data:`CONTROLLERS` on each case of :data:`CASES`
+   (station keeping and the paper's case (a), ideal and realistic sensing, thruster 1 dead
+   under the blind and the fault-tolerant allocator), every scenario as shipped; each
+   ``metrics.json`` is kept in ``DIR/<case>/``;
+2. the 50-seed campaign ``examples/learned_policy_campaign.toml`` (``odin-sim sweep``: the
+   current's direction drawn per seed at the paper's 0.0866 m/s, station keeping and case
+   (a)) into ``DIR/campaign/`` (runs.parquet, summary.json, summary.md, figures/);
+3. ``DIR/energy_vs_error.png``: per campaign run, the thrust energy ∫Σu² dt against the
+   distance beyond the region, both controllers;
+4. ``DIR/summary.md``: the tables README quotes, also printed.
+
+``--tables-only`` rewrites the tables and the figure from the kept files and runs nothing;
+``--no-campaign`` skips step 2 (the tables then read the kept campaign).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pyarrow.parquet as pq
+
+from odin_sim.common.atomic import write_text
+from odin_sim.runs import cli
+
+POLICY = "examples/learned_policy.py:Policy"
+CONTROLLERS = ("stsmc", "region_stsmc", POLICY)
+"""Compared in every case: the point STSMC, the region controller, the policy."""
+CAMPAIGN = "examples/learned_policy_campaign.toml"
+CASES: dict[str, tuple[str, list[str], str]] = {
+    "station-keeping": ("station-keeping", [], "station keeping, ideal sensing"),
+    "station-keeping-sensed": (
+        "station-keeping", ['sensing.mode="realistic"'], "station keeping, realistic sensing"
+    ),
+    "paper-constant": ("paper-constant", [], "case (a), ideal sensing"),
+    "paper-constant-sensed": ("paper-constant-sensed", [], "case (a), realistic sensing"),
+    "paper-constant-fault-blind": (
+        "paper-constant-fault", ["thrusters.allocator=pseudo_inverse"],
+        "case (a), thruster 1 dead at 150 s, blind allocator",
+    ),
+    "paper-constant-fault-tolerant": (
+        "paper-constant-fault", ["thrusters.allocator=box_qp"],
+        "case (a), thruster 1 dead at 150 s, fault-tolerant allocator",
+    ),
+}  # fmt: skip
+"""Case folder → (scenario, overrides, label)."""
+
+
+def _name(controller: str) -> str:
+    return controller.rpartition(":")[2] if ":" in controller else controller
+
+
+def run_cases(root: Path) -> int:
+    """Step 1: each case's ``metrics.json`` into ``root/<case>/``; the exit status."""
+    for case, (scenario, overrides, label) in CASES.items():
+        print(f"{case}: {label}", flush=True)
+        with tempfile.TemporaryDirectory() as scratch:
+            out = Path(scratch) / "out"
+            argv = ["compare", scenario, "--out", str(out), "--quiet", "--jobs", "2"]
+            for controller in CONTROLLERS:
+                argv += ["--controller", controller]
+            for override in overrides:
+                argv += ["--set", override]
+            status = cli.main(argv)
+            if status != 0:
+                return status
+            target = root / case
+            shutil.rmtree(target, ignore_errors=True)
+            target.mkdir(parents=True)
+            shutil.copy2(out / "metrics.json", target / "metrics.json")
+    return 0
+
+
+def _row(label: str, name: str, m: dict) -> str:
+    whole = m["whole_run"]
+    return (
+        f"| {label} | {name} | {m['max_error_m']:.3f} | {m['max_excess_m']:.3f} "
+        f"| {m['inside_region_fraction']:.2f} | {m['force_norm_N']:.1f} "
+        f"| {m['thruster_effort_sq']:.0f} | {whole['thruster_effort_sq']:.0f} "
+        f"| {whole['max_excess_m']:.3f} | {m['chattering']:.1f} |"
+    )
+
+
+def case_table(root: Path) -> str:
+    """One row per case and controller: the window's figures, and the whole run's."""
+    lines = [
+        "| case | controller | max error [m] | beyond r [m] | inside [-] | force 2-norm [N] "
+        "| thrust energy [N² s] | whole run: thrust energy [N² s] | whole run: beyond r [m] "
+        "| chattering [N/s] |",
+        "|" + " --- |" * 10,
+    ]
+    for case, (_, _, label) in CASES.items():
+        runs = json.loads((root / case / "metrics.json").read_text())["runs"]
+        for controller in CONTROLLERS:
+            lines.append(_row(label, _name(controller), runs[_name(controller)]))
+    return "\n".join(lines)
+
+
+def _campaign_rows(root: Path) -> dict:
+    table = pq.read_table(root / "campaign" / "runs.parquet").to_pydict()
+    return table
+
+
+METRICS = (
+    ("metrics.max_excess_m", "beyond r [m]", 3),
+    ("metrics.max_error_m", "max error [m]", 3),
+    ("metrics.force_norm_N", "force 2-norm [N]", 1),
+    ("metrics.thruster_effort_sq", "thrust energy [N² s]", 0),
+)
+
+
+def campaign_table(root: Path) -> str:
+    """Per scenario and controller over the 50 seeds: median [min, max] of each figure, and
+    the share of seeds in which the policy spent less thrust energy than region_stsmc."""
+    rows = _campaign_rows(root)
+    scenarios = sorted(set(rows["scenario"]))
+    header = "| scenario | controller | runs | " + " | ".join(m[1] for m in METRICS) + " |"
+    lines = [header, "|" + " --- |" * (3 + len(METRICS))]
+    verdicts = []
+    for scenario in scenarios:
+        per = {}
+        for controller in ("region_stsmc", "Policy"):
+            keep = [
+                i for i, (s, c, st) in enumerate(
+                    zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
+                if s == scenario and c == controller and st == "ok"
+            ]  # fmt: skip
+            seeds = [rows["seed"][i] for i in keep]
+            cells = []
+            per[controller] = {}
+            for key, _, digits in METRICS:
+                values = np.array([rows[key][i] for i in keep], dtype=float)
+                per[controller][key] = dict(zip(seeds, values, strict=True))
+                cells.append(
+                    f"{np.median(values):.{digits}f} [{values.min():.{digits}f}, "
+                    f"{values.max():.{digits}f}]"
+                )
+            lines.append(f"| {scenario} | {controller} | {len(keep)} | " + " | ".join(cells) + " |")
+        energy = "metrics.thruster_effort_sq"
+        excess = "metrics.max_excess_m"
+        common = sorted(set(per["region_stsmc"][energy]) & set(per["Policy"][energy]))
+        less_energy = sum(per["Policy"][energy][s] < per["region_stsmc"][energy][s] for s in common)
+        both = sum(
+            per["Policy"][energy][s] < per["region_stsmc"][energy][s]
+            and per["Policy"][excess][s] <= per["region_stsmc"][excess][s]
+            for s in common
+        )
+        ratio = np.median([per["Policy"][energy][s] / per["region_stsmc"][energy][s] for s in common])
+        verdicts.append(
+            f"- {scenario}: the policy spent less thrust energy than region_stsmc in "
+            f"{less_energy} of {len(common)} paired seeds, less energy at no larger excess "
+            f"beyond the region in {both}; median energy ratio policy/region_stsmc "
+            f"{ratio:.2f}."
+        )
+    return "\n".join(lines) + "\n\n" + "\n".join(verdicts)
+
+
+def energy_figure(root: Path) -> None:
+    """Step 3: thrust energy against the excess beyond the region, per campaign run."""
+    rows = _campaign_rows(root)
+    scenarios = sorted(set(rows["scenario"]))
+    figure, axes = plt.subplots(1, len(scenarios), figsize=(5 * len(scenarios), 4))
+    for axis, scenario in zip(np.atleast_1d(axes), scenarios, strict=True):
+        for controller, marker in (("region_stsmc", "o"), ("Policy", "^")):
+            keep = [
+                i for i, (s, c, st) in enumerate(
+                    zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
+                if s == scenario and c == controller and st == "ok"
+            ]  # fmt: skip
+            axis.scatter(
+                [1e3 * rows["metrics.max_excess_m"][i] for i in keep],
+                [rows["metrics.thruster_effort_sq"][i] for i in keep],
+                marker=marker, s=16, alpha=0.7, label=controller,
+            )  # fmt: skip
+        axis.set_title(f"{scenario}: 50 current directions (window)", fontsize=10)
+        axis.set_xlabel("max distance beyond the 0.2 m region [mm]")
+        axis.set_ylabel("thrust energy ∫Σu² dt [N² s]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(root / "energy_vs_error.png", dpi=110)
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the cases and the campaign, write the figure and the tables; the exit status."""
+    args = sys.argv[1:] if argv is None else argv
+    tables_only = "--tables-only" in args
+    no_campaign = tables_only or "--no-campaign" in args
+    args = [a for a in args if a not in ("--tables-only", "--no-campaign")]
+    root = Path(args[0]) if args else Path("docs/results/learned_policy")
+    root.mkdir(parents=True, exist_ok=True)
+    if not tables_only:
+        status = run_cases(root)
+        if status != 0:
+            return status
+    if not no_campaign:
+        campaign = root / "campaign"
+        shutil.rmtree(campaign, ignore_errors=True)
+        status = cli.main(["sweep", CAMPAIGN, "--out", str(campaign), "--quiet"])
+        if status != 0:
+            return status
+    energy_figure(root)
+    text = (
+        "Single runs (scenarios as shipped; window = the current's window):\n\n"
+        + case_table(root)
+        + "\n\nCampaign (examples/learned_policy_campaign.toml), median [min, max] over the "
+        "seeds, window figures:\n\n"
+        + campaign_table(root)
+        + "\n"
+    )
+    write_text(root / "summary.md", text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
