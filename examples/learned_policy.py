@@ -124,7 +124,7 @@ def _array(path: Path, arrays: dict, key: str, ndim: int) -> np.ndarray:
     value = arrays[key]
     if value.ndim != ndim or value.dtype.kind not in "fiu":
         raise _bad(path, f"{key}: expected a {ndim}-D array of numbers, got shape {value.shape}")
-    value = np.ascontiguousarray(value, dtype=np.float64)
+    value = np.array(value, dtype=np.float64, order="C")  # keeps 0-D arrays 0-D
     if not np.all(np.isfinite(value)):
         raise _bad(path, f"{key}: expected finite numbers")
     return value

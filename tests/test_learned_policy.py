@@ -65,10 +65,10 @@ def short_run():
 def test_plugin_runs_a_short_scenario(short_run) -> None:
     """From the committed weights: finite, within τ_max, held for the trained period."""
     s = short_run.signals
-    assert np.all(np.isfinite(s.eta)) and np.all(np.isfinite(s.tau))
-    assert np.all(np.abs(s.tau) <= WEIGHTS.wrench_limit * (1 + 1e-12))
+    assert np.all(np.isfinite(s.eta)) and np.all(np.isfinite(s.wrench_command))
+    assert np.all(np.abs(s.wrench_command) <= WEIGHTS.wrench_limit * (1 + 1e-12))
     hold = round(WEIGHTS.period_s * 1000.0)  # ticks of 1 ms
-    changes = np.flatnonzero(np.any(np.diff(s.tau, axis=0) != 0.0, axis=1)) + 1
+    changes = np.flatnonzero(np.any(np.diff(s.wrench_command, axis=0) != 0.0, axis=1)) + 1
     assert changes.size > 0 and np.all(changes % hold == 0)
 
 
@@ -82,12 +82,12 @@ def test_plugin_wrench_is_the_policy_of_the_observation(short_run) -> None:
         tick[1] = 0.001
         tick[2:8] = s.eta_measured[row]
         tick[8:14] = s.nu_measured[row]
-        tick[14:17] = s.p_d[row]
-        tick[17:20] = s.v_d[row]
+        tick[14:17] = s.position_desired[row]
+        # v_d = 0 (a fixed point; the signals do not hold it)
         observation = np.empty(18)
         LP.env_observation(tick, observation)
         expected = LP.policy_action(WEIGHTS, observation) * WEIGHTS.wrench_limit
-        np.testing.assert_allclose(s.tau[row], expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(s.wrench_command[row], expected, rtol=1e-12, atol=1e-12)
 
 
 def _episode(options: dict, seed: int):
@@ -118,18 +118,45 @@ def _episode(options: dict, seed: int):
     return overrides, np.array(observations), np.array(wrenches)
 
 
-@pytest.mark.parametrize("sensing", ["ideal", "realistic"])
+SENSED = {  # the realistic sensors at the 20 Hz agent rate (sensors sample on control ticks)
+    "sensing": "realistic",
+    "set": ["sensing.imu.rate_hz=20.0", "sensing.ahrs.rate_hz=20.0"],
+}
+
+
+@pytest.mark.parametrize("sensing", [{}, SENSED], ids=["ideal", "realistic"])
 def test_plugin_equals_the_environment(sensing) -> None:
     """Step by step (kernel vs the env's wrench for the same tick record), and as a whole:
     ``run`` of the episode's scenario with the plug-in reproduces the episode."""
-    options = {**WEIGHTS.training["env_options"], "duration_s": 4.0, "sensing": sensing}
+    options = {**WEIGHTS.training["env_options"], "duration_s": 4.0, **sensing}
     overrides, observations, wrenches = _episode(options, seed=7)
     scenario = load_scenario("station-keeping", overrides)
     s = run(scenario, SPEC).signals
     assert s.time_s.shape[0] == observations.shape[0]
     np.testing.assert_allclose(s.eta_measured[:, 3:], observations[:, 3:6], rtol=0, atol=1e-9)
     np.testing.assert_allclose(s.nu_measured, observations[:, 6:12], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(s.tau, wrenches, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(s.wrench_command, wrenches, rtol=1e-9, atol=1e-9)
+
+
+def test_observation_clean_up_is_the_environments() -> None:
+    """Out-of-box angles and non-finite entries: the plug-in's observation is what the
+    environment hands the agent (``OdinEnv._observation``) for the same raw record."""
+    from odin_sim.envs.kernels import observation_into
+
+    env = gym.make("odin_sim/StationKeeping-v0")
+    env.reset(seed=0)
+    tick = np.zeros(23)
+    tick[1] = 0.05
+    tick[2:8] = [0.3, np.nan, -1.0, 4.0, -2.0, -3.5]  # roll 4 rad, pitch −2 rad, yaw −3.5 rad
+    tick[8:14] = [np.inf, -np.inf, 0.1, 0.0, np.nan, 0.2]
+    tick[14:17] = [0.0, 0.0, -1.0]
+    observation_into(tick, np.empty((3, 3)), env.unwrapped.vehicle.io.observation)
+    expected = env.unwrapped._observation()
+    ours = np.empty(18)
+    LP.env_observation(tick, ours)
+    np.testing.assert_array_equal(ours, expected)
+    assert ours[3] == np.pi and ours[4] == -np.pi / 2 and ours[5] == -np.pi
+    env.close()
 
 
 # --------------------------------------------------------------------------- bad weights files

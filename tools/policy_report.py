@@ -136,7 +136,7 @@ def campaign_table(root: Path) -> str:
             keep = [
                 i for i, (s, c, st) in enumerate(
                     zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
-                if s == scenario and c == controller and st == "ok"
+                if s == scenario and _name(c) == controller and st == "ok"
             ]  # fmt: skip
             seeds = [rows["seed"][i] for i in keep]
             cells = []
@@ -158,7 +158,9 @@ def campaign_table(root: Path) -> str:
             and per["Policy"][excess][s] <= per["region_stsmc"][excess][s]
             for s in common
         )
-        ratio = np.median([per["Policy"][energy][s] / per["region_stsmc"][energy][s] for s in common])
+        ratio = np.median(
+            [per["Policy"][energy][s] / per["region_stsmc"][energy][s] for s in common]
+        )
         verdicts.append(
             f"- {scenario}: the policy spent less thrust energy than region_stsmc in "
             f"{less_energy} of {len(common)} paired seeds, less energy at no larger excess "
@@ -178,7 +180,7 @@ def energy_figure(root: Path) -> None:
             keep = [
                 i for i, (s, c, st) in enumerate(
                     zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
-                if s == scenario and c == controller and st == "ok"
+                if s == scenario and _name(c) == controller and st == "ok"
             ]  # fmt: skip
             axis.scatter(
                 [1e3 * rows["metrics.max_excess_m"][i] for i in keep],
@@ -218,9 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         "Single runs (scenarios as shipped; window = the current's window):\n\n"
         + case_table(root)
         + "\n\nCampaign (examples/learned_policy_campaign.toml), median [min, max] over the "
-        "seeds, window figures:\n\n"
-        + campaign_table(root)
-        + "\n"
+        "seeds, window figures:\n\n" + campaign_table(root) + "\n"
     )
     write_text(root / "summary.md", text)
     print(text)
