@@ -11,6 +11,7 @@ returns the wrench the environment wrote for the same action.
 from __future__ import annotations
 
 import importlib.util
+import json
 import shutil
 import subprocess
 import sys
@@ -229,3 +230,26 @@ def test_weights_variable_names_another_file(tmp_path) -> None:
     )  # fmt: skip
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "other.npz: no such file" in done.stderr
+
+
+# --------------------------------------------------------------------------- committed results
+
+RESULTS = REPO / "docs" / "results" / "learned_policy"
+
+
+@pytest.mark.parametrize("case", ["station-keeping", "paper-constant-sensed"])
+def test_committed_policy_results_reproduce(case) -> None:
+    """tools/policy_report.py's figures for the policy rerun from the committed weights
+    (tolerances of tests/test_paper_results.py)."""
+    from odin_sim.runs.loop.closed_loop import run_streaming
+    from tests.test_paper_results import REL_TOL, _differences
+
+    data = json.loads((RESULTS / case / "metrics.json").read_text())
+    scenario = load_scenario(data["scenario"], list(data["meta"]["overrides"]))
+    fresh = run_streaming(scenario, SPEC).metrics
+    differences = _differences(data["runs"]["Policy"], fresh, "metrics")
+    assert not differences, (
+        f"docs/results/learned_policy/{case}: {len(differences)} figure(s) changed beyond "
+        f"{REL_TOL} (regenerate with python tools/policy_report.py):\n  "
+        + "\n  ".join(differences[:10])
+    )

@@ -12,7 +12,9 @@
    (a)) into ``DIR/campaign/`` (runs.parquet, summary.json, summary.md, figures/);
 3. ``DIR/energy_vs_error.png``: per campaign run, the thrust energy ∫Σu² dt against the
    distance beyond the region, both controllers;
-4. ``DIR/summary.md``: the tables README quotes, also printed.
+4. ``DIR/env_returns.json``: the returns in the training environment on the trainer's
+   evaluation seeds, of the weights and of the zero action (the floor to beat);
+5. ``DIR/summary.md``: the tables README quotes, also printed.
 
 ``--tables-only`` rewrites the tables and the figure from the kept files and runs nothing;
 ``--no-campaign`` skips step 2 (the tables then read the kept campaign).
@@ -197,6 +199,49 @@ def energy_figure(root: Path) -> None:
     plt.close(figure)
 
 
+EVAL_SEEDS = range(10_000, 10_020)
+"""The trainer's evaluation episodes (tools/train_policy.py's EVAL_SEED …, 20 of them)."""
+
+
+def env_returns(root: Path) -> dict:
+    """The returns in the training environment on the trainer's evaluation seeds, of the
+    committed weights (numpy) and of the zero action (no thrust), into
+    ``root/env_returns.json``: the floor a learned policy has to beat."""
+    import gymnasium as gym
+
+    import odin_sim.envs  # noqa: F401  (registers the environments)
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+    import learned_policy
+
+    weights = learned_policy.load_weights(learned_policy.DEFAULT_WEIGHTS)
+    env = gym.make("odin_sim/StationKeeping-v0", **weights.training["env_options"])
+    result: dict[str, dict] = {}
+    for label, act in (
+        ("policy", lambda o: learned_policy.policy_action(weights, o)),
+        ("zero action", lambda o: np.zeros(6)),
+    ):
+        returns, excess = [], []
+        for seed in EVAL_SEEDS:
+            observation, _ = env.reset(seed=seed)
+            total, done = 0.0, False
+            while not done:
+                observation, reward, terminated, truncated, info = env.step(act(observation))
+                total += reward
+                done = terminated or truncated
+            returns.append(total)
+            excess.append(info["metrics"]["whole_run"]["max_excess_m"])
+        result[label] = {
+            "mean_return": float(np.mean(returns)),
+            "returns": [float(r) for r in returns],
+            "median_max_excess_m": float(np.median(excess)),
+        }
+    env.close()
+    data = {"env_id": "odin_sim/StationKeeping-v0", "seeds": list(EVAL_SEEDS), **result}
+    write_text(root / "env_returns.json", json.dumps(data, indent=2) + "\n")
+    return data
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the cases and the campaign, write the figure and the tables; the exit status."""
     args = sys.argv[1:] if argv is None else argv
@@ -215,12 +260,19 @@ def main(argv: list[str] | None = None) -> int:
         status = cli.main(["sweep", CAMPAIGN, "--out", str(campaign), "--quiet"])
         if status != 0:
             return status
+    if not tables_only:
+        env_returns(root)
+    returns = json.loads((root / "env_returns.json").read_text())
     energy_figure(root)
     text = (
         "Single runs (scenarios as shipped; window = the current's window):\n\n"
         + case_table(root)
         + "\n\nCampaign (examples/learned_policy_campaign.toml), median [min, max] over the "
-        "seeds, window figures:\n\n" + campaign_table(root) + "\n"
+        "seeds, window figures:\n\n" + campaign_table(root) + "\n\n"
+        "In the training environment (StationKeeping-v0, the trainer's options), mean return "
+        f"over the {len(returns['seeds'])} evaluation seeds (higher is better): policy "
+        f"{returns['policy']['mean_return']:.0f}, zero action "
+        f"{returns['zero action']['mean_return']:.0f}.\n"
     )
     write_text(root / "summary.md", text)
     print(text)
