@@ -10,8 +10,9 @@ Run it like any controller::
 It computes what the environment ``odin_sim/StationKeeping-v0`` does with the policy's action:
 
 1. the observation o (18) exactly as the environment builds it from the tick record
-   (``odin_sim.envs.kernels.observation_into``, the same function): measured η (6) [m, rad],
-   measured ν (6) [m/s, rad/s], Rᵀ(p_d − p) (3) [m], v_d (3) [m/s];
+   (``odin_sim.envs.kernels.observation_into``, the same function, then the angles clipped to
+   the observation box as the environment clips them): measured η (6) [m, rad], measured ν
+   (6) [m/s, rad/s], Rᵀ(p_d − p) (3) [m], v_d (3) [m/s];
 2. the network's input x_j = o[index_j] · scale_j (the file's ``observation_index`` and
    ``observation_scale``: the training wrapper's selection and scaling; the world position
    η[0:3] is not among them, so the policy does not depend on where the set point is);
@@ -75,7 +76,6 @@ ACTION_SIZE = 6
 """The action: the normalized body wrench a (6) [-]."""
 MAX_LAYERS = 8
 """Most layers a file may have [-] (a sanity bound on the header)."""
-_LARGEST = float(np.finfo(np.float64).max)
 STATE_SIZE = 7
 """Kernel state: ticks until the next evaluation [-], then the held τ (6) [N, N m]."""
 HEADER = 3
@@ -266,19 +266,16 @@ def _expected_length(parameters: np.ndarray) -> int:
 @njit(cache=True)
 def env_observation(tick: np.ndarray, observation: np.ndarray) -> None:
     """The environment's observation (18) of a tick record: ``observation_into``, then what
-    ``OdinEnv`` does to it (NaN → 0, ±inf → ±largest float, angles clipped to the box)."""
+    ``OdinEnv._observation`` does to it on a step that is not unstable (the angles clipped to
+    the box; NaN passes, as through ``np.clip``; after an unstable step the episode ends, so
+    no action is taken on the environment's scrubbed observation)."""
     observation_into(tick, np.empty((3, 3)), observation)
-    for i in range(OBSERVATION_SIZE):
-        value = observation[i]
-        if math.isnan(value):
-            observation[i] = 0.0
-        elif value > _LARGEST:
-            observation[i] = _LARGEST
-        elif value < -_LARGEST:
-            observation[i] = -_LARGEST
     for i in range(3):
         bound = math.pi / 2 if i == 1 else math.pi
-        observation[3 + i] = min(max(observation[3 + i], -bound), bound)
+        if observation[3 + i] < -bound:
+            observation[3 + i] = -bound
+        elif observation[3 + i] > bound:
+            observation[3 + i] = bound
 
 
 @njit(cache=True)

@@ -25,8 +25,8 @@ import odin_sim.envs  # noqa: F401  (registers the environments)
 from odin_sim.control.interface import OUT_SIZE, OUT_SLIDING, OUT_TAU
 from odin_sim.runs.config.scenario import load_scenario
 from odin_sim.runs.loop.closed_loop import run
+from tests.support.paths import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 MODULE = REPO / "examples" / "learned_policy.py"
 SPEC = f"{MODULE}:Policy"
 SHORT = ["duration_s=3", "current.window.start_s=0.5", "current.window.end_s=2.5"]
@@ -141,7 +141,8 @@ def test_plugin_equals_the_environment(sensing) -> None:
 
 def test_observation_clean_up_is_the_environments() -> None:
     """Out-of-box angles and non-finite entries: the plug-in's observation is what the
-    environment hands the agent (``OdinEnv._observation``) for the same raw record."""
+    environment hands the agent after a step (``OdinEnv._observation``, not unstable) for the
+    same raw record."""
     from odin_sim.envs.kernels import observation_into
 
     env = gym.make("odin_sim/StationKeeping-v0")
@@ -157,6 +158,7 @@ def test_observation_clean_up_is_the_environments() -> None:
     LP.env_observation(tick, ours)
     np.testing.assert_array_equal(ours, expected)
     assert ours[3] == np.pi and ours[4] == -np.pi / 2 and ours[5] == -np.pi
+    assert np.isnan(ours[1]) and ours[6] == np.inf  # passed on, as the environment does
     env.close()
 
 
@@ -242,7 +244,7 @@ def test_committed_policy_results_reproduce(case) -> None:
     """tools/policy_report.py's figures for the policy rerun from the committed weights
     (tolerances of tests/test_paper_results.py)."""
     from odin_sim.runs.loop.closed_loop import run_streaming
-    from tests.test_paper_results import REL_TOL, _differences
+    from tests.results.test_paper_results import REL_TOL, _differences
 
     data = json.loads((RESULTS / case / "metrics.json").read_text())
     scenario = load_scenario(data["scenario"], list(data["meta"]["overrides"]))
