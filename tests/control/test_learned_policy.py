@@ -244,12 +244,12 @@ def test_committed_policy_results_reproduce(case) -> None:
     """tools/policy_report.py's figures for the policy rerun from the committed weights
     (tolerances of tests/test_paper_results.py)."""
     from odin_sim.runs.loop.closed_loop import run_streaming
-    from tests.results.test_paper_results import REL_TOL, _differences
+    from tests.support.metric_differences import REL_TOL, committed_differences
 
     data = json.loads((RESULTS / case / "metrics.json").read_text())
     scenario = load_scenario(data["scenario"], list(data["meta"]["overrides"]))
     fresh = run_streaming(scenario, SPEC).metrics
-    differences = _differences(data["runs"]["Policy"], fresh, "metrics")
+    differences = committed_differences(data["runs"]["Policy"], fresh, "metrics")
     assert not differences, (
         f"docs/results/learned_policy/{case}: {len(differences)} figure(s) changed beyond "
         f"{REL_TOL} (regenerate with python tools/policy_report.py):\n  "
