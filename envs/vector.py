@@ -50,7 +50,6 @@ from odin_sim.envs.kernels import NEEDS_INPUTS, UNSTABLE, fleet_act, fleet_act_s
 from odin_sim.envs.options import EnvOptionError, parse_options
 from odin_sim.envs.sources import EpisodeSource
 from odin_sim.envs.vehicle import make_vehicles
-from odin_sim.runs.loop.closed_loop import fault_setup, sensing_config
 
 
 class OdinVectorEnv(gym.vector.VectorEnv):
@@ -64,8 +63,8 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         self.options = parse_options(source.env_id, source.options, options)
         self.source = source(self.options)
         base = self.source.base
-        if sensing_config(base).realistic or (
-            self.options["action"] == "wrench" and fault_setup(base).allocator != "pseudo_inverse"
+        if base.sensing.realistic or (
+            self.options["action"] == "wrench" and base.faults.allocator != "pseudo_inverse"
         ):
             raise EnvOptionError(
                 f"{source.env_id}: vector_entry_point: expected ideal sensing and the "

@@ -38,7 +38,6 @@ from odin_sim.runs.loop.closed_loop import (
     chunk_signals,
     make_simulator,
     prepare,
-    sensing_config,
     time_grid,
 )
 from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
@@ -244,7 +243,7 @@ class Vehicle:
             return schedule, sensing
         scenario = self.scenario
         stream = NoiseStream(
-            sensing_config(scenario), scenario.seed, self.n_ticks + 1, scenario.control_rate_hz
+            scenario.sensing, scenario.seed, self.n_ticks + 1, scenario.control_rate_hz
         )  # type: ignore[union-attr]
         for first in range(0, self.n_ticks, self.chunk_ticks):
             stream.chunk(first, min(self.chunk_ticks, self.n_ticks - first))
