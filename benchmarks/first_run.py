@@ -16,13 +16,24 @@ Run by hand (not a timed test), from the repository root, optionally against ano
    with ``--figures``; each with its CPU time (user + system of the command and its
    processes), which other jobs on the machine disturb less than the wall time.
 
+4. **The fixed costs per process**, each a new Python of the executable's environment: the
+   interpreter alone, the CLI's imports, a worker's (the simulation's modules and numba's
+   compiler state), Rerun's (the recordings) and matplotlib's (the figures); CPU time.
+
 Every command writes into a temporary folder; rounds alternate which executable goes first.
+CPU time counts every process a command starts, also those it does not wait for (a fork
+server's workers, which the server reaps, and the server, which ends after the command): this
+script makes itself the subreaper of its descendants (Linux ``PR_SET_CHILD_SUBREAPER``) and
+reaps them all before it reads its children's CPU time. The wall time is the command's own,
+until it exits (what a user waits for). The main job's wall time is its two commands run one
+after the other as README's line runs them (the second starts as the first exits).
 The machine's load (``os.getloadavg``) is printed before and after.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import resource
 import shutil
@@ -47,20 +58,64 @@ BREAKDOWN = {
 }
 
 
-def timed(executable: Path, argv: list[str], cache: Path, work: Path) -> tuple[float, float]:
-    """(wall [s], CPU [s] of the command and its children) of ``executable argv``."""
-    out = ["--out", str(work / "out")] if argv[0] in ("run", "compare") else []
+FIXED_COSTS = {
+    "Python alone": "pass",
+    "the CLI's imports": "import odin_sim.runs.cli",
+    "a worker's imports and numba's compiler": "import odin_sim.runs.cli, "
+    "odin_sim.runs.loop.closed_loop, odin_sim.runs.metrics.stream; "
+    "from numba.core.registry import cpu_target; cpu_target.target_context.refresh()",
+    "Rerun (recordings)": "import rerun",
+    "matplotlib (figures)": "import matplotlib.figure, mpl_toolkits.mplot3d, "
+    "matplotlib.backends.backend_agg",
+}
+"""The fixed costs of a process, as ``python -c`` programs (each after a warm command)."""
+PR_SET_CHILD_SUBREAPER = 36
+
+
+def become_subreaper() -> bool:
+    """Make this process the reaper of its orphaned descendants (Linux; False elsewhere)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def reap_descendants() -> None:
+    """Wait for every descendant still running (their CPU time then counts as our children's)."""
+    while True:
+        try:
+            os.waitpid(-1, 0)
+        except ChildProcessError:
+            return
+
+
+def cpu_of_children() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(
+    executable: Path, commands: list[list[str]], cache: Path, work: Path
+) -> tuple[float, float]:
+    """(wall [s], CPU [s] of the commands and every process they started) of ``executable``
+    running ``commands`` one after the other."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    before = cpu_of_children()
     start = time.perf_counter()
-    done = subprocess.run([str(executable), *argv, *out], cwd=work, env=env,
-                          capture_output=True, text=True, check=False)  # fmt: skip
+    for argv in commands:
+        out = ["--out", str(work / "out")] if argv[0] in ("run", "compare") else []
+        if argv[0] == "-c":  # a Python program in the executable's environment
+            command = [str(executable.parent / "python"), *argv]
+        else:
+            command = [str(executable), *argv, *out]
+        done = subprocess.run(command, cwd=work, env=env, capture_output=True, text=True,
+                              check=False)  # fmt: skip
+        if done.returncode != 0:
+            sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-2000:]}")
     wall = time.perf_counter() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if done.returncode != 0:
-        sys.exit(f"{executable} {' '.join(argv)} failed:\n{done.stderr[-2000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+    reap_descendants()
+    return wall, cpu_of_children() - before
 
 
 def _cell(values: list[float]) -> str:
@@ -77,12 +132,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     executables = {"this": HERE} | ({"other": args.against} if args.against else {})
+    subreaper = become_subreaper()
     print(f"load before: {os.getloadavg()}; {os.cpu_count()} CPUs; executables: "
-          + ", ".join(f"{k} = {v}" for k, v in executables.items()), flush=True)  # fmt: skip
-    cold: dict[tuple[str, str], list[float]] = {}
-    warm: dict[tuple[str, str], list[float]] = {}
-    main_job: dict[str, list[float]] = {}
+          + ", ".join(f"{k} = {v}" for k, v in executables.items())
+          + ("" if subreaper else "; NOT a subreaper: CPU misses unreaped processes"),
+          flush=True)  # fmt: skip
+    cold: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    warm: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    main_job: dict[str, list[tuple[float, float]]] = {}
     parts: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    fixed: dict[tuple[str, str], list[tuple[float, float]]] = {}
     with tempfile.TemporaryDirectory(prefix="odin-first-run-") as scratch:
         root = Path(scratch)
         for round_ in range(args.repeats):
@@ -93,46 +152,63 @@ def main() -> None:
                     cache = root / f"cache-{name}-{label}-{round_}"
                     work = root / f"work-{name}"
                     work.mkdir(exist_ok=True)
-                    wall, _ = timed(executable, argv, cache, work)
-                    cold.setdefault((name, label), []).append(wall)
-                    wall, _ = timed(executable, argv, cache, work)
-                    warm.setdefault((name, label), []).append(wall)
-                    print(f"round {round_ + 1}, {name}, {label}: cold {cold[name, label][-1]:.2f}"
-                          f" s, warm {warm[name, label][-1]:.2f} s", flush=True)  # fmt: skip
+                    cold.setdefault((name, label), []).append(
+                        timed(executable, [argv], cache, work)
+                    )
+                    warm.setdefault((name, label), []).append(
+                        timed(executable, [argv], cache, work)
+                    )
+                    first, later = cold[name, label][-1][0], warm[name, label][-1][0]
+                    print(f"round {round_ + 1}, {name}, {label}: cold {first:.2f} s, "
+                          f"warm {later:.2f} s", flush=True)  # fmt: skip
                     if label == "compare":  # a warm cache for what follows
                         shutil.rmtree(root / f"warm-{name}", ignore_errors=True)
                         cache.rename(root / f"warm-{name}")
                     else:
                         shutil.rmtree(cache)
                 cache, work = root / f"warm-{name}", root / f"work-{name}"
-                timed(executable, MAIN_JOB[1], cache, work)  # paper-sine-noise's kernels too
-                total = sum(timed(executable, argv, cache, work)[0] for argv in MAIN_JOB)
-                main_job.setdefault(name, []).append(total)
+                timed(executable, [MAIN_JOB[1]], cache, work)  # paper-sine-noise's kernels too
+                main_job.setdefault(name, []).append(timed(executable, list(MAIN_JOB), cache, work))
                 for part, argv in BREAKDOWN.items():
-                    parts.setdefault((name, part), []).append(timed(executable, argv, cache, work))
-                print(f"round {round_ + 1}, {name}: main job {total:.2f} s", flush=True)
+                    parts.setdefault((name, part), []).append(
+                        timed(executable, [argv], cache, work)
+                    )
+                for part, program in FIXED_COSTS.items():
+                    fixed.setdefault((name, part), []).append(
+                        timed(executable, [["-c", program]], cache, work)
+                    )
+                wall, cpu = main_job[name][-1]
+                print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)",
+                      flush=True)  # fmt: skip
     print(f"\nload after: {os.getloadavg()}")
-    print("\n| command | cold [s] | warm [s] | cold / other | warm / other |")
+    _table("command", "cold", {(n, label): cold[n, label] for n, label in cold}, executables)
+    _table("command", "warm", {(n, label): warm[n, label] for n, label in warm}, executables)
+    _table("main job: both README compares with --figures, warm", "",
+           {(n, "main job"): v for n, v in main_job.items()}, executables)  # fmt: skip
+    _table("breakdown, warm", "", parts, executables)
+    _table("fixed cost of a process", "", fixed, executables)
+
+
+def _table(
+    heading: str,
+    kind: str,
+    rows: dict[tuple[str, str], list[tuple[float, float]]],
+    executables: dict[str, Path],
+) -> None:
+    """Median (least-most) wall and CPU time per row, and the ratios to the other executable."""
+    label = f"{heading} ({kind})" if kind else heading
+    print(f"\n| {label} | wall [s] | CPU [s] | wall / other | CPU / other |")
     print("| --- | --- | --- | --- | --- |")
+    parts = list(dict.fromkeys(part for _, part in rows))
     for name in executables:
-        for label in ("run", "compare"):
-            new_cold, new_warm = cold[name, label], warm[name, label]
-            old_cold, old_warm = cold.get(("other", label)), warm.get(("other", label))
-            print(f"| {name}: {label} | {_cell(new_cold)} | {_cell(new_warm)} "
-                  f"| {_ratio(new_cold, old_cold)} | {_ratio(new_warm, old_warm)} |")  # fmt: skip
-    print("\n| main job: both README compares with --figures, warm | wall [s] | / other |")
-    print("| --- | --- | --- |")
-    for name in executables:
-        ratio = _ratio(main_job[name], main_job.get("other"))
-        print(f"| {name} | {_cell(main_job[name])} | {ratio} |")
-    print("\n| breakdown, warm | wall [s] | CPU [s] | wall / other |")
-    print("| --- | --- | --- | --- |")
-    for name in executables:
-        for part in BREAKDOWN:
-            walls = [w for w, _ in parts[name, part]]
-            cpus = [c for _, c in parts[name, part]]
-            old = [w for w, _ in parts.get(("other", part), [])]
-            print(f"| {name}: {part} | {_cell(walls)} | {_cell(cpus)} | {_ratio(walls, old)} |")
+        for part in parts:
+            walls = [w for w, _ in rows[name, part]]
+            cpus = [c for _, c in rows[name, part]]
+            other = rows.get(("other", part), [])
+            old_walls = [w for w, _ in other] if name != "other" else None
+            old_cpus = [c for _, c in other] if name != "other" else None
+            print(f"| {name}: {part} | {_cell(walls)} | {_cell(cpus)} "
+                  f"| {_ratio(walls, old_walls)} | {_ratio(cpus, old_cpus)} |")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,13 +1,19 @@
 """``odin-sim compare``'s worker processes: started at once, kept for the whole command.
 
-The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes started with "spawn"
-(never "fork" of a process holding MuJoCo and numba state); each ends itself if the command's
-process dies (``runs.stopping.watch_parent``) and reports progress through one queue.
+The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes forked from
+multiprocessing's *fork server*: a process started afresh (as "spawn" starts one) that imports
+the simulation's modules once (:data:`WORKER_MODULES`, and matplotlib's with figures) and then
+forks each worker from itself. The server holds imported modules only (no MuJoCo model, no
+compiled or loaded kernel: those are made in the workers), so this is not the "fork" of a
+process holding MuJoCo and numba state, which the pool never does. Each worker ends itself if
+the command's process dies (``runs.stopping.watch_parent``) and reports progress through one
+queue; a worker forked by the server leaves with ``os._exit`` (multiprocessing's own way for a
+forked child), without the interpreter's teardown.
 
 What makes a command cheaper than a pool per step:
 
-- all workers start when the pool is made, each importing the simulation and loading numba's
-  compiler state while the command's own process checks the kernels and prepares the runs
+- the modules are imported once, by the server, while the command's own process checks the
+  kernels and prepares the runs; each worker then only initializes numba's compiler
   (:func:`prepare_worker`);
 - the kernels numba's cache lacks are compiled before any run, the longest first, each by one
   worker (:meth:`RunPool.warm_up`): not once by every worker whose run needs it;
@@ -34,7 +40,13 @@ WORKER_MODULES = (
     "odin_sim.runs.loop.closed_loop", "odin_sim.runs.metrics.stream",
     "odin_sim.runs.outputs.record_spool",
 )  # fmt: skip
-"""What a run imports (MuJoCo, numba, the kernels' modules): imported when a worker starts."""
+"""What a run imports (MuJoCo, numba, the kernels' modules): imported by the fork server."""
+FIGURE_MODULES = (
+    "odin_sim.runs.outputs.figures", "matplotlib.figure", "mpl_toolkits.mplot3d",
+    "matplotlib.backends.backend_agg",
+)  # fmt: skip
+"""What drawing the figures imports (``runs.outputs.figures.DRAWING_MODULES``): imported by
+the fork server too when the command draws figures."""
 _QUEUE: Any = None
 """The progress queue, in a worker process."""
 
@@ -63,16 +75,22 @@ def prepare_worker() -> None:
 
 
 def prepare_figures() -> None:
-    """Import matplotlib and the figure module (a worker with nothing left to run does this
-    while the others finish, before the figures are handed out)."""
-    importlib.import_module("odin_sim.runs.outputs.figures")
+    """Import matplotlib and the figure module, if the server has not (a worker with nothing
+    left to run does this while the others finish, before the figures are handed out)."""
+    for module in FIGURE_MODULES:
+        importlib.import_module(module)
 
 
 class RunPool:
-    """``workers`` spawn processes, started now; use as a context manager."""
+    """``workers`` processes forked from the fork server, started now (the server first, if
+    this process has none yet: it imports :data:`WORKER_MODULES`, and :data:`FIGURE_MODULES`
+    if ``figures``); use as a context manager."""
 
-    def __init__(self, workers: int) -> None:
-        context = mp.get_context("spawn")
+    def __init__(self, workers: int, figures: bool = False) -> None:
+        context = mp.get_context("forkserver")
+        # Only the server's first start reads this; a later pool of the same process forks
+        # from the server as it is (a worker imports what it lacks itself).
+        context.set_forkserver_preload([*WORKER_MODULES, *(FIGURE_MODULES if figures else ())])
         self.queue = context.Queue()
         self.workers = workers
         self.executor = cf.ProcessPoolExecutor(

@@ -10,26 +10,31 @@ For every command that runs simulations (``run``, ``compare``, ``sweep``, ``tune
   SIGHUP).
 - :func:`deferred`: a block that a stop signal must not interrupt (moving a complete result
   set into place); a signal received inside it is raised when the block ends.
-- :func:`watch_parent`: in a worker process, a daemon thread that polls ``os.getppid()``
-  every ``interval_s`` and ends the worker (``os._exit``) once its parent is gone, e.g.
-  killed with SIGKILL, which no handler sees. Chosen over Linux's ``prctl(PR_SET_PDEATHSIG)``:
-  portable, and PDEATHSIG fires when the *thread* that started the worker exits, which in a
-  process pool need not be the main thread.
+- :func:`watch_parent`: in a worker process, a daemon thread that polls every
+  ``interval_s`` and ends the worker (``os._exit``) once the command's process is gone, e.g.
+  killed with SIGKILL, which no handler sees: once that process no longer exists, or once the
+  worker's own parent (the command's process, or the fork server between them) has ended.
+  Chosen over Linux's ``prctl(PR_SET_PDEATHSIG)``: portable, and PDEATHSIG fires when the
+  *thread* that started the worker exits, which in a process pool need not be the main thread.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
+from typing import NoReturn
 
 __all__ = [
     "STOP_SIGNALS",
     "StopRequested",
     "deferred",
+    "end_process",
     "exit_status",
     "handling",
     "signal_name",
@@ -118,23 +123,58 @@ def signal_name(exc: BaseException) -> str:
 def watch_parent(
     parent: int | None = None, interval_s: float = 0.5, exit_code: int = 1
 ) -> threading.Thread:
-    """Start a daemon thread that ends this process once its parent process is gone.
+    """Start a daemon thread that ends this process once the process ``parent`` is gone.
 
     Parameters
     ----------
-    parent : the parent's process id as the parent knows it (``os.getpid()`` there), so that a
-        parent that died before the worker got here is noticed too; None: ``os.getppid()`` now
+    parent : the command's process id as it knows it (``os.getpid()`` there), so that a
+        parent that died before the worker got here is noticed too; it may be the parent's
+        parent (a worker forked by multiprocessing's fork server, ``runs.run_pool``). None:
+        ``os.getppid()`` now
     interval_s : polling period [s]; the worker ends within about this time of its parent
     exit_code : the status the worker ends with (nobody is left to read it)
     """
+    direct = os.getppid()
     if parent is None:
-        parent = os.getppid()
+        parent = direct
+
+    def alive() -> bool:
+        if os.getppid() != direct:  # the parent ended: this process was handed to another
+            return False
+        if parent == direct:
+            return True
+        try:
+            os.kill(parent, 0)  # signal 0: does the process exist?
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # it exists (another user's: not ours, but not gone)
+            pass
+        return True
 
     def watch() -> None:
-        while os.getppid() == parent:
+        while alive():
             time.sleep(interval_s)
         os._exit(exit_code)
 
     thread = threading.Thread(target=watch, name="odin-sim-parent-watch", daemon=True)
     thread.start()
     return thread
+
+
+def end_process(status: int) -> NoReturn:
+    """End this process now with exit status ``status``: for a command whose work is done.
+
+    Standard output and error are flushed and the exit handlers run (``atexit``:
+    multiprocessing's, which reaps its helper processes, and the libraries'); what is skipped
+    is the interpreter's teardown, which frees every module and object one by one: about 0.5 s
+    of CPU time once numba, MuJoCo, Rerun and matplotlib are loaded (measured on this
+    project's 2-core machine), paid by every command for nothing.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a closed pipe (``odin-sim list | head``)
+            stream.flush()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):  # what an exit handler printed
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(status)

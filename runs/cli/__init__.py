@@ -35,6 +35,8 @@ compiles each missing kernel once before the runs.
 
 from __future__ import annotations
 
+from odin_sim.runs.cli import headless  # noqa: F401  # isort: skip  (before MuJoCo is imported)
+
 import argparse
 import concurrent.futures as cf
 import contextlib
@@ -469,7 +471,7 @@ def _write_staged(
     spools.mkdir()
     bar = Progress(list(controllers), None if quiet else sys.stderr, scenario.duration_s)
     try:
-        with RunPool(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
+        with RunPool(jobs, figures) if jobs > 1 else contextlib.nullcontext() as pool:
             try:
                 outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
             finally:
@@ -875,7 +877,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``odin-sim``; returns the exit status (0 ok, 1 a run failed, 2 usage)."""
+    """Entry point of ``odin-sim``: the exit status (0 ok, 1 a run failed, 2 usage).
+
+    ``argv`` None is the console command (its arguments from ``sys.argv``): once the command is
+    done, the process ends with the status (``runs.stopping.end_process``: output flushed, exit
+    handlers run, no interpreter teardown). With ``argv`` given, the status is returned.
+    """
+    status = _main(argv)
+    if argv is None:
+        stopping.end_process(status)
+    return status
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

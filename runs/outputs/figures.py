@@ -6,27 +6,52 @@ The Rerun recordings are the interactive view; these pictures are for README and
 - ``error.png``: the position-error norm of each controller against time, the perturbation
   window shaded and the region radius marked (Fig. 5);
 - ``thrusters.png``: the eight thruster forces of each controller (Fig. 6).
+
+matplotlib is imported by the functions that draw (:func:`preload`), not with this module, so
+that a process that only names the figures (``odin-sim compare``'s own, which hands the drawing
+to its workers) never loads it.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
 
 from odin_sim.common.atomic import atomic_path
 from odin_sim.runs.outputs.record_spool import RecordRows
 from odin_sim.runs.signals import RunSignals
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 Drawn = RunSignals | RecordRows
 """What a figure draws: a run's signals, or its recorded overview (``runs.outputs.record_spool``:
 bounded, what ``odin-sim compare --figures`` passes)."""
 
 FIGURE_NAMES = ("paths_3d.png", "error.png", "thrusters.png")
+DRAWING_MODULES = (
+    "matplotlib.figure", "mpl_toolkits.mplot3d", "matplotlib.backends.backend_agg",
+)  # fmt: skip
+"""What drawing a figure imports: matplotlib's object API (no pyplot state, no display
+backend), its 3-D axes and the Agg renderer that writes the PNG."""
+
+
+def preload() -> None:
+    """Import :data:`DRAWING_MODULES` now (what the first figure would otherwise do)."""
+    for module in DRAWING_MODULES:
+        importlib.import_module(module)
+
+
+def _new_figure(**options: object) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(**options)
 
 
 def _title(name: str) -> str:
@@ -79,7 +104,7 @@ def _shade_window(axis: Axes, signals: Drawn) -> None:
 
 def _paths_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
     rows, columns = _grid(len(runs))
-    figure = Figure(figsize=(5.2 * columns, 4.4 * rows))
+    figure = _new_figure(figsize=(5.2 * columns, 4.4 * rows))
     for k, (name, signals) in enumerate(runs.items()):
         axis = figure.add_subplot(rows, columns, k + 1, projection="3d")
         desired = signals.position_desired
@@ -107,7 +132,7 @@ def _time_series_figure(
 ) -> Figure:
     """One panel per controller against time [s], the perturbation window shaded."""
     rows, columns = _grid(len(runs))
-    figure = Figure(figsize=(6.0 * columns, 3.2 * rows))
+    figure = _new_figure(figsize=(6.0 * columns, 3.2 * rows))
     axes = figure.subplots(rows, columns, squeeze=False)
     for axis, (name, signals) in zip(axes.flat, runs.items(), strict=False):
         draw(axis, signals)

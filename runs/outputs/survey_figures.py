@@ -22,8 +22,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from odin_sim.common.atomic import atomic_path
 from odin_sim.control.lawnmower import LawnmowerPath
@@ -31,6 +29,9 @@ from odin_sim.hydro.currents import TidalCurrent
 from odin_sim.runs.signals import RunSignals
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from odin_sim.runs.config.scenario import Scenario
 
 SURVEY_FIGURE_NAME = "survey.png"
@@ -63,6 +64,8 @@ def survey_figure(
     """The four panels described in the module docstring."""
     path = scenario.path
     assert isinstance(path, LawnmowerPath)
+    from matplotlib.figure import Figure  # here, not at import: see runs.outputs.figures
+
     figure = Figure(figsize=(13.0, 9.0))
     grid = figure.add_gridspec(2, 2, width_ratios=(2.3, 1.0), height_ratios=(1.25, 1.0))
     top = figure.add_subplot(grid[0, 0])

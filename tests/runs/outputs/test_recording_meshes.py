@@ -57,7 +57,7 @@ def test_a_recording_with_the_meshes_cached_does_not_import_trimesh(tmp_path: Pa
     code = (
         "import sys\n"
         "import numpy as np\n"
-        "from odin_sim.runs import recording\n"
+        "from odin_sim.runs.outputs import recording\n"
         "from odin_sim.runs.loop.closed_loop import run\n"
         "from odin_sim.runs.config.scenario import load_scenario\n"
         "s = load_scenario('station-keeping', ['duration_s=2', 'current.window.start_s=0.5',\n"
