@@ -1,20 +1,23 @@
 """``odin-sim compare``'s worker processes: started at once, kept for the whole command.
 
 The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes forked from
-multiprocessing's *fork server*: a process started afresh (as "spawn" starts one) that imports
-the simulation's modules once (:data:`WORKER_MODULES`, and matplotlib's with figures) and then
-forks each worker from itself. The server holds imported modules only (no MuJoCo model, no
-compiled or loaded kernel: those are made in the workers), so this is not the "fork" of a
-process holding MuJoCo and numba state, which the pool never does. Each worker ends itself if
-the command's process dies (``runs.stopping.watch_parent``) and reports progress through one
-queue; a worker forked by the server leaves with ``os._exit`` (multiprocessing's own way for a
-forked child), without the interpreter's teardown.
+multiprocessing's *fork server*: a process started afresh (as "spawn" starts one), with one
+Python thread, that imports once what every worker needs (:data:`WORKER_MODULES`: the run's
+modules and numba's compiler state; :data:`FIGURE_MODULES` with figures) and then forks each
+worker from itself. The server never makes a MuJoCo model, compiles or loads a kernel, or
+starts a thread of its own (numpy's and SciPy's OpenBLAS start theirs at import, and handle a
+fork); each worker loads the kernels it runs from numba's cache itself. So the pool never
+forks a process that holds a simulation, a loaded kernel or a lock another thread may hold,
+such as the command's own process (Rerun's, the queue's and the executor's threads). Each
+worker ends itself if the command's process dies (``runs.stopping.watch_parent``) and reports
+progress through one queue; a worker forked by the server leaves with ``os._exit``
+(multiprocessing's own way for a forked child), without the interpreter's teardown.
 
 What makes a command cheaper than a pool per step:
 
-- the modules are imported once, by the server, while the command's own process checks the
-  kernels and prepares the runs; each worker then only initializes numba's compiler
-  (:func:`prepare_worker`);
+- the modules are imported and numba's compiler state made once, by the server, while the
+  command's own process checks the kernels and prepares the runs; a forked worker starts
+  ready (:func:`prepare_worker` has nothing left to do);
 - the kernels numba's cache lacks are compiled before any run, the longest first, each by one
   worker (:meth:`RunPool.warm_up`): not once by every worker whose run needs it;
 - after the runs, the same workers draw the figures (each in its own process: they share
@@ -36,11 +39,9 @@ from typing import Any
 
 from odin_sim.runs import stopping
 
-WORKER_MODULES = (
-    "odin_sim.runs.loop.closed_loop", "odin_sim.runs.metrics.stream",
-    "odin_sim.runs.outputs.record_spool",
-)  # fmt: skip
-"""What a run imports (MuJoCo, numba, the kernels' modules): imported by the fork server."""
+WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
+"""What a run needs before its first kernel call (``runs.loop.numba_ready``: the run's modules,
+MuJoCo, numba, and numba's compiler state): imported by the fork server."""
 FIGURE_MODULES = (
     "odin_sim.runs.outputs.figures", "matplotlib.figure", "mpl_toolkits.mplot3d",
     "matplotlib.backends.backend_agg",
@@ -65,13 +66,11 @@ def report(name: str, fraction: float) -> None:
 
 
 def prepare_worker() -> None:
-    """Import the simulation and initialize numba's compiler (what a worker's first run would
-    do, done while the command's process is still preparing)."""
-    from numba.core.registry import cpu_target
-
+    """Make this worker ready for its first run (``runs.loop.numba_ready``): nothing to do in a
+    worker forked from a server that imported it, all of it in one forked from a server that
+    did not (a later pool of the same command)."""
     for module in WORKER_MODULES:
         importlib.import_module(module)
-    cpu_target.target_context.refresh()
 
 
 def prepare_figures() -> None:
