@@ -130,7 +130,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, help="another install's odin-sim executable")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cold-repeats", type=int, help="rounds with the cold commands "
+                        "(default: all; each compiles every kernel, minutes on a busy machine)")
     args = parser.parse_args()
+    cold_rounds = args.repeats if args.cold_repeats is None else args.cold_repeats
     executables = {"this": HERE} | ({"other": args.against} if args.against else {})
     subreaper = become_subreaper()
     print(f"load before: {os.getloadavg()}; {os.cpu_count()} CPUs; executables: "
@@ -148,7 +151,8 @@ def main() -> None:
             names = list(executables) if round_ % 2 == 0 else list(executables)[::-1]
             for name in names:
                 executable = executables[name]
-                for label, argv in (("run", RUN), ("compare", COMPARE)):
+                cold_commands = (("run", RUN), ("compare", COMPARE)) if round_ < cold_rounds else ()
+                for label, argv in cold_commands:  # later rounds: round 1's warm cache serves
                     cache = root / f"cache-{name}-{label}-{round_}"
                     work = root / f"work-{name}"
                     work.mkdir(exist_ok=True)

@@ -1,5 +1,8 @@
-"""The comparison figures: three PNGs per comparison, written atomically."""
+"""The comparison figures: three PNGs per comparison, written atomically, drawn in the
+workers of ``odin-sim compare`` (matplotlib is never loaded by the command's own process)."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -44,3 +47,42 @@ def test_no_runs_is_an_error_and_writes_nothing(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="runs: expected at least one"):
         write_comparison_figures(tmp_path / "figs", {}, "empty")
     assert not (tmp_path / "figs").exists()
+
+
+def _python(code: str, cwd: Path, env: dict | None = None) -> str:
+    done = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                          timeout=600, env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_naming_the_figures_does_not_import_matplotlib(tmp_path: Path) -> None:
+    code = (
+        "import sys\n"
+        "from odin_sim.runs.outputs import figures, survey_figures\n"
+        "print(figures.FIGURE_NAMES, 'matplotlib' in sys.modules)\n"
+    )
+    assert _python(code, tmp_path).split()[-1] == "False"
+
+
+def test_compare_draws_its_figures_in_the_workers_never_in_its_own_process(
+    tmp_path: Path,
+) -> None:
+    """``odin-sim compare --figures``'s own process hands the drawing to its workers
+    (runs.run_pool): it never loads matplotlib, and the three figures are written."""
+    out = tmp_path / "out"
+    argv = [
+        "compare", "station-keeping", "-c", "smc", "-c", "stsmc", "-j", "2", "--figures",
+        "-q", "--out", str(out), "--set", "duration_s=3", "--set", "current.window.start_s=1",
+        "--set", "current.window.end_s=2.5", "--set", "current.window.ramp_s=0.2",
+    ]  # fmt: skip
+    code = (
+        "import sys\n"
+        "from odin_sim.runs import cli\n"
+        f"assert cli.main({argv!r}) == 0\n"
+        "print('matplotlib' in sys.modules)\n"
+    )
+    assert _python(code, tmp_path).strip() == "False"
+    assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(FIGURE_NAMES)
+    for name in FIGURE_NAMES:
+        assert (out / "figures" / name).read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
