@@ -130,8 +130,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, help="another install's odin-sim executable")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--cold-repeats", type=int, help="rounds with the cold commands "
-                        "(default: all; each compiles every kernel, minutes on a busy machine)")
+    parser.add_argument(
+        "--cold-repeats",
+        type=int,
+        help="rounds with the cold commands "
+        "(default: all; each compiles every kernel, minutes on a busy machine)",
+    )
     args = parser.parse_args()
     cold_rounds = args.repeats if args.cold_repeats is None else args.cold_repeats
     executables = {"this": HERE} | ({"other": args.against} if args.against else {})
