@@ -166,9 +166,9 @@ def main() -> None:
                     warm.setdefault((name, label), []).append(
                         timed(executable, [argv], cache, work)
                     )
-                    first, later = cold[name, label][-1][0], warm[name, label][-1][0]
-                    print(f"round {round_ + 1}, {name}, {label}: cold {first:.2f} s, "
-                          f"warm {later:.2f} s", flush=True)  # fmt: skip
+                    first, later = cold[name, label][-1], warm[name, label][-1]
+                    print(f"round {round_ + 1}, {name}, {label}: wall, CPU cold {first} s, "
+                          f"warm {later} s", flush=True)  # fmt: skip
                     if label == "compare":  # a warm cache for what follows
                         shutil.rmtree(root / f"warm-{name}", ignore_errors=True)
                         cache.rename(root / f"warm-{name}")
@@ -181,10 +181,14 @@ def main() -> None:
                     parts.setdefault((name, part), []).append(
                         timed(executable, [argv], cache, work)
                     )
+                    print(f"round {round_ + 1}, {name}, {part}: wall, CPU "
+                          f"{parts[name, part][-1]} s", flush=True)  # fmt: skip
                 for part, program in FIXED_COSTS.items():
                     fixed.setdefault((name, part), []).append(
                         timed(executable, [["-c", program]], cache, work)
                     )
+                    print(f"round {round_ + 1}, {name}, {part}: wall, CPU "
+                          f"{fixed[name, part][-1]} s", flush=True)  # fmt: skip
                 wall, cpu = main_job[name][-1]
                 print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)",
                       flush=True)  # fmt: skip

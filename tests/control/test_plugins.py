@@ -26,7 +26,7 @@ from odin_sim.runs.loop.closed_loop import run
 from tests.support.paths import REPO
 
 PID_SPEC = f"{REPO / 'examples' / 'pid_controller.py'}:PID"
-PLUGINS = REPO / "tests" / "plugin_controllers.py"
+PLUGINS = REPO / "tests" / "support" / "plugin_controllers.py"
 HOLD_SPEC = f"{PLUGINS}:HOLD_WRENCH"
 SHORT = [  # station keeping, 0.05 m/s on x, y and z from 10 s to 50 s, 1 s ramps
     "duration_s=60",
