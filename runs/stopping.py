@@ -170,11 +170,8 @@ def end_process(status: int) -> NoReturn:
     of CPU time once numba, MuJoCo, Rerun and matplotlib are loaded (measured on this
     project's 2-core machine), paid by every command for nothing.
     """
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):  # a closed pipe (``odin-sim list | head``)
-            stream.flush()
     atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):  # what an exit handler printed
-        with contextlib.suppress(Exception):
+    for stream in (sys.stdout, sys.stderr):  # the command's output, and the handlers'
+        with contextlib.suppress(Exception):  # a closed pipe (``odin-sim list | head``)
             stream.flush()
     os._exit(status)

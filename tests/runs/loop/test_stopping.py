@@ -130,3 +130,21 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def test_end_process_flushes_runs_the_exit_handlers_and_ends_with_the_status() -> None:
+    code = (
+        "import atexit, sys\n"
+        "atexit.register(lambda: print('exit handler ran'))\n"  # first: it runs last
+        "from odin_sim.runs import stopping\n"
+        "print('x' * 100000)\n"  # more than a pipe's buffer: flushed by end_process, not lost
+        "sys.stderr.write('to stderr')\n"
+        "stopping.end_process(3)\n"
+        "print('never')\n"
+    )
+    buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, env=buffered)  # fmt: skip
+    assert done.returncode == 3, done.stderr
+    assert done.stdout == "x" * 100000 + "\nexit handler ran\n"
+    assert done.stderr == "to stderr"
