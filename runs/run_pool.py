@@ -38,6 +38,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from odin_sim.runs import stopping
+from odin_sim.runs.loop.kernel_needs import compile_quietly
 
 WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
 """What a run needs before its first kernel call (``runs.loop.numba_ready``: the run's modules,
@@ -129,8 +130,6 @@ class RunPool:
         for them all: each kernel is compiled once, by one worker; the others load it from
         numba's cache. A kernel that fails to compile fails again in its run, which reports
         it."""
-        from odin_sim.runs.loop.kernel_needs import compile_quietly
-
         wait_all(self.submit(compile_quietly, need) for need in needs)
 
 

@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from odin_sim.common.atomic import atomic_path
+from odin_sim.control.interface import ControllerError
+from odin_sim.control.registry import load_controller
 from odin_sim.runs.outputs.record_spool import RecordRows
 from odin_sim.runs.signals import RunSignals
 
@@ -56,9 +58,6 @@ def _new_figure(**options: object) -> Figure:
 
 def _title(name: str) -> str:
     """The controller's label (``Controller.label``), or its name if it has none."""
-    from odin_sim.control.interface import ControllerError
-    from odin_sim.control.registry import load_controller
-
     try:
         return load_controller(name).label or name
     except ControllerError:  # a name from a results file, not loadable here

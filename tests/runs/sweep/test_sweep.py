@@ -26,8 +26,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from odin_sim.runs import cli
-from odin_sim.runs.cli import sweep_cmd as sweep_cli
 from odin_sim.runs.config.campaign import load_campaign
+from odin_sim.runs.sweep import cluster as sweep_cli
 from odin_sim.runs.sweep.engine import run_campaign
 from odin_sim.runs.sweep.task import VOLATILE_COLUMNS
 from odin_sim.runs.sweep.workers import (
@@ -370,8 +370,8 @@ def test_bad_campaign_files_exit_2_and_write_nothing(tmp_path: Path, user_error,
     def no_cluster(*_args, **_kwargs):
         raise AssertionError("a cluster started although the input was invalid")
 
-    monkeypatch.setattr(sweep_cli, "_start_cluster", no_cluster)
-    monkeypatch.setattr(sweep_cli, "_connect", no_cluster)
+    monkeypatch.setattr(sweep_cli, "start_local_cluster", no_cluster)
+    monkeypatch.setattr(sweep_cli, "connect", no_cluster)
     cases = [
         (
             CAMPAIGN.replace('"stsmc", "region_stsmc"', '"stsmc", "nope"'),
