@@ -86,12 +86,25 @@ def _staging(out: Path) -> list[Path]:
     return [p for p in out.iterdir() if p.name.startswith(atomic.STAGING_PREFIX)]
 
 
+def _pool_workers(root: int) -> list[Proc]:
+    """The pool's workers among ``root``'s descendants: spawned ones, or those forked by
+    multiprocessing's fork server (runs.run_pool: the server's command line, and the server
+    as their parent)."""
+    table = _processes()
+    server = "multiprocessing.forkserver"
+    return [
+        p for p in _descendants(root)
+        if "spawn_main" in p.cmdline
+        or (server in p.cmdline and server in table.get(table.get(p.pid, (0, ""))[0], (0, ""))[1])
+    ]  # fmt: skip
+
+
 def _wait_for_workers(process: subprocess.Popen, out: Path, timeout_s: float = 90) -> list[Proc]:
     """Wait until the compare has its staging folder and two pool workers running."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         assert process.poll() is None, process.communicate()
-        workers = [p for p in _descendants(process.pid) if "spawn_main" in p.cmdline]
+        workers = _pool_workers(process.pid)
         if len(workers) >= 2 and _staging(out):
             return workers
         time.sleep(0.1)
