@@ -339,7 +339,7 @@ def _write_staged(
     spools.mkdir()
     bar = Progress(list(controllers), stream, scenario.duration_s)
     try:
-        with RunPool(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
+        with RunPool(jobs, figures) if jobs > 1 else contextlib.nullcontext() as pool:
             try:
                 outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
             finally:

@@ -1,14 +1,23 @@
 """``odin-sim compare``'s worker processes: started at once, kept for the whole command.
 
-The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes started with "spawn"
-(never "fork" of a process holding MuJoCo and numba state); each ends itself if the command's
-process dies (``runs.stopping.watch_parent``) and reports progress through one queue.
+The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes forked from
+multiprocessing's *fork server*: a process started afresh (as "spawn" starts one), with one
+Python thread, that imports once what every worker needs (:data:`WORKER_MODULES`: the run's
+modules and numba's compiler state; :data:`FIGURE_MODULES` with figures) and then forks each
+worker from itself. The server never makes a MuJoCo model, compiles or loads a kernel, or
+starts a thread of its own (numpy's and SciPy's OpenBLAS start theirs at import, and handle a
+fork); each worker loads the kernels it runs from numba's cache itself. So the pool never
+forks a process that holds a simulation, a loaded kernel or a lock another thread may hold,
+such as the command's own process (Rerun's, the queue's and the executor's threads). Each
+worker ends itself if the command's process dies (``runs.stopping.watch_parent``) and reports
+progress through one queue; a worker forked by the server leaves with ``os._exit``
+(multiprocessing's own way for a forked child), without the interpreter's teardown.
 
 What makes a command cheaper than a pool per step:
 
-- all workers start when the pool is made, each importing the simulation and loading numba's
-  compiler state while the command's own process checks the kernels and prepares the runs
-  (:func:`prepare_worker`);
+- the modules are imported and numba's compiler state made once, by the server, while the
+  command's own process checks the kernels and prepares the runs; a forked worker starts
+  ready (:func:`prepare_worker` has nothing left to do);
 - the kernels numba's cache lacks are compiled before any run, the longest first, each by one
   worker (:meth:`RunPool.warm_up`): not once by every worker whose run needs it;
 - after the runs, the same workers draw the figures (each in its own process: they share
@@ -28,16 +37,18 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from numba.core.registry import cpu_target
-
 from odin_sim.runs import stopping
 from odin_sim.runs.loop.kernel_needs import compile_quietly
 
-WORKER_MODULES = (
-    "odin_sim.runs.loop.closed_loop", "odin_sim.runs.metrics.stream",
-    "odin_sim.runs.outputs.record_spool",
+WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
+"""What a run needs before its first kernel call (``runs.loop.numba_ready``: the run's modules,
+MuJoCo, numba, and numba's compiler state): imported by the fork server."""
+FIGURE_MODULES = (
+    "odin_sim.runs.outputs.figures", "matplotlib.figure", "mpl_toolkits.mplot3d",
+    "matplotlib.backends.backend_agg",
 )  # fmt: skip
-"""What a run imports (MuJoCo, numba, the kernels' modules): imported when a worker starts."""
+"""What drawing the figures imports (``runs.outputs.figures.DRAWING_MODULES``): imported by
+the fork server too when the command draws figures."""
 _QUEUE: Any = None
 """The progress queue, in a worker process."""
 
@@ -56,24 +67,30 @@ def report(name: str, fraction: float) -> None:
 
 
 def prepare_worker() -> None:
-    """Import the simulation and initialize numba's compiler (what a worker's first run would
-    do, done while the command's process is still preparing)."""
+    """Make this worker ready for its first run (``runs.loop.numba_ready``): nothing to do in a
+    worker forked from a server that imported it, all of it in one forked from a server that
+    did not (a later pool of the same command)."""
     for module in WORKER_MODULES:
         importlib.import_module(module)
-    cpu_target.target_context.refresh()
 
 
 def prepare_figures() -> None:
-    """Import matplotlib and the figure module (a worker with nothing left to run does this
-    while the others finish, before the figures are handed out)."""
-    importlib.import_module("odin_sim.runs.outputs.figures")
+    """Import matplotlib and the figure module, if the server has not (a worker with nothing
+    left to run does this while the others finish, before the figures are handed out)."""
+    for module in FIGURE_MODULES:
+        importlib.import_module(module)
 
 
 class RunPool:
-    """``workers`` spawn processes, started now; use as a context manager."""
+    """``workers`` processes forked from the fork server, started now (the server first, if
+    this process has none yet: it imports :data:`WORKER_MODULES`, and :data:`FIGURE_MODULES`
+    if ``figures``); use as a context manager."""
 
-    def __init__(self, workers: int) -> None:
-        context = mp.get_context("spawn")
+    def __init__(self, workers: int, figures: bool = False) -> None:
+        context = mp.get_context("forkserver")
+        # Only the server's first start reads this; a later pool of the same process forks
+        # from the server as it is (a worker imports what it lacks itself).
+        context.set_forkserver_preload([*WORKER_MODULES, *(FIGURE_MODULES if figures else ())])
         self.queue = context.Queue()
         self.workers = workers
         self.executor = cf.ProcessPoolExecutor(

@@ -30,6 +30,8 @@ the Python API (``odin_sim.runs``: ``record_run``, ``compare``, ``sweep_campaign
 
 from __future__ import annotations
 
+from odin_sim.runs.cli import headless  # noqa: F401  # isort: skip  (before MuJoCo is imported)
+
 import argparse
 import sys
 from collections.abc import Sequence
@@ -67,7 +69,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``odin-sim``; returns the exit status (0 ok, 1 a run failed, 2 usage)."""
+    """Entry point of ``odin-sim``: the exit status (0 ok, 1 a run failed, 2 usage).
+
+    ``argv`` None is the console command (its arguments from ``sys.argv``): once the command is
+    done, the process ends with the status (``runs.stopping.end_process``: output flushed, exit
+    handlers run, no interpreter teardown). With ``argv`` given, the status is returned.
+    """
+    status = _main(argv)
+    if argv is None:
+        stopping.end_process(status)
+    return status
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
