@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -214,6 +215,41 @@ def is_controller_kernel(kernel: object) -> bool:
     return isinstance(kernel, CFunc) and kernel._sig == KERNEL_SIGNATURE
 
 
+def _python_function(tick: Callable) -> Callable:
+    return getattr(tick, "py_func", tick)
+
+
+def where_defined(tick: Callable) -> str:
+    """``file, line N`` of ``tick``'s definition (what a message names), or its name."""
+    code = getattr(_python_function(tick), "__code__", None)
+    if code is None:
+        return repr(tick)
+    return f"{code.co_filename}, line {code.co_firstlineno}"
+
+
+def check_tick_signature(owner: str, tick: Callable) -> None:
+    """Refuse a tick that cannot be called as ``tick(parameters, state, tick_record, out)``.
+
+    Raises
+    ------
+    ControllerError
+        Naming the controller, the function's parameters and where it is defined.
+    """
+    function = _python_function(tick)
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):  # a builtin without a signature: its first call tells
+        return
+    try:
+        signature.bind(None, None, None, None)
+    except TypeError:
+        name = getattr(function, "__qualname__", repr(function))
+        raise ControllerError(
+            f"{owner}: tick must take four arguments (parameters, state, tick_record, out) and "
+            f"return an int status; {name}{signature} ({where_defined(tick)}) does not"
+        ) from None
+
+
 @dataclass(frozen=True)
 class ControllerContext:
     """What a controller may read to build its parameter vector, once per run.
@@ -312,8 +348,6 @@ class Controller:
         if not callable(self.tick) or not callable(self.parameters):
             raise ControllerError(f"{owner}: tick and parameters must be callable")
         if self.kernel is None:
-            from odin_sim.control.python_tick import check_tick_signature
-
             check_tick_signature(owner, self.tick)
         elif not numba.config.DISABLE_JIT and not is_controller_kernel(self.kernel):
             raise ControllerError(

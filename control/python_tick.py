@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import inspect
 import sys
 import threading
 import traceback
@@ -50,6 +49,8 @@ from odin_sim.control.interface import (
     KERNEL_SIGNATURE,
     ControllerError,
     ControllerRaisedError,
+    _python_function,
+    where_defined,
 )
 
 if TYPE_CHECKING:
@@ -64,41 +65,6 @@ _CALLBACK_TYPE = ctypes.CFUNCTYPE(
 
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-
-
-def _python_function(tick: Callable) -> Callable:
-    return getattr(tick, "py_func", tick)
-
-
-def where_defined(tick: Callable) -> str:
-    """``file, line N`` of ``tick``'s definition (what a message names), or its name."""
-    code = getattr(_python_function(tick), "__code__", None)
-    if code is None:
-        return repr(tick)
-    return f"{code.co_filename}, line {code.co_firstlineno}"
-
-
-def check_tick_signature(owner: str, tick: Callable) -> None:
-    """Refuse a tick that cannot be called as ``tick(parameters, state, tick_record, out)``.
-
-    Raises
-    ------
-    ControllerError
-        Naming the controller, the function's parameters and where it is defined.
-    """
-    function = _python_function(tick)
-    try:
-        signature = inspect.signature(function)
-    except (TypeError, ValueError):  # a builtin without a signature: its first call tells
-        return
-    try:
-        signature.bind(None, None, None, None)
-    except TypeError:
-        name = getattr(function, "__qualname__", repr(function))
-        raise ControllerError(
-            f"{owner}: tick must take four arguments (parameters, state, tick_record, out) and "
-            f"return an int status; {name}{signature} ({where_defined(tick)}) does not"
-        ) from None
 
 
 class _BadStatusError(Exception):
