@@ -47,6 +47,8 @@ from numba.core.types import WrapperAddressProtocol
 from odin_sim.control.interface import (
     KERNEL_PYTHON_FAILED,
     KERNEL_SIGNATURE,
+    OUT_SIZE,
+    TICK_SIZE,
     ControllerError,
     ControllerRaisedError,
     _python_function,
@@ -165,8 +167,6 @@ class PythonKernel(WrapperAddressProtocol):
         tick: int | None,
         out: int | None,
     ) -> None:
-        from odin_sim.control.interface import OUT_SIZE, TICK_SIZE
-
         self._views = (
             _view(parameters, n_parameters), _view(state, n_state), _view(tick, TICK_SIZE),
             _view(out, OUT_SIZE),

@@ -47,9 +47,11 @@ from odin_sim.runs import stopping
 from odin_sim.runs.config.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
 from odin_sim.runs.errors import RunFailedError, SimulationUnstableError, UserError
 from odin_sim.runs.loop import closed_loop, kernel_needs
+from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figure
 from odin_sim.runs.outputs.json_files import write_json
 from odin_sim.runs.outputs.out_folder import check_out_dir
 from odin_sim.runs.outputs.record_spool import SPOOL_BYTES_PER_ROW, RecordSpool
+from odin_sim.runs.outputs.survey_figures import SURVEY_FIGURE_NAME, write_survey_figures
 from odin_sim.runs.progress import Progress
 from odin_sim.runs.run_pool import RunPool, prepare_figures, report
 from odin_sim.runs.version import package_version
@@ -379,8 +381,6 @@ def _start_figures(
 ) -> dict[str, Any]:
     """The comparison's figures (``runs.outputs.figures``), each drawn by a worker of ``pool`` while
     this process goes on (name -> future), or here when there is no pool (name -> path)."""
-    from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figure
-
     title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
     overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
     if pool is None:
@@ -420,8 +420,6 @@ def _write_outputs(
     for outcome in outcomes.values():
         outcome.recorded.remove()
     if figures:
-        from odin_sim.runs.outputs.survey_figures import write_survey_figures
-
         for figure in drawn.values():
             path = figure.result() if isinstance(figure, cf.Future) else figure
             names.append(f"figures/{path.name}")
@@ -434,9 +432,6 @@ def _write_outputs(
 
 def _remove_stale_figures(folder: Path) -> None:
     """Delete an earlier comparison's figures, which would no longer match metrics.json."""
-    from odin_sim.runs.outputs.figures import FIGURE_NAMES
-    from odin_sim.runs.outputs.survey_figures import SURVEY_FIGURE_NAME
-
     for name in (*FIGURE_NAMES, SURVEY_FIGURE_NAME):
         (folder / name).unlink(missing_ok=True)
     with contextlib.suppress(OSError):

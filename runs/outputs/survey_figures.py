@@ -26,6 +26,7 @@ import numpy as np
 from odin_sim.common.atomic import atomic_path
 from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.hydro.currents import TidalCurrent
+from odin_sim.runs.outputs.figures import _title  # the controller's label, as the other figures
 from odin_sim.runs.signals import RunSignals
 
 if TYPE_CHECKING:
@@ -90,8 +91,6 @@ def survey_figure(
 
 
 def _label(name: str) -> str:
-    from odin_sim.runs.outputs.figures import _title  # the controller's label, as the other figures
-
     return _title(name)
 
 
