@@ -90,6 +90,7 @@ nav:
       - Thruster faults: results/thruster-faults.md
       - Realistic sensing: results/sensed.md
       - The survey mission: results/survey.md
+      - A learned policy: results/learned_policy/summary.md
       - Campaign tables:
           - paper-monte-carlo: results/campaigns/paper-monte-carlo/summary.md
           - current-envelope: results/campaigns/current-envelope/summary.md
