@@ -220,7 +220,20 @@ def _python_function(tick: Callable) -> Callable:
 
 
 def where_defined(tick: Callable) -> str:
-    """``file, line N`` of ``tick``'s definition (what a message names), or its name."""
+    """``file, line N`` of ``tick``'s definition (what a message names), or its ``repr``.
+
+    Parameters
+    ----------
+    tick : Callable
+        A tick function: a plain Python function, or a numba dispatcher (its ``py_func`` is
+        the one looked up).
+
+    Returns
+    -------
+    str
+        ``"<file>, line <N>"`` of the function's first line, or ``repr(tick)`` for a callable
+        without Python code (a builtin).
+    """
     code = getattr(_python_function(tick), "__code__", None)
     if code is None:
         return repr(tick)
@@ -229,6 +242,15 @@ def where_defined(tick: Callable) -> str:
 
 def check_tick_signature(owner: str, tick: Callable) -> None:
     """Refuse a tick that cannot be called as ``tick(parameters, state, tick_record, out)``.
+
+    A callable whose signature cannot be read (a builtin) is let through: its first call tells.
+
+    Parameters
+    ----------
+    owner : str
+        What the message names first: the controller (e.g. ``controller 'pid'``).
+    tick : Callable
+        The tick function (a numba dispatcher is checked through its ``py_func``).
 
     Raises
     ------

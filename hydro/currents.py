@@ -131,13 +131,31 @@ def _vector3(name: str, value: object) -> tuple[float, float, float]:
 class TimeGridSampler:
     """The grid times k·dt [s] of a sampler, handed out in order (the shared clock of the
     samplers below): ``next(n)`` gives k = taken … taken + n − 1, computed as
-    ``np.arange(k0, k0 + n) * dt``, the same floats as ``np.arange(N) * dt`` at those k."""
+    ``np.arange(k0, k0 + n) * dt``, the same floats as ``np.arange(N) * dt`` at those k.
+
+    Parameters
+    ----------
+    dt : float
+        The grid's step [s], > 0 (a ValueError otherwise).
+    """
 
     def __init__(self, dt: float) -> None:
         self.dt = check.positive("dt", dt)
         self.taken = 0
 
     def next(self, n: int) -> np.ndarray:
+        """The next ``n`` grid times; the count handed out so far (``taken``) grows by ``n``.
+
+        Parameters
+        ----------
+        n : int
+            Times to hand out, >= 0 (a ValueError otherwise).
+
+        Returns
+        -------
+        numpy.ndarray
+            Times (n,) [s]: k·dt for k = taken … taken + n − 1.
+        """
         n = check.integer("n", n, ge=0)
         t = np.arange(self.taken, self.taken + n) * self.dt
         self.taken += n
@@ -179,9 +197,35 @@ class TimeFunctionCurrent:
         raise NotImplementedError
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``at_times`` at t = k·dt, k = 0 … n − 1 (``sampler(dt).next(n)``).
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+        n : int
+            Samples, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W.
+        """
         return self.sampler(dt).next(n)
 
     def sampler(self, dt: float) -> CurrentSampler:
+        """``at_times`` on the grid k·dt from k = 0, piece by piece (no state but the clock).
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+
+        Returns
+        -------
+        CurrentSampler
+            Its ``next(n)`` evaluates ``at_times`` at the next n grid times.
+        """
         return _TimeFunctionSampler(self.at_times, dt)
 
 
@@ -190,6 +234,18 @@ class NoCurrent(TimeFunctionCurrent):
     """Still water."""
 
     def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Zero velocity and acceleration at every time.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s] (only their count is read).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W, all zeros.
+        """
         n = t.shape[0]
         return np.zeros((n, 3)), np.zeros((n, 3))
 
@@ -210,6 +266,18 @@ class ConstantCurrent(TimeFunctionCurrent):
         object.__setattr__(self, "velocity_mps", _vector3("velocity_mps", self.velocity_mps))
 
     def at_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``velocity_mps`` at every time, and no acceleration.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (n,) [s] (only their count is read).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] in W, each row ``velocity_mps``, and V̇_c (n, 3) [m/s²], zeros.
+        """
         n = t.shape[0]
         return np.tile(np.asarray(self.velocity_mps), (n, 1)), np.zeros((n, 3))
 
@@ -278,9 +346,35 @@ class WindowedCurrent:
         return w, w_dot
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The windowed current at t = k·dt, k = 0 … n − 1 (``sampler(dt).next(n)``).
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+        n : int
+            Samples, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c = w·V_inner (n, 3) [m/s] and V̇_c = w·V̇_inner + ẇ·V_inner (n, 3) [m/s²] in W.
+        """
         return self.sampler(dt).next(n)
 
     def sampler(self, dt: float) -> CurrentSampler:
+        """The inner current's sampler on the grid k·dt, times the window's envelope.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+
+        Returns
+        -------
+        CurrentSampler
+            Its ``next(n)`` hands out the next n windowed samples.
+        """
         return _WindowedSampler(self, dt)
 
 
@@ -347,9 +441,38 @@ class SineNoiseCurrent:
         check.integer("seed", self.seed, ge=0)
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The sine and the noise at t = k·dt, k = 0 … n − 1 (``sampler(dt).next(n)``).
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0; the noise is discretized exactly at this step, so
+            another ``dt`` draws another noise.
+        n : int
+            Samples, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W; the same ``seed`` and ``dt`` give the
+            same samples, bit for bit.
+        """
         return self.sampler(dt).next(n)
 
     def sampler(self, dt: float) -> CurrentSampler:
+        """A sampler from k = 0 with its own generator (``seed``) and filter state.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+
+        Returns
+        -------
+        CurrentSampler
+            Its ``next(n)`` continues the noise from the previous call: the pieces
+            concatenate to ``realize(dt, N)`` bit for bit.
+        """
         return _SineNoiseSampler(self, dt)
 
 
@@ -418,9 +541,35 @@ class PerAxisCurrent:
             require_current(axis, getattr(self, axis))
 
     def realize(self, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The three currents at t = k·dt, k = 0 … n − 1, one component of each.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+        n : int
+            Samples, >= 0.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            V_c (n, 3) [m/s] and V̇_c (n, 3) [m/s²] in W: column i from the i-th current.
+        """
         return self.sampler(dt).next(n)
 
     def sampler(self, dt: float) -> CurrentSampler:
+        """One sampler of each axis's current on the grid k·dt, advanced together.
+
+        Parameters
+        ----------
+        dt : float
+            The grid's step [s], > 0.
+
+        Returns
+        -------
+        CurrentSampler
+            Its ``next(n)`` takes n samples of each of the three and keeps one column of each.
+        """
         return _PerAxisSampler((self.x.sampler(dt), self.y.sampler(dt), self.z.sampler(dt)))
 
 

@@ -248,13 +248,31 @@ class Scenario:
 
 
 def scenario_names() -> tuple[str, ...]:
-    """Names of the shipped scenarios, sorted."""
+    """Names of the shipped scenarios, sorted.
+
+    Returns
+    -------
+    tuple[str, ...]
+        The stems of the ``.toml`` files of the package's ``scenarios`` folder (e.g.
+        ``"paper"``), in alphabetical order.
+    """
     return SCENARIOS.names()
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
     """The file of a shipped scenario name, or an existing TOML file path (absolute)
     (``runs.config.shipped``'s rules).
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A path (``~`` expanded; an existing file wins over a shipped name of the same
+        spelling), or the name of a shipped scenario (``scenario_names``).
+
+    Returns
+    -------
+    Path
+        The scenario file, absolute.
 
     Raises
     ------

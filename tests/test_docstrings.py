@@ -1,0 +1,100 @@
+"""The documented API's docstrings are complete numpydoc: every public function, method and
+class that the API reference renders (``docs/api/*.md``) has a ``Parameters`` section naming
+each parameter and a ``Returns`` (or ``Yields``) section when it returns something
+(``tools/docstring_coverage.py --api``); the only exceptions are the files being rewritten on
+another branch, named with the reason.
+"""
+
+from __future__ import annotations
+
+from fnmatch import fnmatch
+
+import pytest
+
+from tests.support.paths import REPO
+from tools import docstring_coverage as coverage
+
+STAGES2 = "rewritten on branch stages2; its helper documents them"
+ALLOWED = {
+    "runs/loop/*": STAGES2,
+    "hydro/simulator.py": STAGES2,
+    "hydro/stepping.py": STAGES2,
+    "envs/kernels.py": STAGES2,
+    "envs/vehicle.py": STAGES2,
+}
+"""Files whose definitions may lack sections for now (a glob pattern → why). Some of them are
+new on that branch (``hydro/stepping.py``): the list names them before they arrive."""
+
+
+def _allowed(file: str) -> bool:
+    return any(fnmatch(file, pattern) for pattern in ALLOWED)
+
+
+def test_documented_api_has_parameters_and_returns() -> None:
+    """Every rendered public definition outside ``ALLOWED`` has the sections it needs.
+
+    If this fails, write the sections the message names (numpydoc, with units in SI on every
+    physical quantity); ``python tools/docstring_coverage.py --api --missing`` lists them.
+    """
+    found = coverage.api_definitions(REPO)
+    lacking = [
+        f"{d.file}:{d.line} {d.name}: no {', '.join(d.missing)}"
+        for d in found
+        if d.missing and not _allowed(d.file)
+    ]
+    assert not lacking, "documented API without its numpydoc sections:\n  " + "\n  ".join(lacking)
+
+
+def test_every_api_block_is_counted() -> None:
+    """Each ``::: module`` block of ``docs/api`` resolves to a file with definitions to check,
+    and each listed member is one of them (``api_definitions`` raises otherwise)."""
+    blocks = coverage.api_blocks(REPO / "docs" / "api")
+    assert blocks, "no ::: block found under docs/api"
+    files = {
+        coverage.module_file(module, REPO).relative_to(REPO).as_posix() for module, _ in blocks
+    }
+    counted = {d.file for d in coverage.api_definitions(REPO)}
+    assert files == counted
+
+
+DOC = """Summary.
+
+Parameters
+----------
+position_m, speed_mps : float
+    Position [m] and speed [m/s].
+
+Returns
+-------
+float
+    Time [s].
+"""
+NO_RETURNS = DOC.split("Returns")[0]
+BOTH = ["position_m", "speed_mps"]
+
+
+@pytest.mark.parametrize(
+    ("doc", "params", "returns", "missing"),
+    [
+        (DOC, BOTH, True, ()),
+        (DOC, [*BOTH, "mass_kg"], True, ("Parameters (mass_kg)",)),
+        (NO_RETURNS, BOTH, True, ("Returns",)),
+        (NO_RETURNS, BOTH, False, ()),
+        ("Summary.", BOTH, False, ("Parameters",)),
+        ("Summary.", [], False, ()),
+        (None, [], False, ("docstring",)),
+    ],
+    ids=[
+        "complete",
+        "unnamed-parameter",
+        "no-returns",
+        "returns-none",
+        "no-parameters",
+        "nothing-needed",
+        "no-docstring",
+    ],
+)
+def test_check_finds_what_a_docstring_lacks(doc, params, returns, missing) -> None:
+    """The check itself: a parameter the section does not name, a missing section, a function
+    of no parameters that returns ``None`` (nothing needed)."""
+    assert coverage._check(doc, params, returns) == missing
