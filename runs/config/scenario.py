@@ -290,6 +290,19 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
     The value is parsed as a TOML value (``10``, ``0.5``, ``nan``, ``true``, ``[1, 0, 0]``,
     ``"text"``); anything else that is not TOML is taken as a bare string (``ground``).
 
+    Parameters
+    ----------
+    text : str
+        The override, ``dotted.key=value`` (spaces around the key and the value are dropped).
+    source : str or Path
+        What an error names as the file (``--set`` for the command line).
+
+    Returns
+    -------
+    tuple[tuple[str, ...], object]
+        The key's parts (``("current", "velocity_mps")``) and the value (int, float, bool,
+        str, list or dict, as TOML reads it; a bare word as a str).
+
     Raises
     ------
     ScenarioError : no ``=``, an empty or malformed key, an empty value, or a value that
@@ -319,13 +332,35 @@ def parse_override(text: str, source: str | Path = "--set") -> tuple[tuple[str, 
 
 
 def is_override_key(key: str) -> bool:
-    """Whether ``key`` is a ``--set`` key: parts of letters, digits, _ and - joined by dots."""
+    """Whether ``key`` is a ``--set`` key: parts of letters, digits, _ and - joined by dots.
+
+    Parameters
+    ----------
+    key : str
+        A dotted key, e.g. ``faults.0.at_s``.
+
+    Returns
+    -------
+    bool
+        True when every part between the dots is a non-empty run of those characters.
+    """
     return all(_KEY_PART.match(part) for part in key.split("."))
 
 
 def dotted_key(field: str) -> str:
     """The ``--set`` key of a field as the loader's errors name it: ``faults[0].at_s`` ->
-    ``faults.0.at_s`` (an entry of an array of tables is the part after the array's name)."""
+    ``faults.0.at_s`` (an entry of an array of tables is the part after the array's name).
+
+    Parameters
+    ----------
+    field : str
+        A field as an error names it, with ``[i]`` indices.
+
+    Returns
+    -------
+    str
+        The same field with each ``[i]`` written ``.i``.
+    """
     return _BRACKET_INDEX.sub(r".\1", field)
 
 

@@ -177,7 +177,18 @@ class MetricSettings:
 
 
 def error_norm(position_error: np.ndarray) -> np.ndarray:
-    """‖p − p_d‖ per row [m] of a (N, 3) error array."""
+    """‖p − p_d‖ per row [m] of a (N, 3) error array.
+
+    Parameters
+    ----------
+    position_error : numpy.ndarray
+        (N, 3) errors p − p_d [m] in W (any array-like of floats).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) Euclidean norms [m]; NaN where a row holds a NaN.
+    """
     return np.linalg.norm(np.asarray(position_error, dtype=float), axis=1)
 
 
@@ -207,14 +218,54 @@ def convergence_time(time_s: np.ndarray, error: np.ndarray, threshold: float) ->
 def decimation_indices(n_samples: int, signal_rate_hz: float, rate_hz: float) -> np.ndarray:
     """Indices into n uniform samples at f_s nearest the times m / f_n, m = 0 … ⌊(n−1) f_n/f_s⌋.
 
-    An exact stride of f_s/f_n when f_n divides f_s. Raises ValueError when f_n > f_s.
+    An exact stride of f_s/f_n when f_n divides f_s.
+
+    Parameters
+    ----------
+    n_samples : int
+        n, the number of samples (>= 1).
+    signal_rate_hz : float
+        f_s, the samples' rate [Hz].
+    rate_hz : float
+        f_n, the decimated rate [Hz], <= f_s.
+
+    Returns
+    -------
+    numpy.ndarray
+        (⌊(n−1) f_n/f_s⌋ + 1,) int sample indices, increasing, each <= n − 1.
+
+    Raises
+    ------
+    ValueError
+        When f_n > f_s (beyond a relative 1e-9).
     """
     ratio, m_max = decimation_plan(n_samples, signal_rate_hz, rate_hz)
     return decimation_range(n_samples, ratio, 0, m_max + 1)
 
 
 def decimation_plan(n_samples: int, signal_rate_hz: float, rate_hz: float) -> tuple[float, int]:
-    """(f_s / f_n, m_max) of :func:`decimation_indices`; ValueError when f_n > f_s."""
+    """(f_s / f_n, m_max) of :func:`decimation_indices`.
+
+    Parameters
+    ----------
+    n_samples : int
+        n, the number of samples (>= 1).
+    signal_rate_hz : float
+        f_s, the samples' rate [Hz].
+    rate_hz : float
+        f_n, the decimated rate [Hz], <= f_s.
+
+    Returns
+    -------
+    tuple[float, int]
+        The ratio f_s / f_n [-] (samples per decimated sample) and m_max = ⌊(n−1) f_n/f_s⌋,
+        the last decimated index.
+
+    Raises
+    ------
+    ValueError
+        When f_n > f_s (beyond a relative 1e-9).
+    """
     if rate_hz > signal_rate_hz * (1.0 + 1e-9):
         raise ValueError(
             f"norm_sample_rate_hz = {rate_hz} Hz exceeds the signal rate {signal_rate_hz:.6g} Hz"
@@ -224,25 +275,77 @@ def decimation_plan(n_samples: int, signal_rate_hz: float, rate_hz: float) -> tu
 
 
 def decimation_range(n_samples: int, ratio: float, m_first: int, m_stop: int) -> np.ndarray:
-    """Entries m_first … m_stop − 1 of :func:`decimation_indices` (the same integers)."""
+    """Entries m_first … m_stop − 1 of :func:`decimation_indices` (the same integers).
+
+    Parameters
+    ----------
+    n_samples : int
+        n, the number of samples: indices are clipped to n − 1.
+    ratio : float
+        f_s / f_n [-] (:func:`decimation_plan`).
+    m_first, m_stop : int
+        The decimated indices m to take, m_first <= m < m_stop.
+
+    Returns
+    -------
+    numpy.ndarray
+        (m_stop − m_first,) int sample indices rint(m · ratio).
+    """
     idx = np.rint(np.arange(m_first, m_stop) * ratio).astype(int)
     return np.minimum(idx, n_samples - 1)
 
 
 def sampled_two_norm(vectors: np.ndarray, indices: np.ndarray) -> float:
-    """√(Σ_m ‖v_{k_m}‖²) over the rows ``indices`` of a (n, d) array."""
+    """√(Σ_m ‖v_{k_m}‖²) over the rows ``indices`` of a (n, d) array.
+
+    Parameters
+    ----------
+    vectors : numpy.ndarray
+        (n, d) vectors, e.g. the force [N] or moment [N m] of the realized wrench.
+    indices : numpy.ndarray
+        Row indices k_m (:func:`decimation_indices`).
+
+    Returns
+    -------
+    float
+        The two-norm, in the vectors' unit.
+    """
     picked = np.asarray(vectors, dtype=float)[indices]
     return float(np.sqrt(np.sum(picked**2)))
 
 
 def rms_norm(vectors: np.ndarray) -> float:
-    """√(mean_k ‖v_k‖²) of a (n, d) array."""
+    """√(mean_k ‖v_k‖²) of a (n, d) array.
+
+    Parameters
+    ----------
+    vectors : numpy.ndarray
+        (n, d) vectors, n >= 1.
+
+    Returns
+    -------
+    float
+        The RMS norm, in the vectors' unit.
+    """
     v = np.asarray(vectors, dtype=float)
     return float(np.sqrt(np.mean(np.sum(v**2, axis=1))))
 
 
 def norm_integral(vectors: np.ndarray, time_s: np.ndarray) -> float:
-    """∫ ‖v‖ dt (trapezoidal) of a (n, d) array over ``time_s``."""
+    """∫ ‖v‖ dt (trapezoidal) of a (n, d) array over ``time_s``.
+
+    Parameters
+    ----------
+    vectors : numpy.ndarray
+        (n, d) vectors.
+    time_s : numpy.ndarray
+        (n,) their times [s].
+
+    Returns
+    -------
+    float
+        The integral, in the vectors' unit times seconds (e.g. [N s]).
+    """
     return float(np.trapezoid(np.linalg.norm(np.asarray(vectors, dtype=float), axis=1), time_s))
 
 
@@ -250,13 +353,38 @@ def total_variation_rate(signals: np.ndarray, time_s: np.ndarray) -> float:
     """Σ_k Σ_j |u_j[k+1] − u_j[k]| / (t_last − t_first) of a (n, m) array [unit/s].
 
     A square wave between ±A at frequency f gives 4 A f per column.
+
+    Parameters
+    ----------
+    signals : numpy.ndarray
+        (n, m) signals u, e.g. thrusts [N].
+    time_s : numpy.ndarray
+        (n,) their times [s]; t_last > t_first.
+
+    Returns
+    -------
+    float
+        The summed total variation per second, in the signals' unit per second (e.g. [N/s]).
     """
     u = np.asarray(signals, dtype=float)
     return float(np.sum(np.abs(np.diff(u, axis=0))) / (time_s[-1] - time_s[0]))
 
 
 def effort(thrust: np.ndarray, time_s: np.ndarray) -> tuple[float, float]:
-    """(∫ Σ_j |u_j| dt [N s], ∫ Σ_j u_j² dt [N² s]) of a (n, m) thrust array."""
+    """(∫ Σ_j |u_j| dt [N s], ∫ Σ_j u_j² dt [N² s]) of a (n, m) thrust array.
+
+    Parameters
+    ----------
+    thrust : numpy.ndarray
+        (n, m) thrusts u_j [N] of the m thrusters.
+    time_s : numpy.ndarray
+        (n,) their times [s]; the integrals are trapezoidal.
+
+    Returns
+    -------
+    tuple[float, float]
+        ∫ Σ_j |u_j| dt [N s] and ∫ Σ_j u_j² dt [N² s].
+    """
     u = np.asarray(thrust, dtype=float)
     return (
         float(np.trapezoid(np.sum(np.abs(u), axis=1), time_s)),
@@ -265,48 +393,162 @@ def effort(thrust: np.ndarray, time_s: np.ndarray) -> tuple[float, float]:
 
 
 def inside_fraction(error: np.ndarray, threshold: float) -> float:
-    """Fraction of samples with error ≤ threshold (NaN counts as outside)."""
+    """Fraction of samples with error ≤ threshold (NaN counts as outside).
+
+    Parameters
+    ----------
+    error : numpy.ndarray
+        (n,) error magnitudes, e.g. d_k [m].
+    threshold : float
+        Inside when error ≤ threshold, in the error's unit (e.g. [m]).
+
+    Returns
+    -------
+    float
+        The fraction in [0, 1] [-] (NaN for n = 0).
+    """
     e = np.asarray(error, dtype=float)
     return float(np.mean(e <= threshold))
 
 
 class SampleTimes(Protocol):
-    """The run's sample times, as an array or as a grid (``runs.signals.TimeGrid``)."""
+    """The run's sample times, as an array or as a grid (``runs.signals.TimeGrid``).
+
+    Attributes
+    ----------
+    n_samples : int
+        The number of samples N.
+    """
 
     n_samples: int
 
-    def time(self, k: int) -> float: ...
+    def time(self, k: int) -> float:
+        """The time of sample ``k``.
 
-    def searchsorted(self, value: float, side: str = "left") -> int: ...
+        Parameters
+        ----------
+        k : int
+            A sample index, 0 <= k < N.
+
+        Returns
+        -------
+        float
+            t_k [s].
+        """
+        ...
+
+    def searchsorted(self, value: float, side: str = "left") -> int:
+        """Where ``value`` would be inserted among the times, as ``numpy.searchsorted``.
+
+        Parameters
+        ----------
+        value : float
+            A time [s].
+        side : str
+            ``"left"``: the first k with t_k >= value; ``"right"``: the first with t_k > value.
+
+        Returns
+        -------
+        int
+            The index k, 0 <= k <= N.
+        """
+        ...
 
 
 @dataclass(frozen=True)
 class ArrayTimes:
-    """:class:`SampleTimes` of a ``time_s`` array."""
+    """:class:`SampleTimes` of a ``time_s`` array.
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        (N,) sample times [s], increasing.
+    """
 
     time_s: np.ndarray
 
     @property
     def n_samples(self) -> int:
+        """N, the length of ``time_s``."""
         return int(self.time_s.shape[0])
 
     def time(self, k: int) -> float:
+        """``time_s[k]``.
+
+        Parameters
+        ----------
+        k : int
+            A sample index, 0 <= k < N.
+
+        Returns
+        -------
+        float
+            t_k [s].
+        """
         return float(self.time_s[k])
 
     def searchsorted(self, value: float, side: str = "left") -> int:
+        """``numpy.searchsorted(time_s, value, side)``.
+
+        Parameters
+        ----------
+        value : float
+            A time [s].
+        side : str
+            ``"left"`` or ``"right"``, as NumPy's.
+
+        Returns
+        -------
+        int
+            The insertion index k, 0 <= k <= N.
+        """
         return int(np.searchsorted(self.time_s, value, side=side))  # type: ignore[call-overload]
 
 
 def window_slice(time_s: np.ndarray, window_s: tuple[float, float]) -> slice:
     """Rows of ``time_s`` inside ``window_s`` = (start, end) [s], inclusive; whole run if NaN.
 
-    Raises ValueError on a half-NaN window, start > end, or fewer than two samples inside.
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        (N,) sample times [s], increasing.
+    window_s : tuple[float, float]
+        (start, end) [s], start <= end; (nan, nan) for the whole run. Inclusive within
+        ε = 10⁻⁶ of the mean sample interval.
+
+    Returns
+    -------
+    slice
+        The rows K of the window (at least two).
+
+    Raises
+    ------
+    ValueError
+        On a half-NaN window, start > end, or fewer than two samples inside.
     """
     return window_rows(ArrayTimes(np.asarray(time_s)), window_s)
 
 
 def window_rows(times: SampleTimes, window_s: tuple[float, float]) -> slice:
-    """:func:`window_slice` of the run's times as an array or a grid (the same rows)."""
+    """:func:`window_slice` of the run's times as an array or a grid (the same rows).
+
+    Parameters
+    ----------
+    times : SampleTimes
+        The run's N sample times [s] (:class:`ArrayTimes`, or a ``runs.signals.TimeGrid``).
+    window_s : tuple[float, float]
+        (start, end) [s], start <= end; (nan, nan) for the whole run.
+
+    Returns
+    -------
+    slice
+        The rows K of the window (at least two).
+
+    Raises
+    ------
+    ValueError
+        On a half-NaN window, start > end, or fewer than two samples inside.
+    """
     start, end = (float(w) for w in window_s)
     n = times.n_samples
     if math.isnan(start) and math.isnan(end):
@@ -366,18 +608,39 @@ def _check_signals(signals: RunSignals, min_rows: int = 2) -> None:
 
 @dataclass(frozen=True)
 class Target:
-    """What the inside tests measure against: the region (or the set point) and τ, ρ_i."""
+    """What the inside tests measure against: the region (or the set point) and τ, ρ_i.
+
+    Attributes
+    ----------
+    region : Region or None
+        The region d_k is the distance to; None: d_k = e_k (a point controller, or a region
+        controller of radius 0).
+    tolerance : float
+        τ [m]: inside when d_k ≤ τ.
+    axis_threshold : numpy.ndarray
+        (3,) ρ_i [m]: inside on axis i when |e_k,i| ≤ ρ_i.
+    is_region : bool
+        Whether the run's controller tracks a region (a radius or a region was given).
+    """
 
     region: Region | None
-    """The region d_k is the distance to; None: d_k = e_k."""
     tolerance: float
-    """τ [m]: inside when d_k ≤ τ."""
     axis_threshold: np.ndarray
-    """(3,) ρ_i [m]: inside on axis i when |e_k,i| ≤ ρ_i."""
     is_region: bool
 
     def distance(self, position_error: np.ndarray) -> np.ndarray:
-        """(N,) d_k [m] of (N, 3) errors, row by row (NaN where the error is NaN)."""
+        """(N,) d_k [m] of (N, 3) errors, row by row (NaN where the error is NaN).
+
+        Parameters
+        ----------
+        position_error : numpy.ndarray
+            (N, 3) errors Δp = p − p_d [m] in W.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N,) distances d_k [m] to ``region`` (e_k when ``region`` is None).
+        """
         err = np.asarray(position_error, dtype=float)
         if self.region is None:
             return error_norm(err)
@@ -386,7 +649,22 @@ class Target:
 
 
 def target_of(signals: RunSignals, settings: MetricSettings) -> Target:
-    """The run's :class:`Target` (its region, tolerance and axis thresholds)."""
+    """The run's :class:`Target` (its region, tolerance and axis thresholds).
+
+    Parameters
+    ----------
+    signals : RunSignals
+        The run's signals: ``region`` and ``region_radius_m`` [m] (NaN for a point
+        controller) are read.
+    settings : MetricSettings
+        τ: ``region_tolerance_m`` [m] for a region controller, else
+        ``convergence_tolerance_m`` [m].
+
+    Returns
+    -------
+    Target
+        ρ_i = h_i + τ [m] with h_i the region's half-extent, or τ for a point controller.
+    """
     region = _region_of(signals)
     is_region = not math.isnan(float(signals.region_radius_m)) or signals.region is not None
     if region is None:

@@ -55,7 +55,36 @@ READ_ROWS = 3000
 
 class RecordRows(NamedTuple):
     """Recorded rows of one run (or of a chunk of it): the fields of RunSignals a recording
-    and the figures read, same names and units (``runs.signals.RunSignals``)."""
+    and the figures read, same names and units (``runs.signals.RunSignals``).
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        (n,) sample times [s].
+    eta : numpy.ndarray
+        (n, 6) true pose: x, y, z [m] in W; φ, θ, ψ [rad] (ZYX Euler).
+    position_desired : numpy.ndarray
+        (n, 3) desired position p_d [m] in W.
+    position_error : numpy.ndarray
+        (n, 3) p − p_d [m] in W.
+    wrench_realized : numpy.ndarray
+        (n, 6) body wrench the thrusters produced [N, N m] in B.
+    thrust : numpy.ndarray
+        (n, 8) realized thruster forces [N].
+    current : numpy.ndarray
+        (n, 3) water velocity V_c [m/s] in W.
+    sliding : numpy.ndarray
+        (n, 6) sliding variable s [m/s, rad/s].
+    eta_measured : numpy.ndarray or None
+        (n, 6) the pose the controller was given [m, rad]; None when the run did not record it.
+    region_radius_m : float
+        Bounding radius of the objective region [m]; NaN for a point controller.
+    perturbation_window_s : tuple[float, float]
+        (start, end) of the perturbation [s]; (nan, nan) when none.
+    region : Region or None
+        The objective region; None for a point controller (or a sphere of
+        ``region_radius_m``).
+    """
 
     time_s: np.ndarray
     eta: np.ndarray
@@ -72,6 +101,7 @@ class RecordRows(NamedTuple):
 
     @property
     def n_samples(self) -> int:
+        """n, the number of rows."""
         return int(self.time_s.shape[0])
 
 
@@ -124,23 +154,56 @@ class RecordSource:
 
     Implemented by :class:`RecordedRun` (a spool file) and :class:`InMemoryRecord` (whole
     signals); ``runs.outputs.recording`` reads either.
+
+    Attributes
+    ----------
+    region_radius_m : float
+        Bounding radius of the run's objective region [m]; NaN for a point controller.
+    region : Region or None
+        The run's objective region; None for a point controller (or a sphere of
+        ``region_radius_m``).
     """
 
     region_radius_m: float
     region: Region | None
 
     def chunks(self, rows_per_chunk: int = READ_ROWS) -> Iterator[RecordRows]:  # pragma: no cover
-        """The recorded rows in time order, at most ``rows_per_chunk`` at a time."""
+        """The recorded rows in time order, at most ``rows_per_chunk`` at a time.
+
+        Parameters
+        ----------
+        rows_per_chunk : int
+            The most rows per chunk (a value below 1 is taken as 1).
+
+        Yields
+        ------
+        RecordRows
+            The next chunk of recorded rows.
+        """
         raise NotImplementedError
 
     def overview(self) -> RecordRows:  # pragma: no cover
         """At most :data:`OVERVIEW_ROWS` rows spread over the run (the recorded rows when
-        fewer): for static paths and figures."""
+        fewer): for static paths and figures.
+
+        Returns
+        -------
+        RecordRows
+            Every k-th recorded row, k the smallest stride that keeps them within the limit.
+        """
         raise NotImplementedError
 
 
 class InMemoryRecord(RecordSource):
-    """A whole run's signals as a record source, at ``rate_hz``."""
+    """A whole run's signals as a record source, at ``rate_hz``.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        The whole run's signals (kept, not copied).
+    rate_hz : float
+        The record rate [Hz]: every round(f_s / rate_hz)-th row (``downsample_indices``).
+    """
 
     def __init__(self, signals: RunSignals, rate_hz: float) -> None:
         self._signals = signals
@@ -149,11 +212,30 @@ class InMemoryRecord(RecordSource):
         self.region = signals.region
 
     def chunks(self, rows_per_chunk: int = READ_ROWS) -> Iterator[RecordRows]:
+        """The recorded rows in time order, copied from the signals a chunk at a time.
+
+        Parameters
+        ----------
+        rows_per_chunk : int
+            The most rows per chunk (a value below 1 is taken as 1).
+
+        Yields
+        ------
+        RecordRows
+            The next chunk of recorded rows.
+        """
         step = max(1, rows_per_chunk)
         for start in range(0, self._rows.size, step):
             yield record_rows(self._signals, self._rows[start : start + step])
 
     def overview(self) -> RecordRows:
+        """At most :data:`OVERVIEW_ROWS` of the recorded rows, evenly strided.
+
+        Returns
+        -------
+        RecordRows
+            Every ⌈n_recorded / OVERVIEW_ROWS⌉-th recorded row, from the first.
+        """
         stride = max(1, math.ceil(self._rows.size / OVERVIEW_ROWS))
         return record_rows(self._signals, self._rows[::stride])
 
@@ -163,6 +245,24 @@ class RecordedRun(RecordSource):
     """A finished spool: its file, its recorded row count, the overview and the run's scalars.
 
     Small and picklable (a worker process hands it to its parent); the rows stay in the file.
+
+    Attributes
+    ----------
+    path : Path
+        The spool file: ``n_rows`` rows of :data:`SPOOL_COLUMNS` float64 (native byte order).
+    n_rows : int
+        Recorded rows in the file.
+    has_estimate : bool
+        Whether the run recorded ``eta_measured`` (its columns are zeros otherwise).
+    overview_rows : RecordRows
+        The overview (:meth:`overview`), kept in memory.
+    region_radius_m : float
+        Bounding radius of the run's objective region [m]; NaN for a point controller.
+    perturbation_window_s : tuple[float, float]
+        (start, end) of the perturbation [s]; (nan, nan) when none.
+    region : Region or None
+        The run's objective region; None for a point controller (or a sphere of
+        ``region_radius_m``).
     """
 
     path: Path
@@ -174,6 +274,23 @@ class RecordedRun(RecordSource):
     region: Region | None
 
     def chunks(self, rows_per_chunk: int = READ_ROWS) -> Iterator[RecordRows]:
+        """The recorded rows in time order, read from the file a chunk at a time.
+
+        Parameters
+        ----------
+        rows_per_chunk : int
+            The most rows per chunk (a value below 1 is taken as 1).
+
+        Yields
+        ------
+        RecordRows
+            The next chunk of recorded rows (``eta_measured`` None without an estimate).
+
+        Raises
+        ------
+        OSError
+            When the file holds fewer than ``n_rows`` rows.
+        """
         step = max(1, rows_per_chunk)
         with open(self.path, "rb") as file:
             for start in range(0, self.n_rows, step):
@@ -184,6 +301,13 @@ class RecordedRun(RecordSource):
                 yield self._rows_of(block.reshape(count, SPOOL_COLUMNS))
 
     def overview(self) -> RecordRows:
+        """The overview the spool kept while it was written.
+
+        Returns
+        -------
+        RecordRows
+            ``overview_rows``.
+        """
         return self.overview_rows
 
     def _rows_of(self, block: np.ndarray) -> RecordRows:
