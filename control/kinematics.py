@@ -84,7 +84,25 @@ def _check_pitch(theta: float) -> float:
 @njit(cache=True)
 def euler_rate_matrix_into(phi: float, theta: float, out: np.ndarray) -> np.ndarray:
     """Write the Euler-rate matrix :math:`T(\\phi, \\theta)` into out (see
-    :func:`euler_rate_matrix`)."""
+    :func:`euler_rate_matrix`).
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad].
+    out : ndarray, shape (3, 3)
+        Overwritten with T (a view of a larger array will do).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``out``: maps body angular velocity [rad/s] to ZYX Euler-angle rates [rad/s].
+
+    Raises
+    ------
+    ValueError
+        If θ is within 1° of ±90° or not finite.
+    """
     c_t = _check_pitch(theta)
     t_t = math.sin(theta) / c_t
     cf, sf = math.cos(phi), math.sin(phi)
@@ -130,7 +148,25 @@ def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
 
 @njit(cache=True)
 def euler_rate_matrix_inv_into(phi: float, theta: float, out: np.ndarray) -> np.ndarray:
-    """Write :math:`T^{-1}(\\phi, \\theta)` into out (see :func:`euler_rate_matrix_inv`)."""
+    """Write :math:`T^{-1}(\\phi, \\theta)` into out (see :func:`euler_rate_matrix_inv`).
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad].
+    out : ndarray, shape (3, 3)
+        Overwritten with T⁻¹.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``out``: maps Euler-angle rates [rad/s] to body angular velocity [rad/s].
+
+    Raises
+    ------
+    ValueError
+        If θ is within 1° of ±90° or not finite.
+    """
     c_t = _check_pitch(theta)
     s_t = math.sin(theta)
     cf, sf = math.cos(phi), math.sin(phi)
@@ -179,7 +215,25 @@ def euler_rate_matrix_inv(phi: float, theta: float) -> np.ndarray:
 
 @njit(cache=True)
 def jacobian_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Write :math:`J(\\eta)` into out (see :func:`jacobian`)."""
+    """Write :math:`J(\\eta)` into out (see :func:`jacobian`).
+
+    Parameters
+    ----------
+    eta : ndarray, shape (6,)
+        Pose [x, y, z (m); φ, θ, ψ (rad)]; only the angles are used.
+    out : ndarray, shape (6, 6)
+        Overwritten with J = blockdiag(R, T), zeros off the blocks.
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+        ``out``: η̇ = J ν, ν [m/s, rad/s] in B, η̇ [m/s in W, rad/s].
+
+    Raises
+    ------
+    ValueError
+        If θ is within 1° of ±90° or not finite.
+    """
     out[:, :] = 0.0
     rotation_matrix_into(eta[3], eta[4], eta[5], out[0:3, 0:3])
     euler_rate_matrix_into(eta[3], eta[4], out[3:6, 3:6])
@@ -209,7 +263,25 @@ def jacobian(eta: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def jacobian_inv_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Write :math:`J^{-1}(\\eta)` into out (see :func:`jacobian_inv`)."""
+    """Write :math:`J^{-1}(\\eta)` into out (see :func:`jacobian_inv`).
+
+    Parameters
+    ----------
+    eta : ndarray, shape (6,)
+        Pose [x, y, z (m); φ, θ, ψ (rad)]; only the angles are used.
+    out : ndarray, shape (6, 6)
+        Overwritten with J⁻¹ = blockdiag(Rᵀ, T⁻¹), zeros off the blocks.
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+        ``out``: ν = J⁻¹ η̇.
+
+    Raises
+    ------
+    ValueError
+        If θ is within 1° of ±90° or not finite.
+    """
     out[:, :] = 0.0
     phi, theta, psi = eta[3], eta[4], eta[5]
     # R^T: write R transposed through a transposed view.
@@ -242,7 +314,27 @@ def jacobian_inv(eta: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def jacobian_inv_dot_into(eta: np.ndarray, eta_dot: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Write :math:`\\tfrac{d}{dt} J^{-1}(\\eta)` into out (see :func:`jacobian_inv_dot`)."""
+    """Write :math:`\\tfrac{d}{dt} J^{-1}(\\eta)` into out (see :func:`jacobian_inv_dot`).
+
+    Parameters
+    ----------
+    eta : ndarray, shape (6,)
+        Pose [m, rad]; only the angles are used.
+    eta_dot : ndarray, shape (6,)
+        Pose rate [m/s, rad/s]; only the Euler-angle rates are used.
+    out : ndarray, shape (6, 6)
+        Overwritten with d/dt J⁻¹ (its lower-left block is used as scratch and left zero).
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+        ``out`` [1/s]: the rate of each entry of J⁻¹.
+
+    Raises
+    ------
+    ValueError
+        If θ is within 1° of ±90° or not finite.
+    """
     phi, theta, psi = eta[3], eta[4], eta[5]
     c_t = _check_pitch(theta)
     s_t = math.sin(theta)

@@ -190,7 +190,14 @@ class LawnmowerPath:
         return self._segments
 
     def leg_segments(self) -> tuple[PathSegment, ...]:
-        """The legs alone, by number."""
+        """The legs alone, by number.
+
+        Returns
+        -------
+        tuple[PathSegment, ...]
+            The ``legs`` segments of kind ``"leg"``, leg 0 first (no lead-in, turn or
+            lead-out).
+        """
         return tuple(s for s in self._segments if s.kind == "leg")
 
     def _build_segments(self) -> tuple[PathSegment, ...]:
@@ -237,6 +244,16 @@ class LawnmowerPath:
         σ the clamped minimum-jerk profile (:func:`control.reference.minimum_jerk`),
         T_p = L_pattern / V; s is its exact integral, s = 0 for t <= 0 and s = L_total for
         t >= end_s.
+
+        Parameters
+        ----------
+        t : ndarray, shape (N,)
+            Times [s] (a scalar is one time); a non-finite time is a ValueError.
+
+        Returns
+        -------
+        tuple[ndarray, ndarray, ndarray]
+            s (N,) [m], ṡ (N,) [m/s] and s̈ (N,) [m/s²].
         """
         t = _time_grid("LawnmowerPath", t)
         ramp, speed = self.ramp_duration_s, self.speed_mps
@@ -257,6 +274,16 @@ class LawnmowerPath:
 
         A segment holds the arc lengths [start, start + length); t <= 0 is on the lead-in and
         t >= end_s on the lead-out.
+
+        Parameters
+        ----------
+        t : ndarray, shape (N,)
+            Times [s] (a scalar is one time); a non-finite time is a ValueError.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            int64 indices into :attr:`segments`, in [0, len(segments) − 1].
         """
         return self._segment_of(self.arc_length(t)[0])
 
@@ -269,7 +296,19 @@ class LawnmowerPath:
 
     def sample(self, t: np.ndarray) -> PathSample:
         """p [m], v [m/s], a [m/s²] (N, 3) in W at times ``t`` [s] (``control.reference``'s
-        path protocol), in blocks of times to bound the temporary arrays."""
+        path protocol), in blocks of times to bound the temporary arrays.
+
+        Parameters
+        ----------
+        t : ndarray, shape (N,)
+            Times [s] (a scalar is one time); a non-finite time is a ValueError.
+
+        Returns
+        -------
+        PathSample
+            p (N, 3) [m], v (N, 3) [m/s] and a (N, 3) [m/s²] in W; z is −depth_m, its rate
+            and acceleration zero.
+        """
         t = _time_grid("LawnmowerPath", t)
         n = t.shape[0]
         p, v, a = np.empty((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))

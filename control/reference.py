@@ -59,7 +59,18 @@ class PositionPath(Protocol):
     """What every desired position path provides."""
 
     def sample(self, t: np.ndarray) -> PathSample:
-        """Desired position, velocity and acceleration at times ``t`` [s]."""
+        """Desired position, velocity and acceleration at times ``t`` [s].
+
+        Parameters
+        ----------
+        t : ndarray, shape (N,)
+            Times [s] (a scalar is taken as one time); a non-finite time is a ValueError.
+
+        Returns
+        -------
+        PathSample
+            p (N, 3) [m], v (N, 3) [m/s] and a (N, 3) [m/s²], in W.
+        """
         ...
 
 
@@ -207,7 +218,23 @@ class PaperPath:
         approach_duration_s: float,
         line_duration_s: float,
     ) -> PaperPath:
-        """The path with the paper's three points; the timing is the caller's choice."""
+        """The path with the paper's three points; the timing is the caller's choice.
+
+        Parameters
+        ----------
+        approach : {"step", "smooth"}
+            The approach phase's law (see the class).
+        approach_duration_s : float
+            Duration of the approach [s], > 0.
+        line_duration_s : float
+            Duration of the line move [s], > 0.
+
+        Returns
+        -------
+        PaperPath
+            Initial point [0, 1, 0] m, start-tracking point [1.5, 0, −1.2] m and finish
+            point [10, 0, 0] m in W (Section 4).
+        """
         return cls(
             initial_m=np.array(PAPER_INITIAL_M),
             start_tracking_m=np.array(PAPER_START_TRACKING_M),
@@ -373,7 +400,20 @@ class HelixPath:
 
 @njit(cache=True)
 def pose_error_into(eta: np.ndarray, eta_d: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Write Δη = η − η_d into out, angles wrapped (see :func:`pose_error`)."""
+    """Write Δη = η − η_d into out, angles wrapped (see :func:`pose_error`).
+
+    Parameters
+    ----------
+    eta, eta_d : ndarray, shape (6,)
+        Actual and desired pose [m, rad].
+    out : ndarray, shape (6,)
+        Overwritten with Δη.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``out``: position rows [m] in W, angle rows [rad] wrapped to (−π, π].
+    """
     for i in range(3):
         out[i] = eta[i] - eta_d[i]
     for i in range(3, 6):
@@ -409,8 +449,28 @@ def point_reference_velocity_into(
 ) -> np.ndarray:
     """Allocation-free :func:`point_reference_velocity`.
 
-    ``jinv_work`` (6, 6) is scratch and holds :math:`J^{-1}(\\eta)` on return; ``out`` (6,)
-    receives ν_r.
+    Parameters
+    ----------
+    eta, eta_d : ndarray, shape (6,)
+        Actual and desired pose [m, rad].
+    eta_d_dot : ndarray, shape (6,)
+        Desired pose rate [m/s, rad/s] in W / Euler rates.
+    lam : float
+        Error gain λ [1/s].
+    jinv_work : ndarray, shape (6, 6)
+        Scratch; holds :math:`J^{-1}(\\eta)` on return.
+    out : ndarray, shape (6,)
+        Overwritten with ν_r.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``out``: ν_r [m/s, rad/s] in B.
+
+    Raises
+    ------
+    ValueError
+        Near the Euler singularity (see :mod:`control.kinematics`).
     """
     jacobian_inv_into(eta, jinv_work)
     # out temporarily holds eta_r_dot = eta_d_dot - lam * delta_eta

@@ -73,7 +73,33 @@ def region_terms_into(
     h_out: np.ndarray,
 ) -> float:
     """Allocation-free :func:`region_terms`: writes Δe into ``de_out`` (3,) and H into
-    ``h_out`` (3, 3), returns P."""
+    ``h_out`` (3, 3), returns P.
+
+    Parameters
+    ----------
+    dp : ndarray, shape (3,)
+        Position error Δp = p − p_d [m] in W.
+    kinds : ndarray, shape (n,)
+        Kind of each inequality (``KIND_*``; int64, or float64 from a packed vector).
+    params : ndarray, shape (n, 3)
+        Size parameters of each inequality [m].
+    kp : ndarray, shape (n,)
+        Potential gain of each inequality [1/m² for sphere and slab, m² for ellipsoid].
+    de_out : ndarray, shape (3,)
+        Overwritten with the region error Δe [m].
+    h_out : ndarray, shape (3, 3)
+        Overwritten with the Jacobian H = ∂Δe/∂Δp [-].
+
+    Returns
+    -------
+    float
+        The potential P [m²].
+
+    Raises
+    ------
+    ValueError
+        On an unknown kind.
+    """
     de_out[:] = 0.0
     h_out[:, :] = 0.0
     P = 0.0
@@ -248,15 +274,46 @@ class Region(Protocol):
     """What every objective region provides."""
 
     def arrays(self) -> RegionArrays:
-        """Kernel representation (kinds, params, kp)."""
+        """Kernel representation (kinds, params, kp).
+
+        Returns
+        -------
+        RegionArrays
+            kinds (n,) int64 (``KIND_*``), params (n, 3) [m] and kp (n,) of the region's n
+            inequalities, what :func:`region_terms` reads.
+        """
         ...
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
-        """Whether Δp lies in the region grown by ``tol`` [m]."""
+        """Whether Δp lies in the region grown by ``tol`` [m].
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp = p − p_d [m] in W.
+        tol : float
+            Growth of the region [m], >= 0.
+
+        Returns
+        -------
+        bool or ndarray
+            A bool for one Δp (3,); a (N,) bool array for rows (N, 3).
+        """
         ...
 
     def distance(self, dp: np.ndarray) -> float | np.ndarray:
-        """Euclidean distance [m] from Δp to the region, 0 inside (a lower bound for sets)."""
+        """Euclidean distance [m] from Δp to the region, 0 inside (a lower bound for sets).
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp = p − p_d [m] in W.
+
+        Returns
+        -------
+        float or ndarray
+            The distance [m]: a float for one Δp (3,), a (N,) array for rows (N, 3).
+        """
         ...
 
     @property
@@ -314,7 +371,13 @@ class SphereRegion(_RegionMethods):
         object.__setattr__(self, "kp", _positive_scalar("SphereRegion", "kp", self.kp))
 
     def arrays(self) -> RegionArrays:
-        """Kernel representation: one sphere inequality."""
+        """Kernel representation: one sphere inequality.
+
+        Returns
+        -------
+        RegionArrays
+            kinds ``[KIND_SPHERE]``, params ``[[r, 0, 0]]`` [m], kp ``[k_p]`` [1/m²].
+        """
         return (
             np.array([KIND_SPHERE], dtype=np.int64),
             np.array([[self.radius_m, 0.0, 0.0]]),
@@ -322,13 +385,37 @@ class SphereRegion(_RegionMethods):
         )
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
-        """|Δp| <= r + tol; Δp of shape (3,) gives a bool, (N, 3) a (N,) bool array."""
+        """|Δp| <= r + tol; Δp of shape (3,) gives a bool, (N, 3) a (N,) bool array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+        tol : float
+            Added to the radius [m].
+
+        Returns
+        -------
+        bool or ndarray
+            Inside the sphere of radius r + tol: a bool, or a (N,) bool array.
+        """
         dp = _dp_rows(dp)
         inside = np.linalg.norm(dp, axis=-1) <= self.radius_m + tol
         return bool(inside) if dp.ndim == 1 else inside
 
     def distance(self, dp: np.ndarray) -> float | np.ndarray:
-        """max(|Δp| − r, 0) [m], exact; (3,) gives a float, (N, 3) a (N,) array."""
+        """max(|Δp| − r, 0) [m], exact; (3,) gives a float, (N, 3) a (N,) array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+
+        Returns
+        -------
+        float or ndarray
+            The distance to the sphere [m], 0 inside.
+        """
         dp = _dp_rows(dp)
         rows = np.atleast_2d(dp)
         return _rows_result(dp, np.maximum(np.linalg.norm(rows, axis=1) - self.radius_m, 0.0))
@@ -373,7 +460,14 @@ class BoxRegion(_RegionMethods):
         object.__setattr__(self, "kp", _kp_array("BoxRegion", self.kp, 3))
 
     def arrays(self) -> RegionArrays:
-        """Kernel representation: one slab per finite half-size."""
+        """Kernel representation: one slab per finite half-size.
+
+        Returns
+        -------
+        RegionArrays
+            kinds ``KIND_SLAB_X + axis`` per finite axis, params ``[r_j, 0, 0]`` [m], and
+            that axis's k_p [1/m²]; a free axis has no row.
+        """
         axes = np.flatnonzero(np.isfinite(self.half_sizes_m))
         params = np.zeros((axes.size, 3))
         params[:, 0] = self.half_sizes_m[axes]
@@ -381,14 +475,38 @@ class BoxRegion(_RegionMethods):
         return (KIND_SLAB_X + axes).astype(np.int64), params, kp
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
-        """|Δp_j| <= r_j + tol on every axis; (3,) gives a bool, (N, 3) a (N,) bool array."""
+        """|Δp_j| <= r_j + tol on every axis; (3,) gives a bool, (N, 3) a (N,) bool array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+        tol : float
+            Added to each half-size [m] (a free axis stays free).
+
+        Returns
+        -------
+        bool or ndarray
+            Inside the grown box: a bool, or a (N,) bool array.
+        """
         dp = _dp_rows(dp)
         inside = np.all(np.abs(dp) <= self.half_sizes_m + tol, axis=-1)
         return bool(inside) if dp.ndim == 1 else inside
 
     def distance(self, dp: np.ndarray) -> float | np.ndarray:
         """‖max(|Δp_j| − r_j, 0)‖ [m]: the exact Euclidean distance to the box (a free axis
-        adds nothing); (3,) gives a float, (N, 3) a (N,) array."""
+        adds nothing); (3,) gives a float, (N, 3) a (N,) array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+
+        Returns
+        -------
+        float or ndarray
+            The distance to the box [m], 0 inside.
+        """
         dp = _dp_rows(dp)
         excess = np.maximum(np.abs(np.atleast_2d(dp)) - self.half_sizes_m, 0.0)
         return _rows_result(dp, np.linalg.norm(excess, axis=1))
@@ -425,7 +543,13 @@ class EllipsoidRegion(_RegionMethods):
         object.__setattr__(self, "kp", _positive_scalar("EllipsoidRegion", "kp", self.kp))
 
     def arrays(self) -> RegionArrays:
-        """Kernel representation: one ellipsoid inequality."""
+        """Kernel representation: one ellipsoid inequality.
+
+        Returns
+        -------
+        RegionArrays
+            kinds ``[KIND_ELLIPSOID]``, params ``[[a_x, a_y, a_z]]`` [m], kp ``[k_p]`` [m²].
+        """
         return (
             np.array([KIND_ELLIPSOID], dtype=np.int64),
             np.array(self.semi_axes_m, dtype=np.float64).reshape(1, 3),
@@ -434,14 +558,38 @@ class EllipsoidRegion(_RegionMethods):
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
         """Inside the ellipsoid with every semi-axis grown by tol [m]; (3,) → bool, (N, 3) →
-        (N,) bool array."""
+        (N,) bool array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+        tol : float
+            Added to each semi-axis [m] (not a uniform offset of the surface).
+
+        Returns
+        -------
+        bool or ndarray
+            Σ (Δp_j / (a_j + tol))² <= 1: a bool, or a (N,) bool array.
+        """
         dp = _dp_rows(dp)
         inside = np.sum((dp / (self.semi_axes_m + tol)) ** 2, axis=-1) <= 1.0
         return bool(inside) if dp.ndim == 1 else inside
 
     def distance(self, dp: np.ndarray) -> float | np.ndarray:
         """Exact Euclidean distance [m] to the solid ellipsoid (not the algebraic f), 0 inside;
-        (3,) gives a float, (N, 3) a (N,) array. See :func:`_ellipsoid_distance`."""
+        (3,) gives a float, (N, 3) a (N,) array. See :func:`_ellipsoid_distance`.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+
+        Returns
+        -------
+        float or ndarray
+            The distance to the ellipsoid [m], 0 inside.
+        """
         dp = _dp_rows(dp)
         return _rows_result(dp, _ellipsoid_distance(np.atleast_2d(dp), self.semi_axes_m))
 
@@ -485,7 +633,14 @@ class RegionSet(_RegionMethods):
             object.__setattr__(self, "kp", _kp_array("RegionSet", self.kp, n))
 
     def arrays(self) -> RegionArrays:
-        """Kernel representation: the members' rows, concatenated in order."""
+        """Kernel representation: the members' rows, concatenated in order.
+
+        Returns
+        -------
+        RegionArrays
+            The members' kinds and params [m] one after the other; kp the members' own, or
+            the set's ``kp`` when given.
+        """
         parts = [r.arrays() for r in self.regions]
         kinds = np.concatenate([p[0] for p in parts]).astype(np.int64)
         params = np.concatenate([p[1] for p in parts], axis=0)
@@ -493,7 +648,20 @@ class RegionSet(_RegionMethods):
         return kinds, params, kp
 
     def contains(self, dp: np.ndarray, tol: float = 0.0) -> bool | np.ndarray:
-        """Inside every member (each grown by tol [m])."""
+        """Inside every member (each grown by tol [m]).
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W.
+        tol : float
+            The growth [m] handed to each member's ``contains``.
+
+        Returns
+        -------
+        bool or ndarray
+            The members' answers and-ed: a bool for one Δp, a (N,) bool array for rows.
+        """
         results = [r.contains(dp, tol) for r in self.regions]
         inside = np.logical_and.reduce(np.asarray(results), axis=0)
         return bool(inside) if np.ndim(inside) == 0 else inside
@@ -503,7 +671,18 @@ class RegionSet(_RegionMethods):
         every member, and a lower bound on the distance to the intersection (which lies in
         every member, so is at least as far as the farthest of them); equal to it when the
         nearest point of the farthest member lies in all the others (one member; a box's
-        slabs). (3,) gives a float, (N, 3) a (N,) array."""
+        slabs). (3,) gives a float, (N, 3) a (N,) array.
+
+        Parameters
+        ----------
+        dp : ndarray, shape (3,) or (N, 3)
+            Position error(s) Δp [m] in W; another shape is a ValueError.
+
+        Returns
+        -------
+        float or ndarray
+            max_j d_j [m], 0 inside the intersection.
+        """
         dp = _dp_rows(dp)
         values = np.max([np.atleast_1d(r.distance(dp)) for r in self.regions], axis=0)
         return _rows_result(dp, values)
