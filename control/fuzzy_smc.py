@@ -69,7 +69,30 @@ def fuzzy_smc_wrench(
     tau: np.ndarray,
     s: np.ndarray,
 ) -> None:
-    """Body wrench τ (6,) [N, N m] and s (6,); updates ∫ν_r and the stored s in ``state``."""
+    """Body wrench τ (6,) [N, N m] and s (6,); updates ∫ν_r and the stored s in ``state``.
+
+    Parameters
+    ----------
+    gains : ndarray, shape (2,)
+        k_s [N/m, N m/rad], λ [1/s].
+    state : ndarray, shape (13,)
+        ∫ν_r dt (6) [m, rad], the previous tick's s (6) [m/s, rad/s], and 1 once it exists
+        (ṡ is 0 at the first tick, then the backward difference).
+    dt : float
+        Control period [s], the step of ṡ's difference.
+    eta : ndarray, shape (6,)
+        Measured pose [m, rad].
+    nu : ndarray, shape (6,)
+        Measured body velocity [m/s, rad/s].
+    p_d, v_d : ndarray, shape (3,)
+        p_d [m] and v_d [m/s] in W.
+    s_grid, s_dot_grid : ndarray
+        The K_f surface's grids of s [m/s] and ṡ [m/s²].
+    table : ndarray, shape (len(s_grid), len(s_dot_grid))
+        K_f on the grid [N].
+    tau, s : ndarray, shape (6,)
+        Receive τ = −K_f sgn(s) + k_s ∫ν_r [N, N m] in B, and s [m/s, rad/s].
+    """
     k_s, lam = gains[0], gains[1]
     nu_r = np.empty(6)
     point_sliding(eta, nu, p_d, v_d, lam, nu_r, s)
@@ -88,6 +111,18 @@ def fuzzy_smc_parameters(gains: FuzzySMCGains, context: ControllerContext) -> np
 
     The surface is Table 1's Mamdani system, precomputed and cached on disk
     (``control.fuzzy_surface``); only this controller builds it.
+
+    Parameters
+    ----------
+    gains : FuzzySMCGains
+        k_s [N/m, N m/rad] and λ [1/s].
+    context : ControllerContext
+        Not read (the surface does not depend on the vehicle).
+
+    Returns
+    -------
+    ndarray
+        The vector above, float64: grids of s [m/s] and ṡ [m/s²], K_f [N].
     """
     del context
     surface = cached_fuzzy_gain_surface()
@@ -107,7 +142,27 @@ def fuzzy_smc_parameters(gains: FuzzySMCGains, context: ControllerContext) -> np
 def fuzzy_smc_tick(
     parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
 ) -> int:
-    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
+
+    Parameters
+    ----------
+    parameters : ndarray, shape (4 + n_s + n_ṡ + n_s n_ṡ,)
+        ``fuzzy_smc_parameters``' vector: k_s, λ, the grid sizes, grids, table.
+    state : ndarray, shape (13,)
+        ∫ν_r dt (6), previous s (6), its flag (1); updated in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record (``control.interface``): time [s], dt [s], η [m, rad], ν [m/s, rad/s],
+        p_d [m], v_d [m/s], a_d [m/s²].
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and s (6) [m/s, rad/s] of Eq. 38.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless both grids have >= 2 points and the
+        length fits them, ``KERNEL_BAD_STATE`` unless 13 state floats (``out`` is then
+        untouched).
+    """
     if parameters.shape[0] < 4:
         return KERNEL_BAD_PARAMETERS
     n_s, n_s_dot = int(parameters[2]), int(parameters[3])
@@ -127,7 +182,21 @@ def fuzzy_smc_tick(
 
 @controller_kernel
 def fuzzy_smc_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`fuzzy_smc_tick` (signature ``control.interface``)."""
+    """The compiled kernel of :func:`fuzzy_smc_tick` (signature ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: ``fuzzy_smc_parameters``' vector; ∫ν_r, the previous s and its flag;
+        the tick record; τ and s.
+    n_parameters, n_state : int64
+        The lengths of ``parameters`` (4 + n_s + n_ṡ + n_s n_ṡ) and ``state``.
+
+    Returns
+    -------
+    int64
+        :func:`fuzzy_smc_tick`'s status.
+    """
     return fuzzy_smc_tick(
         carray(parameters, (n_parameters,)), carray(state, (n_state,)),
         carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),

@@ -25,7 +25,16 @@ from odin_sim.hydro.model import VehicleModel
 
 @dataclass(frozen=True)
 class NominalModel:
-    """M̂ (6x6, about the body origin) and the packed coefficients of Ĉ, D̂ and ĝ."""
+    """M̂ (6x6, about the body origin) and the packed coefficients of Ĉ, D̂ and ĝ.
+
+    Attributes
+    ----------
+    mass_matrix : ndarray, shape (6, 6)
+        M̂ = M_RB + M_A [kg, kg m, kg m²] in B, about the body origin.
+    coefficients : ndarray, shape (21,)
+        The packed layout of the module docstring: D_l [N s/m, N m s/rad], D_q
+        [N s²/m², N m s²/rad²], W and B [N], r_g and r_b [m] in B, the drag flag.
+    """
 
     mass_matrix: np.ndarray
     coefficients: np.ndarray
@@ -33,6 +42,19 @@ class NominalModel:
 
 def nominal_model(vehicle: VehicleModel, model_error: float = 0.0) -> NominalModel:
     """The controller's model of ``vehicle``, masses and damping scaled by (1 + model_error).
+
+    Parameters
+    ----------
+    vehicle : VehicleModel
+        The simulated vehicle: its rigid-body and added mass, damping and restoring terms.
+    model_error : float
+        Relative error e [-], > −1: masses, inertias, added masses and damping coefficients
+        are scaled by (1 + e); weight, buoyancy and their points are kept exact.
+
+    Returns
+    -------
+    NominalModel
+        M̂ and the packed coefficients.
 
     Raises
     ------
@@ -59,6 +81,17 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
 
     C(ν) = [[0, −S(h₁)], [−S(h₁), −S(h₂)]], h₁ = M₁₁ν₁ + M₁₂ν₂, h₂ = M₂₁ν₁ + M₂₂ν₂, for the
     total inertia M = M_RB + M_A; skew-symmetric, so xᵀ C(ν) x = 0.
+
+    Parameters
+    ----------
+    M : ndarray, shape (6, 6)
+        Total inertia [kg, kg m, kg m²] in B.
+    nu : ndarray, shape (6,)
+        Body velocity ν [m/s, rad/s].
+    x : ndarray, shape (6,)
+        The velocity C(ν) multiplies [m/s, rad/s] (ν_r in the region STSMC).
+    out : ndarray, shape (6,)
+        Receives C(ν) x [N, N m] in B.
     """
     h = np.zeros(6)
     for i in range(6):
@@ -82,6 +115,17 @@ def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.nda
 
     D(ν) = diag(D_l + D_q s), s_i = ‖ν₁‖ = ‖(u, v, w)‖ for i < 3 with the isotropic drag
     (coeffs[20] = 1), s_i = |ν_i| per axis otherwise; s_i = |ν_i| for the rotations i ≥ 3.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (21,)
+        ``NominalModel.coefficients`` (D_l, D_q and the drag flag are read).
+    nu : ndarray, shape (6,)
+        Body velocity ν [m/s, rad/s], the speeds s_i.
+    x : ndarray, shape (6,)
+        The velocity D(ν) multiplies [m/s, rad/s].
+    out : ndarray, shape (6,)
+        Receives D(ν) x [N, N m] in B.
     """
     speed = math.sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2])
     isotropic = coeffs[20] != 0.0
@@ -95,6 +139,15 @@ def restoring(coeffs: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
     """out = g(η) = −[f_W + f_B; r_g × f_W + r_b × f_B], forces in B (z-up world frame).
 
     f_W = Rᵀ [0, 0, −W] acts at the CG r_g, f_B = Rᵀ [0, 0, B] at the CB r_b.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (21,)
+        ``NominalModel.coefficients`` (W, B [N], r_g, r_b [m] are read).
+    R : ndarray, shape (3, 3)
+        Rotation from B to W [-].
+    out : ndarray, shape (6,)
+        Receives g(η) [N, N m] in B.
     """
     W = coeffs[12]
     B = coeffs[13]

@@ -105,10 +105,28 @@ def region_reference(
 
     Parameters
     ----------
-    gains : packed ``RegionSTSMCGains``
-    eta, nu : pose [m, rad] and measured body velocity [m/s, rad/s]
-    p_d, v_d, a_d : desired position [m], velocity [m/s], acceleration [m/s²] in W
-    region_kinds, region_params, region_kp : the region (``RegionSet.arrays()``)
+    gains : ndarray, shape (5,)
+        Packed ``RegionSTSMCGains``: κ, K, α, λ [1/s], λ_p [1/s] (α, λ, λ_p are read).
+    eta, nu : ndarray, shape (6,)
+        Measured pose [m, rad] and body velocity [m/s, rad/s].
+    p_d, v_d, a_d : ndarray, shape (3,)
+        Desired position [m], velocity [m/s], acceleration [m/s²] in W.
+    region_kinds, region_params, region_kp : ndarray
+        The region (``RegionSet.arrays()``): kinds (n,), params (n, 3) [m], k_p (n,).
+    nu_r, nu_r_dot : ndarray, shape (6,)
+        Receive ν_r [m/s, rad/s] and ν̇_r [m/s², rad/s²] in B.
+    region_error : ndarray, shape (3,)
+        Receives Δe [m] in W.
+
+    Returns
+    -------
+    float
+        The potential P [m²].
+
+    Raises
+    ------
+    ValueError
+        Near the Euler singularity (``control.kinematics``) or on an unknown region kind.
     """
     alpha, lam, lam_p = gains[2], gains[3], gains[4]
     R = np.empty((3, 3))
@@ -174,7 +192,34 @@ def region_stsmc_wrench(
     tau: np.ndarray,
     s: np.ndarray,
 ) -> None:
-    """Body wrench τ (6,) [N, N m] and s (6,) of Eq. 26; advances z in ``state`` by ``dt`` [s]."""
+    """Body wrench τ (6,) [N, N m] and s (6,) of Eq. 26; advances z in ``state`` by ``dt`` [s].
+
+    Parameters
+    ----------
+    gains : ndarray, shape (5,)
+        κ, K, α, λ, λ_p (``RegionSTSMCGains`` in order).
+    state : ndarray, shape (6,)
+        The super-twisting integral z [N, N m].
+    dt : float
+        Control period [s].
+    eta, nu : ndarray, shape (6,)
+        Measured pose [m, rad] and body velocity [m/s, rad/s].
+    p_d, v_d, a_d : ndarray, shape (3,)
+        Desired position [m], velocity [m/s], acceleration [m/s²] in W.
+    region_kinds, region_params, region_kp : ndarray
+        The region: kinds (n,), params (n, 3) [m], k_p (n,).
+    mass_matrix : ndarray, shape (6, 6)
+        The nominal M̂ [kg, kg m, kg m²].
+    model_coefficients : ndarray, shape (21,)
+        The nominal model's packed coefficients (``control.model_terms``).
+    tau, s : ndarray, shape (6,)
+        Receive τ [N, N m] in B and s = ν − ν_r [m/s, rad/s].
+
+    Raises
+    ------
+    ValueError
+        Near the Euler singularity (``control.kinematics``) or on an unknown region kind.
+    """
     kappa, K = gains[0], gains[1]
     nu_r = np.empty(6)
     nu_r_dot = np.empty(6)
@@ -213,7 +258,21 @@ MASS_MATRIX_SIZE = 36
 
 def region_stsmc_parameters(gains: RegionSTSMCGains, context: ControllerContext) -> np.ndarray:
     """[κ, K, α, λ, λ_p, n_regions, n_coefficients, kinds (n), region params (n × 3), k_p (n),
-    M̂ (36, row-major), nominal coefficients (n_coefficients)] for :func:`region_stsmc_tick`."""
+    M̂ (36, row-major), nominal coefficients (n_coefficients)] for :func:`region_stsmc_tick`.
+
+    Parameters
+    ----------
+    gains : RegionSTSMCGains
+        κ, K, α, λ [1/s], λ_p [1/s].
+    context : ControllerContext
+        The run's region (``region``: kinds, params [m], k_p) and nominal model (M̂ [kg, kg m,
+        kg m²] and its coefficients).
+
+    Returns
+    -------
+    ndarray
+        The vector above, float64 (the kinds as floats).
+    """
     kinds, params, kp = context.region
     coefficients = np.asarray(context.nominal.coefficients, dtype=np.float64)
     return np.concatenate(
@@ -233,7 +292,25 @@ def region_stsmc_parameters(gains: RegionSTSMCGains, context: ControllerContext)
 def region_stsmc_tick(
     parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
 ) -> int:
-    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
+
+    Parameters
+    ----------
+    parameters : ndarray
+        :func:`region_stsmc_parameters`' vector.
+    state : ndarray, shape (6,)
+        z [N, N m]; updated in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record: dt [s], η [m, rad], ν [m/s, rad/s], p_d [m], v_d [m/s], a_d [m/s²].
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and s (6) [m/s, rad/s] of Eq. 26.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless at least one region row and a length
+        that fits the counts, ``KERNEL_BAD_STATE`` unless 6 state floats.
+    """
     head = N_GAINS + 2
     if parameters.shape[0] < head:
         return KERNEL_BAD_PARAMETERS
@@ -259,7 +336,20 @@ def region_stsmc_tick(
 
 @controller_kernel
 def region_stsmc_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`region_stsmc_tick` (signature ``control.interface``)."""
+    """The compiled kernel of :func:`region_stsmc_tick` (signature ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: :func:`region_stsmc_parameters`' vector; z; the tick record; τ and s.
+    n_parameters, n_state : int64
+        Their lengths (of ``parameters`` and ``state``).
+
+    Returns
+    -------
+    int64
+        :func:`region_stsmc_tick`'s status.
+    """
     return region_stsmc_tick(
         carray(parameters, (n_parameters,)), carray(state, (n_state,)),
         carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),

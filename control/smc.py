@@ -64,7 +64,23 @@ def smc_wrench(
     tau: np.ndarray,
     s: np.ndarray,
 ) -> None:
-    """Body wrench τ (6,) [N, N m] and s (6,); advances the integral in ``state`` by ``dt`` [s]."""
+    """Body wrench τ (6,) [N, N m] and s (6,); advances the integral in ``state`` by ``dt`` [s].
+
+    Parameters
+    ----------
+    gains : ndarray, shape (3,)
+        K [N, N m], k_s [N/m, N m/rad], λ [1/s] (``SMCGains`` in order).
+    state : ndarray, shape (6,)
+        ∫ν_r dt [m, rad]; τ uses its value before this tick's step.
+    dt : float
+        Control period [s].
+    eta, nu : ndarray, shape (6,)
+        Measured pose [m, rad] and body velocity [m/s, rad/s].
+    p_d, v_d : ndarray, shape (3,)
+        Desired position [m] and velocity [m/s] in W.
+    tau, s : ndarray, shape (6,)
+        Receive τ [N, N m] in B and s [m/s, rad/s].
+    """
     K, k_s, lam = gains[0], gains[1], gains[2]
     nu_r = np.empty(6)
     point_sliding(eta, nu, p_d, v_d, lam, nu_r, s)
@@ -75,7 +91,26 @@ def smc_wrench(
 
 @njit(cache=True)
 def smc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
-    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
+
+    Parameters
+    ----------
+    parameters : ndarray, shape (3,)
+        K [N, N m], k_s [N/m, N m/rad], λ [1/s].
+    state : ndarray, shape (6,)
+        ∫ν_r dt [m, rad]; updated in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record (``control.interface``): time [s], dt [s], η [m, rad], ν [m/s, rad/s],
+        p_d [m], v_d [m/s], a_d [m/s²].
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and s (6) [m/s, rad/s] of Eq. 34.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless 3 parameters, ``KERNEL_BAD_STATE`` unless
+        6 state floats (``out`` is then untouched).
+    """
     if parameters.shape[0] != 3:
         return KERNEL_BAD_PARAMETERS
     if state.shape[0] != STATE_SIZE:
@@ -90,7 +125,20 @@ def smc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: n
 
 @controller_kernel
 def smc_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`smc_tick` (signature ``control.interface``)."""
+    """The compiled kernel of :func:`smc_tick` (signature ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: K, k_s, λ; ∫ν_r dt [m, rad]; the tick record; τ and s.
+    n_parameters, n_state : int64
+        The lengths of ``parameters`` (3) and ``state``.
+
+    Returns
+    -------
+    int64
+        :func:`smc_tick`'s status.
+    """
     return smc_tick(
         carray(parameters, (n_parameters,)), carray(state, (n_state,)),
         carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),

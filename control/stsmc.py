@@ -60,7 +60,23 @@ class STSMCGains:
 def super_twisting(
     kappa: float, K: float, s: np.ndarray, z: np.ndarray, dt: float, tau: np.ndarray
 ) -> None:
-    """τ = −κ|s|^½ sgn(s) + z (Eq. 9–11), then z ← z − K sgn(s) dt."""
+    """τ = −κ|s|^½ sgn(s) + z (Eq. 9–11), then z ← z − K sgn(s) dt.
+
+    Parameters
+    ----------
+    kappa : float
+        κ [N/(m/s)^½, N m/(rad/s)^½].
+    K : float
+        Integral gain [N/s, N m/s].
+    s : ndarray, shape (6,)
+        Sliding variable [m/s, rad/s].
+    z : ndarray, shape (6,)
+        The integral state [N, N m]; advanced in place by one step.
+    dt : float
+        Step [s].
+    tau : ndarray, shape (6,)
+        Receives τ [N, N m].
+    """
     for i in range(6):
         sg = sign(s[i])
         tau[i] = -kappa * math.sqrt(abs(s[i])) * sg + z[i]
@@ -79,7 +95,23 @@ def stsmc_wrench(
     tau: np.ndarray,
     s: np.ndarray,
 ) -> None:
-    """Body wrench τ (6,) [N, N m] and s (6,); advances z and ∫ν_r in ``state`` by ``dt``."""
+    """Body wrench τ (6,) [N, N m] and s (6,); advances z and ∫ν_r in ``state`` by ``dt``.
+
+    Parameters
+    ----------
+    gains : ndarray, shape (4,)
+        κ, K, k_s [N/m, N m/rad], λ [1/s] (``STSMCGains`` in order).
+    state : ndarray, shape (12,)
+        z (6) [N, N m] and ∫ν_r dt (6) [m, rad].
+    dt : float
+        Control period [s].
+    eta, nu : ndarray, shape (6,)
+        Pose [m, rad] and body velocity [m/s, rad/s], as measured.
+    p_d, v_d : ndarray, shape (3,)
+        Desired position [m] and desired velocity [m/s], in W.
+    tau, s : ndarray, shape (6,)
+        Receive the wrench τ [N, N m] in B and the sliding variable s [m/s, rad/s].
+    """
     kappa, K, k_s, lam = gains[0], gains[1], gains[2], gains[3]
     nu_r = np.empty(6)
     point_sliding(eta, nu, p_d, v_d, lam, nu_r, s)
@@ -91,7 +123,26 @@ def stsmc_wrench(
 
 @njit(cache=True)
 def stsmc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
-    """One control tick on the loop's records (``control.interface``): τ and s into ``out``."""
+    """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
+
+    Parameters
+    ----------
+    parameters : ndarray, shape (4,)
+        κ, K, k_s, λ (``STSMCGains``).
+    state : ndarray, shape (12,)
+        z (6) [N, N m], ∫ν_r dt (6) [m, rad]; updated in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record (``control.interface``): time [s], dt [s], η [m, rad], ν [m/s, rad/s],
+        p_d [m], v_d [m/s], a_d [m/s²].
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and s (6) [m/s, rad/s] of Eq. 39.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless 4 parameters, ``KERNEL_BAD_STATE`` unless
+        12 state floats (``out`` is then untouched).
+    """
     if parameters.shape[0] != 4:
         return KERNEL_BAD_PARAMETERS
     if state.shape[0] != STATE_SIZE:
@@ -106,7 +157,20 @@ def stsmc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out:
 
 @controller_kernel
 def stsmc_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`stsmc_tick` (signature ``control.interface``)."""
+    """The compiled kernel of :func:`stsmc_tick` (signature ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: κ, K, k_s, λ; z and ∫ν_r dt; the tick record; τ and s.
+    n_parameters, n_state : int64
+        The lengths of ``parameters`` (4) and ``state``.
+
+    Returns
+    -------
+    int64
+        :func:`stsmc_tick`'s status.
+    """
     return stsmc_tick(
         carray(parameters, (n_parameters,)), carray(state, (n_state,)),
         carray(tick, (TICK_SIZE,)), carray(out, (OUT_SIZE,)),
