@@ -193,7 +193,17 @@ def universes() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def input_sets() -> tuple[dict[str, tuple[float, float, float]], dict[str, tuple[float, ...]]]:
-    """``trimf`` corners (a, b, c) of the s sets and of the ṡ sets, keyed by label."""
+    """``trimf`` corners (a, b, c) of the s sets and of the ṡ sets, keyed by label.
+
+    Returns
+    -------
+    s_sets : dict[str, tuple[float, float, float]]
+        The seven s sets (``S_LABELS``, NL … PL), evenly spaced on the s universe, their end
+        corners clipped to it [m/s or rad/s].
+    s_dot_sets : dict[str, tuple[float, ...]]
+        The three ṡ sets (``S_DOT_LABELS``: N, Z, P) [m/s² or rad/s²], Z peaking at
+        ``S_DOT_Z_PEAK``.
+    """
     spacing = (S_MAX - S_MIN) / (len(S_LABELS) - 1)
     s_sets = {}
     for k, label in enumerate(S_LABELS):
@@ -257,7 +267,14 @@ def _output_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, li
 
 @functools.lru_cache(maxsize=1)
 def control_system() -> ctrl.ControlSystem:
-    """The skfuzzy Mamdani ``ControlSystem`` (antecedents ``s``, ``s_dot``; consequent ``K_f``)."""
+    """The skfuzzy Mamdani ``ControlSystem`` (antecedents ``s``, ``s_dot``; consequent ``K_f``).
+
+    Returns
+    -------
+    skfuzzy.control.ControlSystem
+        Table 1's rules on the sampled universes, centroid defuzzification; built once per
+        process (cached).
+    """
     s_u, s_dot_u, k_u = universes()
     s_mf, s_dot_mf, k_mf = _membership_arrays()
     s = ctrl.Antecedent(s_u, "s")
@@ -570,5 +587,11 @@ def build_surface(s_grid: np.ndarray, s_dot_grid: np.ndarray) -> FuzzyGainSurfac
 
 @functools.lru_cache(maxsize=1)
 def fuzzy_gain_surface() -> FuzzyGainSurface:
-    """The surface on :func:`default_grids`, built once per process (cached)."""
+    """The surface on :func:`default_grids`, built once per process (cached).
+
+    Returns
+    -------
+    FuzzyGainSurface
+        K_f [N or N m] on the default grids of s [m/s or rad/s] and ṡ [m/s² or rad/s²].
+    """
     return build_surface(*default_grids())

@@ -69,7 +69,21 @@ def _fuzzy_gain_many(
 
 
 def check_grid(name: str, grid: np.ndarray) -> None:
-    """ValueError naming ``name`` unless ``grid`` is 1-D, strictly increasing, >= 2 nodes."""
+    """ValueError naming ``name`` unless ``grid`` is 1-D, strictly increasing, >= 2 nodes.
+
+    Parameters
+    ----------
+    name : str
+        The grid's name in the message (``s_grid``, ``s_dot_grid``).
+    grid : ndarray
+        The nodes, in s [m/s or rad/s] or ṡ [m/s² or rad/s²].
+
+    Raises
+    ------
+    ValueError
+        When it is not 1-D, has fewer than 2 nodes, or is not strictly increasing (a NaN
+        fails the test).
+    """
     if grid.ndim != 1 or grid.size < 2 or not np.all(np.diff(grid) > 0):
         raise ValueError(f"{name} must be 1-D, strictly increasing and finite, with >= 2 nodes")
 

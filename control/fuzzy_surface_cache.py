@@ -27,6 +27,17 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
     kernel sources (``common.numba_cache``), which include ``control/fuzzy_gain.py``: an edit of
     the fuzzy system gives a new file. A missing, unreadable or unwritable cache only means the
     surface is built here.
+
+    Parameters
+    ----------
+    cache_dir : Path or None
+        The folder of the file; None: numba's cache folder (``NUMBA_CACHE_DIR``), and no file
+        at all when that is unset.
+
+    Returns
+    -------
+    FuzzyGainSurface
+        The read-only surface: K_f [N or N m] on the grids of s and ṡ.
     """
     folder = Path(cache_dir if cache_dir is not None else (numba.config.CACHE_DIR or ""))
     path = folder / f"fuzzy_surface-{source_digest()[:16]}.npz" if str(folder) else None

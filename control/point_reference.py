@@ -22,7 +22,8 @@ def point_sliding(
 
     Parameters
     ----------
-    eta : (6,) pose [m, rad]; nu : (6,) measured body velocity [m/s, rad/s]
+    eta : (6,) pose [m, rad]
+    nu : (6,) measured body velocity [m/s, rad/s]
     p_d, v_d : (3,) desired position [m] and velocity [m/s] in W
     lam : λ [1/s]
     nu_r, s : (6,) outputs [m/s, rad/s]
@@ -39,7 +40,18 @@ def point_sliding(
 
 @njit(cache=True)
 def sign(x: float) -> float:
-    """sgn(x): −1, 0 or 1 (the paper's definition, Section 3.1)."""
+    """sgn(x): −1, 0 or 1 (the paper's definition, Section 3.1).
+
+    Parameters
+    ----------
+    x : float
+        Any number (a NaN gives 0).
+
+    Returns
+    -------
+    float
+        1.0 for x > 0, −1.0 for x < 0, 0.0 otherwise.
+    """
     if x > 0.0:
         return 1.0
     if x < 0.0:

@@ -85,6 +85,11 @@ class PythonKernel(WrapperAddressProtocol):
     call starts. :attr:`failure` holds what stopped the run (an exception of the tick, a
     status that is not an int), None while it runs well. One per run: it keeps that run's
     views and failure. It pickles as its controller (the callback is made again).
+
+    Parameters
+    ----------
+    controller : Controller
+        A controller without a compiled kernel (``is_python``): its ``tick`` is called.
     """
 
     def __init__(self, controller: Controller) -> None:
@@ -96,7 +101,14 @@ class PythonKernel(WrapperAddressProtocol):
         self._callback = _CALLBACK_TYPE(self._from_c)
 
     def signature(self) -> Any:
-        """The kernel's numba signature (:data:`KERNEL_SIGNATURE`)."""
+        """The kernel's numba signature (:data:`KERNEL_SIGNATURE`).
+
+        Returns
+        -------
+        numba.core.typing.templates.Signature
+            ``int64(float64*, int64, float64*, int64, float64*, float64*)``, the same as a
+            compiled kernel's.
+        """
         return KERNEL_SIGNATURE
 
     def __wrapper_address__(self) -> int:
@@ -113,7 +125,26 @@ class PythonKernel(WrapperAddressProtocol):
     ) -> int:
         """``tick(parameters, state, tick_record, out)``'s status; any exception of it, or a
         status that is not an int64, kept in :attr:`failure` and
-        :data:`KERNEL_PYTHON_FAILED` returned (what the interpreted loop calls, too)."""
+        :data:`KERNEL_PYTHON_FAILED` returned (what the interpreted loop calls, too).
+
+        Parameters
+        ----------
+        parameters : ndarray
+            The controller's parameter vector for the run.
+        state : ndarray
+            Its state (``state_size`` floats), updated by the tick.
+        tick : ndarray, shape (TICK_SIZE,)
+            The tick record: time [s], dt [s], η [m, rad], ν [m/s, rad/s], p_d [m], v_d
+            [m/s], a_d [m/s²].
+        out : ndarray, shape (OUT_SIZE,)
+            Receives τ (6) [N, N m] and s (6) [m/s, rad/s].
+
+        Returns
+        -------
+        int
+            The tick's status (a NumPy integer as an int), or ``KERNEL_PYTHON_FAILED`` once a
+            failure is kept (the tick is then not called again).
+        """
         if self.failure is not None:
             return KERNEL_PYTHON_FAILED
         try:
@@ -188,6 +219,21 @@ def failure_error(kernel: object, tick: int, dt_control: float) -> BaseException
     A stop signal (``KeyboardInterrupt``, ``SystemExit``) is given back as it is; an
     exception of the tick becomes a :class:`ControllerRaisedError`, a wrong status a
     :class:`ControllerError`, each one line.
+
+    Parameters
+    ----------
+    kernel : object
+        What the loop was handed (:func:`loop_kernel`).
+    tick : int
+        The control tick the run stopped at (0-based).
+    dt_control : float
+        The control period [s]: the message gives t = tick · dt_control [s].
+
+    Returns
+    -------
+    BaseException or None
+        The error to raise (naming the controller, the tick, t [s] and where the tick
+        raised), or None.
     """
     if not isinstance(kernel, PythonKernel) or kernel.failure is None:
         return None
@@ -256,7 +302,18 @@ def guarded(kernel: object) -> Iterator[None]:
     """A block in which the compiled loop may call ``kernel``: if it is a
     :class:`PythonKernel`, ``sys.unraisablehook`` hands it the exceptions its callback could
     not catch (see the module docstring); the previous hook is back when the last block ends.
-    Nothing is changed for a compiled kernel."""
+    Nothing is changed for a compiled kernel.
+
+    Parameters
+    ----------
+    kernel : object
+        What the loop is handed (:func:`loop_kernel`).
+
+    Yields
+    ------
+    None
+        Once, with the hook in place for a :class:`PythonKernel`.
+    """
     global _hook_users, _previous_hook
     if not isinstance(kernel, PythonKernel):
         yield
@@ -280,7 +337,25 @@ def guarded(kernel: object) -> Iterator[None]:
 def settled(kernel: object, status: int, row: int, last_row: int) -> tuple[int, int]:
     """The loop's (status, row), with a failure that ctypes could not return to it (kept by
     :func:`guarded`'s hook while the loop went on to its end) made the status of ``last_row``,
-    so that the run still stops with it."""
+    so that the run still stops with it.
+
+    Parameters
+    ----------
+    kernel : object
+        What the loop was handed.
+    status : int
+        The loop's status (0: it ran to its end).
+    row : int
+        The row the loop stopped at (its last row when the status is 0).
+    last_row : int
+        The chunk's last row.
+
+    Returns
+    -------
+    tuple[int, int]
+        (``KERNEL_PYTHON_FAILED``, ``last_row``) for a Python kernel with a kept failure after
+        a status of 0; else (``status``, ``row``) unchanged.
+    """
     if status == 0 and isinstance(kernel, PythonKernel) and kernel.failure is not None:
         return KERNEL_PYTHON_FAILED, last_row
     return status, row
@@ -288,5 +363,16 @@ def settled(kernel: object, status: int, row: int, last_row: int) -> tuple[int, 
 
 def loop_kernel(controller: Controller) -> Any:
     """What the compiled loop is handed for ``controller``: its compiled kernel, or a new
-    :class:`PythonKernel` (one per run) for a plain-Python tick."""
+    :class:`PythonKernel` (one per run) for a plain-Python tick.
+
+    Parameters
+    ----------
+    controller : Controller
+        The run's controller.
+
+    Returns
+    -------
+    ControllerKernel or PythonKernel
+        ``controller.kernel``, or a new :class:`PythonKernel` of it.
+    """
     return PythonKernel(controller) if controller.is_python else controller.kernel

@@ -80,7 +80,26 @@ class PIDGains:
 
 @njit(cache=True)
 def pid_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
-    """τ (6,) [N, N m] into ``out``; the body-frame error e into the sliding slot (diagnostic)."""
+    """τ (6,) [N, N m] into ``out``; the body-frame error e into the sliding slot (diagnostic).
+
+    Parameters
+    ----------
+    parameters : ndarray, shape (6,)
+        kp, ki, kd, kp_att, ki_att, kd_att (``PIDGains``' fields in order, their units).
+    state : ndarray, shape (6,)
+        ∫e dt: position [m s] in B, attitude [rad s]; advanced by dt in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record (``control.interface.TICK_*``): dt [s], η [m, rad], ν [m/s, rad/s],
+        p_d [m] and v_d [m/s] in W are read.
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and e (6): Rᵀ(p − p_d) [m] and the Euler angles [rad].
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless 6 parameters, ``KERNEL_BAD_STATE``
+        unless 6 state floats.
+    """
     if parameters.shape[0] != 6:
         return KERNEL_BAD_PARAMETERS
     if state.shape[0] != STATE_SIZE:
@@ -112,7 +131,20 @@ def pid_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: n
 
 @controller_kernel
 def pid_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`pid_tick` (C signature of ``control.interface``)."""
+    """The compiled kernel of :func:`pid_tick` (C signature of ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: the six gains; ∫e dt; the tick record; τ and e.
+    n_parameters, n_state : int64
+        The lengths of ``parameters`` and ``state`` (6 each).
+
+    Returns
+    -------
+    int64
+        :func:`pid_tick`'s status.
+    """
     return pid_tick(
         carray(parameters, (n_parameters,)),
         carray(state, (n_state,)),

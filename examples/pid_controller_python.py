@@ -68,7 +68,18 @@ STATE_SIZE = 6  # ∫e dt: position [m s], attitude [rad s]
 
 
 def body_to_world(phi: float, theta: float, psi: float) -> np.ndarray:
-    """R = R_z(ψ) R_y(θ) R_x(φ) (3, 3), body to world, for ZYX Euler angles [rad]."""
+    """R = R_z(ψ) R_y(θ) R_x(φ) (3, 3), body to world, for ZYX Euler angles [rad].
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw [rad].
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        R [-]: a body-frame vector v is R v in the world frame.
+    """
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
@@ -84,8 +95,23 @@ def body_to_world(phi: float, theta: float, psi: float) -> np.ndarray:
 def pid_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """τ (6,) [N, N m] into ``out``; the body-frame error e into the sliding slot (diagnostic).
 
-    ``parameters``: the six gains (``PIDGains``' fields in order); ``state``: ∫e dt (6,);
-    ``tick``: the tick record (``control.interface.TICK_*``); all numpy float64 vectors.
+    Parameters
+    ----------
+    parameters : ndarray, shape (6,)
+        The six gains (``PIDGains``' fields in order, their units), float64.
+    state : ndarray, shape (6,)
+        ∫e dt: position [m s] in B, attitude [rad s]; advanced by dt in place.
+    tick : ndarray, shape (TICK_SIZE,)
+        The tick record (``control.interface.TICK_*``): dt [s], η [m, rad], ν [m/s, rad/s],
+        p_d [m] and v_d [m/s] in W are read.
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ (6) [N, N m] in B and e (6): Rᵀ(p − p_d) [m] and the Euler angles [rad].
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` unless 6 parameters, ``KERNEL_BAD_STATE``
+        unless 6 state floats.
     """
     if parameters.shape[0] != 6:
         return KERNEL_BAD_PARAMETERS
