@@ -77,6 +77,9 @@ def atomic_path(
 ) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; renamed onto ``path`` on success.
 
+    On any exception (also KeyboardInterrupt) the temporary file is removed and ``path`` is
+    left as it was.
+
     Parameters
     ----------
     path : the file to create or replace
@@ -85,8 +88,11 @@ def atomic_path(
     durable : fsync the file before the rename and the folder after it (results); False
         for caches, where a lost file is only rebuilt
 
-    On any exception (also KeyboardInterrupt) the temporary file is removed and ``path`` is
-    left as it was.
+    Yields
+    ------
+    Path
+        ``.<name>.<pid>-<random>.part<suffix>`` in ``path``'s folder, not yet created: the
+        caller writes it, and it becomes ``path`` when the block ends without an exception.
     """
     target = Path(path)
     tmp = _temporary_name(target, suffix)
@@ -105,7 +111,17 @@ def atomic_path(
 
 
 def write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bool = True) -> None:
-    """Create or replace ``path`` with ``data`` atomically (mode 0666 & ~umask)."""
+    """Create or replace ``path`` with ``data`` atomically (mode 0666 & ~umask).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (its folder must exist).
+    data : bytes
+        Its whole content.
+    durable : bool
+        fsync the file and its folder (:func:`atomic_path`); False for caches.
+    """
     with atomic_path(path, durable=durable) as tmp:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         with os.fdopen(fd, "wb") as f:
@@ -113,7 +129,17 @@ def write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bool = Tr
 
 
 def write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True) -> None:
-    """Create or replace ``path`` with ``text`` (UTF-8) atomically (mode 0666 & ~umask)."""
+    """Create or replace ``path`` with ``text`` (UTF-8) atomically (mode 0666 & ~umask).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (its folder must exist).
+    text : str
+        Its whole content, written as UTF-8.
+    durable : bool
+        fsync the file and its folder (:func:`atomic_path`); False for caches.
+    """
     write_bytes(path, text.encode("utf-8"), durable=durable)
 
 
@@ -125,6 +151,17 @@ def process_start_time(pid: int) -> int | None:
 
     Read from ``/proc/<pid>/stat`` (Linux); elsewhere 0 for a live process (the pid alone
     then identifies the owner).
+
+    Parameters
+    ----------
+    pid : int
+        A process id.
+
+    Returns
+    -------
+    int or None
+        Field 22 of ``/proc/<pid>/stat`` [clock ticks since boot]; 0 for a live process
+        whose start cannot be read; None for no such process, or a zombie.
     """
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
@@ -148,7 +185,19 @@ def process_start_time(pid: int) -> int | None:
 
 
 def make_staging(out: str | os.PathLike[str]) -> Path:
-    """Create and return a new staging folder inside ``out`` (which must exist)."""
+    """Create and return a new staging folder inside ``out`` (which must exist).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``out/<STAGING_PREFIX><pid>-<start>-<random>``, new and empty: its name records the
+        owner process (:func:`is_abandoned`).
+    """
     pid = os.getpid()
     start = process_start_time(pid) or 0
     staging = Path(out) / f"{STAGING_PREFIX}{pid}-{start}-{uuid.uuid4().hex}"
@@ -158,7 +207,22 @@ def make_staging(out: str | os.PathLike[str]) -> Path:
 
 def commit_staging(staging: Path, out: str | os.PathLike[str], names: Iterable[str]) -> list[Path]:
     """Move ``staging/<name>`` to ``out/<name>`` for each name (sub-folders must exist in
-    ``out``); the folder is synced after the moves. Returns the paths written."""
+    ``out``); the folder is synced after the moves.
+
+    Parameters
+    ----------
+    staging : Path
+        The staging folder (:func:`make_staging`), on the same file system as ``out``.
+    out : str or os.PathLike
+        The output folder.
+    names : Iterable[str]
+        Relative names of the files to move, each replacing ``out/<name>`` atomically.
+
+    Returns
+    -------
+    list[Path]
+        The paths written, ``out/<name>``, in order.
+    """
     out = Path(out)
     written = []
     for name in names:
@@ -175,7 +239,19 @@ def _staging_owner(name: str) -> tuple[int, int] | None:
 
 
 def is_abandoned(staging: Path) -> bool:
-    """True if ``staging``'s owner process is provably gone (dead, or its pid reused)."""
+    """True if ``staging``'s owner process is provably gone (dead, or its pid reused).
+
+    Parameters
+    ----------
+    staging : Path
+        A staging folder; its name carries the owner's pid and start time.
+
+    Returns
+    -------
+    bool
+        False when it cannot be proved (a name of another format, a live owner, an unknown
+        start time).
+    """
     owner = _staging_owner(staging.name)
     if owner is None:
         return False  # not ours, or an older format without an owner: cannot prove it
@@ -185,7 +261,18 @@ def is_abandoned(staging: Path) -> bool:
 
 
 def clean_abandoned_staging(out: str | os.PathLike[str]) -> list[Path]:
-    """Remove the staging folders in ``out`` whose owner is provably gone; return them."""
+    """Remove the staging folders in ``out`` whose owner is provably gone; return them.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The output folder (missing or not a folder: nothing is removed).
+
+    Returns
+    -------
+    list[Path]
+        The folders removed.
+    """
     removed = []
     with contextlib.suppress(FileNotFoundError, NotADirectoryError):
         for entry in Path(out).iterdir():
@@ -201,10 +288,12 @@ def clean_abandoned_staging(out: str | os.PathLike[str]) -> list[Path]:
 class FolderBusyError(OSError):
     """Another process holds the output folder's lock.
 
-    Attributes
+    Parameters
     ----------
     folder : the output folder
     holder : process id written by the holder into the lock file, or None if unknown
+
+    Each is kept as the attribute of the same name; ``str()`` is one line naming both.
     """
 
     def __init__(self, folder: Path, holder: int | None) -> None:
@@ -233,6 +322,16 @@ def output_lock(out: str | os.PathLike[str]) -> Iterator[Path]:
     The lock file is removed when the block ends, so a folder gains nothing from it (a
     writer killed with SIGKILL leaves an unlocked, empty lock file that the next writer takes
     over). A lock taken on a file that its holder removed meanwhile is retaken on the new one.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The output folder.
+
+    Yields
+    ------
+    Path
+        The lock file, ``out/<LOCK_NAME>``, holding this process's id while the block runs.
 
     Raises
     ------

@@ -51,12 +51,14 @@ class InvalidValueError(ValueError):
 
     ``str()`` is one line: ``"<owner>.<field>: expected <expected>, got <value>"``.
 
-    Attributes
+    Parameters
     ----------
     field : the field's name as the checker was given it (e.g. ``"radius_m"``)
     owner : the object or table the field belongs to (e.g. ``"SphereRegion"``), or None
     expected : what was expected, a phrase (e.g. ``"a finite number > 0"``)
     got : the offending value, as given
+
+    Each is kept as the attribute of the same name.
     """
 
     def __init__(self, field: str, expected: str, got: object, *, owner: str | None = None) -> None:
@@ -90,7 +92,19 @@ DESCRIBE_CHARS = 200
 
 def describe(value: object) -> str:
     """A value for an error message, with its type where a bare repr would mislead (at most
-    about :data:`DESCRIBE_CHARS` characters of its repr)."""
+    about :data:`DESCRIBE_CHARS` characters of its repr).
+
+    Parameters
+    ----------
+    value : object
+        Any value (a TOML value, a NumPy array, None …).
+
+    Returns
+    -------
+    str
+        E.g. ``'true (a boolean)'``, ``"'abc' (a string)"``, ``'0.5'``, ``'a table'``,
+        ``'nothing (None)'``; at most :data:`DESCRIBE_CHARS` characters, cut with ``…``.
+    """
     text = _describe(value)
     return text if len(text) <= DESCRIBE_CHARS else f"{text[: DESCRIBE_CHARS - 1]}…"
 
@@ -114,7 +128,18 @@ def _describe(value: object) -> str:
 
 
 def is_real(value: object) -> bool:
-    """True for an int or float (NumPy's too), False for bools, strings and everything else."""
+    """True for an int or float (NumPy's too), False for bools, strings and everything else.
+
+    Parameters
+    ----------
+    value : object
+        Any value.
+
+    Returns
+    -------
+    bool
+        Whether it is a real number (NaN and inf included: finiteness is :func:`real`'s).
+    """
     return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
         value, bool | np.bool_
     )
@@ -161,7 +186,29 @@ def real(
 ) -> float:
     """``value`` as a float if it is a real number within the bounds, else InvalidValueError.
 
-    ``allow_inf`` admits +inf (never NaN, never −inf).
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate; an int or float (NumPy's too), not a bool or a string.
+    owner : str or None
+        The object or table the field belongs to, for the error (None: the field alone).
+    gt, ge, lt, le : float or None
+        Bounds, in the value's unit: > gt, >= ge, < lt, <= le (None: no bound).
+    allow_inf : bool
+        Admit +inf (never NaN, never −inf).
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    InvalidValueError
+        When it is not a real number, is not finite (unless +inf is allowed), or breaks a
+        bound.
     """
     if is_real(value):
         x = float(value)  # type: ignore[arg-type]
@@ -172,12 +219,40 @@ def real(
 
 
 def positive(name: str, value: object, *, owner: str | None = None) -> float:
-    """A finite real number > 0 (see :func:`real`)."""
+    """A finite real number > 0 (see :func:`real`).
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate.
+    owner : str or None
+        The field's object or table, for the error.
+
+    Returns
+    -------
+    float
+        The value, > 0 (else :class:`InvalidValueError`).
+    """
     return real(name, value, owner=owner, gt=0.0)
 
 
 def nonnegative(name: str, value: object, *, owner: str | None = None) -> float:
-    """A finite real number >= 0 (see :func:`real`)."""
+    """A finite real number >= 0 (see :func:`real`).
+
+    Parameters
+    ----------
+    name, owner : str, str or None
+        The field and its object or table, for the error.
+    value : object
+        The candidate.
+
+    Returns
+    -------
+    float
+        The value, >= 0 (else :class:`InvalidValueError`).
+    """
     return real(name, value, owner=owner, ge=0.0)
 
 
@@ -189,7 +264,29 @@ def integer(
     ge: int | None = None,
     le: int | None = None,
 ) -> int:
-    """``value`` as an int if it is an integer (not a bool, not a float) within the bounds."""
+    """``value`` as an int if it is an integer (not a bool, not a float) within the bounds.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate: an int or a NumPy integer (``2.0`` is refused).
+    owner : str or None
+        The field's object or table, for the error.
+    ge, le : int or None
+        Bounds: >= ge, <= le (None: no bound).
+
+    Returns
+    -------
+    int
+        The value.
+
+    Raises
+    ------
+    InvalidValueError
+        When it is not an integer or breaks a bound.
+    """
     if isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_):
         if _within(int(value), None, ge, None, le):
             return int(value)
@@ -198,7 +295,22 @@ def integer(
 
 
 def boolean(name: str, value: object, *, owner: str | None = None) -> bool:
-    """``value`` if it is a bool (``True``/``False``; not 0, 1 or a string)."""
+    """``value`` if it is a bool (``True``/``False``; not 0, 1 or a string).
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate (a NumPy bool too).
+    owner : str or None
+        The field's object or table, for the error.
+
+    Returns
+    -------
+    bool
+        The value (else :class:`InvalidValueError`).
+    """
     if isinstance(value, bool | np.bool_):
         return bool(value)
     raise InvalidValueError(name, "true or false", value, owner=owner)
@@ -221,6 +333,34 @@ def vector(
 
     Every component obeys the rules and bounds of :func:`real`; with ``broadcast`` a single
     real number is repeated ``length`` times.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate: a list, a tuple or a 1-D numeric NumPy array of ``length`` real
+        numbers (or one number, with ``broadcast``).
+    length : int
+        The number of components.
+    owner : str or None
+        The field's object or table, for the error.
+    gt, ge, lt, le : float or None
+        Bounds on every component, in the value's unit (None: no bound).
+    allow_inf : bool
+        Admit +inf components (never NaN, never −inf).
+    broadcast : bool
+        Accept one number for all the components.
+
+    Returns
+    -------
+    ndarray, shape (length,)
+        The components, float64, read-only.
+
+    Raises
+    ------
+    InvalidValueError
+        On another length or kind, or a component that breaks the rules.
     """
     items: list[object] | None
     if broadcast and is_real(value):
@@ -262,7 +402,24 @@ def vector(
 
 
 def choice(name: str, value: object, options: Iterable[T], *, owner: str | None = None) -> T:
-    """``value`` if it equals one of ``options`` (same bool-ness), else InvalidValueError."""
+    """``value`` if it equals one of ``options`` (same bool-ness), else InvalidValueError.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the error.
+    value : object
+        The candidate (an array never matches).
+    options : Iterable[T]
+        The allowed values, e.g. ``("step", "smooth")``.
+    owner : str or None
+        The field's object or table, for the error.
+
+    Returns
+    -------
+    T
+        The option equal to ``value``.
+    """
     options = tuple(options)
     for option in options:
         same_kind = isinstance(option, bool) == isinstance(value, bool)
@@ -273,10 +430,38 @@ def choice(name: str, value: object, options: Iterable[T], *, owner: str | None 
 
 
 def require_positive(owner: str, name: str, value: object) -> float:
-    """:func:`positive` in the owner-first form the controllers' gain objects call."""
+    """:func:`positive` in the owner-first form the controllers' gain objects call.
+
+    Parameters
+    ----------
+    owner : str
+        The gains' owner, e.g. ``"smc"``.
+    name : str
+        The gain's name, e.g. ``"K"``.
+    value : object
+        The gain, in its unit.
+
+    Returns
+    -------
+    float
+        The value, a finite number > 0 (else :class:`InvalidValueError`).
+    """
     return positive(name, value, owner=owner)
 
 
 def require_nonnegative(owner: str, name: str, value: object) -> float:
-    """:func:`nonnegative` in the owner-first form the controllers' gain objects call."""
+    """:func:`nonnegative` in the owner-first form the controllers' gain objects call.
+
+    Parameters
+    ----------
+    owner, name : str
+        The gains' owner (``"stsmc"``) and the gain's name (``"k_s"``), for the error.
+    value : object
+        The gain, in its unit.
+
+    Returns
+    -------
+    float
+        The value, a finite number >= 0 (else :class:`InvalidValueError`).
+    """
     return nonnegative(name, value, owner=owner)
