@@ -43,6 +43,20 @@ def euler_rotation_entries(
     The one formula of the Euler-to-rotation conversion: the kernels call it on floats, and its
     ``py_func`` runs on arrays (:func:`rotation_matrices`), with the same operations in the
     same order.
+
+    Parameters
+    ----------
+    cf, sf : float or ndarray
+        cos φ and sin φ of the roll [-].
+    ct, st : float or ndarray
+        cos θ and sin θ of the pitch [-].
+    cp, sp : float or ndarray
+        cos ψ and sin ψ of the yaw [-].
+
+    Returns
+    -------
+    tuple of 9 float (or ndarray)
+        R_00, R_01, R_02, R_10, …, R_22 [-], body to world (arrays for array arguments).
     """
     return (
         cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st,
@@ -98,7 +112,19 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
 
 def rotation_matrices(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
     """(n, 3, 3) R = R_z(ψ) R_y(θ) R_x(φ) (body → W) of n ZYX Euler triples [rad]
-    (:func:`euler_rotation_entries` on arrays)."""
+    (:func:`euler_rotation_entries` on arrays).
+
+    Parameters
+    ----------
+    phi, theta, psi : ndarray, shape (n,)
+        Roll, pitch and yaw [rad].
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        R [-] of each triple, ``v_world = R[k] @ v_body``; bit-identical to
+        :func:`rotation_matrix`'s.
+    """
     entries = euler_rotation_entries.py_func(
         np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     )
@@ -113,7 +139,19 @@ def quat_rotation_entries(
     q: np.ndarray,
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """The rotation matrix (body to world) of a unit quaternion q = [w, x, y, z], row by row
-    as nine floats (no array: the hydrodynamic force keeps it in registers)."""
+    as nine floats (no array: the hydrodynamic force keeps it in registers).
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Unit quaternion [w, x, y, z] (not normalized here: a non-unit q gives a matrix that
+        is not orthogonal).
+
+    Returns
+    -------
+    tuple of 9 float
+        R_00, R_01, R_02, R_10, …, R_22 [-].
+    """
     w, x, y, z = q[0], q[1], q[2], q[3]
     return (
         1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
@@ -124,7 +162,15 @@ def quat_rotation_entries(
 
 @lean_kernel
 def quat_to_rotation(q: np.ndarray, R: np.ndarray) -> None:
-    """Rotation matrix R (body to world) of a unit quaternion q = [w, x, y, z], written in R."""
+    """Rotation matrix R (body to world) of a unit quaternion q = [w, x, y, z], written in R.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Unit quaternion [w, x, y, z].
+    R : ndarray, shape (3, 3)
+        Overwritten with R [-], ``v_world = R @ v_body``.
+    """
     (
         R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]
     ) = quat_rotation_entries(q)  # fmt: skip
@@ -177,6 +223,20 @@ def euler_quat_entries(
     The one formula of the Euler-to-quaternion conversion: the kernels call it on floats, and
     its ``py_func`` runs on arrays (:func:`quat_xyzw_from_euler`), with the same operations in
     the same order.
+
+    Parameters
+    ----------
+    cr, sr : float or ndarray
+        cos(φ/2) and sin(φ/2) of the roll [-].
+    cp, sp : float or ndarray
+        cos(θ/2) and sin(θ/2) of the pitch [-].
+    cy, sy : float or ndarray
+        cos(ψ/2) and sin(ψ/2) of the yaw [-].
+
+    Returns
+    -------
+    tuple of 4 float (or ndarray)
+        w, x, y, z of the unit quaternion (arrays for array arguments).
     """
     return (
         cr * cp * cy + sr * sp * sy,
@@ -188,7 +248,15 @@ def euler_quat_entries(
 
 @njit(cache=True)
 def quat_from_euler_into(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
-    """out = q of R = R_z(ψ) R_y(θ) R_x(φ) (ZYX Euler angles [rad])."""
+    """out = q of R = R_z(ψ) R_y(θ) R_x(φ) (ZYX Euler angles [rad]).
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw [rad].
+    out : ndarray, shape (4,)
+        Overwritten with the unit quaternion [w, x, y, z], body to world.
+    """
     out[0], out[1], out[2], out[3] = euler_quat_entries(
         math.cos(0.5 * phi), math.sin(0.5 * phi), math.cos(0.5 * theta), math.sin(0.5 * theta),
         math.cos(0.5 * psi), math.sin(0.5 * psi),
@@ -236,7 +304,15 @@ def quat_xyzw_from_euler(euler: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_multiply(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """out = a ⊗ b (Hamilton product); out may not alias a or b."""
+    """out = a ⊗ b (Hamilton product); out may not alias a or b.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (4,)
+        Quaternions [w, x, y, z].
+    out : ndarray, shape (4,)
+        Overwritten with a ⊗ b.
+    """
     out[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
     out[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2]
     out[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1]
@@ -245,7 +321,16 @@ def quat_multiply(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def quat_exp(x: float, y: float, z: float, out: np.ndarray) -> None:
-    """out = Exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|] for the rotation vector θ [rad]."""
+    """out = Exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|] for the rotation vector θ [rad].
+
+    Parameters
+    ----------
+    x, y, z : float
+        The rotation vector θ's components [rad] (|θ| < 1e-12 rad: the first-order
+        [1, θ/2], not normalized).
+    out : ndarray, shape (4,)
+        Overwritten with the quaternion [w, x, y, z].
+    """
     angle = math.sqrt(x * x + y * y + z * z)
     if angle < 1e-12:
         out[0], out[1], out[2], out[3] = 1.0, 0.5 * x, 0.5 * y, 0.5 * z
@@ -256,7 +341,15 @@ def quat_exp(x: float, y: float, z: float, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def quat_log(q: np.ndarray, out: np.ndarray) -> None:
-    """out = Log(q), the rotation vector [rad] of q (shortest: w taken >= 0)."""
+    """out = Log(q), the rotation vector [rad] of q (shortest: w taken >= 0).
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Unit quaternion [w, x, y, z].
+    out : ndarray, shape (3,)
+        Overwritten with the rotation vector [rad], |out| <= π.
+    """
     w, x, y, z = q[0], q[1], q[2], q[3]
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
@@ -270,7 +363,15 @@ def quat_log(q: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def quat_error(q_hat: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
-    """out = Log(q̂⁻¹ ⊗ q) [rad]: the local rotation taking q̂ to q."""
+    """out = Log(q̂⁻¹ ⊗ q) [rad]: the local rotation taking q̂ to q.
+
+    Parameters
+    ----------
+    q_hat, q : ndarray, shape (4,)
+        Unit quaternions [w, x, y, z]: the estimate and the truth.
+    out : ndarray, shape (3,)
+        Overwritten with the rotation vector [rad], in q̂'s body frame.
+    """
     conj = np.empty(4)
     conj[0], conj[1], conj[2], conj[3] = q_hat[0], -q_hat[1], -q_hat[2], -q_hat[3]
     d = np.empty(4)
@@ -280,7 +381,13 @@ def quat_error(q_hat: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def quat_normalize(q: np.ndarray) -> None:
-    """Scale q to unit norm in place."""
+    """Scale q to unit norm in place.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        A quaternion of nonzero norm (a zero one raises ZeroDivisionError).
+    """
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     for i in range(4):
         q[i] /= n

@@ -14,5 +14,16 @@ from typing import Any
 
 
 def interpreted(kernel: Any) -> Callable:
-    """``kernel.py_func`` for a numba dispatcher, ``kernel`` itself for a plain function."""
+    """``kernel.py_func`` for a numba dispatcher, ``kernel`` itself for a plain function.
+
+    Parameters
+    ----------
+    kernel : Any
+        An ``@njit`` dispatcher, or a plain function (``NUMBA_DISABLE_JIT=1``).
+
+    Returns
+    -------
+    Callable
+        The Python function, run by the interpreter.
+    """
     return getattr(kernel, "py_func", kernel)

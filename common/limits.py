@@ -107,7 +107,19 @@ overrides: Python's tomllib takes about 0.3 s per 500 kB)."""
 
 def file_size_reason(path: Path) -> str | None:
     """None if the file at ``path`` is within MAX_FILE_BYTES (or cannot be sized: the reader
-    reports that), else the reason of the refusal."""
+    reports that), else the reason of the refusal.
+
+    Parameters
+    ----------
+    path : Path
+        The input file.
+
+    Returns
+    -------
+    str or None
+        ``"expected at most 262144 bytes (common.limits.MAX_FILE_BYTES), got the file's size
+        = <n> bytes"``, or None.
+    """
     try:
         size = path.stat().st_size
     except (OSError, ValueError):
@@ -124,6 +136,22 @@ def over_limit(estimate: float, limit_name: str, what: str, formula: str = "") -
     ``"expected at most 100000 runs (common.limits.MAX_RUNS), got 4 controllers × 100000000
     seeds = 400000000 runs"`` (an integer estimate is printed exactly, a float to 4 digits).
     NaN counts as over every limit.
+
+    Parameters
+    ----------
+    estimate : float
+        The quantity to check, in the limit's unit (``what``).
+    limit_name : str
+        The name of a constant of this module, e.g. ``"MAX_RUNS"``.
+    what : str
+        The unit, plural (``"runs"``, ``"bytes"``).
+    formula : str
+        How the estimate was reached, printed before it (empty: the value alone).
+
+    Returns
+    -------
+    str or None
+        The reason, or None within the limit.
     """
     limit = globals()[limit_name]
     if estimate <= limit:

@@ -35,5 +35,18 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
 
 
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int]:
-    """C addresses of ``model`` and ``data`` for the functions above."""
+    """C addresses of ``model`` and ``data`` for the functions above.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The model (kept alive by the caller while the addresses are used).
+    data : mujoco.MjData
+        Its data.
+
+    Returns
+    -------
+    tuple[int, int]
+        The ``mjModel*`` and ``mjData*`` addresses.
+    """
     return int(model._address), int(data._address)

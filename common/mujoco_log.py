@@ -41,7 +41,13 @@ def install() -> None:
 
 
 def take() -> list[str]:
-    """The warnings kept since the last call, oldest first, each one line; then forgets them."""
+    """The warnings kept since the last call, oldest first, each one line; then forgets them.
+
+    Returns
+    -------
+    list[str]
+        MuJoCo's warning messages (empty when there were none).
+    """
     with _lock:
         messages = list(_messages)
         _messages.clear()

@@ -44,7 +44,13 @@ TIMER_SIGNATURE = types.float64()
 @functools.cache
 def zero_timer() -> Any:
     """The compiled callback of :func:`_zero_seconds` (a numba ``cfunc``), made once per
-    process; None under ``NUMBA_DISABLE_JIT=1``."""
+    process; None under ``NUMBA_DISABLE_JIT=1``.
+
+    Returns
+    -------
+    numba.core.ccallback.CFunc or None
+        A ``float64()`` callback that returns 0 s, or None.
+    """
     if numba.config.DISABLE_JIT:
         return None
     return cfunc(TIMER_SIGNATURE, cache=True)(_zero_seconds)
@@ -57,7 +63,14 @@ _saved: object = None
 
 @contextmanager
 def timers_off() -> Iterator[None]:
-    """Run the block with MuJoCo's profiling timers off (``mjData.timer`` stays unchanged)."""
+    """Run the block with MuJoCo's profiling timers off (``mjData.timer`` stays unchanged).
+
+    Yields
+    ------
+    None
+        Once, with ``mjcb_time`` set to :func:`zero_timer` (the previous callback is back
+        when the last nested block ends); nothing is changed under ``NUMBA_DISABLE_JIT=1``.
+    """
     global _users, _saved
     callback = zero_timer()
     if callback is None:

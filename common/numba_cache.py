@@ -36,7 +36,18 @@ DIGEST_LENGTH = 16
 
 
 def source_digest(root: Path = _ROOT) -> str:
-    """SHA-256 of the kernel sources' paths and contents."""
+    """SHA-256 of the kernel sources' paths and contents.
+
+    Parameters
+    ----------
+    root : Path
+        The folder that holds :data:`KERNEL_SOURCES` (the installed package's).
+
+    Returns
+    -------
+    str
+        64 hex digits over each file's relative path and bytes, in sorted order.
+    """
     digest = hashlib.sha256()
     for entry in KERNEL_SOURCES:
         path = root / entry
@@ -48,7 +59,20 @@ def source_digest(root: Path = _ROOT) -> str:
 
 
 def preferred_folder(environ: Mapping[str, str], digest: str) -> Path:
-    """The cache folder the environment asks for, keyed by ``digest`` (not yet checked)."""
+    """The cache folder the environment asks for, keyed by ``digest`` (not yet checked).
+
+    Parameters
+    ----------
+    environ : Mapping[str, str]
+        The environment: ``NUMBA_CACHE_DIR``, else ``XDG_CACHE_HOME``, else ``~/.cache``.
+    digest : str
+        :func:`source_digest`; its first :data:`DIGEST_LENGTH` digits name the folder.
+
+    Returns
+    -------
+    Path
+        ``$NUMBA_CACHE_DIR/odin-sim-<key>``, or ``<cache home>/odin-sim/numba/<key>``.
+    """
     key = digest[:DIGEST_LENGTH]
     if environ.get("NUMBA_CACHE_DIR"):
         return Path(environ["NUMBA_CACHE_DIR"]) / f"odin-sim-{key}"
@@ -57,7 +81,18 @@ def preferred_folder(environ: Mapping[str, str], digest: str) -> Path:
 
 
 def fallback_folder(digest: str) -> Path:
-    """``<temp>/odin-sim-numba-<user>/<digest>``: per user, keyed by the digest."""
+    """``<temp>/odin-sim-numba-<user>/<digest>``: per user, keyed by the digest.
+
+    Parameters
+    ----------
+    digest : str
+        :func:`source_digest`; its first :data:`DIGEST_LENGTH` digits name the folder.
+
+    Returns
+    -------
+    Path
+        The folder under ``tempfile.gettempdir()`` (the user's name, else uid).
+    """
     try:
         user = getpass.getuser()
     except (KeyError, OSError):
@@ -80,8 +115,23 @@ def _writable(folder: Path) -> bool:
 def cache_folder(environ: Mapping[str, str] | None = None, digest: str | None = None) -> Path:
     """A writable cache folder keyed by the kernel sources' digest (see the module docstring).
 
-    Raises RuntimeError when neither the preferred folder nor the temporary one can be
-    created and written.
+    Parameters
+    ----------
+    environ : Mapping[str, str] or None
+        The environment to read (None: ``os.environ``).
+    digest : str or None
+        The sources' digest (None: :func:`source_digest` of the package).
+
+    Returns
+    -------
+    Path
+        :func:`preferred_folder`, or, with a ``RuntimeWarning``, :func:`fallback_folder`;
+        created, and written to once.
+
+    Raises
+    ------
+    RuntimeError
+        When neither can be created and written.
     """
     environ = os.environ if environ is None else environ
     digest = source_digest() if digest is None else digest

@@ -39,5 +39,16 @@ HEAVY_IMPORTS: tuple[str, ...] = (
 
 
 def is_heavy(module: str) -> bool:
-    """Whether ``module`` is one of :data:`HEAVY_IMPORTS` or a submodule of one."""
+    """Whether ``module`` is one of :data:`HEAVY_IMPORTS` or a submodule of one.
+
+    Parameters
+    ----------
+    module : str
+        A dotted module name, e.g. ``"scipy.stats"``.
+
+    Returns
+    -------
+    bool
+        True for a heavy module, which may be imported inside a function only.
+    """
     return any(module == name or module.startswith(f"{name}.") for name in HEAVY_IMPORTS)
