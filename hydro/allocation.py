@@ -17,6 +17,19 @@ from odin_sim.common.lean_kernel import lean_kernel
 def allocation_matrix(B: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """W⁻¹ Bᵀ (B W⁻¹ Bᵀ)⁻¹ (8x6) for the configuration matrix B (6x8) and thruster weights W.
 
+    Parameters
+    ----------
+    B : ndarray, shape (6, 8)
+        Configuration matrix: column k is the body wrench [N, N m] per newton of thruster k
+        [1, m].
+    weights : ndarray, shape (8,), or None
+        Thruster weights w_k > 0 [-], W = diag(w); None: all 1.
+
+    Returns
+    -------
+    ndarray, shape (8, 6)
+        The weighted right inverse: u = P τ [N] for a body wrench τ [N, N m], B P = I.
+
     Raises
     ------
     ValueError
@@ -44,6 +57,12 @@ def allocate(tau: np.ndarray, pinv: np.ndarray, max_thrust: np.ndarray, out: np.
     pinv : (8, 6) from ``allocation_matrix``
     max_thrust : (8,) limits [N]
     out : (8,) thrust commands [N]
+
+    Returns
+    -------
+    float
+        The factor [-] applied to the whole vector, in (0, 1]: 1 when every |u_k| is within
+        its limit, else min_k max_thrust_k / |u_k|.
     """
     scale = 1.0
     for k in range(8):

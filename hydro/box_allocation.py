@@ -46,6 +46,18 @@ def least_norm_matrix(A: np.ndarray, w: np.ndarray) -> np.ndarray:
     """W^{-1/2} (A W^{-1/2})⁺ (n, 6): u = P b is the weighted least-norm least-squares solution.
 
     A column of zeros (a removed thruster) gets a zero row.
+
+    Parameters
+    ----------
+    A : ndarray, shape (6, n)
+        The usable thrusters' columns [N, N m per N].
+    w : ndarray, shape (n,)
+        Weights w_k > 0 [-].
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        P [N per N, N m]: u = P b [N] for a wrench b [N, N m].
     """
     n = A.shape[1]
     scaled = np.empty((A.shape[0], n))
@@ -188,8 +200,26 @@ def box_allocate(
 ) -> tuple[bool, int]:
     """Solve stage 1, then stage 2 if b is attainable (module docstring); u (n,) is written.
 
-    Returns (attainable, iterations of both stages). lo ≤ 0 ≤ hi is required (u = 0 starts
-    stage 1 inside the box).
+    lo ≤ 0 ≤ hi is required (u = 0 starts stage 1 inside the box).
+
+    Parameters
+    ----------
+    A : ndarray, shape (6, n)
+        The thrusters' columns [N, N m per N].
+    b : ndarray, shape (6,)
+        The wrench to realize [N, N m].
+    w : ndarray, shape (n,)
+        Weights w_k > 0 [-].
+    lo, hi : ndarray, shape (n,)
+        Box limits [N], lo ≤ 0 ≤ hi; lo = hi fixes that thruster (0: removed).
+    u : ndarray, shape (n,)
+        Overwritten with the command [N].
+
+    Returns
+    -------
+    tuple[bool, int]
+        Whether b is attainable (max_i |A u − b|_i ≤ 1e-9 (1 + ‖b‖∞)), and the iterations of
+        both stages (at most ``MAX_ITERATIONS`` each).
     """
     rows, n = A.shape
     status = np.empty(n, dtype=np.int64)

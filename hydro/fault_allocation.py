@@ -49,16 +49,36 @@ REPORT_SIZE = 7
 
 class AllocationSlot(NamedTuple):
     """The allocation stage's constants and its cache (``known``, ``least_norm``); a slot is
-    one of the two subclasses, which say the allocator."""
+    one of the two subclasses, which say the allocator.
 
-    configuration: np.ndarray  # (6, 8) B
-    pinv: np.ndarray  # (8, 6) W⁻¹Bᵀ(BW⁻¹Bᵀ)⁻¹ (the blind allocator)
-    max_thrust: np.ndarray  # (8,) [N]
-    weights: np.ndarray  # (8,) W's diagonal [-]
-    faults: np.ndarray  # (8, 4) hydro.thruster_faults.fault_table
-    known: np.ndarray  # (8,) 1 where the fault is known; -1 before the first tick
-    least_norm: np.ndarray  # (8, 6) least_norm_matrix of the known configuration
-    work: np.ndarray  # (10, 8) scratch: A (rows 0-5), b (row 6), lo, hi, offset (rows 7-9)
+    Attributes
+    ----------
+    configuration : ndarray, shape (6, 8)
+        B: the body wrench [N, N m] per newton of each thruster.
+    pinv : ndarray, shape (8, 6)
+        W⁻¹Bᵀ(BW⁻¹Bᵀ)⁻¹ (the blind allocator).
+    max_thrust : ndarray, shape (8,)
+        Thrust limits [N].
+    weights : ndarray, shape (8,)
+        W's diagonal [-].
+    faults : ndarray, shape (8, 4)
+        ``hydro.thruster_faults.fault_table``.
+    known : ndarray, shape (8,)
+        1 where the fault is known, else 0; -1 before the first tick.
+    least_norm : ndarray, shape (8, 6)
+        ``least_norm_matrix`` of the known configuration.
+    work : ndarray, shape (10, 8)
+        Scratch: A (rows 0-5), b (row 6), lo, hi, offset (rows 7-9).
+    """
+
+    configuration: np.ndarray
+    pinv: np.ndarray
+    max_thrust: np.ndarray
+    weights: np.ndarray
+    faults: np.ndarray
+    known: np.ndarray
+    least_norm: np.ndarray
+    work: np.ndarray
 
 
 class BlindAllocationSlot(AllocationSlot):
@@ -88,7 +108,29 @@ def allocation_slot(
     faults: np.ndarray,
     weights: np.ndarray | None = None,
 ) -> AllocationSlot:
-    """A fresh slot for ``allocator`` (one of :data:`ALLOCATORS`); W = I unless given."""
+    """A fresh slot for ``allocator`` (one of :data:`ALLOCATORS`); W = I unless given.
+
+    Parameters
+    ----------
+    allocator : str
+        ``"pseudo_inverse"`` (blind) or ``"box_qp"`` (fault-tolerant); another is a ValueError.
+    configuration : ndarray, shape (6, 8)
+        B [N, N m per N].
+    pinv : ndarray, shape (8, 6)
+        The blind allocator's matrix (``hydro.allocation.allocation_matrix``).
+    max_thrust : ndarray, shape (8,)
+        Thrust limits [N].
+    faults : ndarray, shape (8, 4)
+        ``hydro.thruster_faults.fault_table``.
+    weights : ndarray, shape (8,), or None
+        W's diagonal [-]; None: ones.
+
+    Returns
+    -------
+    AllocationSlot
+        A ``BlindAllocationSlot`` or ``FaultTolerantAllocationSlot``, its arrays contiguous
+        float64 copies, its cache empty.
+    """
     if allocator not in ALLOCATORS:
         raise ValueError(f"allocator: expected one of {ALLOCATORS}, got {allocator!r}")
     return SLOT_TYPES[allocator](
@@ -109,8 +151,17 @@ def blind_allocation(
 ) -> None:
     """The blind allocator (``pseudo_inverse``): the scaled pseudo-inverse, B c reported.
 
-    ``tau``: the body wrench [N, N m] in its first six entries (the loop hands over the
-    controller's whole output record, τ then s, to slice nothing at every tick).
+    Parameters
+    ----------
+    tau : ndarray, shape (>= 6,)
+        The body wrench [N, N m] in its first six entries (the loop hands over the
+        controller's whole output record, τ then s, to slice nothing at every tick).
+    slot : AllocationSlot
+        The stage's constants (B, the pseudo-inverse, the limits).
+    thrust_command : ndarray, shape (8,)
+        Receives the commands [N], scaled together to the limits.
+    report : ndarray, shape (7,)
+        Receives B c [N, N m] and 1 if no scaling was needed, else 0.
     """
     B = slot.configuration
     scale = allocate(tau, slot.pinv, slot.max_thrust, thrust_command)
@@ -128,8 +179,22 @@ def fault_tolerant_allocation(
     report: np.ndarray,
 ) -> None:  # fmt: skip
     """The fault-tolerant allocator (``box_qp``, module docstring); allocates when it
-    refactorizes or runs the active set, so it is an ordinary kernel. ``tau`` as in
-    :func:`blind_allocation`."""
+    refactorizes or runs the active set, so it is an ordinary kernel.
+
+    Parameters
+    ----------
+    time_s : float
+        The time [s]: a fault is known from its ``COL_KNOWN`` time on.
+    tau : ndarray, shape (>= 6,)
+        The body wrench [N, N m] in its first six entries, as in :func:`blind_allocation`.
+    slot : AllocationSlot
+        The stage's constants, its cache updated when the known faults change.
+    thrust_command : ndarray, shape (8,)
+        Receives the commands c [N], within the limits (0 for a known dead thruster).
+    report : ndarray, shape (7,)
+        Receives the wrench the allocator expects from c and the known faults [N, N m], and
+        1 if τ is attainable, else 0.
+    """
     B = slot.configuration
     A = slot.work[0:6]
     b = slot.work[6, 0:6]
@@ -186,10 +251,27 @@ def allocation_stage(
 ) -> None:  # fmt: skip
     """Thrust commands [N] for τ (6,) at ``time_s`` [s] into ``thrust_command`` (8,).
 
-    ``report`` (7,) receives the expected wrench [N, N m] and the attainability flag. The
-    slot's type chooses :func:`blind_allocation` or :func:`fault_tolerant_allocation`: here at
-    the call, and in compiled code when numba types the call (the overload below), so that a
-    compiled caller holds only the allocator its slot's type names.
+    The slot's type chooses :func:`blind_allocation` or :func:`fault_tolerant_allocation`:
+    here at the call, and in compiled code when numba types the call (the overload below), so
+    that a compiled caller holds only the allocator its slot's type names.
+
+    Parameters
+    ----------
+    time_s : float
+        The time [s] (read by the fault-tolerant allocator only).
+    tau : ndarray, shape (>= 6,)
+        The body wrench [N, N m] in its first six entries.
+    slot : AllocationSlot
+        A ``BlindAllocationSlot`` or ``FaultTolerantAllocationSlot``.
+    thrust_command : ndarray, shape (8,)
+        Receives the commands [N].
+    report : ndarray, shape (7,)
+        Receives the expected wrench [N, N m] and the attainability flag.
+
+    Raises
+    ------
+    TypeError
+        For a slot of neither type.
     """
     if isinstance(slot, BlindAllocationSlot):
         blind_allocation(tau, slot, thrust_command, report)

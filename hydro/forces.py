@@ -43,7 +43,19 @@ COEFFICIENT_COUNT = 18
 
 def pack_coefficients(vehicle: VehicleModel) -> np.ndarray:
     """The kernel's coefficient vector: D_l (6), D_q (6), A_rot (3), ρgV [N], a + ρV [kg], and
-    1.0 for the isotropic translational quadratic drag (0.0 per axis)."""
+    1.0 for the isotropic translational quadratic drag (0.0 per axis).
+
+    Parameters
+    ----------
+    vehicle : VehicleModel
+        The vehicle: its damping, added inertia, buoyancy, added mass and volume.
+
+    Returns
+    -------
+    ndarray, shape (COEFFICIENT_COUNT,)
+        D_l [N s/m, N m s/rad], D_q [N s²/m², N m s²/rad²], A_rot [kg m²], ρgV [N],
+        a + ρV [kg] (ρV only with ``froude_krylov``), the drag flag.
+    """
     p = vehicle.params
     coeffs = np.zeros(COEFFICIENT_COUNT)
     coeffs[_DL] = p.damping_linear

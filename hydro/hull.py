@@ -27,7 +27,15 @@ _STL_RECORD = np.dtype(
 
 @dataclass(frozen=True)
 class HullHydrostatics:
-    """Displaced volume [m^3] and centre of buoyancy [m] (body frame) of a closed hull mesh."""
+    """Displaced volume [m^3] and centre of buoyancy [m] (body frame) of a closed hull mesh.
+
+    Attributes
+    ----------
+    volume_m3 : float
+        Displaced volume V [m³], > 0.
+    center_of_buoyancy_m : tuple[float, float, float]
+        The volume's centroid r_b [m] in B (the mesh's frame).
+    """
 
     volume_m3: float
     center_of_buoyancy_m: tuple[float, float, float]
@@ -35,6 +43,16 @@ class HullHydrostatics:
 
 def read_binary_stl(path: Path) -> np.ndarray:
     """Triangles (n, 3, 3) [m] of a binary STL file.
+
+    Parameters
+    ----------
+    path : Path
+        The file; its coordinates are taken as metres.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        Triangle k's three vertices [m], float64, in the file's order (its normals ignored).
 
     Raises
     ------
@@ -55,7 +73,18 @@ def read_binary_stl(path: Path) -> np.ndarray:
 
 
 def is_closed_surface(triangles: np.ndarray) -> bool:
-    """True if every edge is shared by exactly two triangles that traverse it oppositely."""
+    """True if every edge is shared by exactly two triangles that traverse it oppositely.
+
+    Parameters
+    ----------
+    triangles : ndarray, shape (n, 3, 3)
+        Vertices [m]; vertices are matched exactly (bit-equal coordinates).
+
+    Returns
+    -------
+    bool
+        Whether the mesh is closed and consistently oriented (no degenerate triangle).
+    """
     vertices, index = np.unique(triangles.reshape(-1, 3), axis=0, return_inverse=True)
     faces = index.reshape(-1, 3)
     directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -70,6 +99,17 @@ def is_closed_surface(triangles: np.ndarray) -> bool:
 @lru_cache(maxsize=8)
 def hull_hydrostatics(mesh_path: Path = HULL_MESH) -> HullHydrostatics:
     """Volume and centroid of the fully submerged hull mesh at ``mesh_path``.
+
+    Parameters
+    ----------
+    mesh_path : Path
+        A binary STL [m] (default: the package's hull mesh).
+
+    Returns
+    -------
+    HullHydrostatics
+        V [m³] and r_b [m] by the divergence theorem (signed tetrahedra from the origin);
+        cached per path.
 
     Raises
     ------

@@ -99,7 +99,13 @@ class VehicleModel:
         return float(self.model.opt.timestep)
 
     def rigid_body_mass_matrix(self) -> np.ndarray:
-        """M_RB (6x6) about the body origin [kg, kg m, kg m^2] (Fossen 2011, Eq. 3.44)."""
+        """M_RB (6x6) about the body origin [kg, kg m, kg m^2] (Fossen 2011, Eq. 3.44).
+
+        Returns
+        -------
+        ndarray, shape (6, 6)
+            [[m I, −m S(r_g)], [m S(r_g), I_o]], r_g the CG [m] in B.
+        """
         m = self.mass
         r = self.center_of_gravity
         S = skew(r)
@@ -111,12 +117,30 @@ class VehicleModel:
         return M
 
     def added_mass_matrix(self) -> np.ndarray:
-        """M_A (6x6): diag(a, a, a, A_p, A_q, A_r)."""
+        """M_A (6x6): diag(a, a, a, A_p, A_q, A_r).
+
+        Returns
+        -------
+        ndarray, shape (6, 6)
+            The added mass a [kg] on the translations and the added inertia [kg m²] on the
+            rotations.
+        """
         return np.diag(np.concatenate([np.full(3, self.added_mass), self.added_inertia]))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """S(v) with S(v) w = v × w."""
+    """S(v) with S(v) w = v × w.
+
+    Parameters
+    ----------
+    v : ndarray, shape (3,)
+        A vector, in any unit.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The skew-symmetric matrix of v, in v's unit.
+    """
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -135,6 +159,12 @@ def build_model(
     thrusters : thrust limit [N] and lag [s] overrides
     timestep : physics time step [s]; ``None`` keeps the MJCF's 1 ms
     xml_path, hull_mesh : model and hull mesh files
+
+    Returns
+    -------
+    VehicleModel
+        The compiled MuJoCo model with the trim ballast, added mass (as armature), thrust
+        limits [N] and lags [s] set, and the vehicle's derived quantities (SI).
 
     Raises
     ------

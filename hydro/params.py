@@ -87,7 +87,23 @@ class HydroParams:
         check.choice("quadratic_drag", self.quadratic_drag, QUADRATIC_DRAG_FORMS)
 
     def replace(self, **changes: object) -> HydroParams:
-        """A copy with some fields changed (validated like a new object)."""
+        """A copy with some fields changed (validated like a new object).
+
+        Parameters
+        ----------
+        **changes : object
+            New values by field name, in the fields' units (e.g. ``net_buoyancy=2.0`` [N]).
+
+        Returns
+        -------
+        HydroParams
+            The copy.
+
+        Raises
+        ------
+        ValueError
+            For an unknown field name, or a value its rule refuses.
+        """
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         unknown = set(changes) - set(values)
         if unknown:

@@ -40,6 +40,19 @@ class ThrusterFault:
 
     ``value`` is the stuck force [N] for "stuck", the efficiency [-] for "degraded", unused
     (0) otherwise.
+
+    Attributes
+    ----------
+    thruster : int
+        The thruster's number, 1–8.
+    kind : str
+        ``"dead"``, ``"stuck"``, ``"degraded"`` or ``"reversed"``.
+    at_s : float
+        Onset [s].
+    detected_after_s : float
+        Delay from the onset until the allocator knows of it [s]; inf: never.
+    value : float
+        The stuck force [N] or the efficiency [-] (see above).
     """
 
     thruster: int
@@ -55,7 +68,19 @@ class ThrusterFault:
 
 
 def fault_table(faults: tuple[ThrusterFault, ...]) -> np.ndarray:
-    """(8, 4) rows [kind code, at_s [s], value, known_at_s [s]]; healthy: [0, inf, 0, inf]."""
+    """(8, 4) rows [kind code, at_s [s], value, known_at_s [s]]; healthy: [0, inf, 0, inf].
+
+    Parameters
+    ----------
+    faults : tuple[ThrusterFault, ...]
+        At most one per thruster (a later one of the same thruster replaces an earlier).
+
+    Returns
+    -------
+    ndarray, shape (8, 4)
+        Row k is thruster k + 1's, columns ``COL_KIND``, ``COL_AT``, ``COL_VALUE``,
+        ``COL_KNOWN``.
+    """
     table = np.zeros((N_THRUSTERS, 4))
     table[:, COL_AT] = np.inf
     table[:, COL_KNOWN] = np.inf
@@ -68,7 +93,21 @@ def fault_table(faults: tuple[ThrusterFault, ...]) -> np.ndarray:
 
 @lean_kernel
 def gain_offset(kind: float, value: float) -> tuple[float, float]:
-    """(g, o) of u = g c + o for a fault row (module docstring); (1, 0) when healthy."""
+    """(g, o) of u = g c + o for a fault row (module docstring); (1, 0) when healthy.
+
+    Parameters
+    ----------
+    kind : float
+        The row's kind code (``DEAD``, ``STUCK``, ``DEGRADED``, ``REVERSED``; 0: healthy).
+    value : float
+        The row's value: the stuck force [N] or the efficiency [-].
+
+    Returns
+    -------
+    tuple[float, float]
+        The gain g [-] and the offset o [N]: dead (0, 0), stuck (0, value), degraded
+        (value, 0), reversed (−1, 0).
+    """
     if kind == DEAD:
         return 0.0, 0.0
     if kind == STUCK:
@@ -84,7 +123,19 @@ def gain_offset(kind: float, value: float) -> tuple[float, float]:
 def apply_faults(
     time_s: float, thrust_command: np.ndarray, table: np.ndarray, ctrl: np.ndarray
 ) -> None:
-    """Actuator commands [N]: ctrl_k = g_k c_k + o_k for the faults that have happened by t."""
+    """Actuator commands [N]: ctrl_k = g_k c_k + o_k for the faults that have happened by t.
+
+    Parameters
+    ----------
+    time_s : float
+        The time t [s]: a fault acts from its onset on.
+    thrust_command : ndarray, shape (8,)
+        The allocator's commands c [N].
+    table : ndarray, shape (8, 4) or (0, 4)
+        :func:`fault_table`; no rows: no faults.
+    ctrl : ndarray, shape (8,)
+        Receives the commands the actuators get [N].
+    """
     for k in range(N_THRUSTERS):
         g, o = 1.0, 0.0
         if table.shape[0] > 0 and time_s >= table[k, COL_AT]:
@@ -101,6 +152,21 @@ def single_fault_capability(
     |u_k| ≤ max_thrust_k, u_removed = 0 (a linear programme, scipy's HiGHS): the largest pure
     force [N] along ±x, ±y, ±z and moment [N m] about them. Returned with the minima over
     the six force and the six moment directions.
+
+    Parameters
+    ----------
+    B : ndarray, shape (6, 8)
+        Configuration matrix [N, N m per N].
+    max_thrust : ndarray, shape (8,)
+        Thrust limits [N].
+    removed : int or None
+        The thruster to remove, 0-based; None keeps all eight.
+
+    Returns
+    -------
+    dict[str, object]
+        ``rank`` (int), ``margins`` (6, 2) [N for rows 0-2, N m for rows 3-5; columns +, −;
+        0 where the programme fails], ``force_margin_N`` [N] and ``moment_margin_Nm`` [N m].
     """
     from scipy.optimize import linprog
 
