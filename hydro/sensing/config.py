@@ -41,7 +41,25 @@ ErrorFactory = Callable[[str, str], Exception]
 
 @dataclass(frozen=True)
 class ImuParams:
-    """Gyro and accelerometer: white noise density, bias random walk, initial bias (1σ)."""
+    """Gyro and accelerometer: white noise density, bias random walk, initial bias (1σ).
+
+    Attributes
+    ----------
+    rate_hz : float
+        Sample rate [Hz]; divides the control rate.
+    gyro_noise_rad_s_rthz : float
+        Gyro white-noise density [rad/s/√Hz].
+    gyro_bias_walk_rad_s_rts : float
+        Gyro bias random walk [rad/s/√s].
+    gyro_bias_initial_rad_s : float
+        Gyro initial bias, 1σ per axis [rad/s].
+    accel_noise_mps2_rthz : float
+        Accelerometer white-noise density [m/s²/√Hz].
+    accel_bias_walk_mps2_rts : float
+        Accelerometer bias random walk [m/s²/√s].
+    accel_bias_initial_mps2 : float
+        Accelerometer initial bias, 1σ per axis [m/s²].
+    """
 
     rate_hz: float = 200.0
     gyro_noise_rad_s_rthz: float = 1.75e-4
@@ -54,7 +72,17 @@ class ImuParams:
 
 @dataclass(frozen=True)
 class AhrsParams:
-    """Attitude: white noise on roll/pitch and on heading (1σ)."""
+    """Attitude: white noise on roll/pitch and on heading (1σ).
+
+    Attributes
+    ----------
+    rate_hz : float
+        Sample rate [Hz].
+    roll_pitch_std_deg : float
+        Roll and pitch noise, 1σ [deg].
+    heading_std_deg : float
+        Heading (yaw) noise, 1σ [deg].
+    """
 
     rate_hz: float = 50.0
     roll_pitch_std_deg: float = 0.2
@@ -63,7 +91,25 @@ class AhrsParams:
 
 @dataclass(frozen=True)
 class DvlParams:
-    """DVL: σ = scale·|v| + floor per axis, for bottom track and water track; ping dropouts."""
+    """DVL: σ = scale·|v| + floor per axis, for bottom track and water track; ping dropouts.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Ping rate [Hz].
+    bottom_track, water_track : bool
+        Whether the DVL measures the velocity over ground, resp. relative to the water.
+    bottom_scale : float
+        Bottom-track noise per unit speed [-].
+    bottom_floor_mps : float
+        Bottom-track noise floor [m/s].
+    water_scale : float
+        Water-track noise per unit speed [-].
+    water_floor_mps : float
+        Water-track noise floor [m/s].
+    dropout_probability : float
+        Probability that a ping returns nothing, in [0, 1) [-].
+    """
 
     rate_hz: float = 5.0
     bottom_track: bool = True
@@ -77,7 +123,15 @@ class DvlParams:
 
 @dataclass(frozen=True)
 class DepthParams:
-    """Pressure depth: white noise (1σ)."""
+    """Pressure depth: white noise (1σ).
+
+    Attributes
+    ----------
+    rate_hz : float
+        Sample rate [Hz].
+    std_m : float
+        Depth noise, 1σ [m].
+    """
 
     rate_hz: float = 10.0
     std_m: float = 0.02
@@ -85,7 +139,21 @@ class DepthParams:
 
 @dataclass(frozen=True)
 class UsblParams:
-    """Acoustic position fix: σ = floor + per_range·slant range per axis, delivered late."""
+    """Acoustic position fix: σ = floor + per_range·slant range per axis, delivered late.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Fix rate [Hz].
+    std_floor_m : float
+        Noise floor, 1σ per axis [m].
+    std_per_range : float
+        Noise per metre of slant range [-].
+    latency_s : float
+        Delay from the measurement to its delivery [s], < 1 / rate_hz.
+    transceiver_m : tuple[float, float, float]
+        The transceiver's position in W [m] (the slant range is from it).
+    """
 
     rate_hz: float = 1.0
     std_floor_m: float = 0.05
@@ -96,7 +164,21 @@ class UsblParams:
 
 @dataclass(frozen=True)
 class EstimatorParams:
-    """Filter tuning that is not a sensor's: current random walk, initial uncertainty (1σ)."""
+    """Filter tuning that is not a sensor's: current random walk, initial uncertainty (1σ).
+
+    Attributes
+    ----------
+    current_walk_mps_rts : float
+        Random walk of the estimated water current [m/s/√s].
+    initial_position_std_m : float
+        Initial position uncertainty, 1σ per axis [m].
+    initial_velocity_std_mps : float
+        Initial velocity uncertainty, 1σ per axis [m/s].
+    initial_attitude_std_deg : float
+        Initial attitude uncertainty, 1σ per axis [deg].
+    initial_current_std_mps : float
+        Initial current uncertainty, 1σ per axis [m/s].
+    """
 
     current_walk_mps_rts: float = 0.005
     initial_position_std_m: float = 0.1
@@ -107,7 +189,17 @@ class EstimatorParams:
 
 @dataclass(frozen=True)
 class SensingConfig:
-    """The whole ``[sensing]`` table."""
+    """The whole ``[sensing]`` table.
+
+    Attributes
+    ----------
+    mode : str
+        ``"ideal"`` (the exact state to the controllers) or ``"realistic"``.
+    imu, ahrs, dvl, depth, usbl : ImuParams, AhrsParams, DvlParams, DepthParams, UsblParams
+        The sensors' parameters.
+    estimator : EstimatorParams
+        The EKF's own tuning.
+    """
 
     mode: str = "ideal"
     imu: ImuParams = field(default_factory=ImuParams)
@@ -181,7 +273,26 @@ def read_sensing(
 ) -> SensingConfig:
     """Validate the raw ``[sensing]`` TOML table (None: absent) into a :class:`SensingConfig`.
 
-    ``error(field, reason)`` builds the scenario's error for a dotted field path.
+    Parameters
+    ----------
+    table : Mapping[str, object] or None
+        The ``[sensing]`` table as TOML read it; None when the scenario has none.
+    error : ErrorFactory
+        ``error(field, reason)`` builds the scenario's error for a dotted field path
+        (``sensing.dvl.rate_hz``).
+    control_rate_hz : float
+        The scenario's control rate [Hz]: every sensor rate must divide it.
+
+    Returns
+    -------
+    SensingConfig
+        The defaults with the table's values (rates [Hz], noises in their fields' units).
+
+    Raises
+    ------
+    Exception
+        ``error``'s, on an unknown key, a value of the wrong kind or out of range, a rate
+        that does not divide the control rate, or a USBL latency >= 1 / rate_hz.
     """
     if table is None:
         return SensingConfig()

@@ -98,7 +98,22 @@ def propagate(
 ) -> None:
     """Propagate x̂ (19) and P (18, 18) over dt [s] with the IMU sample (gyro, accel) (6).
 
-    ``q_diag`` (18): the process-noise spectral densities [unit²/s] (Q = diag(q_diag) Δt).
+    Parameters
+    ----------
+    x : ndarray, shape (19,)
+        The nominal state x̂ (module docstring), updated in place.
+    P : ndarray, shape (18, 18)
+        The error covariance, updated in place (symmetrised).
+    imu : ndarray, shape (6,)
+        The IMU sample: angular rate ω_m [rad/s] and specific force f_m [m/s²] in B.
+    dt : float
+        The IMU period Δt [s].
+    gravity : float
+        |g| [m/s²].
+    q_diag : ndarray, shape (18,)
+        The process-noise spectral densities [unit²/s] (Q = diag(q_diag) Δt).
+    h : float
+        The truth's integrator step [s] (module docstring); 0 for the continuous form.
     """
     Rh = np.empty((3, 3))
     quat_to_rotation(x[X_Q : X_Q + 4], Rh)
@@ -141,7 +156,26 @@ def propagate(
 def scalar_update(
     P: np.ndarray, dx: np.ndarray, h: np.ndarray, residual: float, variance: float
 ) -> float:
-    """One scalar update of δx and P: r − h·δx with noise ``variance``; returns h P hᵀ + r."""
+    """One scalar update of δx and P: r − h·δx with noise ``variance``; returns h P hᵀ + r.
+
+    Parameters
+    ----------
+    P : ndarray, shape (18, 18)
+        The error covariance, updated in place.
+    dx : ndarray, shape (18,)
+        The error state δx, updated in place.
+    h : ndarray, shape (18,)
+        The measurement's row of H, in the measurement's unit per error-state unit.
+    residual : float
+        r = measured − predicted, in the measurement's unit.
+    variance : float
+        The measurement noise σ² [unit²], floored at :data:`VARIANCE_FLOOR`.
+
+    Returns
+    -------
+    float
+        The innovation variance h P hᵀ + σ² [unit²] (P before the update).
+    """
     Ph = np.zeros(N_ERR)
     for i in range(N_ERR):
         if h[i] != 0.0:
@@ -162,7 +196,18 @@ def scalar_update(
 
 @njit(cache=True)
 def inject(x: np.ndarray, P: np.ndarray, dx: np.ndarray) -> None:
-    """x̂ ← x̂ ⊕ δx (q ← q ⊗ Exp(δθ)), δx ← 0, P symmetrised."""
+    """x̂ ← x̂ ⊕ δx (q ← q ⊗ Exp(δθ)), δx ← 0, P symmetrised.
+
+    Parameters
+    ----------
+    x : ndarray, shape (19,)
+        The nominal state x̂, updated in place (q renormalised).
+    P : ndarray, shape (18, 18)
+        The error covariance, symmetrised in place (not reset: δθ's frame change is
+        neglected).
+    dx : ndarray, shape (18,)
+        The error state δx [m, m/s, rad, rad/s, m/s², m/s]; zeroed.
+    """
     for i in range(3):
         x[X_P + i] += dx[E_P + i]
         x[X_V + i] += dx[E_V + i]
@@ -187,7 +232,17 @@ def inject(x: np.ndarray, P: np.ndarray, dx: np.ndarray) -> None:
 def update_attitude(
     x: np.ndarray, P: np.ndarray, dx: np.ndarray, q_measured: np.ndarray, std: np.ndarray
 ) -> None:
-    """AHRS update: r = Log(q̂⁻¹ ⊗ q_m), H_θ = I, σ (3) [rad] per local axis."""
+    """AHRS update: r = Log(q̂⁻¹ ⊗ q_m), H_θ = I, σ (3) [rad] per local axis.
+
+    Parameters
+    ----------
+    x, P, dx : ndarray
+        x̂ (19,), P (18, 18) and the zero scratch δx (18,), updated as :func:`inject` says.
+    q_measured : ndarray, shape (4,)
+        The AHRS attitude q_m [w, x, y, z], body to W.
+    std : ndarray, shape (3,)
+        σ per local axis [rad].
+    """
     r = np.empty(3)
     quat_error(x[X_Q : X_Q + 4], q_measured, r)
     h = np.zeros(N_ERR)
@@ -200,7 +255,17 @@ def update_attitude(
 
 @njit(cache=True)
 def update_depth(x: np.ndarray, P: np.ndarray, dx: np.ndarray, z: float, std: float) -> None:
-    """Pressure update: r = z_m − p̂_z, H_p = e_z, σ [m]."""
+    """Pressure update: r = z_m − p̂_z, H_p = e_z, σ [m].
+
+    Parameters
+    ----------
+    x, P, dx : ndarray
+        x̂ (19,), P (18, 18) and the zero scratch δx (18,), updated as :func:`inject` says.
+    z : float
+        The measured z of the vehicle in W [m] (up positive: −depth).
+    std : float
+        σ [m].
+    """
     h = np.zeros(N_ERR)
     h[E_P + 2] = 1.0
     scalar_update(P, dx, h, z - x[X_P + 2], std * std)
@@ -211,7 +276,19 @@ def update_depth(x: np.ndarray, P: np.ndarray, dx: np.ndarray, z: float, std: fl
 def update_velocity(
     x: np.ndarray, P: np.ndarray, dx: np.ndarray, v_body: np.ndarray, std: float, water: bool
 ) -> None:
-    """DVL update: body velocity over ground (bottom track) or relative to the water."""
+    """DVL update: body velocity over ground (bottom track) or relative to the water.
+
+    Parameters
+    ----------
+    x, P, dx : ndarray
+        x̂ (19,), P (18, 18) and the zero scratch δx (18,), updated as :func:`inject` says.
+    v_body : ndarray, shape (3,)
+        The measured velocity in B [m/s].
+    std : float
+        σ per axis [m/s].
+    water : bool
+        True for water track (h = R̂ᵀ (v̂ − V̂_c)), False for bottom track (h = R̂ᵀ v̂).
+    """
     Rh = np.empty((3, 3))
     quat_to_rotation(x[X_Q : X_Q + 4], Rh)
     rel = np.empty(3)
@@ -244,7 +321,19 @@ def update_position(
     p_then: np.ndarray,
     std: float,
 ) -> None:
-    """USBL update: r = p_m − p̂(t_m), H_p = I, σ [m] per axis."""
+    """USBL update: r = p_m − p̂(t_m), H_p = I, σ [m] per axis.
+
+    Parameters
+    ----------
+    x, P, dx : ndarray
+        x̂ (19,), P (18, 18) and the zero scratch δx (18,), updated as :func:`inject` says.
+    p_measured : ndarray, shape (3,)
+        The fix p_m in W [m].
+    p_then : ndarray, shape (3,)
+        The estimate p̂(t_m) [m] in W when the fix was taken.
+    std : float
+        σ per axis [m].
+    """
     h = np.zeros(N_ERR)
     for i in range(3):
         h[:] = 0.0

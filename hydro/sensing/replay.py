@@ -36,7 +36,22 @@ def error_state(
     eta: np.ndarray, nu: np.ndarray, current: np.ndarray, R: np.ndarray, state: np.ndarray,
     dx: np.ndarray,
 ) -> None:  # fmt: skip
-    """dx (18) = truth ⊖ estimate (module docstring), true biases from the sensor state."""
+    """dx (18) = truth ⊖ estimate (module docstring), true biases from the sensor state.
+
+    Parameters
+    ----------
+    eta, nu : ndarray, shape (6,)
+        The true pose [m, rad] and body velocity over ground [m/s, rad/s].
+    current : ndarray, shape (3,)
+        The true water velocity V_c [m/s] in W.
+    R : ndarray, shape (3, 3)
+        The true rotation, body to W.
+    state : ndarray
+        The stage's state (its true biases and the filter's x̂).
+    dx : ndarray, shape (18,)
+        Receives δp [m], δv [m/s] in W, δθ [rad] (local), δb_g [rad/s], δb_a [m/s²],
+        δV_c [m/s].
+    """
     x = state[S_X:]
     q = np.empty(4)
     quat_from_euler_into(eta[3], eta[4], eta[5], q)
@@ -66,8 +81,28 @@ def replay(
 ) -> None:
     """Run the stage over the rows of η (n, 6), ν (n, 6), V_c (n, 3).
 
-    Writes ``estimate`` (n, 12) = η̂, ν̂; ``errors`` (n, 18) = δx; ``nees`` (n,) at IMU ticks
-    (NaN elsewhere, and where P has a zero variance); ``variances`` (n, 18) = diag P.
+    Parameters
+    ----------
+    eta, nu : ndarray, shape (n, 6)
+        The true poses [m, rad] and body velocities over ground [m/s, rad/s], one row per
+        control tick.
+    current : ndarray, shape (n, 3)
+        The true water velocity [m/s] in W.
+    params : ndarray
+        The stage's parameter vector (``sensing.stage.parameter_vector``).
+    state : ndarray
+        The stage's state, zero at the start; updated in place.
+    noise : SensorNoise
+        The run's noise (``sensing.stage.draw_noise``).
+    estimate : ndarray, shape (n, 12)
+        Receives η̂, ν̂.
+    errors : ndarray, shape (n, 18)
+        Receives δx (:func:`error_state`).
+    nees : ndarray, shape (n,)
+        Receives δxᵀ P⁻¹ δx [-] at IMU ticks (NaN elsewhere, and where P has a zero
+        variance).
+    variances : ndarray, shape (n, 18)
+        Receives diag P, in δx's units squared.
     """
     R = np.empty((3, 3))
     truth = np.empty(12)

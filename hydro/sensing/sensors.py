@@ -50,7 +50,26 @@ def imu_sample(
     dt_imu: float,
     out: np.ndarray,
 ) -> None:
-    """out (6) = gyro [rad/s], accelerometer [m/s²]; then the biases ``bias`` (6) walk on."""
+    """out (6) = gyro [rad/s], accelerometer [m/s²]; then the biases ``bias`` (6) walk on.
+
+    Parameters
+    ----------
+    omega : ndarray, shape (3,)
+        True mean angular rate over the IMU period [rad/s] in B.
+    specific_force : ndarray, shape (3,)
+        True mean specific force [m/s²] in B.
+    bias : ndarray, shape (6,)
+        The true gyro [rad/s] and accelerometer [m/s²] biases; walked on in place after
+        the sample (σ = walk · √dt_imu).
+    noise : ndarray, shape (12,)
+        N(0, 1) draws: gyro white, gyro walk, accel white, accel walk (3 each).
+    params : ndarray
+        The stage's parameter vector (noise densities, walks).
+    dt_imu : float
+        The IMU period [s]: white noise σ = density · √(1/dt_imu).
+    out : ndarray, shape (6,)
+        Receives the gyro [rad/s] and accelerometer [m/s²] sample.
+    """
     rate = 1.0 / dt_imu
     sg = params[P_GYRO_NOISE] * math.sqrt(rate)
     sa = params[P_ACCEL_NOISE] * math.sqrt(rate)
@@ -65,7 +84,19 @@ def imu_sample(
 
 @njit(cache=True)
 def ahrs_sample(q: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.ndarray) -> None:
-    """out (4) = q ⊗ Exp(σ_rp n₁, σ_rp n₂, σ_h n₃), the measured attitude quaternion."""
+    """out (4) = q ⊗ Exp(σ_rp n₁, σ_rp n₂, σ_h n₃), the measured attitude quaternion.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        The true attitude [w, x, y, z], body to W.
+    noise : ndarray, shape (3,)
+        N(0, 1) draws n₁, n₂, n₃.
+    params : ndarray
+        The stage's parameter vector (σ_rp, σ_h [rad]).
+    out : ndarray, shape (4,)
+        Receives the measured quaternion.
+    """
     e = np.empty(4)
     srp, sh = params[P_AHRS_RP], params[P_AHRS_HEADING]
     quat_exp(srp * noise[0], srp * noise[1], sh * noise[2], e)
@@ -74,7 +105,22 @@ def ahrs_sample(q: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.nd
 
 @njit(cache=True)
 def dvl_std(speed: float, scale: float, floor: float) -> float:
-    """Per-axis σ [m/s] = scale·speed + floor."""
+    """Per-axis σ [m/s] = scale·speed + floor.
+
+    Parameters
+    ----------
+    speed : float
+        The measured track's speed |v| [m/s].
+    scale : float
+        Noise per unit speed [-].
+    floor : float
+        Noise floor [m/s].
+
+    Returns
+    -------
+    float
+        σ [m/s].
+    """
     return scale * speed + floor
 
 
@@ -90,7 +136,22 @@ def dvl_sample(
 ) -> None:
     """out[0:3] bottom track Rᵀ v_W, out[3:6] water track Rᵀ(v_W − V_c) [m/s] with noise.
 
-    valid[0], valid[1]: 1.0 when that ping came back, 0.0 when it dropped out.
+    Parameters
+    ----------
+    R : ndarray, shape (3, 3)
+        The true rotation, body to W.
+    v_world : ndarray, shape (3,)
+        The true velocity over ground [m/s] in W.
+    current : ndarray, shape (3,)
+        The water velocity V_c [m/s] in W.
+    noise : ndarray, shape (8,)
+        Six N(0, 1) draws (bottom, water) and two U[0, 1) draws (their dropouts).
+    params : ndarray
+        The stage's parameter vector (scales, floors, dropout probability).
+    out : ndarray, shape (6,)
+        Receives the bottom-track and water-track velocities [m/s] in B.
+    valid : ndarray, shape (2,)
+        valid[0], valid[1]: 1.0 when that ping came back, 0.0 when it dropped out.
     """
     bt = np.empty(3)
     wt = np.empty(3)
@@ -110,13 +171,41 @@ def dvl_sample(
 
 @njit(cache=True)
 def depth_sample(z: float, noise: np.ndarray, params: np.ndarray) -> float:
-    """Measured z [m] (W, up) = z + σ_z n."""
+    """Measured z [m] (W, up) = z + σ_z n.
+
+    Parameters
+    ----------
+    z : float
+        True z of the vehicle [m] in W (up positive).
+    noise : ndarray, shape (1,)
+        One N(0, 1) draw n.
+    params : ndarray
+        The stage's parameter vector (σ_z [m]).
+
+    Returns
+    -------
+    float
+        The measured z [m].
+    """
     return z + params[P_DEPTH_STD] * noise[0]
 
 
 @njit(cache=True)
 def usbl_std(p: np.ndarray, params: np.ndarray) -> float:
-    """Per-axis σ [m] = floor + per_range · slant range to the transceiver."""
+    """Per-axis σ [m] = floor + per_range · slant range to the transceiver.
+
+    Parameters
+    ----------
+    p : ndarray, shape (3,)
+        A position [m] in W.
+    params : ndarray
+        The stage's parameter vector (floor [m], per range [-], transceiver [m] in W).
+
+    Returns
+    -------
+    float
+        σ [m].
+    """
     d2 = 0.0
     for i in range(3):
         d2 += (p[i] - params[P_USBL_TRANSCEIVER + i]) ** 2
@@ -125,7 +214,19 @@ def usbl_std(p: np.ndarray, params: np.ndarray) -> float:
 
 @njit(cache=True)
 def usbl_sample(p: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.ndarray) -> None:
-    """out (3) = p + σ(p) n [m] in W."""
+    """out (3) = p + σ(p) n [m] in W.
+
+    Parameters
+    ----------
+    p : ndarray, shape (3,)
+        The true position [m] in W.
+    noise : ndarray, shape (3,)
+        N(0, 1) draws n.
+    params : ndarray
+        The stage's parameter vector (:func:`usbl_std`'s).
+    out : ndarray, shape (3,)
+        Receives the fix [m] in W.
+    """
     s = usbl_std(p, params)
     for i in range(3):
         out[i] = p[i] + s * noise[i]

@@ -141,17 +141,33 @@ NOISE_STREAM = 0x5E45
 class SensorNoise(NamedTuple):
     """Pre-drawn noise, one row per sample (N(0, 1) normals, U[0, 1) uniforms).
 
-    ``offsets`` (5,): the sample index of row 0 of imu, ahrs, dvl, depth and usbl (all 0 for
-    a whole run's noise, :func:`draw_noise`; a chunk's first sample for :class:`NoiseStream`).
+    Attributes
+    ----------
+    imu : ndarray, shape (n_imu, 12)
+        Gyro white, gyro walk, accelerometer white, accelerometer walk normals.
+    ahrs : ndarray, shape (n_ahrs, 3)
+        Roll, pitch, heading normals.
+    dvl : ndarray, shape (n_dvl, 8)
+        Bottom and water track normals (6), their dropout uniforms (2).
+    depth : ndarray, shape (n_depth, 1)
+        Depth normals.
+    usbl : ndarray, shape (n_usbl, 3)
+        USBL normals.
+    init : ndarray, shape (1, 21)
+        The start's draws: true biases, the estimate's initial errors.
+    offsets : ndarray, shape (5,)
+        int64: the sample index of row 0 of imu, ahrs, dvl, depth and usbl (all 0 for a
+        whole run's noise, :func:`draw_noise`; a chunk's first sample for
+        :class:`NoiseStream`).
     """
 
-    imu: np.ndarray  # (n_imu, 12)
-    ahrs: np.ndarray  # (n_ahrs, 3)
-    dvl: np.ndarray  # (n_dvl, 8)
-    depth: np.ndarray  # (n_depth, 1)
-    usbl: np.ndarray  # (n_usbl, 3)
-    init: np.ndarray  # (1, 21)
-    offsets: np.ndarray  # (5,) int64
+    imu: np.ndarray
+    ahrs: np.ndarray
+    dvl: np.ndarray
+    depth: np.ndarray
+    usbl: np.ndarray
+    init: np.ndarray
+    offsets: np.ndarray
 
 
 NOISE_COLUMNS = (IMU_COLUMNS, 3, DVL_COLUMNS, 1, 3)
@@ -159,13 +175,32 @@ NOISE_COLUMNS = (IMU_COLUMNS, 3, DVL_COLUMNS, 1, 3)
 
 
 def empty_noise() -> SensorNoise:
-    """No noise (ideal mode): zero rows of each array."""
+    """No noise (ideal mode): zero rows of each array.
+
+    Returns
+    -------
+    SensorNoise
+        Arrays of 0 rows and the right columns, offsets zero.
+    """
     cols = (*NOISE_COLUMNS, INIT_COLUMNS)
     return SensorNoise(*(np.zeros((0, c)) for c in cols), np.zeros(5, dtype=np.int64))
 
 
 def decimations(config: SensingConfig, control_rate_hz: float) -> tuple[int, ...]:
-    """Control ticks per sample of IMU, AHRS, DVL, depth, USBL, and the USBL latency [ticks]."""
+    """Control ticks per sample of IMU, AHRS, DVL, depth, USBL, and the USBL latency [ticks].
+
+    Parameters
+    ----------
+    config : SensingConfig
+        The sensors' rates [Hz] and the USBL latency [s].
+    control_rate_hz : float
+        The control rate [Hz].
+
+    Returns
+    -------
+    tuple[int, ...]
+        Six counts: round(f_c / rate) (>= 1) per sensor, and round(latency · f_c).
+    """
     rates = (config.imu, config.ahrs, config.dvl, config.depth, config.usbl)
     decs = tuple(max(1, round(control_rate_hz / s.rate_hz)) for s in rates)
     return (*decs, round(config.usbl.latency_s * control_rate_hz))
@@ -179,6 +214,22 @@ def draw_noise(
     The definition of the run's noise. Memory: about 8 B × (12 f_imu + 3 f_ahrs + 8 f_dvl +
     f_depth + 3 f_usbl) per second of run (≈ 20 kB/s with the defaults: 20 MB for 270 s … 4 h
     ≈ 290 MB); a run draws the same numbers one chunk at a time (:class:`NoiseStream`).
+
+    Parameters
+    ----------
+    config : SensingConfig
+        The sensors' rates.
+    seed : int
+        The scenario's seed.
+    n_ticks : int
+        Control ticks of the run.
+    control_rate_hz : float
+        The control rate [Hz].
+
+    Returns
+    -------
+    SensorNoise
+        n_ticks // dec + 1 rows per sensor, offsets zero.
     """
     rng = np.random.default_rng([seed, NOISE_STREAM])
     dec = decimations(config, control_rate_hz)
@@ -209,6 +260,17 @@ class NoiseStream:
     its own restored to that state. A chunk draws the rows its ticks need from each: draws of
     a ``Generator`` concatenate (it keeps no cached value), so the rows are those of the
     whole-run draw bit for bit. :meth:`chunk` must be called for consecutive chunks.
+
+    Parameters
+    ----------
+    config : SensingConfig
+        The sensors' rates.
+    seed : int
+        The scenario's seed.
+    n_ticks : int
+        Control ticks of the run.
+    control_rate_hz : float
+        The control rate [Hz].
     """
 
     def __init__(
@@ -233,7 +295,25 @@ class NoiseStream:
         self._next_row = [0] * 5
 
     def chunk(self, first_tick: int, n_ticks: int) -> SensorNoise:
-        """The noise of ticks ``first_tick`` … ``first_tick + n_ticks − 1`` (consecutive)."""
+        """The noise of ticks ``first_tick`` … ``first_tick + n_ticks − 1`` (consecutive).
+
+        Parameters
+        ----------
+        first_tick : int
+            The chunk's first control tick: the tick after the previous chunk's last.
+        n_ticks : int
+            Its ticks.
+
+        Returns
+        -------
+        SensorNoise
+            The rows of the samples at those ticks, ``offsets`` their first sample indices.
+
+        Raises
+        ------
+        ValueError
+            When the chunk does not follow the previous one.
+        """
         arrays, offsets = [], np.zeros(5, dtype=np.int64)
         for j, d in enumerate(self._decimations):
             first = -(-first_tick // d)  # samples j·d within the chunk's ticks
@@ -273,7 +353,26 @@ def parameter_vector(
     gravity: float,
     physics_step_s: float = 0.001,
 ) -> np.ndarray:
-    """The stage's parameter vector (``sensing.layout``), SI units, angles in rad."""
+    """The stage's parameter vector (``sensing.layout``), SI units, angles in rad.
+
+    Parameters
+    ----------
+    config : SensingConfig
+        Sensors and estimator (degrees are converted to radians).
+    velocity_mode : float
+        0 over ground, 1 relative to the water (``runs.loop.closed_loop.VELOCITY_*``).
+    control_rate_hz : float
+        The control rate [Hz].
+    gravity : float
+        |g| [m/s²].
+    physics_step_s : float
+        The truth's integrator step [s] (``sensing.ekf.propagate``'s h).
+
+    Returns
+    -------
+    ndarray, shape (P_SIZE,)
+        The vector, laid out as ``sensing.layout``'s ``P_*`` say.
+    """
     p = np.zeros(P_SIZE)
     p[P_STEP] = physics_step_s
     p[P_VELOCITY_MODE] = velocity_mode
@@ -307,7 +406,18 @@ def parameter_vector(
 
 
 def state_vector(config: SensingConfig) -> np.ndarray:
-    """Zero state of the right length (empty in ideal mode)."""
+    """Zero state of the right length (empty in ideal mode).
+
+    Parameters
+    ----------
+    config : SensingConfig
+        Its ``mode``.
+
+    Returns
+    -------
+    ndarray
+        ``S_SIZE`` zeros (realistic), or none (ideal).
+    """
     return np.zeros(S_SIZE if config.realistic else 0)
 
 
@@ -358,7 +468,25 @@ def sensed_measure(
     noise: SensorNoise,
     out: np.ndarray,
 ) -> None:
-    """One tick of the realistic stage: out (12) = η̂ [m, rad], ν̂ [m/s, rad/s] (docstring)."""
+    """One tick of the realistic stage: out (12) = η̂ [m, rad], ν̂ [m/s, rad/s] (docstring).
+
+    Parameters
+    ----------
+    truth : ndarray, shape (12,)
+        The true η [m, rad] and ν [m/s, rad/s] (body velocity over ground, in B).
+    R : ndarray, shape (3, 3)
+        The true rotation, body to W.
+    current_velocity : ndarray, shape (3,)
+        The water velocity V_c [m/s] in W.
+    params : ndarray
+        :func:`parameter_vector`.
+    state : ndarray, shape (S_SIZE,)
+        The stage's state (zero at the start of a run), updated in place.
+    noise : SensorNoise
+        The noise of this tick's chunk.
+    out : ndarray, shape (12,)
+        Receives η̂ and ν̂ (over ground, or relative to the estimated water).
+    """
     k = int(state[S_TICK])
     state[S_TICK] = k + 1
     v_world = np.empty(3)
@@ -463,7 +591,19 @@ def sensed_measure(
 
 @njit(cache=True)
 def write_estimate(x: np.ndarray, gyro: np.ndarray, water: bool, out: np.ndarray) -> None:
-    """out = η̂ (6), ν̂ (6) from the nominal state and the latest gyro sample."""
+    """out = η̂ (6), ν̂ (6) from the nominal state and the latest gyro sample.
+
+    Parameters
+    ----------
+    x : ndarray, shape (19,)
+        The filter's nominal state.
+    gyro : ndarray, shape (3,)
+        The latest gyro sample ω_m [rad/s] in B.
+    water : bool
+        ν̂ relative to the estimated water (R̂ᵀ(v̂ − V̂_c)) instead of over ground.
+    out : ndarray, shape (12,)
+        Receives p̂ [m] in W, Euler(q̂) [rad], the body velocity [m/s] and ω_m − b̂_g [rad/s].
+    """
     Rh = np.empty((3, 3))
     quat_to_rotation(x[X_Q : X_Q + 4], Rh)
     phi, theta, psi = euler_from_quat_wxyz(x[X_Q : X_Q + 4])
