@@ -113,11 +113,35 @@ class TimeGrid:
     dt_s: float
 
     def time(self, k: int) -> float:
-        """t_k [s] (``np.arange(n)[k] * dt``: the same product)."""
+        """t_k [s] (``np.arange(n)[k] * dt``: the same product).
+
+        Parameters
+        ----------
+        k : int
+            A row index (not checked against n).
+
+        Returns
+        -------
+        float
+            k · dt [s].
+        """
         return float(k) * self.dt_s
 
     def times(self, first: int, count: int) -> np.ndarray:
-        """t_first … t_{first + count − 1} [s] as an array."""
+        """t_first … t_{first + count − 1} [s] as an array.
+
+        Parameters
+        ----------
+        first : int
+            The first row.
+        count : int
+            Rows, >= 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            (count,) times [s], the run's ``time_s`` floats at those rows.
+        """
         return np.arange(first, first + count) * self.dt_s
 
     @property
@@ -132,7 +156,20 @@ class TimeGrid:
 
     def searchsorted(self, value: float, side: str = "left") -> int:
         """``np.searchsorted(np.arange(n) * dt, value, side)``: the first k with t_k ≥ value
-        ("left") or t_k > value ("right"); n if none."""
+        ("left") or t_k > value ("right"); n if none.
+
+        Parameters
+        ----------
+        value : float
+            A time [s] (NaN sorts last: n).
+        side : str
+            ``"left"`` or ``"right"``.
+
+        Returns
+        -------
+        int
+            k in 0 … n.
+        """
         n = self.n_samples
         if math.isnan(value):
             return n  # NumPy sorts NaN last
@@ -153,7 +190,13 @@ class ChunkSink(Protocol):
     """What a run hands its chunks to, in order (``runs.loop.closed_loop.run_streaming``)."""
 
     def update(self, chunk: RunSignals) -> None:
-        """Take the next chunk (copy what is kept: its arrays are reused afterwards)."""
+        """Take the next chunk (copy what is kept: its arrays are reused afterwards).
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            The run's next rows (``first_row`` the first one's index in the run).
+        """
         ...
 
 
@@ -161,7 +204,13 @@ class MetricAccumulator(ChunkSink, Protocol):
     """A sink that computes metrics as the run goes: ``result()`` once the last chunk is in."""
 
     def result(self) -> dict:
-        """The metrics, JSON-ready (keys merged into the run's metrics)."""
+        """The metrics, JSON-ready (keys merged into the run's metrics).
+
+        Returns
+        -------
+        dict
+            Metric names to numbers (in the units their names say), None or nested dicts.
+        """
         ...
 
 
@@ -171,6 +220,11 @@ class SignalCollector:
     Its memory grows with the run (81 float64 columns of a closed loop: ≈ 0.65 kB per row).
     A chunk that is the whole run (``run()``'s default) is kept as it is, without a copy: the
     driver hands out no later chunk that could reuse its arrays.
+
+    Parameters
+    ----------
+    grid : TimeGrid
+        The run's time grid: its row count n sizes the arrays.
     """
 
     def __init__(self, grid: TimeGrid) -> None:
@@ -181,6 +235,18 @@ class SignalCollector:
         self._whole: RunSignals | None = None
 
     def update(self, chunk: RunSignals) -> None:
+        """Copy the chunk's rows into the run's arrays (the whole run's chunk: keep it).
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            The run's next rows; its ``first_row`` must follow the rows received.
+
+        Raises
+        ------
+        ValueError
+            When the chunk does not start at the next row.
+        """
         if self._rows == 0 and chunk.first_row == 0 and chunk.n_samples == self._n:
             self._whole = chunk
             self._rows = self._n
@@ -208,7 +274,18 @@ class SignalCollector:
         self._rows += count
 
     def signals(self) -> RunSignals:
-        """The whole run (every row must have arrived)."""
+        """The whole run (every row must have arrived).
+
+        Returns
+        -------
+        RunSignals
+            Every row, ``first_row`` 0.
+
+        Raises
+        ------
+        ValueError
+            When rows are missing.
+        """
         if self._whole is not None:
             return self._whole
         if self._arrays is None or self._rows != self._n:
@@ -232,7 +309,20 @@ _ARRAY_FIELDS = frozenset(
 
 
 def row_slice(signals: RunSignals, rows: slice) -> RunSignals:
-    """The rows ``rows`` (a step-1 slice) of ``signals`` as a chunk (``first_row`` set)."""
+    """The rows ``rows`` (a step-1 slice) of ``signals`` as a chunk (``first_row`` set).
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals, or a chunk of them.
+    rows : slice
+        Rows relative to ``signals`` (a step other than 1 is ignored).
+
+    Returns
+    -------
+    RunSignals
+        Views of those rows; ``first_row`` = ``signals.first_row`` + the slice's start.
+    """
     start, stop, _ = rows.indices(signals.n_samples)
     return RunSignals(
         **{
@@ -246,7 +336,20 @@ def row_slice(signals: RunSignals, rows: slice) -> RunSignals:
 
 
 def iter_chunks(signals: RunSignals, rows_per_chunk: int) -> Iterator[RunSignals]:
-    """``signals`` as consecutive chunks of at most ``rows_per_chunk`` rows."""
+    """``signals`` as consecutive chunks of at most ``rows_per_chunk`` rows.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals.
+    rows_per_chunk : int
+        The most rows per chunk (below 1: 1).
+
+    Yields
+    ------
+    RunSignals
+        The next chunk (:func:`row_slice`).
+    """
     step = max(1, int(rows_per_chunk))
     for start in range(0, signals.n_samples, step):
         yield row_slice(signals, slice(start, start + step))
@@ -256,6 +359,18 @@ def downsample_indices(signals: RunSignals, rate_hz: float) -> np.ndarray:
     """Row indices kept at ``rate_hz``: every k-th row from the first, k >= 1.
 
     k = round(sample rate / rate); all rows when the run is slower than that.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals (their ``sample_rate_hz``).
+    rate_hz : float
+        The rate to keep [Hz].
+
+    Returns
+    -------
+    numpy.ndarray
+        int row indices 0, k, 2k, … (all rows for fewer than two).
     """
     n = signals.n_samples
     if n < 2:
@@ -265,7 +380,20 @@ def downsample_indices(signals: RunSignals, rate_hz: float) -> np.ndarray:
 
 
 def downsampled(signals: RunSignals, rate_hz: float) -> RunSignals:
-    """``signals`` with only the rows of ``downsample_indices(signals, rate_hz)``."""
+    """``signals`` with only the rows of ``downsample_indices(signals, rate_hz)``.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals.
+    rate_hz : float
+        The rate to keep [Hz].
+
+    Returns
+    -------
+    RunSignals
+        Copies of the kept rows; the scalars unchanged.
+    """
     rows = downsample_indices(signals, rate_hz)
     return RunSignals(
         **{

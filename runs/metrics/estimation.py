@@ -25,7 +25,19 @@ from odin_sim.runs.signals import RunSignals
 
 
 def attitude_error_rad(eta_hat: np.ndarray, eta: np.ndarray) -> np.ndarray:
-    """(n,) angle ϑ [rad] of E = R̂ᵀ R: ϑ = atan2(‖vee(E − Eᵀ)‖ / 2, (tr E − 1) / 2)."""
+    """(n,) angle ϑ [rad] of E = R̂ᵀ R: ϑ = atan2(‖vee(E − Eᵀ)‖ / 2, (tr E − 1) / 2).
+
+    Parameters
+    ----------
+    eta_hat, eta : numpy.ndarray
+        (n, 6) estimated and true poses; only the ZYX Euler angles (columns 3-5) [rad] are
+        read.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) the angle of the rotation between them [rad], in [0, π].
+    """
     Rh = rotation_matrices(eta_hat[:, 3], eta_hat[:, 4], eta_hat[:, 5])
     R = rotation_matrices(eta[:, 3], eta[:, 4], eta[:, 5])
     E = np.einsum("nji,njk->nik", Rh, R)
@@ -46,7 +58,22 @@ def squared_errors(
     signals: RunSignals, rows: slice | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Per row of ``rows``: ‖p̂ − p‖² [m²], ‖v̂ − v‖² [m²/s²], ϑ² [rad²]; None without an
-    estimate."""
+    estimate.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals; ``eta_measured`` and ``nu_measured`` hold the estimate.
+    rows : slice or numpy.ndarray
+        The rows to take.
+
+    Returns
+    -------
+    tuple[numpy.ndarray, numpy.ndarray, numpy.ndarray] or None
+        The squared position error [m²] (in W), the squared body-velocity error [m²/s²]
+        (against ``nu_measured_truth`` when recorded, else ν) and the squared attitude
+        error [rad²], each (len(rows),); None when no estimate was recorded.
+    """
     if signals.eta_measured is None or signals.nu_measured is None:
         return None
     eta, eta_hat = signals.eta[rows], signals.eta_measured[rows]
@@ -58,7 +85,21 @@ def squared_errors(
 
 
 def estimation_errors(signals: RunSignals, rows: slice | np.ndarray) -> dict[str, float | None]:
-    """The three RMS estimation errors over ``rows`` (None when no estimate was recorded)."""
+    """The three RMS estimation errors over ``rows`` (None when no estimate was recorded).
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals.
+    rows : slice or numpy.ndarray
+        The rows to average over.
+
+    Returns
+    -------
+    dict[str, float or None]
+        ``estimation_error_rms_m`` [m], ``estimation_error_rms_mps`` [m/s],
+        ``estimation_error_rms_deg`` [deg]; each None without an estimate or rows.
+    """
     terms = squared_errors(signals, rows)
     if terms is None:
         return dict.fromkeys(KEYS)

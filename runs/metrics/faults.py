@@ -35,18 +35,53 @@ FAULT_TOLERANCE_M = 0.005
 
 
 def allocation_gap(signals: RunSignals) -> np.ndarray:
-    """(N,) ‖τ_allocated − τ_demanded‖₂ per row [N and N m together]."""
+    """(N,) ‖τ_allocated − τ_demanded‖₂ per row [N and N m together].
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals with ``wrench_allocated`` recorded.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) the norm of the 6-vector difference [N, N m mixed].
+    """
     assert signals.wrench_allocated is not None
     return np.linalg.norm(signals.wrench_allocated - signals.wrench_command, axis=1)
 
 
 def fault_horizon_s(onset_s: float) -> float:
-    """End of the horizon the fault is measured over, t_f + ``FAULT_HORIZON_S`` [s]."""
+    """End of the horizon the fault is measured over, t_f + ``FAULT_HORIZON_S`` [s].
+
+    Parameters
+    ----------
+    onset_s : float
+        The fault's onset t_f [s].
+
+    Returns
+    -------
+    float
+        t_f + 30 s [s].
+    """
     return onset_s + FAULT_HORIZON_S
 
 
 def fault_metrics(signals: RunSignals) -> dict[str, float | None]:
-    """The keys above; empty when the run recorded no allocation signals."""
+    """The keys above; empty when the run recorded no allocation signals.
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals (allocation signals, ``fault_onset_s`` [s], position errors [m]).
+
+    Returns
+    -------
+    dict[str, float or None]
+        ``unattainable_fraction`` [-], ``allocation_error_max`` [N, N m],
+        ``fault_deviation_max_m`` [m] and ``fault_recovery_time_s`` [s] (None without a
+        fault within the run, or, for the recovery, when it never settles).
+    """
     if signals.allocation_attainable is None or signals.wrench_allocated is None:
         return {}
     gap = allocation_gap(signals)

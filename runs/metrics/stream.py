@@ -69,6 +69,13 @@ class RunningSum:
         self._special = 0.0
 
     def add(self, x: float) -> None:
+        """Add one term.
+
+        Parameters
+        ----------
+        x : float
+            The term, in the sum's unit.
+        """
         x = float(x)
         if not math.isfinite(x):
             self._special += x
@@ -87,6 +94,7 @@ class RunningSum:
 
     @property
     def value(self) -> float:
+        """The sum of the terms so far, correctly rounded (0.0 for none)."""
         return (
             self._special + math.fsum(self._partials)
             if self._special
@@ -375,6 +383,19 @@ class RunMetrics:
         return None if n - lo < 2 else _LastOutside(self._grid, lo, n)
 
     def update(self, chunk: RunSignals) -> None:
+        """Take the run's next chunk into every section's running terms.
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            The next rows; ``first_row`` must follow the rows seen.
+
+        Raises
+        ------
+        ValueError
+            When the chunk does not follow (or the window holds fewer than two samples, at
+            the first chunk).
+        """
         if chunk.first_row != self._rows_seen:
             raise ValueError(
                 f"RunMetrics: chunk at row {chunk.first_row}, expected row {self._rows_seen}"
@@ -400,6 +421,19 @@ class RunMetrics:
         self._faults.update(chunk)
 
     def result(self) -> dict:
+        """The metrics of the whole run, as ``run_metrics.compute_metrics`` gives them.
+
+        Returns
+        -------
+        dict
+            The keys of ``compute_metrics`` (docs/concepts/metrics.md), JSON-ready, in SI
+            units (the ``_m``, ``_s``, ``_N`` … suffixes).
+
+        Raises
+        ------
+        ValueError
+            When rows are missing.
+        """
         if self._rows_seen != self._grid.n_samples:
             raise ValueError(
                 f"RunMetrics: {self._rows_seen} of {self._grid.n_samples} rows received"
@@ -432,15 +466,37 @@ class RunMetrics:
 
 
 class Keyed:
-    """An accumulator whose result goes under one key of the metrics: {key: result()}."""
+    """An accumulator whose result goes under one key of the metrics: {key: result()}.
+
+    Parameters
+    ----------
+    key : str
+        The key, e.g. ``"survey"``.
+    accumulator : MetricAccumulator
+        The accumulator it wraps.
+    """
 
     def __init__(self, key: str, accumulator: MetricAccumulator) -> None:
         self.key, self._accumulator = key, accumulator
 
     def update(self, chunk: RunSignals) -> None:
+        """Hand the chunk to the wrapped accumulator.
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            The run's next rows.
+        """
         self._accumulator.update(chunk)
 
     def result(self) -> dict:
+        """The wrapped accumulator's result under ``key``.
+
+        Returns
+        -------
+        dict
+            ``{key: accumulator.result()}``.
+        """
         return {self.key: self._accumulator.result()}
 
 
@@ -461,13 +517,37 @@ METRIC_FACTORIES: tuple[MetricFactory, ...] = (
 
 
 def metric_accumulators(scenario: Scenario, grid: TimeGrid) -> list[MetricAccumulator]:
-    """Fresh accumulators of :data:`METRIC_FACTORIES` for one run (those that apply)."""
+    """Fresh accumulators of :data:`METRIC_FACTORIES` for one run (those that apply).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (its metric settings, its path).
+    grid : TimeGrid
+        The run's time grid.
+
+    Returns
+    -------
+    list[MetricAccumulator]
+        ``RunMetrics``, and ``SurveyMetrics`` (under ``"survey"``) for a lawnmower path.
+    """
     made = (factory(scenario, grid) for factory in METRIC_FACTORIES)
     return [accumulator for accumulator in made if accumulator is not None]
 
 
 def merged_results(accumulators: Sequence[MetricAccumulator]) -> dict:
-    """The accumulators' results merged into one dict, in order."""
+    """The accumulators' results merged into one dict, in order.
+
+    Parameters
+    ----------
+    accumulators : Sequence[MetricAccumulator]
+        Accumulators that have seen every chunk of the run.
+
+    Returns
+    -------
+    dict
+        Their results; a later key replaces an earlier one.
+    """
     merged: dict = {}
     for accumulator in accumulators:
         merged.update(accumulator.result())

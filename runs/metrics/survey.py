@@ -144,7 +144,19 @@ class SurveyMetrics:
     # ------------------------------------------------------------------ feeding
 
     def power_W(self, thrust: np.ndarray) -> np.ndarray:
-        """Ideal power Σ_j |T_j|^{3/2} / √(2ρA) [W] of each row of an (n, 8) thrust array [N]."""
+        """Ideal power Σ_j |T_j|^{3/2} / √(2ρA) [W] of each row of an (n, 8) thrust array [N].
+
+        Parameters
+        ----------
+        thrust : numpy.ndarray
+            (n, 8) thrusts T_j [N].
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) ideal (actuator-disk) power [W], ρ the water density [kg/m³] and A the
+            propeller disk area [m²].
+        """
         u = np.abs(np.asarray(thrust, dtype=float))
         return np.sum(u * np.sqrt(u), axis=1) * self._power_scale
 
@@ -153,6 +165,12 @@ class SurveyMetrics:
 
         Reads ``time_s``, ``eta`` (its position), ``position_error`` and ``thrust``; keeps the
         last row (copied) for the interval to the next chunk, nothing else of the chunk.
+
+        Parameters
+        ----------
+        chunk : RunSignals
+            The run's next rows (times [s], positions and errors [m] in W, thrusts [N]); an
+            empty chunk changes nothing.
         """
         t = np.asarray(chunk.time_s, dtype=float)
         if t.shape[0] == 0:
@@ -236,7 +254,15 @@ class SurveyMetrics:
     # ------------------------------------------------------------------ result
 
     def result(self) -> dict:
-        """The figures so far, JSON-ready (see the module docstring)."""
+        """The figures so far, JSON-ready (see the module docstring).
+
+        Returns
+        -------
+        dict
+            Cross-, along-track and depth errors [m], mission time [s], distances [m],
+            energy [J], power [W] and ∫ΣT² [N² s], overall and ``per_leg``; None where a
+            figure has no samples.
+        """
         n = self._count
         sums = self._sums
         has = n > 0
@@ -303,6 +329,18 @@ def survey_section(scenario: Scenario, signals: RunSignals) -> dict:
     (metrics.json, and the campaign's rows as ``metrics.survey.*`` columns) computes the same
     section as the run goes: :class:`SurveyMetrics` is one of ``runs.metrics.stream``'s
     accumulators, fed the run's chunks.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (its path; the water density [kg/m³]).
+    signals : RunSignals
+        The run's whole signals.
+
+    Returns
+    -------
+    dict
+        ``{"survey": SurveyMetrics.result()}``, or {} for another path.
     """
     if not isinstance(scenario.path, LawnmowerPath):
         return {}
@@ -314,7 +352,20 @@ def survey_section(scenario: Scenario, signals: RunSignals) -> dict:
 
 
 def signal_rows(signals: RunSignals, start: int, stop: int) -> RunSignals:
-    """Rows ``start`` … ``stop − 1`` of a run's signals (views, no copy)."""
+    """Rows ``start`` … ``stop − 1`` of a run's signals (views, no copy).
+
+    Parameters
+    ----------
+    signals : RunSignals
+        A run's signals.
+    start, stop : int
+        The rows, start <= stop.
+
+    Returns
+    -------
+    RunSignals
+        The arrays sliced, the scalars (``first_row`` too) unchanged.
+    """
     return replace(
         signals,
         **{
