@@ -56,7 +56,24 @@ class AgentGains:
 
 @njit(cache=True)
 def agent_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
-    """τ = ``parameters[0:6]`` [N, N m] into ``out``; the sliding slot is zero."""
+    """τ = ``parameters[0:6]`` [N, N m] into ``out``; the sliding slot is zero.
+
+    Parameters
+    ----------
+    parameters : ndarray, shape (AGENT_PARAMETERS,)
+        The action buffer: τ (6) [N, N m], then the thrusts (8) [N].
+    state : ndarray, shape (0,)
+        Not used (the agent has no state).
+    tick : ndarray, shape (TICK_SIZE,)
+        Not read: the agent chose τ from the observation already.
+    out : ndarray, shape (OUT_SIZE,)
+        Receives τ [N, N m] and zeros for s.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``; ``KERNEL_BAD_PARAMETERS`` for fewer than 6 parameters.
+    """
     if parameters.shape[0] < 6:
         return KERNEL_BAD_PARAMETERS
     for i in range(6):
@@ -67,7 +84,20 @@ def agent_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out:
 
 @controller_kernel
 def agent_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`agent_tick` (``control.interface.KERNEL_SIGNATURE``)."""
+    """The compiled kernel of :func:`agent_tick` (``control.interface.KERNEL_SIGNATURE``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: the action buffer; the (empty) state; the tick record; τ and s.
+    n_parameters, n_state : int64
+        Their lengths (of ``parameters`` and ``state``).
+
+    Returns
+    -------
+    int64
+        :func:`agent_tick`'s status.
+    """
     return agent_tick(
         carray(parameters, (n_parameters,)),
         carray(state, (n_state,)),
@@ -96,7 +126,20 @@ AGENT = Controller(
 def constant_agent(wrench: np.ndarray, tracks_region: bool = False) -> Controller:
     """:data:`AGENT` with a fixed wrench τ (6,) [N, N m]: a run of ``run``/``run_streaming``
     that is what an episode of constant actions is (the environments' metrics are checked
-    against it). ``tracks_region`` chooses the error the metrics measure."""
+    against it). ``tracks_region`` chooses the error the metrics measure.
+
+    Parameters
+    ----------
+    wrench : ndarray, shape (6,)
+        τ [N, N m] in B, every tick.
+    tracks_region : bool
+        Whether the metrics measure the distance to the scenario's region (else to p_d).
+
+    Returns
+    -------
+    Controller
+        A controller named ``agent`` whose parameter vector holds τ.
+    """
     tau = np.zeros(AGENT_PARAMETERS)
     tau[:6] = np.asarray(wrench, dtype=float)
 
@@ -114,7 +157,13 @@ class TypedKernel(WrapperAddressProtocol):
     """A controller kernel whose numba type is made once: numba types a function-pointer
     argument anew at every call (``numba.experimental.function_type``: a new ``FunctionType``,
     a sizeable part of a single agent step's Python cost); this handle's type is cached
-    (:func:`_typeof_typed_kernel`), the same type, so the same compiled code."""
+    (:func:`_typeof_typed_kernel`), the same type, so the same compiled code.
+
+    Parameters
+    ----------
+    kernel : Any
+        A compiled controller kernel (``control.interface.ControllerKernel``).
+    """
 
     def __init__(self, kernel: Any) -> None:
         self.kernel = kernel
@@ -123,6 +172,13 @@ class TypedKernel(WrapperAddressProtocol):
         return self.kernel.__wrapper_address__()
 
     def signature(self) -> Any:
+        """The kernel's numba signature.
+
+        Returns
+        -------
+        numba.core.typing.templates.Signature
+            :data:`KERNEL_SIGNATURE`.
+        """
         return KERNEL_SIGNATURE
 
 
@@ -144,16 +200,35 @@ class DirectThrustSlot(NamedTuple):
     ``controller_parameters`` is the agent's parameter vector (:data:`AGENT_PARAMETERS`): the
     thrusts u [N] are its entries 6 … 13, already within ±``max_thrust``; the report is B·u and
     attainable.
+
+    Attributes
+    ----------
+    configuration : ndarray, shape (6, 8)
+        B [N, N m per N].
+    max_thrust : ndarray, shape (8,)
+        Thrust limits [N].
+    controller_parameters : ndarray, shape (14,)
+        The agent's parameter vector: τ = B u [N, N m], then u [N].
     """
 
-    configuration: np.ndarray  # (6, 8) B
-    max_thrust: np.ndarray  # (8,) [N]
-    controller_parameters: np.ndarray  # (14,) τ = B u, then u
+    configuration: np.ndarray
+    max_thrust: np.ndarray
+    controller_parameters: np.ndarray
 
 
 @njit(cache=True, _nrt=False)
 def direct_thrust(slot: DirectThrustSlot, thrust_command: np.ndarray, report: np.ndarray) -> None:
-    """The agent's eight thrusts [N] into ``thrust_command``; B·u and 1 into ``report``."""
+    """The agent's eight thrusts [N] into ``thrust_command``; B·u and 1 into ``report``.
+
+    Parameters
+    ----------
+    slot : DirectThrustSlot
+        B and the agent's parameter vector.
+    thrust_command : ndarray, shape (8,)
+        Receives u [N].
+    report : ndarray, shape (7,)
+        Receives B u [N, N m] and 1 (attainable).
+    """
     B = slot.configuration
     for k in range(8):
         thrust_command[k] = slot.controller_parameters[6 + k]
@@ -180,7 +255,20 @@ def _direct_thrust_stage(time_s, tau, slot, thrust_command, report):
 
 def wrench_limits(pinv: np.ndarray, max_thrust: np.ndarray) -> np.ndarray:
     """τ_max (6,) [N, N m]: per axis, the largest pure wrench the blind allocation realizes
-    unscaled, min_k u_max,k / |B⁺_{k,i}| (``pinv`` (8, 6) B⁺, ``max_thrust`` (8,) [N])."""
+    unscaled, min_k u_max,k / |B⁺_{k,i}| (``pinv`` (8, 6) B⁺, ``max_thrust`` (8,) [N]).
+
+    Parameters
+    ----------
+    pinv : ndarray, shape (8, 6)
+        The blind allocator's B⁺ [N per N, N m].
+    max_thrust : ndarray, shape (8,)
+        Thrust limits [N].
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        τ_max [N for axes 0-2, N m for 3-5] (inf where no thruster acts on an axis).
+    """
     with np.errstate(divide="ignore"):
         ratio = np.asarray(max_thrust, float)[:, None] / np.abs(np.asarray(pinv, float))
     return ratio.min(axis=0)
@@ -188,5 +276,18 @@ def wrench_limits(pinv: np.ndarray, max_thrust: np.ndarray) -> np.ndarray:
 
 def thrust_wrench(configuration: np.ndarray, thrusts: np.ndarray) -> np.ndarray:
     """τ = B u (n, 6) [N, N m] of each row of ``thrusts`` (n, 8) [N], summed in the same order
-    whatever n (so that the single and the vector environment agree bit for bit)."""
+    whatever n (so that the single and the vector environment agree bit for bit).
+
+    Parameters
+    ----------
+    configuration : ndarray, shape (6, 8)
+        B [N, N m per N].
+    thrusts : ndarray, shape (n, 8)
+        u [N].
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        τ [N, N m] in B.
+    """
     return np.sum(configuration[None, :, :] * thrusts[:, None, :], axis=2)

@@ -76,19 +76,48 @@ from odin_sim.envs.vehicle import make_vehicles
 
 
 def finite(values: np.ndarray) -> np.ndarray:
-    """``values`` with NaN as 0 (an unstable step's observation), as a new array."""
+    """``values`` with NaN as 0 (an unstable step's observation), as a new array.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        An observation (any shape; units as the module docstring's table).
+
+    Returns
+    -------
+    numpy.ndarray
+        A copy with every NaN replaced by 0 (±inf kept).
+    """
     return np.where(np.isnan(values), 0.0, values)
 
 
 def observation_space() -> gym.spaces.Box:
-    """The observation box (module docstring)."""
+    """The observation box (module docstring).
+
+    Returns
+    -------
+    gymnasium.spaces.Box
+        float64, shape (18,): unbounded but for the angles, φ, ψ in [−π, π] and θ in
+        [−π/2, π/2] [rad].
+    """
     high = np.full(OBSERVATION_SIZE, np.inf)
     high[3:6] = (math.pi, math.pi / 2, math.pi)
     return gym.spaces.Box(-high, high, dtype=np.float64)
 
 
 def action_space(action: str) -> gym.spaces.Box:
-    """[−1, 1]^6 (wrench) or [−1, 1]^8 (thrusts), float32."""
+    """[−1, 1]^6 (wrench) or [−1, 1]^8 (thrusts), float32.
+
+    Parameters
+    ----------
+    action : str
+        The ``action`` option: ``"wrench"``, else thrusts.
+
+    Returns
+    -------
+    gymnasium.spaces.Box
+        The normalized action box [-].
+    """
     return gym.spaces.Box(-1.0, 1.0, (6 if action == "wrench" else 8,), dtype=np.float32)
 
 
@@ -96,7 +125,17 @@ class RewardTerms:
     """The reward's pieces, for a batch of vehicles (rows, the vector env) or one (the single
     env, in Python floats: numpy's per-call cost was most of a step's). Both compute |Δp| as
     √(Δx² + Δy² + Δz²) in that order, and a sphere's excess as max(|Δp| − r, 0), so they agree
-    bit for bit; other regions use their own ``distance``."""
+    bit for bit; other regions use their own ``distance``.
+
+    Parameters
+    ----------
+    options : dict
+        The parsed options: ``reward_error``, ``reward_effort``, ``error_weight`` [1/m],
+        ``effort_weight`` [-], ``max_error_m`` [m].
+    region : Any
+        The scenario's region (a ``control.regions`` region); used with
+        ``reward_error="region"``.
+    """
 
     def __init__(self, options: dict, region: Any) -> None:
         self.region = region if options["reward_error"] == "region" else None
@@ -120,7 +159,20 @@ class RewardTerms:
         return -self.error_weight * error - self.effort_weight * effort, error, effort
 
     def one(self, measures: np.ndarray) -> tuple[float, float, float, bool]:
-        """(reward, e [m], E [-], beyond ``max_error_m``) of one vehicle's ``measures``."""
+        """(reward, e [m], E [-], beyond ``max_error_m``) of one vehicle's ``measures``.
+
+        Parameters
+        ----------
+        measures : numpy.ndarray
+            One vehicle's measures (``envs.kernels.MEASURE_SIZE``): the true p − p_d [m] in
+            W, then the wrench and thrust efforts [-].
+
+        Returns
+        -------
+        tuple[float, float, float, bool]
+            The reward [-], e [m], E [-], and whether the true distance to p_d exceeds
+            ``max_error_m`` (or is not finite).
+        """
         dx, dy, dz = float(measures[0]), float(measures[1]), float(measures[2])
         distance = math.sqrt(dx * dx + dy * dy + dz * dz)
         if self.region is None:
@@ -134,7 +186,18 @@ class RewardTerms:
         return reward, error, effort, not distance <= self.max_error_m
 
     def beyond(self, measures: np.ndarray) -> np.ndarray:
-        """Rows whose true distance to p_d exceeds ``max_error_m`` (or is not finite)."""
+        """Rows whose true distance to p_d exceeds ``max_error_m`` (or is not finite).
+
+        Parameters
+        ----------
+        measures : numpy.ndarray
+            (n, ``MEASURE_SIZE``) measures, the true p − p_d [m] in columns 0-2.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) bool.
+        """
         dx, dy, dz = measures[:, 0], measures[:, 1], measures[:, 2]
         return ~(np.sqrt(dx * dx + dy * dy + dz * dz) <= self.max_error_m)
 
@@ -144,6 +207,14 @@ class OdinEnv(gym.Env):
 
     Built by ``gymnasium.make(id, **options)`` from an :class:`envs.sources.EpisodeSource`
     subclass (``envs.__init__``); the options are checked at construction.
+
+    Parameters
+    ----------
+    source : type[EpisodeSource]
+        What draws the episodes (its ``env_id`` and option table).
+    **options : Any
+        The environment's options (``source.options``); an unknown one or a bad value is
+        an ``EnvOptionError`` (a ``ValueError``).
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -171,6 +242,22 @@ class OdinEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict]:
+        """Start an episode: draw its scenario, reset the vehicle to it.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seeds the environment's generator (Gymnasium's rule); the same seed gives the
+            same episode, bit for bit.
+        options : dict or None
+            Must be empty: options are given to ``gymnasium.make`` (else ``ValueError``).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, dict]
+            The first observation (18,) (module docstring: m, rad, m/s, rad/s) and the info:
+            ``scenario``, ``overrides``, ``tick`` 0, ``time_s`` 0.0 [s].
+        """
         super().reset(seed=seed)
         if options:
             raise ValueError(
@@ -185,6 +272,25 @@ class OdinEnv(gym.Env):
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One agent step: the action held over one control period [s], then the reward.
+
+        Parameters
+        ----------
+        action : Any
+            An array-like of the action box's shape, normalized [-] (clipped to [−1, 1]; a
+            non-finite entry or another shape is a ``ValueError``).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, float, bool, bool, dict]
+            Observation (18,), reward [-], terminated, truncated, info (module docstring;
+            ``metrics`` and ``unstable`` at the episode's end).
+
+        Raises
+        ------
+        RuntimeError
+            After the episode ended (call ``reset()``), or on an unexpected kernel status.
+        """
         if self._done:
             raise RuntimeError(f"{self.source.env_id}: step() after the episode ended; reset()")
         clipped = self._write_action(action)
@@ -275,6 +381,12 @@ class StationKeepingEnv(OdinEnv):
     sensing (None | "ideal" | "realistic"), set (() scenario overrides, e.g. faults),
     position_m ((0, 0, −1)) [m], initial_offset_m (0.25) [m], max_current_mps (0.1) [m/s],
     current_direction ("sphere"), gust_std_mps (0.0) [m/s], gust_correlation_time_s (5.0) [s].
+
+    Parameters
+    ----------
+    **options : Any
+        The options below (``gymnasium.make(id, **options)``); an unknown one or a value its
+        check refuses is an ``envs.options.EnvOptionError`` (a ``ValueError``).
     """
 
     def __init__(self, **options: Any) -> None:
@@ -282,14 +394,28 @@ class StationKeepingEnv(OdinEnv):
 
 
 class PaperTrackEnv(OdinEnv):
-    """``odin_sim/PaperTrack-v0`` (``envs.sources.PaperTrackSource``)."""
+    """``odin_sim/PaperTrack-v0`` (``envs.sources.PaperTrackSource``).
+
+    Parameters
+    ----------
+    **options : Any
+        The common options and ``case`` (``"a"`` constant current, ``"b"`` sine plus noise);
+        a bad one is an ``EnvOptionError``.
+    """
 
     def __init__(self, **options: Any) -> None:
         super().__init__(PaperTrackSource, **options)
 
 
 class ScenarioEnv(OdinEnv):
-    """``odin_sim/Scenario-v0`` (``envs.sources.ScenarioSource``)."""
+    """``odin_sim/Scenario-v0`` (``envs.sources.ScenarioSource``).
+
+    Parameters
+    ----------
+    **options : Any
+        The common options and ``scenario`` (a shipped name or a TOML file, required); a bad
+        one is an ``EnvOptionError``.
+    """
 
     def __init__(self, **options: Any) -> None:
         super().__init__(ScenarioSource, **options)

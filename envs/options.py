@@ -21,7 +21,18 @@ class EnvOptionError(ValueError):
 
 @dataclass(frozen=True)
 class Option:
-    """One option: its default, a check ``(name, value) -> canonical value`` and its doc."""
+    """One option: its default, a check ``(name, value) -> canonical value`` and its doc.
+
+    Attributes
+    ----------
+    default : Any
+        The value when the option is not given (in the option's unit).
+    check : Callable[[str, Any], Any]
+        ``check(name, value)``: the canonical value, or ``common.validation``'s
+        ``InvalidValueError``.
+    doc : str
+        One line: what it means, with its unit.
+    """
 
     default: Any
     check: Callable[[str, Any], Any]
@@ -84,6 +95,20 @@ COMMON: dict[str, Option] = {
 def parse_options(env_id: str, table: Mapping[str, Option], given: Mapping[str, Any]) -> dict:
     """The options of ``env_id``: ``table``'s defaults with ``given`` checked and applied.
 
+    Parameters
+    ----------
+    env_id : str
+        The environment's id, for the errors.
+    table : Mapping[str, Option]
+        Its options.
+    given : Mapping[str, Any]
+        The options given to ``gymnasium.make``.
+
+    Returns
+    -------
+    dict
+        Every option's value by name (the default where not given).
+
     Raises
     ------
     EnvOptionError : an unknown option (naming those known) or a value its check rejects
@@ -102,7 +127,18 @@ def parse_options(env_id: str, table: Mapping[str, Option], given: Mapping[str, 
 
 
 def option_table(table: Mapping[str, Option]) -> str:
-    """The options as documentation lines: ``name (default): doc``."""
+    """The options as documentation lines: ``name (default): doc``.
+
+    Parameters
+    ----------
+    table : Mapping[str, Option]
+        An option table.
+
+    Returns
+    -------
+    str
+        One indented line per option, in the table's order.
+    """
     return "\n".join(
         f"    {name} ({option.default!r}): {option.doc}" for name, option in table.items()
     )

@@ -29,13 +29,31 @@ def _toml(values: Sequence[float]) -> str:
 def sensor_rate_caps(rate_hz: float) -> list[str]:
     """Overrides that slow the sensors faster than the agent (``hydro.sensing.config``'s
     defaults: IMU 200 Hz, AHRS 50 Hz) to one sample per agent tick: the sensors sample on
-    control ticks, and the agent's tick is the control tick."""
+    control ticks, and the agent's tick is the control tick.
+
+    Parameters
+    ----------
+    rate_hz : float
+        The agent's rate [Hz].
+
+    Returns
+    -------
+    list[str]
+        ``sensing.<sensor>.rate_hz=<rate_hz>`` for each default rate above ``rate_hz``.
+    """
     defaults = {"imu": SensingConfig().imu.rate_hz, "ahrs": SensingConfig().ahrs.rate_hz}
     return [f"sensing.{name}.rate_hz={rate_hz!r}" for name, hz in defaults.items() if hz > rate_hz]
 
 
 class EpisodeSource:
-    """Base: a fixed scenario; each episode draws its ``seed`` from the generator."""
+    """Base: a fixed scenario; each episode draws its ``seed`` from the generator.
+
+    Parameters
+    ----------
+    options : dict
+        The parsed options (``envs.options.parse_options``): the base scenario is loaded
+        with them now, so that a bad one fails at construction (``EnvOptionError``).
+    """
 
     env_id = ""
     options: dict[str, Option] = COMMON
@@ -62,25 +80,71 @@ class EpisodeSource:
             raise EnvOptionError(f"{self.env_id}: option control_period_s: expected {period}")
 
     def base_name(self) -> str:
+        """The base scenario: a shipped name or a TOML file (each subclass says which).
+
+        Returns
+        -------
+        str
+            What ``load_scenario`` resolves.
+        """
         raise NotImplementedError
 
     def base_overrides(self) -> list[str]:
-        """Overrides the environment itself applies to its base scenario (before the user's)."""
+        """Overrides the environment itself applies to its base scenario (before the user's).
+
+        Returns
+        -------
+        list[str]
+            ``dotted.key=value`` overrides; none here.
+        """
         return []
 
     def load(self, overrides: Sequence[str]) -> Scenario:
-        """The scenario with ``overrides``; a bad one is an :class:`EnvOptionError`."""
+        """The scenario with ``overrides``; a bad one is an :class:`EnvOptionError`.
+
+        Parameters
+        ----------
+        overrides : Sequence[str]
+            ``dotted.key=value`` overrides, applied in order.
+
+        Returns
+        -------
+        Scenario
+            The base scenario with them (the vehicle's trim is not checked).
+        """
         try:
             return load_scenario(self.scenario_name, list(overrides), check_vehicle=False)
         except ScenarioError as exc:
             raise EnvOptionError(f"{self.env_id}: option scenario/set: {exc}") from None
 
     def episode_overrides(self, rng: np.random.Generator) -> list[str]:
-        """The episode's own overrides, drawn from ``rng``."""
+        """The episode's own overrides, drawn from ``rng``.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The environment's generator (``np_random``).
+
+        Returns
+        -------
+        list[str]
+            ``seed=<n>``, n uniform in [0, 2³¹ − 1).
+        """
         return [f"seed={int(rng.integers(_SEED_RANGE))}"]
 
     def episode(self, rng: np.random.Generator) -> tuple[Scenario, list[str]]:
-        """One episode's scenario and all its overrides (fixed, then the episode's)."""
+        """One episode's scenario and all its overrides (fixed, then the episode's).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The environment's generator.
+
+        Returns
+        -------
+        tuple[Scenario, list[str]]
+            The scenario and the overrides that rebuild it with ``odin-sim run``.
+        """
         overrides = [*self.fixed, *self.episode_overrides(rng)]
         return self.load(overrides), overrides
 
@@ -124,13 +188,41 @@ class StationKeepingSource(EpisodeSource):
     default_duration_s = 60.0
 
     def base_name(self) -> str:
+        """``station-keeping`` (``runs/scenarios/station-keeping.toml``).
+
+        Returns
+        -------
+        str
+            The shipped scenario's name.
+        """
         return "station-keeping"
 
     def base_overrides(self) -> list[str]:
+        """The held point, and no current (each episode brings its own).
+
+        Returns
+        -------
+        list[str]
+            ``path.position_m=[…]`` [m] and ``current={kind="none"}``.
+        """
         # The file's windowed current is replaced by each episode's (and by none in the base).
         return [f"path.position_m={_toml(self.opt['position_m'])}", 'current={kind="none"}']
 
     def episode_overrides(self, rng: np.random.Generator) -> list[str]:
+        """The episode's seed, current and start, drawn from ``rng`` (the class docstring).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The environment's generator.
+
+        Returns
+        -------
+        list[str]
+            ``seed=<n>``, a ``sine_noise`` current of the drawn mean [m/s] and gusts, and
+            ``initial.position_m`` [m] within ``initial_offset_m`` of the point (uniform in
+            the ball).
+        """
         seed = int(rng.integers(_SEED_RANGE))
         speed = rng.uniform(0.0, self.opt["max_current_mps"])
         if self.opt["current_direction"] == "sphere":
@@ -168,6 +260,13 @@ class PaperTrackSource(EpisodeSource):
     options = PAPER_TRACK
 
     def base_name(self) -> str:
+        """``paper-constant`` (case a) or ``paper-sine-noise`` (case b).
+
+        Returns
+        -------
+        str
+            The shipped scenario's name.
+        """
         return {"a": "paper-constant", "b": "paper-sine-noise"}[self.opt["case"]]
 
 
@@ -191,6 +290,18 @@ class ScenarioSource(EpisodeSource):
     options = SCENARIO
 
     def base_name(self) -> str:
+        """The ``scenario`` option.
+
+        Returns
+        -------
+        str
+            A shipped name or a TOML file.
+
+        Raises
+        ------
+        EnvOptionError
+            When the option was not given.
+        """
         if self.opt["scenario"] is None:
             raise EnvOptionError(
                 f"{self.env_id}: option scenario: expected a shipped scenario name or a TOML "

@@ -53,7 +53,23 @@ from odin_sim.envs.vehicle import make_vehicles
 
 
 class OdinVectorEnv(gym.vector.VectorEnv):
-    """``num_envs`` vehicles of one environment id, stepped together (module docstring)."""
+    """``num_envs`` vehicles of one environment id, stepped together (module docstring).
+
+    Parameters
+    ----------
+    source : type[EpisodeSource]
+        What draws each vehicle's episodes.
+    num_envs : int
+        Vehicles, >= 1.
+    **options : Any
+        The environment's options, as the single environment's; ideal sensing and the
+        ``pseudo_inverse`` allocator (or ``action="thrusts"``) are required.
+
+    Raises
+    ------
+    EnvOptionError
+        For a bad ``num_envs``, option, or a scenario this vector form cannot step.
+    """
 
     metadata: ClassVar[dict] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -97,6 +113,22 @@ class OdinVectorEnv(gym.vector.VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict]:
+        """Start an episode in every vehicle.
+
+        Parameters
+        ----------
+        seed : int, list of (int or None), or None
+            An int seeds vehicle i with seed + i; a list, one per vehicle (None: keep that
+            vehicle's generator, but seed it from entropy at the first reset).
+        options : dict or None
+            Must be empty (options are given to ``gymnasium.make_vec``).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, dict]
+            The observations (num_envs, 18) and the infos (Gymnasium's vector form: each
+            key an array, with its ``_key`` mask).
+        """
         if options:
             raise ValueError(
                 f"{self.source.env_id}: reset options: expected none (options are given to "
@@ -120,6 +152,26 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         return self._observations(), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One agent step of every vehicle (a vehicle that ended last step resets instead).
+
+        Parameters
+        ----------
+        actions : Any
+            (num_envs, 6 or 8) normalized actions [-], clipped to [−1, 1].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray, numpy.ndarray, numpy.ndarray, dict]
+            Observations (num_envs, 18), rewards [-] (0 for a vehicle that reset),
+            terminated, truncated, and the infos (vector form).
+
+        Raises
+        ------
+        ValueError
+            For another shape, or a non-finite action of a stepping vehicle.
+        RuntimeError
+            On an unexpected kernel status.
+        """
         stepping = ~self._autoreset
         clipped = self._write_actions(actions, stepping)
         self.fleet.active[:] = stepping
@@ -212,21 +264,45 @@ class OdinVectorEnv(gym.vector.VectorEnv):
 
 
 class StationKeepingVectorEnv(OdinVectorEnv):
-    """``odin_sim/StationKeeping-v0``, N vehicles (options as the single environment's)."""
+    """``odin_sim/StationKeeping-v0``, N vehicles (options as the single environment's).
+
+    Parameters
+    ----------
+    num_envs : int
+        Vehicles, >= 1.
+    **options : Any
+        ``StationKeepingEnv``'s options.
+    """
 
     def __init__(self, num_envs: int = 1, **options: Any) -> None:
         super().__init__(StationKeepingSource, num_envs, **options)
 
 
 class PaperTrackVectorEnv(OdinVectorEnv):
-    """``odin_sim/PaperTrack-v0``, N vehicles."""
+    """``odin_sim/PaperTrack-v0``, N vehicles.
+
+    Parameters
+    ----------
+    num_envs : int
+        Vehicles, >= 1.
+    **options : Any
+        ``PaperTrackEnv``'s options.
+    """
 
     def __init__(self, num_envs: int = 1, **options: Any) -> None:
         super().__init__(PaperTrackSource, num_envs, **options)
 
 
 class ScenarioVectorEnv(OdinVectorEnv):
-    """``odin_sim/Scenario-v0``, N vehicles."""
+    """``odin_sim/Scenario-v0``, N vehicles.
+
+    Parameters
+    ----------
+    num_envs : int
+        Vehicles, >= 1.
+    **options : Any
+        ``ScenarioEnv``'s options.
+    """
 
     def __init__(self, num_envs: int = 1, **options: Any) -> None:
         super().__init__(ScenarioSource, num_envs, **options)
