@@ -47,11 +47,13 @@ REQUIRED = object()
 class InputFileError(UserError):
     """A mistake in an input file: ``str()`` is one line, ``<file>: <field>: <expectation>``.
 
-    Attributes
+    Parameters
     ----------
     source : the file (or the name given for it) concerned
     field : dotted path of the offending field, or None for whole-file problems
     reason : what was expected and what was found
+
+    Each is kept as the attribute of the same name (``source`` as a str).
     """
 
     def __init__(self, source: str | Path, field: str | None, reason: str) -> None:
@@ -71,6 +73,18 @@ def read_file(source: Path, error: ErrorFactory) -> tuple[dict, bytes]:
     The text is UTF-8 with universal newlines (as ``Path.read_text`` reads it). A file past
     ``common.limits.MAX_FILE_BYTES``, one that cannot be read or decoded and one that is
     not TOML are ``error(None, reason)``.
+
+    Parameters
+    ----------
+    source : Path
+        The input file.
+    error : ErrorFactory
+        The file kind's error factory, ``error(field, reason)``.
+
+    Returns
+    -------
+    tuple[dict, bytes]
+        The top-level table and the file's bytes as read (for its SHA-256).
     """
     too_big = file_size_reason(source)
     if too_big:
@@ -88,8 +102,15 @@ def read_file(source: Path, error: ErrorFactory) -> tuple[dict, bytes]:
 class Table:
     """Typed access to one TOML table; ``finish()`` rejects the keys nobody read.
 
-    ``error(field, reason)`` makes the exception for a dotted field (the file's error kind);
-    ``prefix`` is the table's own dotted path ("" for the file's top level).
+    Parameters
+    ----------
+    error : ErrorFactory
+        ``error(field, reason)`` makes the exception for a dotted field (the file's error
+        kind).
+    data : Mapping[str, object]
+        The table as TOML read it.
+    prefix : str
+        The table's own dotted path ("" for the file's top level).
     """
 
     def __init__(self, error: ErrorFactory, data: Mapping[str, object], prefix: str = "") -> None:
@@ -99,16 +120,67 @@ class Table:
         self.read: set[str] = set()
 
     def path(self, key: str) -> str:
+        """The dotted path of ``key`` in the file.
+
+        Parameters
+        ----------
+        key : str
+            A key of this table.
+
+        Returns
+        -------
+        str
+            ``prefix.key``, or ``key`` at the top level.
+        """
         return f"{self.prefix}.{key}" if self.prefix else key
 
     def error(self, key: str | None, reason: str) -> Exception:
+        """The file kind's exception for ``key`` (not raised here).
+
+        Parameters
+        ----------
+        key : str or None
+            A key of this table; None: the table itself.
+        reason : str
+            What was expected and what was found.
+
+        Returns
+        -------
+        Exception
+            ``error(path, reason)``.
+        """
         return self.make_error(self.path(key) if key is not None else self.prefix or None, reason)
 
     def has(self, key: str) -> bool:
+        """Whether the table holds ``key`` (it is not marked read).
+
+        Parameters
+        ----------
+        key : str
+            A key.
+
+        Returns
+        -------
+        bool
+            ``key in data``.
+        """
         return key in self.data
 
     def get(self, key: str, default: object = REQUIRED) -> object:
-        """The raw value of ``key`` (marked read), ``default`` if absent, or 'missing'."""
+        """The raw value of ``key`` (marked read), ``default`` if absent, or 'missing'.
+
+        Parameters
+        ----------
+        key : str
+            A key.
+        default : object
+            The value when absent; :data:`REQUIRED`: absent is an error.
+
+        Returns
+        -------
+        object
+            The value as TOML read it.
+        """
         self.read.add(key)
         if key in self.data:
             return self.data[key]
@@ -121,6 +193,22 @@ class Table:
 
         A ``note`` in ``bounds`` says what the value is for, in words; the rule's expectation
         follows it in brackets.
+
+        Parameters
+        ----------
+        key : str
+            The key (named by the error).
+        rule : Callable[..., T]
+            A ``common.validation`` checker, ``rule(name, value, **bounds)``.
+        value : object
+            The value to check.
+        **bounds : object
+            The rule's keyword arguments, and ``note``.
+
+        Returns
+        -------
+        T
+            The rule's value.
         """
         note = bounds.pop("note", "")
         try:
@@ -137,6 +225,20 @@ class Table:
         """A finite real number; ``bounds``: gt, ge, lt, le, note (see common.validation.real).
 
         A default of None is returned as is (the field is optional).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object
+            The value when absent (None: optional; :data:`REQUIRED`: required).
+        **bounds : object
+            gt, ge, lt, le (in the field's unit), allow_inf, note.
+
+        Returns
+        -------
+        float
+            The number, in the field's unit (None for an absent optional one).
         """
         value = self.get(key, default)
         if value is None and default is None:
@@ -146,21 +248,78 @@ class Table:
     def integer(
         self, key: str, default: object = REQUIRED, *, ge: int = 0, le: int | None = None
     ) -> int:
-        """An integer >= ``ge`` (and <= ``le``; not a float, not a boolean)."""
+        """An integer >= ``ge`` (and <= ``le``; not a float, not a boolean).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object
+            The value when absent (:data:`REQUIRED`: required).
+        ge, le : int or None
+            Bounds (``ge`` defaults to 0).
+
+        Returns
+        -------
+        int
+            The integer.
+        """
         return self.checked(key, check.integer, self.get(key, default), ge=ge, le=le)
 
     def string(self, key: str, default: object = REQUIRED) -> str:
+        """A string (any, the empty one too).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object
+            The value when absent (:data:`REQUIRED`: required).
+
+        Returns
+        -------
+        str
+            The string.
+        """
         value = self.get(key, default)
         if not isinstance(value, str):
             raise self.error(key, f"expected a string, got {check.describe(value)}")
         return value
 
     def choice(self, key: str, choices: Sequence[str], default: object = REQUIRED) -> str:
-        """One of ``choices``."""
+        """One of ``choices``.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        choices : Sequence[str]
+            The allowed strings.
+        default : object
+            The value when absent (:data:`REQUIRED`: required).
+
+        Returns
+        -------
+        str
+            The choice.
+        """
         return self.checked(key, check.choice, self.get(key, default), options=choices)
 
     def boolean(self, key: str, default: object = REQUIRED) -> bool:
-        """true or false."""
+        """true or false.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object
+            The value when absent (:data:`REQUIRED`: required).
+
+        Returns
+        -------
+        bool
+            The value.
+        """
         return self.checked(key, check.boolean, self.get(key, default))
 
     def vector3(
@@ -172,7 +331,24 @@ class Table:
         **bounds: object,
     ) -> tuple[float, float, float]:
         """Three numbers [x, y, z] (or one number broadcast, if ``scalar_ok``); ``bounds``:
-        gt, ge, lt, le, allow_inf (see common.validation.vector)."""
+        gt, ge, lt, le, allow_inf (see common.validation.vector).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object
+            The value when absent (:data:`REQUIRED`: required).
+        scalar_ok : bool
+            Accept one number for the three.
+        **bounds : object
+            Bounds on each component, in the field's unit, and note.
+
+        Returns
+        -------
+        tuple[float, float, float]
+            The components, in the field's unit (e.g. [m] in W for a position).
+        """
         array = self.checked(
             key, check.vector, self.get(key, default), length=3, broadcast=scalar_ok, **bounds
         )
@@ -180,6 +356,20 @@ class Table:
         return (x, y, z)
 
     def table(self, key: str, *, required: bool = False) -> Table | None:
+        """The sub-table ``key`` (marked read), with its dotted path.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        required : bool
+            Whether an absent table is an error.
+
+        Returns
+        -------
+        Table or None
+            The sub-table, or None when absent and not required.
+        """
         self.read.add(key)
         if key not in self.data:
             if required:
@@ -191,19 +381,38 @@ class Table:
         return Table(self.make_error, value, self.path(key))
 
     def only(self, keys: Sequence[str]) -> None:
-        """Refuse the first key that is not one of ``keys`` (listed in this order)."""
+        """Refuse the first key that is not one of ``keys`` (listed in this order).
+
+        Parameters
+        ----------
+        keys : Sequence[str]
+            The known keys, as the message lists them.
+        """
         for key in self.data:
             if key not in keys:
                 raise self.error(key, f"unknown key (expected one of: {', '.join(keys)})")
 
     def require(self, keys: Sequence[str]) -> None:
-        """Refuse a table that lacks one of ``keys`` (the first missing one is named)."""
+        """Refuse a table that lacks one of ``keys`` (the first missing one is named).
+
+        Parameters
+        ----------
+        keys : Sequence[str]
+            The required keys.
+        """
         for key in keys:
             if key not in self.data:
                 raise self.error(key, "missing (required)")
 
     def finish(self, what: str = "") -> None:
-        """Refuse the first key nobody read (``what`` says for which kind of table)."""
+        """Refuse the first key nobody read (``what`` says for which kind of table).
+
+        Parameters
+        ----------
+        what : str
+            E.g. ``"(expected [controllers.common] or a controller name)"``; empty: nothing
+            said.
+        """
         unknown = [k for k in self.data if k not in self.read]
         if unknown:
             allowed = ", ".join(sorted(self.read)) or "none"
@@ -213,7 +422,22 @@ class Table:
 
 def flatten(table: Mapping, prefix: str = "", leaf=lambda _v: False) -> dict[str, object]:
     """Nested TOML tables as dotted keys (``a.b = 1`` and ``"a.b" = 1`` are the same key);
-    a table for which ``leaf(table)`` is true is kept as a value."""
+    a table for which ``leaf(table)`` is true is kept as a value.
+
+    Parameters
+    ----------
+    table : Mapping
+        A TOML table.
+    prefix : str
+        The dotted path of ``table`` ("" at the top).
+    leaf : Callable[[dict], bool]
+        Which sub-tables are values (by default none).
+
+    Returns
+    -------
+    dict[str, object]
+        Dotted keys to values, in the table's order.
+    """
     flat: dict[str, object] = {}
     for key, value in table.items():
         name = f"{prefix}.{key}" if prefix else str(key)
@@ -225,7 +449,18 @@ def flatten(table: Mapping, prefix: str = "", leaf=lambda _v: False) -> dict[str
 
 
 def toml_value(value: object) -> str:
-    """``value`` as a TOML literal, for ``--set``-style overrides (TypeError if it has none)."""
+    """``value`` as a TOML literal, for ``--set``-style overrides (TypeError if it has none).
+
+    Parameters
+    ----------
+    value : object
+        A bool, int, float (nan and ±inf too), str, or a list or tuple of them.
+
+    Returns
+    -------
+    str
+        The literal: ``true``, ``3``, ``0.5`` (repr), ``"text"`` (escaped), ``[1, 2]``.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
