@@ -120,13 +120,26 @@ class CampaignError(InputFileError):
 
 @dataclass(frozen=True)
 class Distribution:
-    """One sampled key: its kind, bounds, dimension in the hypercube, and scenario filter."""
+    """One sampled key: its kind, bounds, dimension in the hypercube, and scenario filter.
+
+    Attributes
+    ----------
+    kind : str
+        ``"uniform"``, ``"direction"`` or ``"speed"`` (module docstring).
+    low, high : tuple[float, ...]
+        The range's ends, in the key's unit: per component (uniform); the norm's (speed);
+        the norm S in ``low`` (direction).
+    only : tuple[str, ...] or None
+        The scenarios the key applies to (names or file stems); None: all.
+    vector : bool
+        Whether the value is an array (else a number).
+    """
 
     kind: str
     low: tuple[float, ...]
     high: tuple[float, ...]
     only: tuple[str, ...] | None
-    vector: bool  # the value is an array (else a number)
+    vector: bool
 
     @property
     def dims(self) -> int:
@@ -134,7 +147,19 @@ class Distribution:
         return {"uniform": len(self.low), "direction": 2, "speed": 3}[self.kind]
 
     def value(self, u: np.ndarray) -> float | list[float]:
-        """The sampled value for hypercube coordinates ``u`` in [0, 1)^dims."""
+        """The sampled value for hypercube coordinates ``u`` in [0, 1)^dims.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            (dims,) coordinates in [0, 1).
+
+        Returns
+        -------
+        float or list[float]
+            A number, or an array (three components for direction and speed), in the key's
+            unit.
+        """
         lo, hi = np.asarray(self.low), np.asarray(self.high)
         if self.kind == "uniform":
             x = lo + u * (hi - lo)
@@ -151,52 +176,112 @@ class Distribution:
         return [float(norm * c) for c in unit]
 
     def extremes(self) -> list[float | list[float]]:
-        """Representative values for validation: both ends of the range."""
+        """Representative values for validation: both ends of the range.
+
+        Returns
+        -------
+        list[float or list[float]]
+            The values at u = 0 and at u just below 1.
+        """
         dims = self.dims
         return [self.value(np.zeros(dims)), self.value(np.full(dims, 1.0 - 1e-12))]
 
 
 @dataclass(frozen=True)
 class Task:
-    """One run of the campaign: what a worker needs, and the row's key columns."""
+    """One run of the campaign: what a worker needs, and the row's key columns.
 
-    index: int  # position in the campaign's order [-]
-    key: str  # canonical run key, unique in the campaign
-    scenario: str  # shipped scenario name or absolute path
+    Attributes
+    ----------
+    index : int
+        Position in the campaign's order [-].
+    key : str
+        Canonical run key, unique in the campaign.
+    scenario : str
+        Shipped scenario name or absolute path.
+    controller : str
+        A registered controller name.
+    overrides : tuple[str, ...]
+        ``dotted.key=value`` strings, as ``--set`` takes them.
+    columns : Mapping[str, object]
+        Controller, seed, run_seed, grid and sample values.
+    """
+
+    index: int
+    key: str
+    scenario: str
     controller: str
-    overrides: tuple[str, ...]  # "dotted.key=value" strings, as --set takes them
-    columns: Mapping[str, object]  # controller, seed, run_seed, grid and sample values
+    overrides: tuple[str, ...]
+    columns: Mapping[str, object]
 
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validated campaign file."""
+    """A validated campaign file.
+
+    Attributes
+    ----------
+    name : str
+        The campaign's name (the file's stem).
+    source : Path
+        The file.
+    description : str
+        Its one-line description ("" if none).
+    scenarios : tuple[str, ...]
+        Shipped names or absolute paths.
+    controllers : tuple[str, ...]
+        Registered controller names.
+    seeds : tuple[int, ...]
+        The seed values [-].
+    seed : int
+        The campaign seed [-].
+    fixed : Mapping[str, object]
+        ``[set]`` (after the overrides file's values).
+    grid : Mapping[str, tuple[object, ...]]
+        ``[grid]`` (and ``"scenario"`` when several).
+    samples : Mapping[str, Distribution]
+        ``[sample]``.
+    n_samples : int
+        Latin-hypercube draws per seed value.
+    sha256 : str
+        Of the campaign file's bytes.
+    scenario_sha256 : Mapping[str, str]
+        Per scenario file.
+    """
 
     name: str
     source: Path
     description: str
-    scenarios: tuple[str, ...]  # shipped names or absolute paths
+    scenarios: tuple[str, ...]
     controllers: tuple[str, ...]
     seeds: tuple[int, ...]
     seed: int
-    fixed: Mapping[str, object]  # [set]
-    grid: Mapping[str, tuple[object, ...]]  # [grid] (and "scenario" when several)
-    samples: Mapping[str, Distribution]  # [sample]
+    fixed: Mapping[str, object]
+    grid: Mapping[str, tuple[object, ...]]
+    samples: Mapping[str, Distribution]
     n_samples: int
-    sha256: str  # of the campaign file's bytes
-    scenario_sha256: Mapping[str, str] = field(default_factory=dict)  # per scenario file
+    sha256: str
+    scenario_sha256: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def grid_keys(self) -> tuple[str, ...]:
+        """The grid's keys, in file order."""
         return tuple(self.grid)
 
     @property
     def sample_keys(self) -> tuple[str, ...]:
+        """The sampled keys, in file order."""
         return tuple(self.samples)
 
     def combinations(self) -> list[dict[str, object]]:
         """Every grid combination, in file order (the last key varies fastest); at most
-        ``common.limits.MAX_GRID_COMBINATIONS`` for a loaded campaign."""
+        ``common.limits.MAX_GRID_COMBINATIONS`` for a loaded campaign.
+
+        Returns
+        -------
+        list[dict[str, object]]
+            One ``{key: value}`` per combination ([{}] for no grid).
+        """
         keys = list(self.grid)
         return [
             dict(zip(keys, values, strict=True))
@@ -204,16 +289,39 @@ class Campaign:
         ]
 
     def applicable(self, scenario: str) -> list[str]:
-        """The sampled keys that apply to ``scenario``."""
+        """The sampled keys that apply to ``scenario``.
+
+        Parameters
+        ----------
+        scenario : str
+            A shipped name or a path (its stem is matched against ``only``).
+
+        Returns
+        -------
+        list[str]
+            The keys, in file order.
+        """
         return [k for k, d in self.samples.items() if d.only is None or _label(scenario) in d.only]
 
     def size(self) -> int:
-        """Number of runs [-] (:meth:`run_count`: the length of :meth:`tasks`)."""
+        """Number of runs [-] (:meth:`run_count`: the length of :meth:`tasks`).
+
+        Returns
+        -------
+        int
+            :meth:`run_count`.
+        """
         return self.run_count()
 
     def run_count(self) -> int:
         """Number of runs [-], counted without making them: controllers × seeds × (for each
-        grid combination, n_samples if a sampled key applies to its scenario, else 1)."""
+        grid combination, n_samples if a sampled key applies to its scenario, else 1).
+
+        Returns
+        -------
+        int
+            The count [-].
+        """
         per_seed = 0
         for combo in self.combinations():
             scenario = str(combo.get("scenario", self.scenarios[0]))
@@ -221,11 +329,23 @@ class Campaign:
         return len(self.controllers) * len(self.seeds) * per_seed
 
     def grid_size(self) -> int:
-        """Number of grid combinations [-] (the product of the axes' lengths)."""
+        """Number of grid combinations [-] (the product of the axes' lengths).
+
+        Returns
+        -------
+        int
+            The count (1 for no grid).
+        """
         return math.prod(len(values) for values in self.grid.values())
 
     def tasks(self) -> Iterator[Task]:
-        """Every run, lazily, in the campaign's order (controller, seed, grid, sample)."""
+        """Every run, lazily, in the campaign's order (controller, seed, grid, sample).
+
+        Yields
+        ------
+        Task
+            The next run, ``index`` 0, 1, ….
+        """
         designs = {s: self.design(s) for s in self.seeds} if self.samples else {}
         combos = self.combinations()
         index = 0
@@ -241,7 +361,18 @@ class Campaign:
                         index += 1
 
     def design(self, seed_value: int) -> np.ndarray:
-        """The Latin hypercube of one seed value: (n_samples, dims) in [0, 1)."""
+        """The Latin hypercube of one seed value: (n_samples, dims) in [0, 1).
+
+        Parameters
+        ----------
+        seed_value : int
+            One of ``seeds``: the design is drawn from (campaign seed, seed value, 1).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_samples, dims) coordinates, dims the distributions' dimensions summed.
+        """
         from scipy.stats import qmc
 
         dims = sum(d.dims for d in self.samples.values())
@@ -249,7 +380,21 @@ class Campaign:
         return qmc.LatinHypercube(d=dims, rng=rng).random(self.n_samples)
 
     def draw(self, u: np.ndarray, keys: Sequence[str]) -> dict[str, object]:
-        """Sampled values of ``keys`` from one row of the design."""
+        """Sampled values of ``keys`` from one row of the design.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            (dims,) one row of :meth:`design`.
+        keys : Sequence[str]
+            The sampled keys that apply (each distribution keeps its columns whether or not
+            it applies).
+
+        Returns
+        -------
+        dict[str, object]
+            Key to value, in the key's unit.
+        """
         values, start = {}, 0
         for key, dist in self.samples.items():
             if key in keys:
@@ -283,7 +428,20 @@ class Campaign:
 
 
 def derived_seed(campaign_seed: int, seed_value: int) -> int:
-    """The scenario seed of the runs of one seed value (uint32 from SeedSequence) [-]."""
+    """The scenario seed of the runs of one seed value (uint32 from SeedSequence) [-].
+
+    Parameters
+    ----------
+    campaign_seed : int
+        The campaign's ``seed``.
+    seed_value : int
+        One of its ``seeds``.
+
+    Returns
+    -------
+    int
+        The first uint32 of ``SeedSequence(campaign_seed, spawn_key=(seed_value, 0))``.
+    """
     sequence = np.random.SeedSequence(campaign_seed, spawn_key=(seed_value, 0))
     return int(sequence.generate_state(1, dtype=np.uint32)[0])
 
@@ -301,13 +459,35 @@ def _label_value(key: str, value: object) -> object:
 
 
 def campaign_names() -> tuple[str, ...]:
-    """Names of the shipped campaigns, sorted."""
+    """Names of the shipped campaigns, sorted.
+
+    Returns
+    -------
+    tuple[str, ...]
+        The stems of ``runs/campaigns/*.toml``.
+    """
     return CAMPAIGNS.names()
 
 
 def resolve_campaign(name_or_path: str | Path) -> Path:
     """The file of a shipped campaign name or an existing path (absolute)
-    (``runs.config.shipped``'s rules)."""
+    (``runs.config.shipped``'s rules).
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A path (an existing file wins) or a shipped campaign's name.
+
+    Returns
+    -------
+    Path
+        The campaign file, absolute.
+
+    Raises
+    ------
+    CampaignError
+        Neither a shipped name nor an existing file.
+    """
     return CAMPAIGNS.resolve(name_or_path, CampaignError)
 
 
@@ -575,6 +755,11 @@ def load_campaign(name_or_path: str | Path, *, check_scenarios: bool = True) -> 
     name_or_path : a shipped campaign name (``runs/campaigns/<name>.toml``) or a TOML file
     check_scenarios : also load every grid combination as a scenario (with the sampled keys at
         both ends of their ranges), so that values the scenario rejects fail now
+
+    Returns
+    -------
+    Campaign
+        The validated campaign, with the SHA-256 of its file and of its scenario files.
 
     Raises
     ------

@@ -36,7 +36,15 @@ _EXTRA = {"stuck": "value_N", "degraded": "efficiency"}
 
 @dataclass(frozen=True)
 class FaultSetup:
-    """The allocator's name and the faults of a run (none by default)."""
+    """The allocator's name and the faults of a run (none by default).
+
+    Attributes
+    ----------
+    allocator : str
+        ``"pseudo_inverse"`` (blind) or ``"box_qp"`` (fault-tolerant).
+    faults : tuple[ThrusterFault, ...]
+        At most one per thruster; onsets [s] within the run.
+    """
 
     allocator: str = "pseudo_inverse"
     faults: tuple[ThrusterFault, ...] = ()
@@ -130,6 +138,18 @@ def read_fault_fields(raw: Mapping, error: ErrorFactory) -> tuple[FaultSetup, di
     ``faults`` and ``thrusters.allocator`` so that the rest of the loader sees only its own.
     ``duration_s`` and ``thrusters.max_thrust_N`` bound ``at_s`` and ``value_N`` when they
     are numbers (else the loader reports them).
+
+    Parameters
+    ----------
+    raw : Mapping
+        The scenario's TOML table, overrides applied.
+    error : ErrorFactory
+        The scenario's ``error(field, reason)``.
+
+    Returns
+    -------
+    tuple[FaultSetup, dict]
+        The setup, and a copy of ``raw`` without those fields.
     """
     rest = dict(raw)
     thrusters = rest.get("thrusters")

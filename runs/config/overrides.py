@@ -49,6 +49,17 @@ def _leaves(table: Mapping, prefix: str, source: Path) -> list[str]:
 def read_overrides_file(path: str | Path) -> list[str]:
     """The overrides of ``path`` as ``dotted.key=value`` strings, in file order.
 
+    Parameters
+    ----------
+    path : str or Path
+        A TOML overrides file (``odin-sim tune``'s ``best.toml``): nested tables are dotted
+        keys, values scalars or flat arrays.
+
+    Returns
+    -------
+    list[str]
+        One ``key=value`` per leaf, each valid for ``--set``.
+
     Raises
     ------
     OverridesFileError : missing or unreadable file, invalid TOML, an empty file, a bad key
@@ -80,6 +91,22 @@ def override_table(
     Each key is a ``--set`` key (``runs.config.scenario.is_override_key``), not one of
     ``reserved`` (key -> who sets it, in words), and each value has a TOML literal.
 
+    Parameters
+    ----------
+    table : object
+        The raw ``[set]`` value.
+    error : ErrorFactory
+        The file's ``error(field, reason)``.
+    reserved : Mapping[str, str]
+        Keys the file may not set, and why (the message).
+    section : str
+        The table's name in the messages.
+
+    Returns
+    -------
+    dict[str, object]
+        Dotted keys to values, in file order.
+
     Raises
     ------
     error(field, reason) : not a table, a malformed or reserved key, a value with no literal
@@ -102,7 +129,19 @@ def override_table(
 def check_override_key(
     section: str, key: str, error: ErrorFactory, reserved: Mapping[str, str]
 ) -> None:
-    """Refuse ``key`` of ``section`` unless it is a ``--set`` key that is not ``reserved``."""
+    """Refuse ``key`` of ``section`` unless it is a ``--set`` key that is not ``reserved``.
+
+    Parameters
+    ----------
+    section : str
+        The table's name (``set``, ``grid``, ``sample``).
+    key : str
+        The dotted key.
+    error : ErrorFactory
+        The file's ``error(field, reason)``, raised at ``section.key``.
+    reserved : Mapping[str, str]
+        Keys the file may not set, and why.
+    """
     if not is_override_key(key):  # the scenario's --set rule, said at the file's key
         raise error(
             f"{section}.{key}",

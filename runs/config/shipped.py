@@ -32,19 +32,44 @@ _NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 
 def looks_like_path(text: str) -> bool:
-    """Whether ``text`` is meant as a path, not a shipped name."""
+    """Whether ``text`` is meant as a path, not a shipped name.
+
+    Parameters
+    ----------
+    text : str
+        A name or path as the user wrote it.
+
+    Returns
+    -------
+    bool
+        True when it holds a ``/`` or ``\\`` or ends with ``.toml``.
+    """
     return "/" in text or "\\" in text or text.endswith(".toml")
 
 
 @dataclass(frozen=True)
 class Shipped:
-    """One kind of shipped file: its word in messages and its folder."""
+    """One kind of shipped file: its word in messages and its folder.
 
-    kind: str  # "scenario", "campaign", "tuning"
+    Attributes
+    ----------
+    kind : str
+        ``"scenario"``, ``"campaign"`` or ``"tuning"``.
+    folder : Path
+        The folder of its ``.toml`` files.
+    """
+
+    kind: str
     folder: Path
 
     def names(self) -> tuple[str, ...]:
-        """The shipped names, sorted."""
+        """The shipped names, sorted.
+
+        Returns
+        -------
+        tuple[str, ...]
+            The stems of the folder's ``.toml`` files.
+        """
         return tuple(sorted(p.stem for p in self.folder.glob("*.toml")))
 
     def _find(self, text: str) -> tuple[Path | None, str]:
@@ -64,6 +89,18 @@ class Shipped:
     def resolve(self, name_or_path: str | Path, error: type[InputFileError]) -> Path:
         """The absolute file of a shipped name or of an existing path.
 
+        Parameters
+        ----------
+        name_or_path : str or Path
+            An existing file (``~`` expanded) wins over a shipped name.
+        error : type[InputFileError]
+            The kind's error class.
+
+        Returns
+        -------
+        Path
+            The file, absolute.
+
         Raises
         ------
         error : ``error(name_or_path, None, reason)`` when there is none
@@ -77,6 +114,22 @@ class Shipped:
     def reference(self, value: object, field: str, referrer: Path, error: ErrorFactory) -> str:
         """A name or path written at ``field`` of the file ``referrer`` (a relative path is
         relative to that file): the shipped name, or the absolute path of another file.
+
+        Parameters
+        ----------
+        value : object
+            The raw value (a non-empty string expected).
+        field : str
+            Its dotted field, for the error.
+        referrer : Path
+            The file it is written in.
+        error : ErrorFactory
+            That file's ``error(field, reason)``.
+
+        Returns
+        -------
+        str
+            The shipped name, or the absolute path of another file.
 
         Raises
         ------
@@ -95,7 +148,18 @@ class Shipped:
         return path.stem if path.parent == self.folder.resolve() else str(path)
 
     def is_shipped(self, path: Path) -> bool:
-        """Whether ``path`` (absolute) is one of the shipped files."""
+        """Whether ``path`` (absolute) is one of the shipped files.
+
+        Parameters
+        ----------
+        path : Path
+            An absolute file path.
+
+        Returns
+        -------
+        bool
+            True when it lies directly in ``folder``.
+        """
         return path.parent == self.folder.resolve()
 
 

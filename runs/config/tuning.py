@@ -76,7 +76,17 @@ class TuningError(InputFileError):
 
 @dataclass(frozen=True)
 class Gain:
-    """One tuned gain: a field of the controller's gains dataclass."""
+    """One tuned gain: a field of the controller's gains dataclass.
+
+    Attributes
+    ----------
+    name : str
+        The field's name (e.g. ``K``).
+    low, high : float
+        The search range, in the gain's unit.
+    log : bool
+        Whether it is searched on a log scale.
+    """
 
     name: str
     low: float
@@ -84,32 +94,105 @@ class Gain:
     log: bool
 
     def override_key(self, controller: str) -> str:
+        """The ``--set`` key of this gain.
+
+        Parameters
+        ----------
+        controller : str
+            The controller's registered name.
+
+        Returns
+        -------
+        str
+            ``controllers.<controller>.<name>``.
+        """
         return f"controllers.{controller}.{self.name}"
 
 
 @dataclass(frozen=True)
 class Bound:
-    """A constraint: ``metric <= value`` (le) or ``metric >= value`` (ge)."""
+    """A constraint: ``metric <= value`` (le) or ``metric >= value`` (ge).
+
+    Attributes
+    ----------
+    metric : str
+        A metric of metrics.json (``whole_run.<name>`` for the whole run's).
+    op : str
+        ``"le"`` or ``"ge"``.
+    value : float
+        The bound, in the metric's unit.
+    """
 
     metric: str
-    op: str  # "le" or "ge"
+    op: str
     value: float
 
     def violation(self, x: float) -> float:
-        """Optuna's constraint value: <= 0 when met [the metric's unit]."""
+        """Optuna's constraint value: <= 0 when met [the metric's unit].
+
+        Parameters
+        ----------
+        x : float
+            The trial's value of the metric.
+
+        Returns
+        -------
+        float
+            x − value (le) or value − x (ge).
+        """
         return x - self.value if self.op == "le" else self.value - x
 
 
 @dataclass(frozen=True)
 class Tuning:
-    """A validated tuning file."""
+    """A validated tuning file.
+
+    Attributes
+    ----------
+    name : str
+        The file's stem.
+    source : Path
+        The file.
+    description : str
+        Its one-line description ("" if none).
+    scenario : str
+        Shipped name or absolute path.
+    controller : str
+        As given (a name or a ``path/to/file.py:NAME`` spec).
+    controller_name : str
+        The controller's registered name (its ``[controllers.<name>]`` table).
+    seeds : tuple[int, ...]
+        The scenario seeds each trial runs on.
+    aggregate : str
+        ``"mean"`` or ``"worst"`` over the seeds.
+    trials : int
+        The trial budget [-].
+    batch : int
+        Trials asked, run and told together [-].
+    sampler : str
+        ``"nsga2"`` or ``"tpe"``.
+    seed : int
+        The sampler's seed [-].
+    choose : str
+        The objective that picks best.toml's trial.
+    fixed : Mapping[str, object]
+        ``[set]``: scenario overrides.
+    gains : tuple[Gain, ...]
+        The tuned gains.
+    objectives : Mapping[str, str]
+        Metric to ``"minimize"`` or ``"maximize"``.
+    constraints : tuple[Bound, ...]
+        The constraints.
+    sha256 : str
+        Of the file's bytes.
+    """
 
     name: str
     source: Path
     description: str
-    scenario: str  # shipped name or absolute path
-    controller: str  # as given (name or file spec)
-    controller_name: str  # the controller's registered name (its [controllers.<name>] table)
+    scenario: str
+    controller: str
+    controller_name: str
     seeds: tuple[int, ...]
     aggregate: str
     trials: int
@@ -119,29 +202,68 @@ class Tuning:
     choose: str
     fixed: Mapping[str, object]
     gains: tuple[Gain, ...]
-    objectives: Mapping[str, str]  # metric -> "minimize" | "maximize"
+    objectives: Mapping[str, str]
     constraints: tuple[Bound, ...]
     sha256: str
 
     def gain_overrides(self, params: Mapping[str, float]) -> list[str]:
-        """``--set`` strings of a trial's gains."""
+        """``--set`` strings of a trial's gains.
+
+        Parameters
+        ----------
+        params : Mapping[str, float]
+            The trial's value of each gain, by name, in the gain's unit.
+
+        Returns
+        -------
+        list[str]
+            ``controllers.<name>.<gain>=<value>``, in the order of ``gains``.
+        """
         return [
             f"{g.override_key(self.controller_name)}={float(params[g.name])!r}" for g in self.gains
         ]
 
     def base_overrides(self) -> list[str]:
-        """``--set`` strings of the tuning's ``[set]``."""
+        """``--set`` strings of the tuning's ``[set]``.
+
+        Returns
+        -------
+        list[str]
+            ``key=<TOML literal>``, in file order.
+        """
         return [f"{k}={toml_value(v)}" for k, v in self.fixed.items()]
 
 
 def tuning_names() -> tuple[str, ...]:
-    """Names of the shipped tuning files, sorted."""
+    """Names of the shipped tuning files, sorted.
+
+    Returns
+    -------
+    tuple[str, ...]
+        The stems of ``runs/tuning/*.toml``.
+    """
     return TUNINGS.names()
 
 
 def resolve_tuning(name_or_path: str | Path) -> Path:
     """The file of a shipped tuning name, or an existing file path (absolute)
-    (``runs.config.shipped``'s rules)."""
+    (``runs.config.shipped``'s rules).
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A path (an existing file wins) or a shipped tuning's name.
+
+    Returns
+    -------
+    Path
+        The tuning file, absolute.
+
+    Raises
+    ------
+    TuningError
+        Neither a shipped name nor an existing file.
+    """
     return TUNINGS.resolve(name_or_path, TuningError)
 
 
@@ -159,7 +281,19 @@ def _number(err, field: str, value: object) -> float:
 
 def check_budget(err, field: str, trials: int, seeds: int) -> None:
     """Refuse a trial budget past ``common.limits``: MAX_TUNING_TRIALS trials, MAX_RUNS runs
-    (trials × seeds), before any study or cluster starts."""
+    (trials × seeds), before any study or cluster starts.
+
+    Parameters
+    ----------
+    err : ErrorFactory
+        The file's (or the command line's) ``err(field, reason)``, raised at ``field``.
+    field : str
+        What the message names (``trials``, ``--trials``).
+    trials : int
+        The trial budget [-].
+    seeds : int
+        Seeds per trial [-].
+    """
     too_many = over_limit(trials, "MAX_TUNING_TRIALS", "trials")
     if too_many is None:
         too_many = over_limit(
@@ -260,6 +394,19 @@ def _objectives(table: object, err: ErrorFactory) -> dict[str, str]:
 
 def load_tuning(name_or_path: str | Path, *, check_scenario: bool = True) -> Tuning:
     """Read and validate a tuning file (see the module docstring).
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped tuning name (``runs/tuning/<name>.toml``) or a TOML file.
+    check_scenario : bool
+        Also load the scenario with each end of the gains' ranges, so that a value the
+        scenario or the controller rejects fails now.
+
+    Returns
+    -------
+    Tuning
+        The validated tuning.
 
     Raises
     ------
