@@ -64,6 +64,21 @@ def resolve_controllers(specs: Sequence[str]) -> dict[str, str]:
 
     Loading registers a file plug-in under its name in this process, so that a scenario's
     ``[controllers.<name>]`` table is known when the scenario is read next.
+
+    Parameters
+    ----------
+    specs : Sequence[str]
+        Controller specs, as ``--controller`` takes them.
+
+    Returns
+    -------
+    dict[str, str]
+        Each controller's registered name and its spec, in order.
+
+    Raises
+    ------
+    UserError
+        A spec that does not load, or a controller given twice.
     """
     found: dict[str, str] = {}
     for spec in specs:
@@ -87,7 +102,25 @@ paths of up to 20 000 points) [bytes]."""
 
 def check_output_size(scenario: Scenario, runs: int, comparison: bool, out: Path) -> None:
     """Fail now if the recordings, and the spools they are written from (in the staging
-    folder until the end), would not fit on ``out``'s file system (free space)."""
+    folder until the end), would not fit on ``out``'s file system (free space).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``duration_s`` [s] and ``record_rate_hz`` [Hz] give the samples per run.
+    runs : int
+        Runs to record.
+    comparison : bool
+        Whether ``comparison.rrd`` is written too (every sample again).
+    out : Path
+        The output folder (or the nearest existing parent) whose free space is read.
+
+    Raises
+    ------
+    UserError
+        When the estimate (``RECORDING_BYTES_*``, ``SPOOL_BYTES_PER_ROW`` [bytes]) exceeds
+        the free space.
+    """
     samples = math.floor(scenario.duration_s * scenario.record_rate_hz) + 1
     files = runs + (1 if comparison else 0)
     per_sample = (2 if comparison else 1) * RECORDING_BYTES_PER_SAMPLE + SPOOL_BYTES_PER_ROW
@@ -117,13 +150,31 @@ def _run_closed_loop(
 
 @dataclasses.dataclass(frozen=True)
 class RunOutcome:
-    """What one run hands back to the parent process."""
+    """What one run hands back to the parent process.
+
+    Attributes
+    ----------
+    controller : str
+        The controller's name.
+    metrics : dict
+        The run's metrics (``runs.metrics.stream``), JSON-ready.
+    recorded : Any
+        ``runs.outputs.record_spool.RecordedRun``: the spool file and the overview.
+    thruster_positions : numpy.ndarray
+        (8, 3) thruster positions [m] in B.
+    thruster_directions : numpy.ndarray
+        (8, 3) unit thrust directions [-] in B.
+    gains : dict
+        The numeric gains, by name, in their units.
+    wall_time_s : float
+        The run's wall time [s].
+    """
 
     controller: str
     metrics: dict
-    recorded: Any  # runs.outputs.record_spool.RecordedRun: the spool file and the overview
-    thruster_positions: np.ndarray  # (8, 3) [m], body frame
-    thruster_directions: np.ndarray  # (8, 3), body frame
+    recorded: Any
+    thruster_positions: np.ndarray
+    thruster_directions: np.ndarray
     gains: dict
     wall_time_s: float
 
@@ -149,6 +200,22 @@ def execute_run(
 
     The recordings are written by the parent process from the spool, so that a worker never
     loads the Rerun SDK (memory per run).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The loaded scenario.
+    controller : str
+        A controller spec.
+    spool : Path
+        The spool file to write (created).
+    progress : Callable[[float], None] or None
+        Called with the fraction done [-] as the run goes.
+
+    Returns
+    -------
+    RunOutcome
+        The run's metrics, spool and vehicle geometry.
     """
     sink = RecordSpool(spool, closed_loop.time_grid(scenario), scenario.record_rate_hz)
     try:
@@ -169,7 +236,21 @@ def execute_run(
 
 
 def recording_info(scenario: Scenario, outcome: RunOutcome) -> Any:
-    """The ``RecordingInfo`` of one run."""
+    """The ``RecordingInfo`` of one run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    outcome : RunOutcome
+        The run's outcome.
+
+    Returns
+    -------
+    runs.outputs.recording.RecordingInfo
+        What the recording shows of the run: names, gains, seed, version, thruster
+        geometry [m], region shape and size [m], record rate [Hz].
+    """
     from odin_sim.runs.outputs.recording import RecordingInfo
 
     is_region = outcome.recorded.region is not None
@@ -551,8 +632,26 @@ def record_run(
     """Run one controller on a scenario and write its recording and metrics.
 
     What ``odin-sim run`` does: writes ``<controller>.rrd`` and ``metrics.json`` into ``out``
-    (default ``out/<scenario name>``), only if the run succeeded. The parameters, the result
-    and the errors are :func:`compare`'s, for one controller run in this process.
+    (default ``out/<scenario name>``), only if the run succeeded. The result and the errors
+    are :func:`compare`'s, for one controller run in this process.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or path
+        A loaded scenario, a shipped scenario's name or a scenario .toml file.
+    controller : str
+        An installed controller name or a plug-in ``path/file.py:NAME``.
+    out : str or path, optional
+        Output folder (default ``out/<scenario name>``).
+    overrides : sequence of str
+        ``KEY=VALUE`` scenario overrides (as ``--set``), only with a name or path.
+    stream : text stream, optional
+        Where the progress bar and the kernel-compilation notice go (None: quiet).
+
+    Returns
+    -------
+    Comparison
+        The scenario, the run's outcome and the files written.
     """
     specs = resolve_controllers([controller])
     loaded = _scenario(scenario, overrides)

@@ -9,7 +9,20 @@ from typing import TextIO
 
 
 class Progress:
-    """A text progress bar on stderr: one bar for one run, an aggregate line for several."""
+    """A text progress bar on stderr: one bar for one run, an aggregate line for several.
+
+    On a terminal the line is redrawn at most every 0.1 s; elsewhere a line is written at
+    each tenth of the total.
+
+    Parameters
+    ----------
+    labels : Sequence[str]
+        The runs' names (controllers).
+    stream : TextIO or None
+        Where to draw (None: nothing is drawn).
+    duration_s : float
+        The simulated duration of a run [s], for the single-run line.
+    """
 
     WIDTH = 24
 
@@ -23,6 +36,15 @@ class Progress:
         self.start = time.perf_counter()
 
     def update(self, label: str, fraction: float) -> None:
+        """Set one run's progress and redraw when it is time.
+
+        Parameters
+        ----------
+        label : str
+            One of the labels.
+        fraction : float
+            Its fraction done, clipped to [0, 1] [-].
+        """
         if self.stream is None:
             return
         self.fraction[label] = min(1.0, max(0.0, float(fraction)))
@@ -56,6 +78,7 @@ class Progress:
         return f"[{bar}] {100 * total:3.0f}%  {each}  ({elapsed:.0f} s elapsed)"
 
     def close(self) -> None:
+        """End the terminal's line (nothing to do off a terminal)."""
         if self.stream is not None and self.tty:
             self.stream.write("\n")
             self.stream.flush()

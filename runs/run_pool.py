@@ -61,7 +61,15 @@ def _init_worker(queue: Any, parent: int) -> None:
 
 
 def report(name: str, fraction: float) -> None:
-    """In a worker: tell the command's process that run ``name`` is ``fraction`` done."""
+    """In a worker: tell the command's process that run ``name`` is ``fraction`` done.
+
+    Parameters
+    ----------
+    name : str
+        The run's name.
+    fraction : float
+        Its fraction done [-], 0 to 1 (nothing is sent outside a worker).
+    """
     if _QUEUE is not None:
         _QUEUE.put((name, fraction))
 
@@ -84,7 +92,15 @@ def prepare_figures() -> None:
 class RunPool:
     """``workers`` processes forked from the fork server, started now (the server first, if
     this process has none yet: it imports :data:`WORKER_MODULES`, and :data:`FIGURE_MODULES`
-    if ``figures``); use as a context manager."""
+    if ``figures``); use as a context manager.
+
+    Parameters
+    ----------
+    workers : int
+        Processes, >= 1.
+    figures : bool
+        Whether the server also imports the figure modules (a command that draws).
+    """
 
     def __init__(self, workers: int, figures: bool = False) -> None:
         context = mp.get_context("forkserver")
@@ -114,10 +130,30 @@ class RunPool:
         self.queue.join_thread()
 
     def submit(self, function: Callable, *args: object) -> cf.Future:
+        """Run ``function(*args)`` in a worker.
+
+        Parameters
+        ----------
+        function : Callable
+            A picklable function.
+        *args : object
+            Its (picklable) arguments.
+
+        Returns
+        -------
+        concurrent.futures.Future
+            Its result, or its exception.
+        """
         return self.executor.submit(function, *args)
 
     def drain(self, update: Callable[[str, float], None]) -> None:
-        """Hand every progress report received so far to ``update(name, fraction)``."""
+        """Hand every progress report received so far to ``update(name, fraction)``.
+
+        Parameters
+        ----------
+        update : Callable[[str, float], None]
+            E.g. ``Progress.update``.
+        """
         while True:
             try:
                 name, fraction = self.queue.get_nowait()
@@ -129,12 +165,24 @@ class RunPool:
         """Compile ``needs`` (``runs.loop.kernel_needs``, the longest first) in the workers and wait
         for them all: each kernel is compiled once, by one worker; the others load it from
         numba's cache. A kernel that fails to compile fails again in its run, which reports
-        it."""
+        it.
+
+        Parameters
+        ----------
+        needs : Sequence[Any]
+            The kernels the runs need (``runs.loop.kernel_needs``).
+        """
         wait_all(self.submit(compile_quietly, need) for need in needs)
 
 
 def wait_all(futures: Iterable[cf.Future]) -> None:
-    """Wait for ``futures`` in short steps (Ctrl-C and signals are handled between them)."""
+    """Wait for ``futures`` in short steps (Ctrl-C and signals are handled between them).
+
+    Parameters
+    ----------
+    futures : Iterable[concurrent.futures.Future]
+        The futures (their exceptions are not raised here).
+    """
     pending = set(futures)
     while pending:
         _done, pending = cf.wait(pending, timeout=0.1)

@@ -49,7 +49,13 @@ STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signa
 
 
 class StopRequested(KeyboardInterrupt):
-    """A stop signal arrived. ``signum``: its number; ``exit_status``: 128 + ``signum``."""
+    """A stop signal arrived. ``signum``: its number; ``exit_status``: 128 + ``signum``.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number (kept as ``signum``).
+    """
 
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
@@ -60,7 +66,17 @@ class StopRequested(KeyboardInterrupt):
 class ResumableStop(StopRequested):
     """A stop (a signal, or a plain Ctrl-C: SIGINT) that ended a campaign or a tuning whose
     work so far is kept in the folder ``out`` for ``--resume``; ``kept``: the runs stored
-    there [-] (None: not known)."""
+    there [-] (None: not known).
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
+    out : Path
+        The output folder.
+    kept : int or None
+        The runs (or trials) stored there [-].
+    """
 
     def __init__(self, signum: int, out: Path, kept: int | None = None) -> None:
         super().__init__(signum)
@@ -70,7 +86,22 @@ class ResumableStop(StopRequested):
 
 def resumable(exc: BaseException, out: Path, kept: int | None = None) -> ResumableStop:
     """``exc`` (a :class:`StopRequested` or a plain KeyboardInterrupt) as a
-    :class:`ResumableStop` of the folder ``out``."""
+    :class:`ResumableStop` of the folder ``out``.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The stop (its ``signum``; SIGINT for a plain KeyboardInterrupt).
+    out : Path
+        The output folder kept for ``--resume``.
+    kept : int or None
+        The runs stored there [-].
+
+    Returns
+    -------
+    ResumableStop
+        The stop to raise.
+    """
     return ResumableStop(getattr(exc, "signum", signal.SIGINT), out, kept)
 
 
@@ -100,6 +131,11 @@ def handling() -> Iterator[None]:
 
     The previous handlers are restored at the end. Outside the main thread (where Python
     cannot set handlers) the block runs unchanged.
+
+    Yields
+    ------
+    None
+        Once, with the handlers installed.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -118,7 +154,14 @@ def handling() -> Iterator[None]:
 
 @contextlib.contextmanager
 def deferred() -> Iterator[None]:
-    """A block a stop signal does not interrupt; one received inside is raised at its end."""
+    """A block a stop signal does not interrupt; one received inside is raised at its end.
+
+    Yields
+    ------
+    None
+        Once; the first signal received meanwhile is raised as :class:`StopRequested` when
+        the outermost deferred block ends.
+    """
     _state.deferring += 1
     try:
         yield
@@ -131,12 +174,34 @@ def deferred() -> Iterator[None]:
 
 
 def exit_status(exc: BaseException) -> int:
-    """128 + the signal number of a :class:`StopRequested`; 130 (SIGINT) for a plain Ctrl-C."""
+    """128 + the signal number of a :class:`StopRequested`; 130 (SIGINT) for a plain Ctrl-C.
+
+    Parameters
+    ----------
+    exc : BaseException
+        A stop.
+
+    Returns
+    -------
+    int
+        The command's exit status.
+    """
     return getattr(exc, "exit_status", 128 + signal.SIGINT)
 
 
 def signal_name(exc: BaseException) -> str:
-    """``SIGTERM``, ``SIGHUP``, … of a :class:`StopRequested`; ``SIGINT`` for a plain Ctrl-C."""
+    """``SIGTERM``, ``SIGHUP``, … of a :class:`StopRequested`; ``SIGINT`` for a plain Ctrl-C.
+
+    Parameters
+    ----------
+    exc : BaseException
+        A stop.
+
+    Returns
+    -------
+    str
+        The signal's name.
+    """
     return signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
 
 
@@ -153,6 +218,11 @@ def watch_parent(
         ``os.getppid()`` now
     interval_s : polling period [s]; the worker ends within about this time of its parent
     exit_code : the status the worker ends with (nobody is left to read it)
+
+    Returns
+    -------
+    threading.Thread
+        The watching thread, started.
     """
     direct = os.getppid()
     if parent is None:
@@ -189,6 +259,11 @@ def end_process(status: int) -> NoReturn:
     is the interpreter's teardown, which frees every module and object one by one: about 0.5 s
     of CPU time once numba, MuJoCo, Rerun and matplotlib are loaded (measured on this
     project's 2-core machine), paid by every command for nothing.
+
+    Parameters
+    ----------
+    status : int
+        The exit status.
     """
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):  # the command's output, and the handlers'

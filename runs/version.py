@@ -8,7 +8,13 @@ from pathlib import Path
 
 
 def package_version() -> str:
-    """The installed odin-sim version, else the one in the source tree's pyproject.toml."""
+    """The installed odin-sim version, else the one in the source tree's pyproject.toml.
+
+    Returns
+    -------
+    str
+        E.g. ``"0.9.0"``; ``"unknown"`` when neither can be read.
+    """
     try:
         return metadata.version("odin-sim")
     except metadata.PackageNotFoundError:

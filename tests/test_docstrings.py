@@ -7,6 +7,7 @@ another branch, named with the reason.
 
 from __future__ import annotations
 
+import ast
 from fnmatch import fnmatch
 
 import pytest
@@ -98,3 +99,24 @@ def test_check_finds_what_a_docstring_lacks(doc, params, returns, missing) -> No
     """The check itself: a parameter the section does not name, a missing section, a function
     of no parameters that returns ``None`` (nothing needed)."""
     assert coverage._check(doc, params, returns) == missing
+
+
+@pytest.mark.parametrize(
+    ("source", "returns"),
+    [
+        ("def f() -> None: pass", False),
+        ("def f() -> NoReturn: raise SystemExit", False),
+        ("def f() -> typing.Never: raise SystemExit", False),
+        ("def f() -> int: return 1", True),
+        ("def f() -> Iterator[int]: yield 1", True),
+        ("def f():\n    return 1", True),
+        ("def f():\n    yield 1", True),
+        ("def f():\n    return", False),
+        ("def f():\n    def g():\n        return 1\n    g()", False),
+    ],
+)
+def test_what_returns_something(source: str, returns: bool) -> None:
+    """A Returns section is asked of a function that gives a value back: by its annotation,
+    or, without one, by a ``return`` of a value or a ``yield`` of its own body."""
+    node = ast.parse(source).body[0]
+    assert coverage._returns(node) is returns

@@ -15,9 +15,10 @@ What a definition needs:
   (``__init__``'s), or, without an ``__init__`` (a dataclass, a named tuple, a protocol), its
   annotated fields under ``Parameters`` or ``Attributes``;
 - a ``Returns`` or ``Yields`` section when a function returns something: a return annotation
-  other than ``None`` (``NoReturn``/``Never`` included: it raises), or, without an annotation,
-  a ``return`` of a value or a ``yield`` in its body. A function that takes nothing needs no
-  ``Parameters``; one that returns ``None`` needs no ``Returns`` (and ``-> None`` says so);
+  other than ``None``, ``NoReturn`` and ``Never``, or, without an annotation, a ``return`` of
+  a value or a ``yield`` in its body. A function that takes nothing needs no ``Parameters``;
+  one that returns ``None`` (``-> None`` says so) or never returns (``-> NoReturn``) needs no
+  ``Returns``;
 - nothing for a property: it is rendered as the attribute it holds, with its docstring.
 
 ``--api`` restricts the count to the documented API: what the MkDocs API reference renders
@@ -116,7 +117,9 @@ def _own_nodes(node: ast.AST):
 def _returns(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
     r = node.returns
     if r is not None:
-        return not (isinstance(r, ast.Constant) and r.value is None)
+        nothing = isinstance(r, ast.Constant) and r.value in (None, "NoReturn", "Never")
+        name = getattr(r, "id", getattr(r, "attr", None))
+        return not (nothing or name in ("NoReturn", "Never"))
     return any(
         isinstance(n, (ast.Yield, ast.YieldFrom))
         or (
