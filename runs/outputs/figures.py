@@ -69,6 +69,21 @@ def write_comparison_figures(directory: Path, runs: Mapping[str, Drawn], title: 
     ``directory`` (the rows as given: the caller bounds them).
 
     Each file is written to a temporary name and renamed, so a failure leaves no partial PNG.
+
+    Parameters
+    ----------
+    directory : Path
+        The folder (created if needed).
+    runs : Mapping[str, Drawn]
+        Controller name → its signals or recorded rows (times [s], positions and errors [m],
+        thrusts [N]).
+    title : str
+        The figures' title (the scenario).
+
+    Returns
+    -------
+    list[Path]
+        ``paths_3d.png``, ``error.png``, ``thrusters.png`` in ``directory``.
     """
     return [write_comparison_figure(directory, name, runs, title) for name in FIGURE_NAMES]
 
@@ -78,7 +93,29 @@ def write_comparison_figure(
 ) -> Path:
     """Write the figure ``name`` (one of :data:`FIGURE_NAMES`) of ``runs`` into ``directory``:
     one of :func:`write_comparison_figures`' three, on its own (each can be drawn in another
-    process: they share nothing)."""
+    process: they share nothing).
+
+    Parameters
+    ----------
+    directory : Path
+        The folder (created if needed).
+    name : str
+        One of :data:`FIGURE_NAMES`.
+    runs : Mapping[str, Drawn]
+        Controller name → its signals or recorded rows; at least one.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    Path
+        The PNG written (110 dpi).
+
+    Raises
+    ------
+    ValueError
+        For no runs.
+    """
     if not runs:
         raise ValueError("runs: expected at least one controller's signals, got none")
     makers = dict(zip(FIGURE_NAMES, (_paths_figure, _error_figure, _thruster_figure), strict=True))

@@ -20,7 +20,19 @@ from odin_sim.common import atomic
 
 
 def jsonable(value: Any) -> Any:
-    """JSON-ready copy: arrays to lists, non-finite floats to None, paths to strings."""
+    """JSON-ready copy: arrays to lists, non-finite floats to None, paths to strings.
+
+    Parameters
+    ----------
+    value : Any
+        Mappings, sequences, NumPy arrays and scalars, dataclasses, numbers, strings, None;
+        anything else is written as its ``str``.
+
+    Returns
+    -------
+    Any
+        Dicts (string keys), lists, bools, ints, finite floats, strings and None.
+    """
     if isinstance(value, Mapping):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
@@ -42,5 +54,13 @@ def jsonable(value: Any) -> Any:
 
 def write_json(path: Path, data: object) -> None:
     """Write ``data`` as indented JSON to ``path`` atomically (common.atomic: temporary file,
-    fsync, ``os.replace``)."""
+    fsync, ``os.replace``).
+
+    Parameters
+    ----------
+    path : Path
+        The file (its folder must exist).
+    data : object
+        Anything :func:`jsonable` takes; NaN and inf are written as null.
+    """
     atomic.write_text(path, json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")

@@ -11,6 +11,11 @@ from odin_sim.runs.errors import UserError
 def check_out_dir(out: Path) -> None:
     """Fail now (not after an hour of simulation) if ``out`` cannot be a writable folder.
 
+    Parameters
+    ----------
+    out : Path
+        The output folder (created later, not here).
+
     Raises
     ------
     UserError

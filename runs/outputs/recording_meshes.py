@@ -25,7 +25,17 @@ from odin_sim.common.atomic import atomic_path
 
 
 class MeshArrays(NamedTuple):
-    """A triangle mesh: vertices (n, 3) [m], faces (m, 3) indices, vertex normals (n, 3)."""
+    """A triangle mesh: vertices (n, 3) [m], faces (m, 3) indices, vertex normals (n, 3).
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray
+        (n, 3) vertex positions [m] in the mesh's frame.
+    faces : numpy.ndarray
+        (m, 3) vertex indices of each triangle.
+    vertex_normals : numpy.ndarray
+        (n, 3) unit normals [-].
+    """
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -33,7 +43,20 @@ class MeshArrays(NamedTuple):
 
 
 def cache_path(path: Path, cache_dir: Path | None = None) -> Path | None:
-    """Where the arrays of the STL ``path`` are kept (None: no cache folder is set)."""
+    """Where the arrays of the STL ``path`` are kept (None: no cache folder is set).
+
+    Parameters
+    ----------
+    path : Path
+        The STL file (read, for its digest).
+    cache_dir : Path or None
+        The folder; None: numba's cache folder.
+
+    Returns
+    -------
+    Path or None
+        ``mesh-<stem>-<digest>.npz``, the digest over the file's bytes and trimesh's version.
+    """
     folder = cache_dir if cache_dir is not None else numba.config.CACHE_DIR
     if not folder:
         return None
@@ -44,7 +67,20 @@ def cache_path(path: Path, cache_dir: Path | None = None) -> Path | None:
 
 @functools.cache
 def mesh_arrays(path: Path, cache_dir: Path | None = None) -> MeshArrays:
-    """The mesh of the STL file ``path`` as trimesh reads it (module docstring), read-only."""
+    """The mesh of the STL file ``path`` as trimesh reads it (module docstring), read-only.
+
+    Parameters
+    ----------
+    path : Path
+        The STL file.
+    cache_dir : Path or None
+        The cache folder (:func:`cache_path`); a damaged or missing file is rebuilt.
+
+    Returns
+    -------
+    MeshArrays
+        Read-only arrays; cached per process.
+    """
     stored = cache_path(path, cache_dir)
     if stored is not None and stored.is_file():
         try:
@@ -64,7 +100,23 @@ def mesh_arrays(path: Path, cache_dir: Path | None = None) -> MeshArrays:
 
 
 def trimesh_arrays(path: Path) -> MeshArrays:
-    """The arrays of ``trimesh.load_mesh(path)`` (imports trimesh)."""
+    """The arrays of ``trimesh.load_mesh(path)`` (imports trimesh).
+
+    Parameters
+    ----------
+    path : Path
+        A mesh file holding one triangle mesh.
+
+    Returns
+    -------
+    MeshArrays
+        Copies of its vertices [m], faces and vertex normals.
+
+    Raises
+    ------
+    ValueError
+        When the file holds something else (a scene).
+    """
     import trimesh
 
     mesh = trimesh.load_mesh(path)

@@ -46,8 +46,22 @@ def write_survey_figures(
 ) -> list[Path]:
     """Write ``survey.png`` into ``directory`` for a lawnmower scenario; [] for any other.
 
-    ``runs``: controller name → (its signals, at any rate; its metrics with the ``survey``
-    section). The file is written whole or not at all (``common.atomic``).
+    The file is written whole or not at all (``common.atomic``).
+
+    Parameters
+    ----------
+    directory : Path
+        The folder (created if needed).
+    scenario : Scenario
+        The scenario (its lawnmower path).
+    runs : Mapping[str, tuple[RunSignals, Mapping[str, object]]]
+        Controller name → (its signals, at any rate; its metrics with the ``survey``
+        section).
+
+    Returns
+    -------
+    list[Path]
+        [``directory/survey.png``], or [] (another path, or no runs).
     """
     if not isinstance(scenario.path, LawnmowerPath) or not runs:
         return []
@@ -62,7 +76,21 @@ def write_survey_figures(
 def survey_figure(
     scenario: Scenario, runs: Mapping[str, tuple[RunSignals, Mapping[str, object]]]
 ) -> Figure:
-    """The four panels described in the module docstring."""
+    """The four panels described in the module docstring.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario on a lawnmower path.
+    runs : Mapping[str, tuple[RunSignals, Mapping[str, object]]]
+        Controller name → (signals, metrics).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Top view, current hodograph, RMS cross-track error per leg [m], energy per km
+        [kJ/km].
+    """
     path = scenario.path
     assert isinstance(path, LawnmowerPath)
     from matplotlib.figure import Figure  # here, not at import: see runs.outputs.figures

@@ -92,7 +92,26 @@ def _view_files(path: Path) -> list[Path]:
 def view(path: Path, web: bool, port: int, web_viewer_port: int) -> int:
     """Open the recording(s) at ``path`` in the Rerun viewer; with ``web``, serve it on 127.0.0.1.
 
-    Returns the exit status (the viewer's, or 0 after Ctrl-C for the web viewer).
+    Parameters
+    ----------
+    path : Path
+        A ``.rrd`` recording, or a folder of them.
+    web : bool
+        Serve the web viewer instead of opening the native one.
+    port : int
+        The port Rerun serves the recordings on (web only; 0: a free one).
+    web_viewer_port : int
+        The web viewer's HTTP port (web only).
+
+    Returns
+    -------
+    int
+        The exit status: the viewer's, or 0 after Ctrl-C for the web viewer.
+
+    Raises
+    ------
+    UserError
+        No such recording, or a bad port.
     """
     files = [str(f) for f in _view_files(path)]
     rerun = _rerun_executable()
