@@ -55,7 +55,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for documentation and tests)."""
+    """The argument parser (exposed for documentation and tests).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        ``odin-sim`` with ``--version`` and its sub-commands; a usage error raises the
+        one-line user error (status 2), not argparse's exit.
+    """
     parser = _Parser(
         prog=PROG,
         description="MuJoCo simulation of the ODIN AUV: SMC, fuzzy SMC, STSMC and the "
@@ -74,6 +81,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ``argv`` None is the console command (its arguments from ``sys.argv``): once the command is
     done, the process ends with the status (``runs.stopping.end_process``: output flushed, exit
     handlers run, no interpreter teardown). With ``argv`` given, the status is returned.
+
+    Parameters
+    ----------
+    argv : Sequence[str] or None
+        The arguments after the program's name; None: ``sys.argv``, and the process ends.
+
+    Returns
+    -------
+    int
+        The exit status: 0, 1 (a run failed), 2 (a user mistake), 128 + a stop signal.
     """
     status = _main(argv)
     if argv is None:

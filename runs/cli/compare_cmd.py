@@ -13,7 +13,14 @@ from odin_sim.runs.cli.summary import print_written
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``compare`` on the CLI's sub-command parsers."""
+    """Register ``compare`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``compare``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "compare",
         help="run the controllers (default: the paper's four) on a scenario and compare them",
@@ -46,7 +53,18 @@ def add_parser(commands: Any) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the ``compare`` command; returns the exit status."""
+    """Run the ``compare`` command; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 (a failure raises: ``main`` reports it with its status).
+    """
     controllers = api.resolve_controllers(args.controller or registry.PAPER_CONTROLLERS)
     if args.jobs is not None and args.jobs < 1:
         raise api.UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")

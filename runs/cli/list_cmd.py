@@ -13,7 +13,14 @@ from odin_sim.runs.config.tuning import TuningError, load_tuning, tuning_names
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``list`` on the CLI's sub-command parsers."""
+    """Register ``list`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``list``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "list",
         help="list the shipped scenarios, campaigns and tunings, and the controllers",
@@ -61,7 +68,18 @@ def _shipped_files() -> list[tuple[str, list[tuple[str, str]]]]:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Print the listing; returns the exit status (0)."""
+    """Print the listing; returns the exit status (0).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``list`` has no options).
+
+    Returns
+    -------
+    int
+        0.
+    """
     sections = [*_shipped_files(), ("controllers", list(registry.controller_table()))]
     width = max(len(name) for _, rows in sections for name, _ in rows)
     for heading, rows in sections:

@@ -13,7 +13,14 @@ from odin_sim.runs.cli.summary import print_written, summary
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``run`` on the CLI's sub-command parsers."""
+    """Register ``run`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``run``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "run",
         help="run one controller on a scenario",
@@ -33,7 +40,18 @@ def add_parser(commands: Any) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the ``run`` command; returns the exit status."""
+    """Run the ``run`` command; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 (a failure raises: ``main`` reports it with its status).
+    """
     controllers = api.resolve_controllers([args.controller])
     scenario = api.load_scenario(args.scenario, overrides(args))
     done = api.record_run(

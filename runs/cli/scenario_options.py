@@ -9,7 +9,13 @@ from odin_sim.runs.config.overrides import read_overrides_file
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
     """The options of ``run`` and ``compare``: the scenario, --out, --seed, --overrides, --set,
-    -q."""
+    -q.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
     p.add_argument(
         "scenario",
         metavar="SCENARIO",
@@ -46,7 +52,18 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
 
 
 def overrides(args: argparse.Namespace) -> list[str]:
-    """The scenario overrides of ``--overrides FILE``, then ``--set``, then ``--seed``."""
+    """The scenario overrides of ``--overrides FILE``, then ``--set``, then ``--seed``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    list[str]
+        ``dotted.key=value`` strings in that order (a later one wins).
+    """
     found = read_overrides_file(args.overrides) if args.overrides else []
     found += list(args.set or [])
     if args.seed is not None:

@@ -16,6 +16,21 @@ def _fmt(value: float | None, unit: str, digits: int = 3, none: str = "n/a") -> 
 
 
 def summary(scenario: Scenario, outcome: RunOutcome) -> str:
+    """What ``odin-sim run`` prints of a run: its metrics with their units.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    outcome : RunOutcome
+        The run's outcome (its metrics, wall time [s]).
+
+    Returns
+    -------
+    str
+        Lines of the window's figures (errors [m], times [s], norms [N, N m], chattering
+        [N/s], effort [N s]) and, on a lawnmower path, the survey's.
+    """
     m = outcome.metrics
     window = m.get("perturbation_window_s")
     over = (
@@ -60,5 +75,12 @@ def summary(scenario: Scenario, outcome: RunOutcome) -> str:
 
 
 def print_written(paths: Sequence[Path]) -> None:
+    """Print ``wrote <path>`` per file written.
+
+    Parameters
+    ----------
+    paths : Sequence[Path]
+        The files, in order.
+    """
     for path in paths:
         print(f"wrote {path}")

@@ -25,7 +25,14 @@ from odin_sim.runs.errors import PROG
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``sweep`` on the CLI's sub-command parsers."""
+    """Register ``sweep`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``sweep``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "sweep",
         help="run a campaign (Monte Carlo, parameter sweep) on a Dask cluster",
@@ -66,7 +73,19 @@ def add_parser(commands: Any) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the ``sweep`` command; returns the exit status."""
+    """Run the ``sweep`` command; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0; 1 when a run of the campaign failed (its row says why); 128 + the signal after a
+        stop, with the ``--resume`` line printed.
+    """
     try:
         done = api.sweep_campaign(
             args.campaign, args.out, workers=args.workers, scheduler=args.scheduler,

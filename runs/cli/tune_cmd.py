@@ -25,7 +25,14 @@ from odin_sim.runs.errors import PROG
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``tune`` on the CLI's sub-command parsers."""
+    """Register ``tune`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``tune``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "tune",
         help="tune a controller's gains (multi-objective Optuna study) on a Dask cluster",
@@ -50,7 +57,18 @@ def add_parser(commands: Any) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the ``tune`` command; returns the exit status."""
+    """Run the ``tune`` command; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0; 128 + the signal after a stop, with the ``--resume`` line printed.
+    """
     try:
         done = api.tune_gains(
             args.tuning, args.out, trials=args.trials, workers=args.workers,

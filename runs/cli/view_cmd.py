@@ -15,7 +15,14 @@ DEFAULT_WEB_VIEWER_PORT = 9090
 
 
 def add_parser(commands: Any) -> None:
-    """Register ``view`` on the CLI's sub-command parsers."""
+    """Register ``view`` on the CLI's sub-command parsers.
+
+    Parameters
+    ----------
+    commands : Any
+        ``ArgumentParser.add_subparsers()``'s object; ``view``'s parser is added to it, its
+        ``func`` the command below.
+    """
     p = commands.add_parser(
         "view",
         help="open recordings in the Rerun viewer",
@@ -46,5 +53,16 @@ def add_parser(commands: Any) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Open the viewer (``runs.outputs.viewer.view``); returns its exit status."""
+    """Open the viewer (``runs.outputs.viewer.view``); returns its exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: the path, ``--web`` and the ports.
+
+    Returns
+    -------
+    int
+        The viewer's exit status.
+    """
     return view(Path(args.path), args.web, args.port, args.web_viewer_port)
