@@ -33,6 +33,16 @@ def start_local_cluster(workers: int) -> tuple[Any, Any]:
 
     With ``runs.sweep.workers``' settings (no ``MALLOC_TRIM_THRESHOLD_`` in the workers'
     environment, even if this process has one; no profiler; slower monitors).
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes, >= 1.
+
+    Returns
+    -------
+    tuple[Any, Any]
+        The ``distributed.LocalCluster`` and its ``Client``.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -47,6 +57,23 @@ def start_local_cluster(workers: int) -> tuple[Any, Any]:
 
 
 def connect(address: str) -> Any:
+    """A Dask client of the scheduler at ``address`` (10 s to connect).
+
+    Parameters
+    ----------
+    address : str
+        ``--scheduler``'s value, e.g. ``tcp://127.0.0.1:8786``.
+
+    Returns
+    -------
+    distributed.Client
+        The connected client.
+
+    Raises
+    ------
+    UserError
+        When it cannot connect.
+    """
     from distributed import Client
 
     try:
@@ -60,6 +87,16 @@ def settings_note(client: Any) -> str | None:
 
     None when every worker has them (or the cluster cannot say: no workers yet, or odin-sim is
     not importable there, which the first run will report).
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``.
+
+    Returns
+    -------
+    str or None
+        The note (how many workers, which settings, how to start them), or None.
     """
     try:
         found = {address: differences(s) for address, s in client.run(settings_here).items()}
@@ -77,7 +114,15 @@ def settings_note(client: Any) -> str | None:
 
 
 def check_engine_options(workers: int | None, scheduler: str | None) -> None:
-    """``--workers`` and ``--scheduler`` (of ``sweep`` and ``tune``): UserError if wrong."""
+    """``--workers`` and ``--scheduler`` (of ``sweep`` and ``tune``): UserError if wrong.
+
+    Parameters
+    ----------
+    workers : int or None
+        ``--workers`` (>= 1), or None.
+    scheduler : str or None
+        ``--scheduler``, or None; not both.
+    """
     if workers is not None and workers < 1:
         raise UserError(f"--workers: expected an integer >= 1, got {workers}")
     if workers is not None and scheduler is not None:
@@ -96,6 +141,21 @@ def dask_client(
     With ``scheduler`` a client of that cluster; otherwise a LocalCluster of ``workers``
     single-threaded processes on 127.0.0.1 (default: one per CPU), closed at the end.
     ``before_close`` runs first when the block ends (e.g. ignore a second signal).
+
+    Parameters
+    ----------
+    workers : int or None
+        Local worker processes (None: one per CPU); unused with ``scheduler``.
+    scheduler : str or None
+        A scheduler's address, or None for a local cluster.
+    before_close : Callable[[], None] or None
+        Called before the client (and cluster) close.
+
+    Yields
+    ------
+    tuple[Any, dict[str, object]]
+        The client and the engine's description (``engine``, and ``scheduler`` or
+        ``workers``), as the results record it.
     """
     cluster = client = None
     try:
@@ -122,7 +182,19 @@ def warm_up_workers(
     """Compile the kernels ``needs`` (``runs.loop.kernel_needs``) that the workers' numba cache
     lacks, once each and the longest first, before any run: not once per worker whose first run
     needs them. If any, one line on ``stream`` (None: quiet) says so. The cache is checked by
-    a task on a worker (a remote cluster's cache is on its machines, not here)."""
+    a task on a worker (a remote cluster's cache is on its machines, not here).
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``.
+    needs : Iterable[Any]
+        The kernels the runs need.
+    stream : TextIO or None
+        Where the notice goes.
+    what : str
+        Who needs them, in the notice.
+    """
     from distributed import wait
 
     cold = client.submit(kernel_needs.missing, sorted(needs), pure=False).result()
@@ -137,7 +209,15 @@ def warm_up_workers(
 
 
 def close_cluster(client: Any, cluster: Any) -> None:
-    """Close ``client`` and ``cluster`` (either may be None), ignoring their errors."""
+    """Close ``client`` and ``cluster`` (either may be None), ignoring their errors.
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``, or None.
+    cluster : Any
+        A ``LocalCluster``, or None (10 s each to close).
+    """
     with contextlib.suppress(Exception):
         if client is not None:
             client.close(timeout=10)

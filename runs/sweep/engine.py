@@ -31,41 +31,124 @@ from odin_sim.runs.sweep.task import failed_row, run_task
 
 @dataclass(frozen=True)
 class CampaignResult:
-    """A finished campaign."""
+    """A finished campaign.
+
+    Attributes
+    ----------
+    table : pyarrow.Table
+        Every run's row (``runs.parquet``).
+    summary : Mapping[str, object]
+        ``summary.json``.
+    written : list[Path]
+        The files written into ``out``.
+    executed : int
+        New rows stored in this session [-].
+    submitted : int
+        Tasks sent to the cluster in this session [-].
+    reused : int
+        Rows read back from an earlier, interrupted session [-].
+    failed : int
+        Rows whose status is not ok, over the whole table [-].
+    wall_time_s : float
+        This session's wall time [s].
+    """
 
     table: pa.Table
     summary: Mapping[str, object]
     written: list[Path]
-    executed: int  # new rows stored in this session [-]
-    submitted: int  # tasks sent to the cluster in this session [-]
-    reused: int  # rows read back from an earlier, interrupted session [-]
-    failed: int  # rows whose status is not ok, over the whole table [-]
-    wall_time_s: float  # this session [s]
+    executed: int
+    submitted: int
+    reused: int
+    failed: int
+    wall_time_s: float
 
 
 def key_columns(campaign: Campaign) -> list[str]:
-    """The columns that identify a run, in table order."""
+    """The columns that identify a run, in table order.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (its grid and sampled keys).
+
+    Returns
+    -------
+    list[str]
+        ``controller``, ``seed``, ``run_seed``, the grid keys, the sampled keys, ``sample``.
+    """
     return ["controller", "seed", "run_seed", *campaign.grid_keys, *campaign.sample_keys, "sample"]
 
 
 def task_key(campaign: Campaign, task: Task) -> str:
-    """The Dask key of a task: unique per campaign content and run."""
+    """The Dask key of a task: unique per campaign content and run.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (its file's SHA-256).
+    task : Task
+        The run (its index).
+
+    Returns
+    -------
+    str
+        ``odin-sim-run-<sha256[:12]>-<index>``.
+    """
     return f"odin-sim-run-{campaign.sha256[:12]}-{task.index}"
 
 
 def worker_threads(client: Any) -> int:
-    """The worker threads of ``client``'s cluster (at least 1)."""
+    """The worker threads of ``client``'s cluster (at least 1).
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``.
+
+    Returns
+    -------
+    int
+        The threads of all its workers, summed (1 without workers).
+    """
     workers = client.scheduler_info(n_workers=-1).get("workers", {})
     return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
 
 def submit_task(client: Any, task: Task, key: str) -> Any:
-    """Send one run to the cluster (``sweep`` and ``tune``): a future of its row."""
+    """Send one run to the cluster (``sweep`` and ``tune``): a future of its row.
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``.
+    task : Task
+        The run.
+    key : str
+        Its Dask key (:func:`task_key`).
+
+    Returns
+    -------
+    distributed.Future
+        The future of ``runs.sweep.task.run_task(task)``.
+    """
     return client.submit(run_task, task, key=key, pure=False)
 
 
 def take_row(future: Any, task: Task) -> dict[str, object]:
-    """The row of a completed future (an error row if the task failed), the future released."""
+    """The row of a completed future (an error row if the task failed), the future released.
+
+    Parameters
+    ----------
+    future : Any
+        A done ``distributed.Future`` of :func:`submit_task`.
+    task : Task
+        Its run.
+
+    Returns
+    -------
+    dict[str, object]
+        The row.
+    """
     if future.status == "finished":
         row = future.result()
     else:
@@ -85,7 +168,32 @@ def execute(
     flush_rows: int = 64,
     flush_interval_s: float = 1.0,
 ) -> tuple[int, int, int]:
-    """Run every run missing from ``store``; return (executed, reused, submitted) counts."""
+    """Run every run missing from ``store``; return (executed, reused, submitted) counts.
+
+    At most max(8, 4 × the cluster's threads) runs are in flight; rows are stored in batches.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign.
+    store : PartialStore
+        Its partial folder: the rows already there are not run again.
+    client : Any
+        A ``distributed.Client``.
+    stream : TextIO or None
+        Where the progress line goes.
+    on_row : Callable[[Mapping[str, object]], None] or None
+        Called with each new row.
+    flush_rows : int
+        Rows per stored batch [-].
+    flush_interval_s : float
+        Longest time between stored batches [s].
+
+    Returns
+    -------
+    tuple[int, int, int]
+        Rows executed and stored now, rows reused, tasks submitted [-].
+    """
     from distributed import as_completed
 
     done = store.done_keys()
@@ -160,6 +268,16 @@ def run_campaign(
     flush_rows, flush_interval_s : a batch is written every so many rows [-] or seconds [s]
     info : extra entries for ``campaign.json`` (the engine, the workers)
     figures : write ``out/figures/`` (matplotlib)
+
+    Returns
+    -------
+    CampaignResult
+        The table, its summary, the files written and this session's counts.
+
+    Raises
+    ------
+    UserError
+        A partial folder that conflicts (``PartialStore.open``).
     """
     from odin_sim.runs.sweep.figures import write_campaign_figures
     from odin_sim.runs.sweep.stats import summarize

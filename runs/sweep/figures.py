@@ -52,7 +52,27 @@ def write_campaign_figures(
     sample_keys: Sequence[str],
     title: str,
 ) -> list[Path]:
-    """Write every figure into ``folder`` (created); return their paths."""
+    """Write every figure into ``folder`` (created); return their paths.
+
+    Parameters
+    ----------
+    folder : Path
+        The figures' folder.
+    table : pyarrow.Table
+        The campaign's rows (only status-ok runs are drawn).
+    controllers : Sequence[str]
+        The campaign's controllers, in order.
+    grid_keys, sample_keys : Sequence[str]
+        The grid's and the sampled keys.
+    title : str
+        The figures' title (the campaign).
+
+    Returns
+    -------
+    list[Path]
+        The box plots, ``pareto.png`` and one ``vs_<key>.png`` per sampled key (module
+        docstring); [] for a table without runs.
+    """
     if table.num_rows == 0 or "status" not in table.column_names:
         return []
     plt = _pyplot()

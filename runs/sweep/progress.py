@@ -19,6 +19,15 @@ class SweepProgress:
 
     On a terminal the line is redrawn at most 10 times a second; otherwise a line is printed
     at every tenth of the runs. Throughput counts only the runs of this session [runs/min].
+
+    Parameters
+    ----------
+    total : int
+        The campaign's runs.
+    done : int
+        Runs already done (reused from a partial run).
+    stream : TextIO or None
+        Where the line goes (None: nowhere).
     """
 
     WIDTH = 24
@@ -34,12 +43,26 @@ class SweepProgress:
         self.draw(force=True)
 
     def update(self, failed: bool) -> None:
-        """One more run finished (``failed``: its status is not ok)."""
+        """One more run finished (``failed``: its status is not ok).
+
+        Parameters
+        ----------
+        failed : bool
+            Whether its status is not ok.
+        """
         self.done += 1
         self.failed += int(failed)
         self.draw()
 
     def line(self) -> str:
+        """The progress line (without a newline).
+
+        Returns
+        -------
+        str
+            Bar, runs done of the total, failures, this session's throughput [runs/min],
+            the time left and elapsed (s, min or h).
+        """
         elapsed = time.perf_counter() - self.start
         fraction = self.done / self.total if self.total else 1.0
         bar = "#" * round(fraction * self.WIDTH)
@@ -57,6 +80,13 @@ class SweepProgress:
         )
 
     def draw(self, force: bool = False) -> None:
+        """Write the line when it is time (a terminal: 0.1 s since the last; else a tenth more).
+
+        Parameters
+        ----------
+        force : bool
+            Write it now.
+        """
         if self.stream is None:
             return
         now = time.perf_counter()
@@ -74,6 +104,7 @@ class SweepProgress:
         self.stream.flush()
 
     def close(self) -> None:
+        """End the terminal's line (nothing to do off a terminal)."""
         if self.stream is not None and self.tty:
             self.stream.write("\n")
             self.stream.flush()

@@ -24,7 +24,23 @@ RANK_BY = "metrics.max_error_m"
 
 
 def parse_record(text: str | None) -> dict[str, int]:
-    """``worst=N,best=N`` (either part optional) as {"worst": N, "best": N}."""
+    """``worst=N,best=N`` (either part optional) as {"worst": N, "best": N}.
+
+    Parameters
+    ----------
+    text : str or None
+        ``--record``'s value (None: not given).
+
+    Returns
+    -------
+    dict[str, int]
+        The counts given ({} for None).
+
+    Raises
+    ------
+    UserError
+        Another form.
+    """
     if text is None:
         return {}
     if not re.fullmatch(r"(worst|best)=\d+(,(worst|best)=\d+)?", text.strip()):
@@ -36,7 +52,22 @@ def parse_record(text: str | None) -> dict[str, int]:
 def selected(
     table: pa.Table, controllers: tuple[str, ...], counts: Mapping[str, int]
 ) -> dict[int, str]:
-    """Run index -> "worst" or "best", per controller by ``RANK_BY``."""
+    """Run index -> "worst" or "best", per controller by ``RANK_BY``.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The campaign's rows (those with status ok and a value are ranked).
+    controllers : tuple[str, ...]
+        The campaign's controllers.
+    counts : Mapping[str, int]
+        How many ``worst`` and ``best`` runs per controller.
+
+    Returns
+    -------
+    dict[int, str]
+        The chosen runs (a run both best and worst is "best").
+    """
     if RANK_BY not in table.column_names:
         return {}
     rows = table.select(["index", "controller", "status", RANK_BY]).to_pylist()
@@ -60,7 +91,24 @@ def selected(
 def record_runs(
     campaign: Campaign, table: pa.Table, folder: Path, counts: Mapping[str, int]
 ) -> list[Path]:
-    """Rerun the selected runs and write their recordings; return the paths."""
+    """Rerun the selected runs and write their recordings; return the paths.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (its tasks are rebuilt).
+    table : pyarrow.Table
+        Its rows.
+    folder : Path
+        Where the ``<controller>-<worst|best>-<index>.rrd`` files go.
+    counts : Mapping[str, int]
+        :func:`parse_record`'s counts.
+
+    Returns
+    -------
+    list[Path]
+        The recordings written.
+    """
     from odin_sim.runs.outputs.recording import write_run_recording
 
     chosen = selected(table, campaign.controllers, counts)

@@ -46,7 +46,18 @@ SURVEY_METRICS: dict[str, str] = {
 
 def summarized_metrics(table: pa.Table) -> dict[str, str]:
     """The metrics a summary holds (column name: unit): the main ones, and the survey's when
-    the runs flew a survey."""
+    the runs flew a survey.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The campaign's table.
+
+    Returns
+    -------
+    dict[str, str]
+        :data:`MAIN_METRICS`, then the :data:`SURVEY_METRICS` columns the table has.
+    """
     present = {k: u for k, u in SURVEY_METRICS.items() if k in table.column_names}
     return {**MAIN_METRICS, **present}
 
@@ -64,7 +75,20 @@ CONFIDENCE = 0.95
 
 
 def bootstrap_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
-    """95 % percentile-bootstrap interval of the mean of ``values`` (same unit)."""
+    """95 % percentile-bootstrap interval of the mean of ``values`` (same unit).
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        (n,) finite values, n >= 1.
+    rng : numpy.random.Generator
+        Draws the :data:`RESAMPLES` resamples.
+
+    Returns
+    -------
+    tuple[float, float]
+        The 2.5 % and 97.5 % percentiles of the resampled means (the value twice for n = 1).
+    """
     if values.size == 1:
         return float(values[0]), float(values[0])
     means = rng.choice(values, size=(RESAMPLES, values.size), replace=True).mean(axis=1)
@@ -74,7 +98,21 @@ def bootstrap_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, f
 
 
 def describe(values: np.ndarray, rng: np.random.Generator) -> dict[str, object]:
-    """Count, mean, standard deviation, median and 95 % CI of the mean (None when empty)."""
+    """Count, mean, standard deviation, median and 95 % CI of the mean (None when empty).
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        (n,) finite values, in the metric's unit.
+    rng : numpy.random.Generator
+        For the bootstrap.
+
+    Returns
+    -------
+    dict[str, object]
+        ``count``, ``mean``, ``std`` (ddof = 1; None for n < 2), ``median``, ``ci95``
+        ([low, high]), in the values' unit.
+    """
     if values.size == 0:
         return {"count": 0, "mean": None, "std": None, "median": None, "ci95": None}
     std = float(np.std(values, ddof=1)) if values.size > 1 else None
@@ -88,7 +126,18 @@ def describe(values: np.ndarray, rng: np.random.Generator) -> dict[str, object]:
 
 
 def condition_label(condition: Mapping[str, object]) -> str:
-    """``key=value, ...`` of a grid combination ("all runs" without a grid)."""
+    """``key=value, ...`` of a grid combination ("all runs" without a grid).
+
+    Parameters
+    ----------
+    condition : Mapping[str, object]
+        Grid key to value.
+
+    Returns
+    -------
+    str
+        The label (floats as ``%g``).
+    """
     if not condition:
         return "all runs"
     return ", ".join(f"{k}={_short(v)}" for k, v in condition.items())
@@ -105,7 +154,22 @@ def _short(value: object) -> str:
 def groups(
     table: pa.Table, controllers: Sequence[str], grid_keys: Sequence[str]
 ) -> list[tuple[str, dict[str, object], np.ndarray]]:
-    """(controller, condition, row indices) in campaign order."""
+    """(controller, condition, row indices) in campaign order.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The campaign's table (``controller`` and the grid's columns are read).
+    controllers : Sequence[str]
+        The campaign's controllers, in order.
+    grid_keys : Sequence[str]
+        The grid's keys.
+
+    Returns
+    -------
+    list[tuple[str, dict[str, object], numpy.ndarray]]
+        One per (controller, condition), by controller then first row.
+    """
     columns = {k: table.column(k).to_pylist() for k in ("controller", *grid_keys)}
     found: dict[tuple, list[int]] = {}
     conditions: dict[tuple, dict[str, object]] = {}
@@ -120,7 +184,24 @@ def groups(
 
 
 def column_values(table: pa.Table, name: str, rows: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """The finite values of a numeric column on ``rows`` whose status is ok."""
+    """The finite values of a numeric column on ``rows`` whose status is ok.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The campaign's table.
+    name : str
+        A column (absent: no values).
+    rows : numpy.ndarray
+        Row indices.
+    ok : numpy.ndarray
+        (num_rows,) bool: the status is ok.
+
+    Returns
+    -------
+    numpy.ndarray
+        The values, float, in the column's unit (nulls and non-finite dropped).
+    """
     if name not in table.column_names:
         return np.empty(0)
     data = table.column(name).to_pylist()
@@ -132,7 +213,25 @@ def column_values(table: pa.Table, name: str, rows: np.ndarray, ok: np.ndarray) 
 def summarize(
     table: pa.Table, controllers: Sequence[str], grid_keys: Sequence[str], seed: int
 ) -> dict[str, object]:
-    """The campaign summary (``summary.json``)."""
+    """The campaign summary (``summary.json``).
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The campaign's table.
+    controllers : Sequence[str]
+        The campaign's controllers, in order.
+    grid_keys : Sequence[str]
+        The grid's keys.
+    seed : int
+        The campaign seed: the bootstrap's generator is seeded from (seed, 2).
+
+    Returns
+    -------
+    dict[str, object]
+        ``units``, ``statistics`` (how they are computed), ``runs``, ``failed`` and
+        ``groups``: per (controller, condition) :func:`describe` of each metric.
+    """
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2,)))
     status = table.column("status").to_pylist() if table.num_rows else []
     ok = np.array([s == "ok" for s in status], dtype=bool)
@@ -174,7 +273,18 @@ def _num(x: float) -> str:
 
 
 def summary_table(summary: Mapping[str, object]) -> str:
-    """The summary as a text table: mean [95 % CI] of the printed metrics."""
+    """The summary as a text table: mean [95 % CI] of the printed metrics.
+
+    Parameters
+    ----------
+    summary : Mapping[str, object]
+        :func:`summarize`'s result.
+
+    Returns
+    -------
+    str
+        Aligned columns, each metric's unit in its header, and a closing note.
+    """
     units = summary["units"]
     headers = ["controller", "condition", "runs", "failed"] + [
         f"{m.removeprefix('metrics.')} [{units[m]}]"
@@ -194,7 +304,18 @@ def summary_table(summary: Mapping[str, object]) -> str:
 
 
 def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Indices of the points no other point beats in both x and y (both minimized), by x."""
+    """Indices of the points no other point beats in both x and y (both minimized), by x.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        (n,) the two metrics, each in its unit.
+
+    Returns
+    -------
+    numpy.ndarray
+        int indices of the front, in increasing x.
+    """
     order = np.lexsort((y, x))
     front, best_y = [], math.inf
     for i in order:

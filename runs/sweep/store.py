@@ -42,7 +42,21 @@ def _replace_into(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def manifest(campaign: Campaign, total: int) -> dict[str, object]:
-    """What identifies a campaign for ``--resume``."""
+    """What identifies a campaign for ``--resume``.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The loaded campaign.
+    total : int
+        Its number of runs.
+
+    Returns
+    -------
+    dict[str, object]
+        Name, file, SHA-256 of the campaign and of its scenario files, ``total_runs``,
+        ``status`` "partial" (``partial/manifest.json``).
+    """
     return {
         "campaign": campaign.name,
         "campaign_file": str(campaign.source),
@@ -54,7 +68,13 @@ def manifest(campaign: Campaign, total: int) -> dict[str, object]:
 
 
 class PartialStore:
-    """The partial folder of one campaign in ``out``."""
+    """The partial folder of one campaign in ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        The campaign's output folder (``out/partial`` holds the parts).
+    """
 
     def __init__(self, out: Path) -> None:
         self.out = out
@@ -63,7 +83,30 @@ class PartialStore:
 
     @classmethod
     def open(cls, out: Path, campaign: Campaign, total: int, resume: bool) -> PartialStore:
-        """Start (or, with ``resume``, reopen) the partial folder; UserError if it conflicts."""
+        """Start (or, with ``resume``, reopen) the partial folder; UserError if it conflicts.
+
+        Parameters
+        ----------
+        out : Path
+            The output folder.
+        campaign : Campaign
+            The campaign: its file's and scenarios' SHA-256 must match a resumed manifest.
+        total : int
+            Its number of runs.
+        resume : bool
+            Reopen an existing partial folder (else there must be none).
+
+        Returns
+        -------
+        PartialStore
+            The store, its ``parts`` folder present.
+
+        Raises
+        ------
+        UserError
+            No partial folder to resume, a changed campaign or scenario, or (without
+            ``resume``) a partial folder already there.
+        """
         store = cls(out)
         path = store.folder / "manifest.json"
         expected = manifest(campaign, total)
@@ -98,7 +141,13 @@ class PartialStore:
         return store
 
     def write_part(self, rows: Sequence[Mapping[str, object]]) -> None:
-        """Append a batch of finished rows (one Parquet part file, whole or absent)."""
+        """Append a batch of finished rows (one Parquet part file, whole or absent).
+
+        Parameters
+        ----------
+        rows : Sequence[Mapping[str, object]]
+            Table rows (none: nothing is written).
+        """
         if not rows:
             return
         table = pa.Table.from_pylist(list(rows))
@@ -109,7 +158,13 @@ class PartialStore:
         return sorted(self.parts.glob("part-*.parquet"))
 
     def done_keys(self) -> set[str]:
-        """Run keys already stored."""
+        """Run keys already stored.
+
+        Returns
+        -------
+        set[str]
+            The ``run`` column of every part.
+        """
         keys: set[str] = set()
         for path in self._part_files():
             keys.update(pq.read_table(path, columns=["run"]).column("run").to_pylist())
@@ -117,7 +172,18 @@ class PartialStore:
 
     def read_all(self, key_columns: Sequence[str]) -> pa.Table:
         """Every stored row once (the first written copy of a run key), sorted by index (a
-        stable sort), in canonical column order."""
+        stable sort), in canonical column order.
+
+        Parameters
+        ----------
+        key_columns : Sequence[str]
+            The campaign's key columns (:func:`canonical_columns`).
+
+        Returns
+        -------
+        pyarrow.Table
+            The rows (an empty table without parts); a metric null in every row is float64.
+        """
         tables = [pq.read_table(p) for p in self._part_files()]
         if not tables:
             return pa.table({})
@@ -137,11 +203,26 @@ class PartialStore:
         return table
 
     def remove(self) -> None:
+        """Delete the partial folder (errors ignored)."""
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def canonical_columns(names: Iterable[str], key_columns: Sequence[str]) -> list[str]:
-    """Key columns, then metrics (sorted), status and message, then the volatile columns."""
+    """Key columns, then metrics (sorted), status and message, then the volatile columns.
+
+    Parameters
+    ----------
+    names : Iterable[str]
+        The table's columns.
+    key_columns : Sequence[str]
+        The campaign's key columns, after ``run`` and ``index``.
+
+    Returns
+    -------
+    list[str]
+        ``run``, ``index``, the key columns, any other column (sorted), the metrics (sorted),
+        ``status``, ``message`` and the volatile columns; only those present.
+    """
     names = list(names)
     first = ["run", "index", *key_columns]
     head = [n for n in first if n in names]
@@ -159,7 +240,28 @@ def finish(
     write_figures: Callable[[Path], list[Path]],
     store: PartialStore,
 ) -> list[Path]:
-    """Stage the finished campaign, move it into ``out``, then remove the partial folder."""
+    """Stage the finished campaign, move it into ``out``, then remove the partial folder.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    table : pyarrow.Table
+        The campaign's rows (``runs.parquet``).
+    summary : Mapping[str, object]
+        ``summary.json``.
+    info : Mapping[str, object]
+        ``campaign.json``.
+    write_figures : Callable[[Path], list[Path]]
+        Draws the figures into the folder it is given.
+    store : PartialStore
+        The partial folder, removed once the results are in place.
+
+    Returns
+    -------
+    list[Path]
+        The files written into ``out`` (figures under ``out/figures``).
+    """
     staging = atomic.make_staging(out)  # named after this process: cleanable if abandoned
     try:
         pq.write_table(table, staging / "runs.parquet")

@@ -33,7 +33,21 @@ VOLATILE_COLUMNS = (
 
 
 def flatten_metrics(metrics: Mapping[str, object], prefix: str = "metrics") -> dict[str, object]:
-    """``compute_metrics``' dict as ``metrics.<key>`` / ``metrics.<section>.<key>`` columns."""
+    """``compute_metrics``' dict as ``metrics.<key>`` / ``metrics.<section>.<key>`` columns.
+
+    Parameters
+    ----------
+    metrics : Mapping[str, object]
+        A run's metrics (nested sections; the top-level ``perturbation`` is skipped: the
+        same figures as the top level).
+    prefix : str
+        The column prefix.
+
+    Returns
+    -------
+    dict[str, object]
+        Column to value (lists of floats for arrays), in the metrics' units.
+    """
     flat: dict[str, object] = {}
     for key, value in metrics.items():
         if prefix == "metrics" and key == "perturbation":
@@ -58,7 +72,19 @@ def _worker_name() -> str:
 
 
 def run_task(task: Task) -> dict[str, object]:
-    """Run one task and return its row; a failing run is a row too (status and message)."""
+    """Run one task and return its row; a failing run is a row too (status and message).
+
+    Parameters
+    ----------
+    task : Task
+        The run: scenario, controller, overrides, key columns.
+
+    Returns
+    -------
+    dict[str, object]
+        ``run``, ``index``, the key columns, the ``metrics.*`` columns, ``status`` ("ok",
+        "unstable", "error"), ``message``, the times [s] and the ``worker``.
+    """
     row: dict[str, object] = {"run": task.key, "index": task.index, **task.columns}
     times = {"load_time_s": 0.0, "run_time_s": 0.0, "metrics_time_s": 0.0}
     start = time.perf_counter()
@@ -83,7 +109,20 @@ def run_task(task: Task) -> dict[str, object]:
 
 
 def failed_row(task: Task, message: str) -> dict[str, object]:
-    """The row of a task that never returned (its worker died too often, or it was lost)."""
+    """The row of a task that never returned (its worker died too often, or it was lost).
+
+    Parameters
+    ----------
+    task : Task
+        The run.
+    message : str
+        Why (its first line is kept).
+
+    Returns
+    -------
+    dict[str, object]
+        The key columns, status "error", the message, no times.
+    """
     return {
         "run": task.key,
         "index": task.index,

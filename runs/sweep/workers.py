@@ -71,7 +71,18 @@ def local_cluster_kwargs(workers: int) -> dict[str, Any]:
     """``distributed.LocalCluster`` arguments of a sweep's cluster, Dask's settings aside:
     ``workers`` single-threaded processes, every server on 127.0.0.1 (the dashboards on free
     ports), quiet logs. ``runs.sweep.cluster`` adds :func:`worker_config`; the throughput
-    benchmark compares it with the same cluster without."""
+    benchmark compares it with the same cluster without.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes.
+
+    Returns
+    -------
+    dict[str, Any]
+        Keyword arguments of ``LocalCluster``.
+    """
     return {
         "n_workers": workers,
         "threads_per_worker": 1,
@@ -89,6 +100,16 @@ def worker_config(base: dict[str, Any] | None = None) -> dict[str, Any]:
 
     Given to each nanny (``Nanny(config=...)``), whose worker processes start with it. A copy,
     so that leaving a ``dask.config.set`` block does not change it under a running nanny.
+
+    Parameters
+    ----------
+    base : dict[str, Any] or None
+        The configuration to copy; None: this process's Dask configuration.
+
+    Returns
+    -------
+    dict[str, Any]
+        The copy, with :data:`CLUSTER_CONFIG`'s keys set.
     """
     import dask
 
@@ -101,6 +122,11 @@ def settings_here() -> dict[str, object]:
     """This process's values of :data:`CLUSTER_CONFIG` (the trim variable: its environment's).
 
     Run on each worker (``client.run``) to see what a cluster's workers run with.
+
+    Returns
+    -------
+    dict[str, object]
+        ``MALLOC_TRIM_THRESHOLD_`` (None when unset) and each other key's value here.
     """
     import dask
 
@@ -112,7 +138,18 @@ def settings_here() -> dict[str, object]:
 
 
 def differences(settings: dict[str, object]) -> list[str]:
-    """``key=value`` of each setting (from :func:`settings_here`) that is not this module's."""
+    """``key=value`` of each setting (from :func:`settings_here`) that is not this module's.
+
+    Parameters
+    ----------
+    settings : dict[str, object]
+        A worker's :func:`settings_here` (durations compared as durations).
+
+    Returns
+    -------
+    list[str]
+        The settings that differ; [] when the worker runs with them all.
+    """
     from dask.utils import parse_timedelta
 
     def same(key: str, value: object) -> bool:
@@ -142,6 +179,11 @@ def dask_setup(server: Any) -> None:
     restarts it) and :func:`worker_config` for the worker. A worker (``--preload``): no
     statistical profiler. Any server: its monitors' periods from :data:`CLUSTER_CONFIG`, which
     is also set in this process's Dask configuration (what :func:`settings_here` reports).
+
+    Parameters
+    ----------
+    server : Any
+        The scheduler, nanny or worker Dask hands the hook.
     """
     import dask
     from distributed import Nanny, Worker
