@@ -37,6 +37,19 @@ UNITS = {"_m": "m", "_N": "N", "_Nm": "N m", "_Ns": "N s", "_Nms": "N m s", "_s"
 
 
 def unit(metric: str) -> str:
+    """The unit of a metric of metrics.json, from its name's suffix.
+
+    Parameters
+    ----------
+    metric : str
+        A metric's name, e.g. ``force_rms_N``.
+
+    Returns
+    -------
+    str
+        ``"m"``, ``"N"``, ``"N m"``, ``"N s"``, ``"N m s"``, ``"s"``, ``"N^2 s"``, ``"N/s"``;
+        ``"-"`` for a dimensionless one.
+    """
     for suffix, u in UNITS.items():
         if metric.endswith(suffix):
             return u
@@ -46,7 +59,22 @@ def unit(metric: str) -> str:
 
 
 def trial_rows(tuning: Tuning, study: Any) -> list[dict[str, object]]:
-    """The rows of ``trials.parquet`` (finished trials, by number)."""
+    """The rows of ``trials.parquet`` (finished trials, by number).
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning (its gains, objectives, constraints).
+    study : Any
+        The ``optuna.Study``.
+
+    Returns
+    -------
+    list[dict[str, object]]
+        Per complete or failed trial: its number, state, message, wall time [s], gains,
+        per-seed metrics, objectives and constraint values (in the metrics' units),
+        ``feasible`` and ``pareto``.
+    """
     from optuna.trial import TrialState
 
     front = {t.number for t in study.best_trials} if _complete(study) else set()
@@ -80,7 +108,20 @@ def _complete(study: Any) -> bool:
 
 
 def choose(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> Mapping[str, object] | None:
-    """The chosen trial's row: on the front, best in ``tuning.choose``; lowest number on ties."""
+    """The chosen trial's row: on the front, best in ``tuning.choose``; lowest number on ties.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    rows : Sequence[Mapping[str, object]]
+        :func:`trial_rows`.
+
+    Returns
+    -------
+    Mapping[str, object] or None
+        The row, or None when the front is empty.
+    """
     front = [r for r in rows if r["pareto"]]
     if not front:
         return None
@@ -94,6 +135,18 @@ def why_no_choice(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> str |
     Either no trial completed, or no complete trial met every constraint: then each
     constraint with the best value any complete trial reached (aggregated over the seeds as
     the tuning says, in the metric's unit) and the trial that reached it.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    rows : Sequence[Mapping[str, object]]
+        :func:`trial_rows`.
+
+    Returns
+    -------
+    str or None
+        The line, or None when a trial is chosen.
     """
     if choose(tuning, rows) is not None:
         return None
@@ -119,6 +172,22 @@ def why_no_choice(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> str |
 
 
 def best_toml(tuning: Tuning, best: Mapping[str, object], reference: Mapping | None) -> str:
+    """``best.toml``: the chosen trial's gains as overrides, its figures as comments.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    best : Mapping[str, object]
+        The chosen trial's row.
+    reference : Mapping or None
+        The default gains' trial (its ``values``: the objectives), if it was run.
+
+    Returns
+    -------
+    str
+        TOML text: ``"controllers.<name>.<gain>" = value`` lines after the comments.
+    """
     how = "mean" if tuning.aggregate == "mean" else "worst"
     lines = [
         f"# odin-sim tune {tuning.name}: trial {best['trial']} ({tuning.controller} on "
@@ -142,6 +211,20 @@ def best_toml(tuning: Tuning, best: Mapping[str, object], reference: Mapping | N
 
 
 def pareto_csv(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> str:
+    """``pareto.csv``: the front's trials, by the first objective.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    rows : Sequence[Mapping[str, object]]
+        :func:`trial_rows`.
+
+    Returns
+    -------
+    str
+        CSV text: trial, gains, objectives, constraints.
+    """
     first = f"objective.{next(iter(tuning.objectives))}"
     front = sorted((r for r in rows if r["pareto"]), key=lambda r: float(r[first]))
     names = ["trial", *(f"gain.{g.name}" for g in tuning.gains)]
@@ -162,6 +245,21 @@ def pareto_figure(
     best: Mapping[str, object] | None,
     reference: Mapping | None,
 ) -> None:
+    """``figures/pareto.png``: the trials' objectives, the front, the chosen and the default.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG to write (110 dpi).
+    tuning : Tuning
+        The tuning.
+    rows : Sequence[Mapping[str, object]]
+        :func:`trial_rows`.
+    best : Mapping[str, object] or None
+        The chosen row, if any.
+    reference : Mapping or None
+        The default gains' trial, if it was run.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -218,7 +316,25 @@ def pareto_figure(
 
 
 def write_outputs(tuning: Tuning, study: Any, out: Path, reference: Mapping | None) -> list[Path]:
-    """Write the four result files through a staging folder; return the paths written."""
+    """Write the four result files through a staging folder; return the paths written.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    study : Any
+        The ``optuna.Study``.
+    out : Path
+        The output folder.
+    reference : Mapping or None
+        The default gains' trial, if it was run.
+
+    Returns
+    -------
+    list[Path]
+        ``trials.parquet``, ``pareto.csv``, ``figures/pareto.png`` and, when a trial is
+        chosen, ``best.toml``, in ``out``.
+    """
     rows = trial_rows(tuning, study)
     best = choose(tuning, rows)
     staging = make_staging(out)

@@ -49,20 +49,52 @@ KEPT_METRICS = (
 
 @dataclass(frozen=True)
 class TuningResult:
-    """A finished (or resumed and finished) tuning."""
+    """A finished (or resumed and finished) tuning.
 
-    study: Any  # optuna.Study
-    executed: int  # trials run in this session [-]
-    failed: int  # failed trials, whole study [-]
-    wall_time_s: float  # this session [s]
+    Attributes
+    ----------
+    study : Any
+        The ``optuna.Study``.
+    executed : int
+        Trials run in this session [-].
+    failed : int
+        Failed trials, whole study [-].
+    wall_time_s : float
+        This session's wall time [s].
+    """
+
+    study: Any
+    executed: int
+    failed: int
+    wall_time_s: float
 
 
 def storage_url(out: Path) -> str:
+    """The study's SQLite URL in ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+
+    Returns
+    -------
+    str
+        ``sqlite:///<out>/study.sqlite3`` (absolute).
+    """
     return f"sqlite:///{(out / STUDY_FILE).resolve()}"
 
 
 def check_study_file(out: Path, resume: bool) -> None:
-    """UserError if ``--resume`` does not match the folder (before a cluster starts)."""
+    """UserError if ``--resume`` does not match the folder (before a cluster starts).
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    resume : bool
+        ``--resume``: the study file must exist (else it must not).
+    """
     path = out / STUDY_FILE
     if resume and not path.is_file():
         raise UserError(f"--resume: no study to continue ({path} does not exist)")
@@ -85,7 +117,27 @@ def _sampler(tuning: Tuning, asked: int = 0) -> Any:
 
 
 def open_study(tuning: Tuning, out: Path, resume: bool) -> Any:
-    """Create the study (``resume`` False) or reload it and check it is this tuning's."""
+    """Create the study (``resume`` False) or reload it and check it is this tuning's.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning (its name, objectives, sampler, SHA-256).
+    out : Path
+        The output folder of ``study.sqlite3``.
+    resume : bool
+        Reload the stored study.
+
+    Returns
+    -------
+    optuna.Study
+        The study.
+
+    Raises
+    ------
+    UserError
+        A resumed study made from another version of the tuning file.
+    """
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -111,6 +163,18 @@ def open_study(tuning: Tuning, out: Path, resume: bool) -> Any:
 
 
 def distributions(tuning: Tuning) -> dict[str, Any]:
+    """The search space of the tuning's gains.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+
+    Returns
+    -------
+    dict[str, Any]
+        Gain name to ``optuna.distributions.FloatDistribution(low, high, log)``.
+    """
     from optuna.distributions import FloatDistribution
 
     return {g.name: FloatDistribution(g.low, g.high, log=g.log) for g in tuning.gains}
@@ -118,7 +182,22 @@ def distributions(tuning: Tuning) -> dict[str, Any]:
 
 def trial_tasks(tuning: Tuning, number: int, params: Mapping[str, float] | None) -> list[Task]:
     """One campaign task per seed of trial ``number``; ``params`` None: the default gains
-    (the controller's, or its scenario table's: Table 2), as trial -1, the reference."""
+    (the controller's, or its scenario table's: Table 2), as trial -1, the reference.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+    number : int
+        The trial's number (-1: the reference).
+    params : Mapping[str, float] or None
+        The trial's gains, by name, in their units.
+
+    Returns
+    -------
+    list[Task]
+        One task per seed, in the tuning's seed order.
+    """
     base = [*tuning.base_overrides(), *(tuning.gain_overrides(params) if params else [])]
     return [
         Task(
@@ -141,14 +220,43 @@ def _metric(row: Mapping[str, object], name: str) -> float | None:
 
 
 def aggregate(values: Sequence[float], how: str, larger_is_worse: bool) -> float:
-    """Mean, or the worst value over the seeds."""
+    """Mean, or the worst value over the seeds.
+
+    Parameters
+    ----------
+    values : Sequence[float]
+        One value per seed, in the metric's unit.
+    how : str
+        ``"mean"`` or ``"worst"``.
+    larger_is_worse : bool
+        Which end is the worst.
+
+    Returns
+    -------
+    float
+        The aggregate, in the metric's unit.
+    """
     if how == "mean":
         return float(sum(values) / len(values))
     return float(max(values) if larger_is_worse else min(values))
 
 
 def score(tuning: Tuning, rows: Sequence[Mapping[str, object]]) -> dict[str, Any]:
-    """A trial's outcome from its per-seed rows: state, message, per-seed metrics, scores."""
+    """A trial's outcome from its per-seed rows: state, message, per-seed metrics, scores.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning (objectives, constraints, aggregate).
+    rows : Sequence[Mapping[str, object]]
+        The trial's rows, one per seed.
+
+    Returns
+    -------
+    dict[str, Any]
+        ``failed``, ``message``, ``per_seed`` metrics and, unless failed, ``values`` (the
+        aggregated objectives) and ``constraints`` (aggregated violations, <= 0 when met).
+    """
     names = dict.fromkeys(
         [*tuning.objectives, *(b.metric for b in tuning.constraints), *KEPT_METRICS]
     )
@@ -220,7 +328,22 @@ def _finished(study: Any) -> int:
 def evaluate_batch(
     client: Any, tuning: Tuning, trials: Sequence[tuple[int, Mapping[str, float] | None]]
 ) -> dict[int, list[dict]]:
-    """Run every seed of every (trial number, gains) on the cluster; rows per trial number."""
+    """Run every seed of every (trial number, gains) on the cluster; rows per trial number.
+
+    Parameters
+    ----------
+    client : Any
+        A ``distributed.Client``.
+    tuning : Tuning
+        The tuning.
+    trials : Sequence[tuple[int, Mapping[str, float] or None]]
+        (trial number, gains) pairs; None gains: the reference.
+
+    Returns
+    -------
+    dict[int, list[dict]]
+        Each trial's rows, in the tuning's seed order.
+    """
     from distributed import as_completed
 
     from odin_sim.runs.sweep.engine import submit_task, take_row
@@ -264,6 +387,11 @@ def run_tuning(
     resume : reload the stored study instead of creating it
     stream : where one line per batch goes (None: nowhere)
     on_batch : called with the number of trials told so far after each batch (tests)
+
+    Returns
+    -------
+    TuningResult
+        The study and this session's counts.
     """
     from optuna.trial import TrialState
 
