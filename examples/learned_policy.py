@@ -133,6 +133,16 @@ def _array(path: Path, arrays: dict, key: str, ndim: int) -> np.ndarray:
 def load_weights(path: str | os.PathLike) -> PolicyWeights:
     """The validated contents of the weights file ``path`` (an ``.npz``).
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` that ``tools/train_policy.py`` writes (read without pickles).
+
+    Returns
+    -------
+    PolicyWeights
+        The arrays as float64 (the observation indices as int64), the training record.
+
     Raises
     ------
     ControllerError
@@ -212,7 +222,21 @@ def load_weights(path: str | os.PathLike) -> PolicyWeights:
 
 def parameter_vector(weights: PolicyWeights, period_s: float) -> np.ndarray:
     """The kernel's constant vector (layout: :data:`HEADER`) of ``weights`` acting every
-    ``period_s`` [s]."""
+    ``period_s`` [s].
+
+    Parameters
+    ----------
+    weights : PolicyWeights
+        The network.
+    period_s : float
+        How often it acts [s] (rounded to whole control periods by the kernel).
+
+    Returns
+    -------
+    numpy.ndarray
+        [n_layers, activation, period_s], the layer widths, the observation indices and
+        scales, the wrench limit [N, N m], then each layer's W (row-major) and b.
+    """
     widths = [weights.observation_index.shape[0]] + [W.shape[0] for W in weights.weights]
     parts = [
         np.array(
@@ -231,7 +255,20 @@ def parameter_vector(weights: PolicyWeights, period_s: float) -> np.ndarray:
 
 def policy_action(weights: PolicyWeights, observation: np.ndarray) -> np.ndarray:
     """The deterministic action a (6,) ∈ [−1, 1] for an observation (18,) (numpy reference of
-    what the kernel computes; the trainer exports the network this function evaluates)."""
+    what the kernel computes; the trainer exports the network this function evaluates).
+
+    Parameters
+    ----------
+    weights : PolicyWeights
+        The network.
+    observation : numpy.ndarray
+        (18,) the environment's observation (``odin_sim.envs.env``: m, rad, m/s, rad/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        (6,) the normalized wrench a [-]; τ = a · ``wrench_limit`` [N, N m].
+    """
     h = np.asarray(observation, dtype=np.float64)[weights.observation_index]
     h = h * weights.observation_scale
     last = len(weights.weights) - 1
@@ -268,7 +305,15 @@ def env_observation(tick: np.ndarray, observation: np.ndarray) -> None:
     """The environment's observation (18) of a tick record: ``observation_into``, then what
     ``OdinEnv._observation`` does to it on a step that is not unstable (the angles clipped to
     the box; NaN passes, as through ``np.clip``; after an unstable step the episode ends, so
-    no action is taken on the environment's scrubbed observation)."""
+    no action is taken on the environment's scrubbed observation).
+
+    Parameters
+    ----------
+    tick : numpy.ndarray
+        (TICK_SIZE,) the tick record (``control.interface``).
+    observation : numpy.ndarray
+        (18,) receives the observation [m, rad, m/s, rad/s].
+    """
     observation_into(tick, np.empty((3, 3)), observation)
     for i in range(3):
         bound = math.pi / 2 if i == 1 else math.pi
@@ -283,7 +328,24 @@ def policy_tick(
     parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
 ) -> int:
     """τ (6) [N, N m] into ``out`` (held between evaluations); the action a into the sliding
-    slot. Returns ``KERNEL_BAD_PARAMETERS`` if the vector is not the header's length."""
+    slot. Returns ``KERNEL_BAD_PARAMETERS`` if the vector is not the header's length.
+
+    Parameters
+    ----------
+    parameters : numpy.ndarray
+        :func:`parameter_vector`.
+    state : numpy.ndarray
+        (STATE_SIZE,) ticks left until the next evaluation, then the held τ [N, N m].
+    tick : numpy.ndarray
+        (TICK_SIZE,) the tick record: dt [s] and the measured state are read.
+    out : numpy.ndarray
+        (OUT_SIZE,) receives τ [N, N m] and, at an evaluation, a [-] in the sliding slot.
+
+    Returns
+    -------
+    int
+        ``KERNEL_OK``, ``KERNEL_BAD_PARAMETERS`` or ``KERNEL_BAD_STATE``.
+    """
     if _expected_length(parameters) != parameters.shape[0]:
         return KERNEL_BAD_PARAMETERS
     if state.shape[0] != STATE_SIZE:
@@ -337,7 +399,20 @@ def policy_tick(
 
 @controller_kernel
 def policy_kernel(parameters, n_parameters, state, n_state, tick, out):
-    """The compiled kernel of :func:`policy_tick` (C signature of ``control.interface``)."""
+    """The compiled kernel of :func:`policy_tick` (C signature of ``control.interface``).
+
+    Parameters
+    ----------
+    parameters, state, tick, out : float64 pointer
+        The C arrays: the network's vector; the hold counter and τ; the tick record; τ, a.
+    n_parameters, n_state : int64
+        Their lengths (of ``parameters`` and ``state``).
+
+    Returns
+    -------
+    int64
+        :func:`policy_tick`'s status.
+    """
     return policy_tick(
         carray(parameters, (n_parameters,)),
         carray(state, (n_state,)),
@@ -352,6 +427,18 @@ def make_policy(weights: PolicyWeights, name: str = "Policy") -> Controller:
     Its one gain, ``period_s`` [s], defaults to the period the file was trained at. It tracks
     the region (the metrics measure the error beyond it) when it was trained on the error
     beyond the region (the file's ``reward_error``).
+
+    Parameters
+    ----------
+    weights : PolicyWeights
+        The network.
+    name : str
+        The controller's name.
+
+    Returns
+    -------
+    Controller
+        A compiled controller whose gains are ``period_s`` [s].
     """
 
     def check(gains: object) -> None:
