@@ -31,8 +31,8 @@ def cached_fuzzy_gain_surface(cache_dir: Path | None = None) -> FuzzyGainSurface
     Parameters
     ----------
     cache_dir : Path or None
-        The folder of the file; None: numba's cache folder (``NUMBA_CACHE_DIR``), and no file
-        at all when that is unset.
+        The folder of the file; None: numba's cache folder (``numba.config.CACHE_DIR``, which
+        ``common.numba_cache`` sets), and no file at all when that is empty.
 
     Returns
     -------

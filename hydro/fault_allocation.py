@@ -190,7 +190,8 @@ def fault_tolerant_allocation(
     slot : AllocationSlot
         The stage's constants, its cache updated when the known faults change.
     thrust_command : ndarray, shape (8,)
-        Receives the commands c [N], within the limits (0 for a known dead thruster).
+        Receives the commands c [N], within the limits (0 for a known dead or stuck
+        thruster, whose command has no effect).
     report : ndarray, shape (7,)
         Receives the wrench the allocator expects from c and the known faults [N, N m], and
         1 if τ is attainable, else 0.

@@ -128,7 +128,7 @@ class Distribution:
         ``"uniform"``, ``"direction"`` or ``"speed"`` (module docstring).
     low, high : tuple[float, ...]
         The range's ends, in the key's unit: per component (uniform); the norm's (speed);
-        the norm S in ``low`` (direction).
+        the norm S in both (direction).
     only : tuple[str, ...] or None
         The scenarios the key applies to (names or file stems); None: all.
     vector : bool
