@@ -10,13 +10,13 @@ Markdown file under ``docs/``, and ``README.md``) holds *generated blocks*::
 
 and the prose around them is written by hand. Each NAME is a renderer of one of the report
 tools (``tools/*_report.py``, their ``BLOCKS``); the campaigns' ``summary.md`` and
-``faults.md`` are generated whole (their ``FILES``).
+``faults.md``, and the learned policy's ``summary.md``, are generated whole (their ``files``).
 
     python tools/pages.py           rewrite every block and generated file from the data
     python tools/pages.py --check   exit 1 naming every page that differs (no writes)
 
-``tests/test_results_pages.py`` runs the check: a number in a page that is not the data's
-number fails it. The report tools that rerun simulations write the data; this writes the
+``tests/results/test_results_pages.py`` runs the check: a number in a page that is not the
+data's number fails it. The report tools that rerun simulations write the data; this writes the
 pages from it and runs no simulation.
 """
 
@@ -160,9 +160,11 @@ def _tools() -> list:
     """The report tools' modules, imported from this folder (tools/ is not installed)."""
     if str(TOOLS) not in sys.path:
         sys.path.insert(0, str(TOOLS))
+    import benchmark_report
     import campaign_report
     import fault_campaign_report
     import fault_report
+    import policy_report
     import report
     import sensing_report
     import survey_report
@@ -173,9 +175,11 @@ def _tools() -> list:
         campaign_report,
         fault_campaign_report,
         fault_report,
+        policy_report,
         sensing_report,
         survey_report,
         tuning_report,
+        benchmark_report,
     ]
 
 

@@ -14,10 +14,13 @@
    distance beyond the region, both controllers;
 4. ``DIR/env_returns.json``: the returns in the training environment on the trainer's
    evaluation seeds, of the weights and of the zero action (the floor to beat);
-5. ``DIR/summary.md``: the tables README quotes, also printed.
+5. ``DIR/summary.md``: every table of the data, also printed; then ``tools/pages.py``.
 
 ``--tables-only`` rewrites the tables and the figure from the kept files and runs nothing;
-``--no-campaign`` skips step 2 (the tables then read the kept campaign).
+``--no-campaign`` skips step 2 (the tables then read the kept campaign). ``BLOCKS`` renders
+README's "A learned policy" from the same data (the trainer's set-up and outcome, stored in
+the weights file, and the table of the region controller against the policy), and ``files``
+renders ``summary.md`` (``tools/pages.py``, which runs nothing).
 """
 
 from __future__ import annotations
@@ -124,6 +127,40 @@ METRICS = (
 )
 
 
+def _campaign_figures(rows: dict, scenario: str) -> dict[str, dict[str, dict[int, float]]]:
+    """Per controller (region_stsmc, Policy) and :data:`METRICS` key: seed → value, over the
+    campaign's runs of ``scenario`` that ended ok."""
+    per: dict[str, dict[str, dict[int, float]]] = {}
+    for controller in ("region_stsmc", "Policy"):
+        keep = [
+            i for i, (s, c, st) in enumerate(
+                zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
+            if s == scenario and _name(c) == controller and st == "ok"
+        ]  # fmt: skip
+        per[controller] = {
+            key: {rows["seed"][i]: float(rows[key][i]) for i in keep} for key, _, _ in METRICS
+        }
+    return per
+
+
+def paired(per: dict[str, dict[str, dict[int, float]]]) -> dict[str, float]:
+    """The paired seeds of :func:`_campaign_figures`: how many, in how many the policy spent
+    less thrust energy than region_stsmc, in how many that at no larger excess beyond the
+    region, and the median energy ratio policy / region_stsmc [-]."""
+    energy = per["region_stsmc"]["metrics.thruster_effort_sq"]
+    policy = per["Policy"]["metrics.thruster_effort_sq"]
+    excess = (per["region_stsmc"]["metrics.max_excess_m"], per["Policy"]["metrics.max_excess_m"])
+    common = sorted(set(energy) & set(policy))
+    return {
+        "seeds": len(common),
+        "less_energy": sum(policy[s] < energy[s] for s in common),
+        "less_energy_no_larger_excess": sum(
+            policy[s] < energy[s] and excess[1][s] <= excess[0][s] for s in common
+        ),
+        "median_energy_ratio": float(np.median([policy[s] / energy[s] for s in common])),
+    }
+
+
 def campaign_table(root: Path) -> str:
     """Per scenario and controller over the 50 seeds: median [min, max] of each figure, and
     the share of seeds in which the policy spent less thrust energy than region_stsmc."""
@@ -133,41 +170,23 @@ def campaign_table(root: Path) -> str:
     lines = [header, "|" + " --- |" * (3 + len(METRICS))]
     verdicts = []
     for scenario in scenarios:
-        per = {}
-        for controller in ("region_stsmc", "Policy"):
-            keep = [
-                i for i, (s, c, st) in enumerate(
-                    zip(rows["scenario"], rows["controller"], rows["status"], strict=True))
-                if s == scenario and _name(c) == controller and st == "ok"
-            ]  # fmt: skip
-            seeds = [rows["seed"][i] for i in keep]
+        per = _campaign_figures(rows, scenario)
+        for controller, figures in per.items():
             cells = []
-            per[controller] = {}
             for key, _, digits in METRICS:
-                values = np.array([rows[key][i] for i in keep], dtype=float)
-                per[controller][key] = dict(zip(seeds, values, strict=True))
+                values = np.array(list(figures[key].values()), dtype=float)
                 cells.append(
                     f"{np.median(values):.{digits}f} [{values.min():.{digits}f}, "
                     f"{values.max():.{digits}f}]"
                 )
-            lines.append(f"| {scenario} | {controller} | {len(keep)} | " + " | ".join(cells) + " |")
-        energy = "metrics.thruster_effort_sq"
-        excess = "metrics.max_excess_m"
-        common = sorted(set(per["region_stsmc"][energy]) & set(per["Policy"][energy]))
-        less_energy = sum(per["Policy"][energy][s] < per["region_stsmc"][energy][s] for s in common)
-        both = sum(
-            per["Policy"][energy][s] < per["region_stsmc"][energy][s]
-            and per["Policy"][excess][s] <= per["region_stsmc"][excess][s]
-            for s in common
-        )
-        ratio = np.median(
-            [per["Policy"][energy][s] / per["region_stsmc"][energy][s] for s in common]
-        )
+            runs = len(figures[METRICS[0][0]])
+            lines.append(f"| {scenario} | {controller} | {runs} | " + " | ".join(cells) + " |")
+        pairs = paired(per)
         verdicts.append(
             f"- {scenario}: the policy spent less thrust energy than region_stsmc in "
-            f"{less_energy} of {len(common)} paired seeds, less energy at no larger excess "
-            f"beyond the region in {both}; median energy ratio policy/region_stsmc "
-            f"{ratio:.2f}."
+            f"{pairs['less_energy']} of {pairs['seeds']} paired seeds, less energy at no larger "
+            f"excess beyond the region in {pairs['less_energy_no_larger_excess']}; median energy "
+            f"ratio policy/region_stsmc {pairs['median_energy_ratio']:.2f}."
         )
     return "\n".join(lines) + "\n\n" + "\n".join(verdicts)
 
@@ -242,6 +261,142 @@ def env_returns(root: Path) -> dict:
     return data
 
 
+def summary_page(root: Path) -> str:
+    """``summary.md``: the single runs' table, the campaign's, and the training env's returns."""
+    returns = json.loads((root / "env_returns.json").read_text())
+    return (
+        "Single runs (scenarios as shipped; window = the current's window):\n\n"
+        + case_table(root)
+        + "\n\nCampaign (examples/learned_policy_campaign.toml), median [min, max] over the "
+        "seeds, window figures:\n\n" + campaign_table(root) + "\n\n"
+        "In the training environment (StationKeeping-v0, the trainer's options), mean return "
+        f"over the {len(returns['seeds'])} evaluation seeds (higher is better): policy "
+        f"{returns['policy']['mean_return']:.0f}, zero action "
+        f"{returns['zero action']['mean_return']:.0f}.\n"
+    )
+
+
+def _grouped(value: float) -> str:
+    """A number rounded to an integer, its thousands grouped by spaces: 340 867."""
+    return f"{value:,.0f}".replace(",", " ")
+
+
+def _signed(value: float) -> str:
+    """A number rounded to an integer, with a true minus sign: −1119."""
+    return f"{value:.0f}".replace("-", "−")
+
+
+def _g(value: float) -> str:
+    """A number as written by hand: no trailing zeros (0.15, 2.5, 30)."""
+    return f"{value:g}"
+
+
+WEIGHTS = Path("examples/learned_policy.npz")
+"""The committed weights (``tools/train_policy.py``), under the repository root."""
+
+
+def training_block(context, folder: str) -> str:
+    """README's account of the training: the environment's options, the network, the steps
+    and wall time the budget gave, and the returns in the training environment, from the
+    weights file's ``training`` record and ``folder/env_returns.json``."""
+    path = context.repo / WEIGHTS
+    with np.load(path) as weights:
+        training = json.loads(str(weights["training"]))
+        activation = str(weights["hidden_activation"])
+        period = float(weights["period_s"])
+    options = training["env_options"]
+    hidden = training["hidden"]
+    returns = json.loads((context.results / folder / "env_returns.json").read_text())
+    rate = training["timesteps"] / training["train_wall_s"]
+    stopped = ", stopped by the time budget" if training["stopped_by_budget"] else ""
+    effort = "Σ(u_k/u_max)²/8" if options["reward_effort"] == "power" else "Σ(τ_i/τ_max)²/6"
+    error = "distance beyond the region" if options["reward_error"] == "region" else "distance"
+    direction = {"sphere": "in any direction", "horizontal": "in a horizontal direction"}[
+        options["current_direction"]
+    ]
+    return (
+        f"{training['algorithm']} ({training['library']}; {len(hidden)}×{hidden[0]} "
+        f"{ {'relu': 'ReLU'}.get(activation, activation) }) on "
+        f"`{training['env_id']}`: agent period {_g(options['control_period_s'])} s, start ≤ "
+        f"{_g(options['initial_offset_m'])} m from the point, constant current "
+        f"0–{_g(options['max_current_mps'])} m/s {direction}, "
+        f"{_g(options['duration_s'])} s episodes, reward per step −{_g(options['error_weight'])}"
+        f"·({error} [m]) − {_g(options['effort_weight'])}·{effort}. Seed {training['seed']}: "
+        f"{_grouped(training['timesteps'])} agent steps in {training['train_wall_s'] / 60:.0f} "
+        f"min ({rate:.0f} steps/s on the shared 2-core machine){stopped}. The exported weights "
+        f"(`{WEIGHTS.name}`, {path.stat().st_size / 1000:.0f} kB) act every {_g(period)} s. In "
+        f"the training environment, over its {len(returns['seeds'])} evaluation seeds, their "
+        f"mean return is {_signed(returns['policy']['mean_return'])} against "
+        f"{_signed(returns['zero action']['mean_return'])} for no thrust at all (higher is better; "
+        f"`env_returns.json`)."
+    )
+
+
+README_ROWS = (
+    ("station keeping / realistic sensing", ("station-keeping", "station-keeping-sensed")),
+    ("case (a) / realistic sensing", ("paper-constant", "paper-constant-sensed")),
+    (
+        "case (a), thruster 1 dead: blind / fault-tolerant",
+        ("paper-constant-fault-blind", "paper-constant-fault-tolerant"),
+    ),
+)
+"""README's single-run rows: a label and the two cases (of :data:`CASES`) it pairs."""
+README_CAMPAIGN = (("station-keeping", "station keeping"), ("paper-constant", "case (a)"))
+"""README's campaign rows: the scenario and its label."""
+
+
+def comparison_block(context, folder: str) -> str:
+    """README's table: the region controller against the policy over the current's window,
+    the distance beyond the region and the thrust energy, in the single runs and as the
+    campaign's medians; then the paired seeds of each campaign."""
+    root = context.results / folder
+    lines = [
+        "| case (scenario as shipped) | region_stsmc beyond r [m] | its energy ∫Σu² [N² s] "
+        "| policy beyond r [m] | its energy [N² s] |",
+        "|" + " --- |" * 5,
+    ]
+    for label, cases in README_ROWS:
+        runs = [json.loads((root / c / "metrics.json").read_text())["runs"] for c in cases]
+        cells = []
+        for controller in ("region_stsmc", "Policy"):
+            cells.append(" / ".join(f"{r[controller]['max_excess_m']:.3f}" for r in runs))
+            cells.append(" / ".join(_grouped(r[controller]["thruster_effort_sq"]) for r in runs))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    rows = _campaign_rows(root)
+    verdicts = []
+    for scenario, label in README_CAMPAIGN:
+        per = _campaign_figures(rows, scenario)
+        seeds = len(per["Policy"]["metrics.max_excess_m"])
+        cells = []
+        for controller in ("region_stsmc", "Policy"):
+            excess = np.median(list(per[controller]["metrics.max_excess_m"].values()))
+            energy = np.median(list(per[controller]["metrics.thruster_effort_sq"].values()))
+            cells += [f"{excess:.3f}", _grouped(energy)]
+        lines.append(f"| {seeds} seeds, {label} (median) | " + " | ".join(cells) + " |")
+        pairs = paired(per)
+        verdicts.append(
+            f"on {label} the policy spent less thrust energy than region_stsmc in "
+            f"{pairs['less_energy']} of {pairs['seeds']}, at no larger excess in "
+            f"{pairs['less_energy_no_larger_excess']}"
+        )
+    return "\n".join(lines) + "\n\nPaired seeds of the campaigns: " + "; ".join(verdicts) + "."
+
+
+BLOCKS = {"policy-training": training_block, "policy-comparison": comparison_block}
+"""README's generated blocks of the learned policy (``tools/pages.py``)."""
+
+RESULTS = Path("learned_policy")
+"""The data's folder under ``docs/results``."""
+
+
+def files(results: Path) -> dict[Path, str]:
+    """``learned_policy/summary.md``, from its data (``tools/pages.py``)."""
+    root = results / RESULTS
+    return (
+        {root / "summary.md": summary_page(root)} if (root / "env_returns.json").is_file() else {}
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the cases and the campaign, write the figure and the tables; the exit status."""
     args = sys.argv[1:] if argv is None else argv
@@ -262,22 +417,17 @@ def main(argv: list[str] | None = None) -> int:
             return status
     if not tables_only:
         env_returns(root)
-    returns = json.loads((root / "env_returns.json").read_text())
     energy_figure(root)
-    text = (
-        "Single runs (scenarios as shipped; window = the current's window):\n\n"
-        + case_table(root)
-        + "\n\nCampaign (examples/learned_policy_campaign.toml), median [min, max] over the "
-        "seeds, window figures:\n\n" + campaign_table(root) + "\n\n"
-        "In the training environment (StationKeeping-v0, the trainer's options), mean return "
-        f"over the {len(returns['seeds'])} evaluation seeds (higher is better): policy "
-        f"{returns['policy']['mean_return']:.0f}, zero action "
-        f"{returns['zero action']['mean_return']:.0f}.\n"
-    )
+    text = summary_page(root)
     write_text(root / "summary.md", text)
     print(text)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    status = main()
+    if status == 0:  # README's blocks from the new data (tools/pages.py, beside this file)
+        import pages
+
+        status = pages.main([])
+    raise SystemExit(status)

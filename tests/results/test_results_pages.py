@@ -1,7 +1,8 @@
 """The documentation's results are the data's: every generated page equals its rendering.
 
 ``tools/pages.py`` renders the tables and figure links of the results pages (and README's
-claims table) from the committed data under ``docs/results/``. Here every page is rendered
+claims table, its learned-policy section and its Gymnasium throughput) from the committed data
+under ``docs/results/``. Here every page is rendered
 again and compared with the committed text, so a number in a page that is not the data's
 number fails; and a change in the data, or in a page, is shown to be seen.
 """
@@ -51,9 +52,11 @@ def test_every_renderer_is_used_and_every_results_page_is_generated(
     assert used == set(pages.renderers()), "renderers no page uses, or blocks of no renderer"
     for name in RESULTS_PAGES:
         assert ROOT / name in expected, f"{name} holds no generated block"
-    assert "claims" in pages.block_names((ROOT / "README.md").read_text())
+    readme = pages.block_names((ROOT / "README.md").read_text())
+    assert {"claims", "policy-training", "policy-comparison", "envs-throughput"} <= set(readme)
     summaries = sorted((ROOT / "docs/results/campaigns").glob("*/summary.md"))
-    assert summaries and all(path in expected for path in summaries)
+    summaries.append(ROOT / "docs/results/learned_policy/summary.md")
+    assert all(path in expected for path in summaries)
 
 
 def test_a_number_changed_in_a_page_is_caught(expected: dict[Path, str]) -> None:
@@ -77,6 +80,36 @@ def test_a_number_changed_in_the_data_changes_the_pages(tmp_path: Path) -> None:
         text = page.read_text()
         changed = pages.render_page(text, pages.Context(results, page))
         assert changed != text, f"{name} does not follow the data"
+
+
+def _scaled(path: Path, keys: tuple[str, ...], factor: float) -> None:
+    """Multiply the JSON number at ``keys`` in ``path`` by ``factor``."""
+    data = json.loads(path.read_text())
+    node = data
+    for key in keys[:-1]:
+        node = node[key]
+    node[keys[-1]] *= factor
+    path.write_text(json.dumps(data))
+
+
+@pytest.mark.parametrize(
+    ("file", "keys"),
+    [
+        ("benchmarks/envs.json", ("steps_per_s", "N=64", "median")),
+        ("benchmarks/envs.json", ("load_before", 0)),
+        ("learned_policy/env_returns.json", ("zero action", "mean_return")),
+        ("learned_policy/station-keeping/metrics.json", ("runs", "Policy", "max_excess_m")),
+    ],
+)
+def test_readmes_figures_follow_their_data(tmp_path: Path, file: str, keys: tuple) -> None:
+    """README's Gymnasium throughput and learned-policy figures are rendered, not pasted."""
+    results = tmp_path / "results"
+    shutil.copytree(ROOT / "docs/results", results)
+    _scaled(results / file, keys, 1.5)
+    page = ROOT / "README.md"
+    text = page.read_text()
+    assert pages.render_page(text, pages.Context(ROOT / "docs/results", page)) == text
+    assert pages.render_page(text, pages.Context(results, page)) != text, f"{file} {keys}"
 
 
 def test_figure_links_point_at_the_data(expected: dict[Path, str]) -> None:
