@@ -1,7 +1,7 @@
 # The documentation site: `pip install '.[docs]'`, then `mkdocs serve -a 127.0.0.1:8000` (the
 # local preview) or `mkdocs build --strict` (what .ci/run checks: no broken link, no missing
 # reference, built offline). The results pages' tables are rendered from docs/results/ by
-# tools/pages.py and checked by tests/test_results_pages.py.
+# tools/pages.py and checked by tests/results/test_results_pages.py.
 site_name: odin-sim
 site_description: A MuJoCo simulation of the spherical ODIN AUV and a check of the region-boundary super-twisting controller's claims
 docs_dir: docs
@@ -81,6 +81,7 @@ nav:
       - Sensor models and the estimator: sensing.md
       - Thruster faults: how-to/faults.md
       - Long missions: how-to/long-missions.md
+      - The Gymnasium environments: how-to/gymnasium.md
   - Results:
       - results/index.md
       - The paper's comparison: results/paper.md

@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 from odin_sim.runs.cli import build_parser
+from tests.support.markdown import fenced
 from tests.support.paths import REPO
 
 README = (REPO / "README.md").read_text(encoding="utf-8")
@@ -17,18 +18,7 @@ README = (REPO / "README.md").read_text(encoding="utf-8")
 
 def _fenced(language: str) -> list[str]:
     """The bodies of README's fenced blocks of this language ("" for none)."""
-    blocks, body, inside = [], [], None
-    for line in README.splitlines(keepends=True):
-        if line.startswith("```"):
-            if inside is None:
-                inside, body = line[3:].strip(), []
-            else:
-                if inside == language:
-                    blocks.append("".join(body))
-                inside = None
-        elif inside is not None:
-            body.append(line)
-    return blocks
+    return fenced(README, language)
 
 
 def test_readme_is_a_front_page() -> None:
