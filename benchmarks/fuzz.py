@@ -76,14 +76,16 @@ class Tally:
         the second run is the first's twin) for its allocation peak."""
         start = time.perf_counter()
         try:
-            outcome = run()
+            result = run()
+            outcome, defects = result.kind, [f"breach: {b}" for b in result.breaches]
         except Exception as exc:  # a defect: counted, the first example kept
-            first = re.sub(r"\S*/case\.toml", "<case>", (str(exc).splitlines() or [""])[0])[:160]
-            label = f"{type(exc).__name__}: {first}"
-            self.failures[label] += 1
-            self.examples.setdefault(label, example)
-            outcome = "failure"
+            outcome, defects = "failure", [f"{type(exc).__name__}: {exc}"]
         elapsed = time.perf_counter() - start
+        if defects:
+            first = re.sub(r"\S*/case\.toml", "<case>", (defects[0].splitlines() or [""])[0])
+            self.failures[first[:160]] += 1
+            self.examples.setdefault(first[:160], example)
+            outcome = "failure"
         self.outcomes[outcome] += 1
         if outcome == "refused":
             if elapsed > self.slowest_refusal_s:

@@ -20,9 +20,10 @@ allocate or loop without bound.
 The property (:func:`scenario_outcome`, :func:`campaign_outcome`, ...): the input loads and
 its dry run (``runs.loop.dry_run``) builds finite loop inputs; or it is refused with one
 ``ScenarioError``/``UserError`` line that starts with the file and says what was expected.
-Any other exception, or a NumPy warning, is a failure.
-``tests/runs/config/test_fuzz_inputs.py`` runs a
-fixed-seed profile; ``benchmarks/fuzz.py`` runs 10 000 cases per kind.
+Each helper returns an :class:`Outcome`: what happened, and every breach of the property it
+saw, for the caller to assert empty. Any other exception, or a NumPy warning, propagates (a
+failure too). ``tests/runs/config/test_fuzz_inputs.py`` runs a fixed-seed profile;
+``benchmarks/fuzz.py`` runs 10 000 cases per kind.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import re
 import tomllib
 import warnings
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
@@ -45,6 +47,7 @@ from odin_sim.runs.errors import MESSAGE_CHARS
 
 __all__ = [
     "Accepted",
+    "Outcome",
     "campaign_outcome",
     "campaigns",
     "cli_argvs",
@@ -496,13 +499,28 @@ _WHOLE_FILE = re.compile(r"invalid TOML|cannot read|expected at most \d+ bytes")
 _EXPECTATION = re.compile(r"expected|missing|unknown|invalid TOML|cannot read|no such|not a")
 
 
-def check_refusal(message: str, source: Path | str) -> None:
-    """The refusal contract: one line (of readable length), starting with the file, saying
-    what was expected."""
-    assert "\n" not in message and len(message.splitlines()) == 1, repr(message)
-    assert len(message) <= MESSAGE_CHARS + 40, len(message)
-    assert message.startswith(str(source)), (message, source)
-    assert _EXPECTATION.search(message), message
+@dataclass(frozen=True)
+class Outcome:
+    """What one fuzzed input did: ``kind`` ("accepted", "refused" or, for the CLI, "help")
+    and ``breaches``, every breach of the property seen (empty: the property holds)."""
+
+    kind: str
+    breaches: tuple[str, ...] = ()
+
+
+def refusal_breaches(message: str, source: Path | str) -> list[str]:
+    """The refusal contract's breaches (empty: it holds): one line of readable length,
+    starting with the file, saying what was expected."""
+    breaches = []
+    if "\n" in message or len(message.splitlines()) != 1:
+        breaches.append(f"not one line: {message!r}")
+    if len(message) > MESSAGE_CHARS + 40:
+        breaches.append(f"{len(message)} characters, more than {MESSAGE_CHARS + 40}: {message!r}")
+    if not message.startswith(str(source)):
+        breaches.append(f"does not start with the file {source}: {message!r}")
+    if not _EXPECTATION.search(message):
+        breaches.append(f"says no expectation: {message!r}")
+    return breaches
 
 
 def _strict():
@@ -527,9 +545,10 @@ def scenario_outcome(
     overrides: tuple[str, ...] = (),
     dry: bool = True,
     max_ticks: int | None = None,
-) -> str:
-    """Load the scenario file (with ``overrides``): "accepted" (and its dry run is finite) or
-    "refused" (one clean line); anything else raises."""
+) -> Outcome:
+    """Load the scenario file (with ``overrides``): "accepted" (its dry run finite, or a
+    breach) or "refused" (one clean line naming the file and the field, or a breach); any
+    other exception propagates."""
     from odin_sim.runs.config.scenario import ScenarioError, load_scenario
 
     context = _strict()
@@ -537,14 +556,17 @@ def scenario_outcome(
         try:
             scenario = load_scenario(path, overrides)
         except ScenarioError as exc:
-            check_refusal(str(exc), exc.source)
-            assert exc.source == str(path.resolve()) or exc.source == str(path), exc.source
-            assert exc.field is not None or _WHOLE_FILE.match(exc.reason), str(exc)
-            return "refused"
+            breaches = refusal_breaches(str(exc), exc.source)
+            if exc.source not in (str(path.resolve()), str(path)):
+                breaches.append(f"names the file {exc.source}, not {path}")
+            if exc.field is None and not _WHOLE_FILE.match(exc.reason):
+                breaches.append(f"names no field: {exc}")
+            return Outcome("refused", tuple(breaches))
         if dry:
             bad = dry_run_defects(scenario, controller, max_ticks)
-            assert not bad, f"non-finite loop inputs {bad} for an accepted scenario"
-        return "accepted"
+            if bad:
+                return Outcome("accepted", (f"non-finite loop inputs {bad} for an accepted file",))
+        return Outcome("accepted")
     finally:
         context.__exit__(None, None, None)
 
@@ -611,7 +633,7 @@ def overrides_tables() -> st.SearchStrategy[dict]:
     return table()
 
 
-def overrides_outcome(path: Path, scenario: str, controller: str) -> str:
+def overrides_outcome(path: Path, scenario: str, controller: str) -> Outcome:
     """Read the overrides file and load a shipped scenario with it (see
     :func:`scenario_outcome`)."""
     from odin_sim.runs.config.overrides import OverridesFileError, read_overrides_file
@@ -622,8 +644,7 @@ def overrides_outcome(path: Path, scenario: str, controller: str) -> str:
         try:
             overrides = read_overrides_file(path)
         except OverridesFileError as exc:
-            check_refusal(str(exc), path)
-            return "refused"
+            return Outcome("refused", tuple(refusal_breaches(str(exc), path)))
     finally:
         context.__exit__(None, None, None)
     return scenario_outcome(resolve_scenario(scenario), controller, tuple(overrides), dry=True)
@@ -718,9 +739,9 @@ def campaigns() -> st.SearchStrategy[dict]:
     return _campaign_table()
 
 
-def campaign_outcome(path: Path) -> str:
+def campaign_outcome(path: Path) -> Outcome:
     """Load the campaign: "accepted" (its run count within the limits, its first runs loading
-    as scenarios) or "refused" (one clean line)."""
+    as scenarios) or "refused" (one clean line); with the breaches seen."""
     from odin_sim.common.limits import MAX_GRID_COMBINATIONS, MAX_RUNS
     from odin_sim.runs.config.campaign import CampaignError, load_campaign
     from odin_sim.runs.config.overrides import OverridesFileError
@@ -731,15 +752,22 @@ def campaign_outcome(path: Path) -> str:
         try:
             campaign = load_campaign(path)
         except (CampaignError, OverridesFileError) as exc:
-            check_refusal(str(exc), path.resolve())
+            breaches = refusal_breaches(str(exc), path.resolve())
             if isinstance(exc, CampaignError):
-                assert exc.field is not None or _WHOLE_FILE.match(exc.reason), str(exc)
-            return "refused"
-        assert campaign.run_count() <= MAX_RUNS
-        assert len(campaign.combinations()) <= MAX_GRID_COMBINATIONS
+                if exc.field is None and not _WHOLE_FILE.match(exc.reason):
+                    breaches.append(f"names no field: {exc}")
+            return Outcome("refused", tuple(breaches))
+        breaches = []
+        if campaign.run_count() > MAX_RUNS:
+            breaches.append(f"{campaign.run_count()} runs accepted, more than {MAX_RUNS}")
+        if len(campaign.combinations()) > MAX_GRID_COMBINATIONS:
+            breaches.append(
+                f"{len(campaign.combinations())} grid combinations accepted, more than "
+                f"{MAX_GRID_COMBINATIONS}"
+            )
         for task in itertools.islice(campaign.tasks(), 3):
             load_scenario(task.scenario, task.overrides)
-        return "accepted"
+        return Outcome("accepted", tuple(breaches))
     finally:
         context.__exit__(None, None, None)
 
@@ -826,8 +854,9 @@ def tunings() -> st.SearchStrategy[dict]:
     return _tuning_table()
 
 
-def tuning_outcome(path: Path) -> str:
-    """Load the tuning: "accepted" (its trials and runs within the limits) or "refused"."""
+def tuning_outcome(path: Path) -> Outcome:
+    """Load the tuning: "accepted" (its trials and runs within the limits, its gain bounds
+    finite) or "refused" (one clean line); with the breaches seen."""
     from odin_sim.common.limits import MAX_RUNS, MAX_TUNING_TRIALS
     from odin_sim.runs.config.tuning import TuningError, load_tuning
 
@@ -836,13 +865,21 @@ def tuning_outcome(path: Path) -> str:
         try:
             tuning = load_tuning(path)
         except TuningError as exc:
-            check_refusal(str(exc), path.resolve())
-            return "refused"
-        assert tuning.trials <= MAX_TUNING_TRIALS and tuning.batch <= MAX_TUNING_TRIALS
-        assert tuning.trials * len(tuning.seeds) <= MAX_RUNS
-        for g in tuning.gains:
-            assert math.isfinite(g.low) and math.isfinite(g.high), g
-        return "accepted"
+            return Outcome("refused", tuple(refusal_breaches(str(exc), path.resolve())))
+        breaches = []
+        if tuning.trials > MAX_TUNING_TRIALS or tuning.batch > MAX_TUNING_TRIALS:
+            breaches.append(
+                f"{tuning.trials} trials in batches of {tuning.batch} accepted, more than "
+                f"{MAX_TUNING_TRIALS}"
+            )
+        if tuning.trials * len(tuning.seeds) > MAX_RUNS:
+            breaches.append(f"{tuning.trials * len(tuning.seeds)} runs accepted, over {MAX_RUNS}")
+        breaches += [
+            f"gain bounds not finite: {g}"
+            for g in tuning.gains
+            if not (math.isfinite(g.low) and math.isfinite(g.high))
+        ]
+        return Outcome("accepted", tuple(breaches))
     finally:
         context.__exit__(None, None, None)
 
@@ -941,9 +978,10 @@ def cli_argvs(files: Mapping[str, Path]) -> st.SearchStrategy[list[str]]:
     return _argv(files)
 
 
-def cli_outcome(argv: list[str], out: Path, capsys) -> str:
+def cli_outcome(argv: list[str], out: Path, capsys) -> Outcome:
     """Run ``odin-sim argv`` with its work stubbed (:class:`Accepted`): "accepted", "help", or
-    "refused" (exit 2, one ``odin-sim: error:`` line, nothing on stdout, ``out`` not made)."""
+    "refused" (exit 2, one ``odin-sim: error:`` line, nothing on stdout, ``out`` not made);
+    with the breaches seen."""
     from odin_sim.runs import cli
 
     context = _strict()
@@ -952,18 +990,23 @@ def cli_outcome(argv: list[str], out: Path, capsys) -> str:
             status = cli.main(argv)
         except Accepted:
             capsys.readouterr()
-            return "accepted"
+            return Outcome("accepted")
     finally:
         context.__exit__(None, None, None)
     captured = capsys.readouterr()
     if status == 0 and any(a in ("-h", "--help") for a in argv):
-        return "help"
-    assert status == 2, (status, captured.err)
+        return Outcome("help")
+    breaches = []
+    if status != 2:
+        breaches.append(f"exit status {status}, expected 2: {captured.err!r}")
     lines = captured.err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("odin-sim: error: "), captured.err
-    assert "Traceback" not in captured.err and captured.out == "", captured
-    assert not out.exists(), f"{out} written by a refused command"
-    return "refused"
+    if len(lines) != 1 or not lines[0].startswith("odin-sim: error: "):
+        breaches.append(f"stderr is not one 'odin-sim: error:' line: {captured.err!r}")
+    if "Traceback" in captured.err or captured.out != "":
+        breaches.append(f"a traceback, or output on stdout: {captured!r}")
+    if out.exists():
+        breaches.append(f"{out} written by a refused command")
+    return Outcome("refused", tuple(breaches))
 
 
 def cli_files(folder: Path) -> dict[str, Path]:

@@ -5,7 +5,8 @@ file kind; the strategies and the property are in ``tests/support/fuzz_inputs.py
 ``benchmarks/fuzz.py`` runs 10 000 cases per kind. The property: a case loads and its dry run
 builds finite loop inputs, or it is refused with one line naming the file, the field and the
 expectation (exit 2 from the CLI, nothing written); never a traceback, a NumPy warning or a
-hang (the deadline, far above the 1 s a refusal is allowed, only catches a hang).
+hang (the deadline, far above the 1 s a refusal is allowed, only catches a hang). Each helper
+returns what it saw (:class:`tests.support.fuzz_inputs.Outcome`); each test asserts it.
 """
 
 from __future__ import annotations
@@ -45,6 +46,14 @@ def folder(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("fuzz")
 
 
+def holds(outcome: fz.Outcome, *kinds: str) -> bool:
+    """The property: an expected kind of outcome, and no breach of the contract."""
+    return outcome.kind in kinds and not outcome.breaches
+
+
+FILE_KINDS = ("accepted", "refused")
+
+
 def _write(folder: Path, table: dict, stem: str = "case") -> Path:
     case = folder / f"{next(_counter)}"
     case.mkdir()
@@ -57,7 +66,8 @@ def _write(folder: Path, table: dict, stem: str = "case") -> Path:
 @given(case=fz.scenarios())
 def test_scenario_files(case, folder):
     table, controller = case
-    fz.scenario_outcome(_write(folder, table), controller)
+    outcome = fz.scenario_outcome(_write(folder, table), controller)
+    assert holds(outcome, *FILE_KINDS), outcome
 
 
 @pytest.mark.parametrize(("key", "base"), fz.edge_cases())
@@ -65,7 +75,8 @@ def test_every_number_at_its_edges(key, base, folder):
     """Not drawn: every numeric scenario key at NaN, ±inf, subnormal, huge, 0, -1 and 1e11."""
     for value in fz.edge_values(key):
         table = fz.mutate(fz.shipped_scenarios()[base], [("set", key, value)])
-        fz.scenario_outcome(_write(folder, table), "region_stsmc", max_ticks=1000)
+        outcome = fz.scenario_outcome(_write(folder, table), "region_stsmc", max_ticks=1000)
+        assert holds(outcome, *FILE_KINDS), (value, outcome)
 
 
 @fuzz(150)
@@ -74,19 +85,22 @@ def test_overrides_files(table, case, folder):
     scenario_table, controller = case
     del scenario_table  # the shipped scenario it applies to is drawn below
     name = sorted(fz.shipped_scenarios())[len(table) % len(fz.shipped_scenarios())]
-    fz.overrides_outcome(_write(folder, table), name, controller)
+    outcome = fz.overrides_outcome(_write(folder, table), name, controller)
+    assert holds(outcome, *FILE_KINDS), outcome
 
 
 @fuzz(200)
 @given(table=fz.campaigns())
 def test_campaign_files(table, folder):
-    fz.campaign_outcome(_write(folder, table))
+    outcome = fz.campaign_outcome(_write(folder, table))
+    assert holds(outcome, *FILE_KINDS), outcome
 
 
 @fuzz(200)
 @given(table=fz.tunings())
 def test_tuning_files(table, folder):
-    fz.tuning_outcome(_write(folder, table))
+    outcome = fz.tuning_outcome(_write(folder, table))
+    assert holds(outcome, *FILE_KINDS), outcome
 
 
 @fuzz(250)
@@ -96,10 +110,11 @@ def test_cli_argv(data, folder, monkeypatch, capsys):
     fz.cli_stubs(monkeypatch.setattr)
     argv = data.draw(fz.cli_argvs(files))
     try:
-        fz.cli_outcome(argv, files["out"], capsys)
+        outcome = fz.cli_outcome(argv, files["out"], capsys)
     finally:
         for out in (files["out"], files["out_sub"]):
             shutil.rmtree(out, ignore_errors=True)  # an accepted sweep made it (empty)
+    assert holds(outcome, "accepted", "help", "refused"), outcome
 
 
 _FILES: dict[Path, dict[str, Path]] = {}

@@ -34,7 +34,8 @@ from tests.support import fuzz_inputs as fz
 def _refused(name: str, *overrides: str) -> ScenarioError:
     with pytest.raises(ScenarioError) as info:
         load_scenario(name, list(overrides))
-    fz.check_refusal(str(info.value), info.value.source)
+    breaches = fz.refusal_breaches(str(info.value), info.value.source)
+    assert not breaches, breaches
     return info.value
 
 
