@@ -17,6 +17,7 @@ Every input file is read the same way and every mistake in one is said the same 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -224,8 +225,24 @@ def flatten(table: Mapping, prefix: str = "", leaf=lambda _v: False) -> dict[str
     return flat
 
 
+_CONTROL = re.compile(r"[\x00-\x08\x0a-\x1f\x7f]")
+"""The characters a TOML basic string cannot hold as they are (tab can): written \\uXXXX."""
+
+
 def toml_value(value: object) -> str:
-    """``value`` as a TOML literal, for ``--set``-style overrides (TypeError if it has none)."""
+    """``value`` as a TOML literal, for ``--set``-style overrides (TypeError if it has none).
+
+    Parameters
+    ----------
+    value : bool, int, float, str, or a list or tuple of them
+        A leaf of a TOML table (a table itself has no literal here: an override is a leaf).
+
+    Returns
+    -------
+    str
+        Its literal, which ``tomllib`` reads back equal: NaN and ±inf as ``nan``/``inf``, a
+        string's backslash and quote escaped, its control characters as ``\\uXXXX``.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -237,7 +254,8 @@ def toml_value(value: object) -> str:
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return '"' + _CONTROL.sub(lambda m: f"\\u{ord(m.group()):04x}", escaped) + '"'
     if isinstance(value, list | tuple):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"no TOML literal for {value!r}")

@@ -43,6 +43,7 @@ from pathlib import Path
 from hypothesis import strategies as st
 
 from odin_sim.runs.config.scenario import SCENARIO_DIR
+from odin_sim.runs.config.toml import toml_value
 from odin_sim.runs.errors import MESSAGE_CHARS
 
 __all__ = [
@@ -63,36 +64,20 @@ __all__ = [
 
 # --------------------------------------------------------------------------- TOML writing
 
-_MUST_ESCAPE = re.compile(r'["\\\x00-\x08\x0a-\x1f\x7f]')
-
-
-def _string(text: str) -> str:
-    """A TOML basic string."""
-    return '"' + _MUST_ESCAPE.sub(lambda m: f"\\u{ord(m.group()):04x}", text) + '"'
-
 
 def _key(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _string(key)
+    """A TOML key: bare when it may be, else a quoted string."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else toml_value(key)
 
 
 def _value(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return _string(value)
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_value(v) for v in value) + "]"
+    """A TOML value: inline tables and arrays here (an array may hold tables, ``[[faults]]``),
+    every leaf by the project's one writer (``runs.config.toml.toml_value``)."""
     if isinstance(value, Mapping):
         return "{" + ", ".join(f"{_key(str(k))} = {_value(v)}" for k, v in value.items()) + "}"
-    raise TypeError(f"no TOML for {value!r}")
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    return toml_value(value)
 
 
 def to_toml(table: Mapping[str, object]) -> str:

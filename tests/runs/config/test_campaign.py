@@ -140,6 +140,7 @@ n = 3
         True,
         "water",
         'a "quoted" \\ text',
+        "control\ncharacters\x00\x1f\x7f and a\ttab",
         [0.1, -2.0, 3.5],
         math.inf,
         -math.inf,
