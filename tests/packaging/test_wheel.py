@@ -5,8 +5,9 @@ The other tests import the package from the checkout (or from an install made fr
 pass shipped files by their checkout paths, so they cannot see a file the wheel leaves out
 (the shipped tunings were missing from it once). These tests build the wheel from a copy of
 the sources with the installed build backend (offline: ``setuptools`` is a test dependency),
-compare its contents with the package folders, then install it non-editable into a folder of
-its own and run the CLI from a folder outside the checkout.
+compare its contents with the package folders (the build warning of no folder left out of
+the packages), then install it non-editable into a folder of its own and run the CLI from a
+folder outside the checkout.
 """
 
 from __future__ import annotations
@@ -54,10 +55,13 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     dist = tmp_path_factory.mktemp("dist")
     build = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--no-build-isolation",
-         "--quiet", "-w", str(dist)],
+         "--verbose", "-w", str(dist)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert build.returncode == 0, build.stderr
+    # setuptools' warning that a folder Python can import is not a listed package (the data
+    # folders of odin_sim.runs were, at every build): the packages and their data agree.
+    assert "absent from the `packages` configuration" not in build.stdout + build.stderr
     (built,) = dist.glob("odin_sim-*.whl")
     return built
 
