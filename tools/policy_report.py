@@ -373,13 +373,18 @@ def comparison_block(context, folder: str) -> str:
             energy = np.median(list(per[controller]["metrics.thruster_effort_sq"].values()))
             cells += [f"{excess:.3f}", _grouped(energy)]
         lines.append(f"| {seeds} seeds, {label} (median) | " + " | ".join(cells) + " |")
-        pairs = paired(per)
-        verdicts.append(
-            f"on {label} the policy spent less thrust energy than region_stsmc in "
-            f"{pairs['less_energy']} of {pairs['seeds']}, at no larger excess in "
-            f"{pairs['less_energy_no_larger_excess']}"
-        )
+        verdicts.append(_readme_verdict(label, paired(per)))
     return "\n".join(lines) + "\n\nPaired seeds of the campaigns: " + "; ".join(verdicts) + "."
+
+
+def _readme_verdict(label: str, pairs: dict[str, float]) -> str:
+    """README's words for one campaign's paired seeds (:func:`paired`)."""
+    less, seeds = pairs["less_energy"], pairs["seeds"]
+    both = pairs["less_energy_no_larger_excess"]
+    return (
+        f"on {label} the policy spent less thrust energy than region_stsmc in {less} of "
+        f"{seeds}, at no larger excess in {both}"
+    )
 
 
 BLOCKS = {"policy-training": training_block, "policy-comparison": comparison_block}
