@@ -73,6 +73,7 @@ nav:
       - Departures from the printed paper: concepts/departures.md
   - How-to guides:
       - Write a controller: how-to/controller.md
+      - Add a stage to the loop: adding-a-stage.md
       - Scenarios, overrides and the CLI: how-to/scenarios.md
       - Campaigns: how-to/campaigns.md
       - Run on a cluster: how-to/cluster.md

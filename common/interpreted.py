@@ -9,6 +9,7 @@ interpreted too (the independent reference of ``tests/runs/loop/test_closed_loop
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 from typing import Any
 
@@ -16,3 +17,24 @@ from typing import Any
 def interpreted(kernel: Any) -> Callable:
     """``kernel.py_func`` for a numba dispatcher, ``kernel`` itself for a plain function."""
     return getattr(kernel, "py_func", kernel)
+
+
+def rebound(kernel: Any, **names: Callable) -> Callable:
+    """``kernel``'s Python function with some of the global names it calls bound to others.
+
+    The same code run by the interpreter with other implementations of the functions it
+    calls: how a loop written once (``hydro.stepping.physics_steps``, the closed loop's chunk
+    of ``runs.loop.driver``) is also the reference loop. Each name must be a global the
+    function uses (a misspelt one would silently change nothing): ``ValueError`` otherwise.
+    """
+    function = interpreted(kernel)
+    unknown = sorted(set(names) - set(function.__code__.co_names))
+    if unknown:
+        raise ValueError(f"rebound: {function.__name__} uses no global named {unknown}")
+    return types.FunctionType(
+        function.__code__,
+        {**function.__globals__, **names},
+        function.__name__,
+        function.__defaults__,
+        function.__closure__,
+    )

@@ -13,7 +13,7 @@ may not allocate (``np.empty``, ``np.zeros``, array expressions) or return an ar
 kernel fails to compile with an error that names the allocation. It may call an ordinary
 ``@njit`` kernel that allocates and frees its own arrays (the fault-tolerant allocator's rare
 refactorizations, the sensing estimator), as long as no new array crosses back. Work arrays
-come from the caller instead (``runs.loop.closed_loop.LoopScratch``).
+come from the caller instead (the records between stages, ``runs.loop.pipeline``).
 
 Arrays handed to a lean kernel are owned by the caller, which keeps them alive for the call:
 the closed loop's records and buffers are made in Python before the loop starts.

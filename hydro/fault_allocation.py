@@ -203,7 +203,7 @@ def allocation_stage(
 def _blind_allocation_stage(time_s, tau, slot, thrust_command, report):
     """numba's :func:`allocation_stage` of a :class:`BlindAllocationSlot`: the blind
     allocator, from a lean function (no reference counting, as the ideal measurement's
-    overload in ``runs.loop.closed_loop``)."""
+    overload in ``runs.loop.stages``)."""
     if getattr(slot, "instance_class", None) is not BlindAllocationSlot:
         return None
 

@@ -2,10 +2,13 @@
 
 Two interchangeable ways to apply the hydrodynamic forces (``hydro.forces``):
 
-- compiled (default): a numba loop computes the forces into ``qfrc_applied`` and calls
-  MuJoCo's C ``mj_step`` directly (``common.mujoco_c``), a few microseconds per step;
-- reference (``compiled=False``): a Python ``mjcb_passive`` callback adds the same forces, in
-  the same code run by the interpreter, to ``qfrc_passive`` at every force evaluation. It
+- compiled (default): the plant's step loop (``hydro.stepping.physics_steps``, compiled)
+  computes the forces into ``qfrc_applied`` and calls MuJoCo's C ``mj_step`` directly
+  (``common.mujoco_c``), a few microseconds per step;
+- reference (``compiled=False``): the same step loop run as Python over MuJoCo's Python
+  ``mj_step`` (``hydro.stepping.reference_steps``), the forces taken out of it: a Python
+  ``mjcb_passive`` callback adds the same forces, in the same code run by the interpreter,
+  to ``qfrc_passive`` at every force evaluation. It
   works with every integrator (RK4 included) and is what the tests compare the compiled path
   against. ``mujoco.set_mjcb_passive`` is one slot for the whole process: the callback is set
   for the duration of ``step`` and removed afterwards, so only one reference simulator steps
@@ -19,49 +22,24 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from numba import njit, typeof
+from numba import typeof
 
 from odin_sim.common import mujoco_log
 from odin_sim.common import validation as check
 from odin_sim.common.frames import euler_from_quat_wxyz, quat_to_rotation, quat_wxyz_from_euler
 from odin_sim.common.interpreted import interpreted
-from odin_sim.common.mujoco_c import addresses, mj_step
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, CurrentSampler, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients
 from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
+from odin_sim.hydro.stepping import mujoco_state, physics_steps, reference_steps
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-
-
-@njit(cache=True)
-def step_open_loop(
-    model_address: int,
-    data_address: int,
-    n_steps: int,
-    first_index: int,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    qfrc_applied: np.ndarray,
-    current_velocity: np.ndarray,
-    current_acceleration: np.ndarray,
-    coeffs: np.ndarray,
-) -> None:
-    """Advance ``n_steps`` physics steps with the hydro forces, thrust commands held."""
-    force = np.empty(6)
-    for i in range(n_steps):
-        k = first_index + i
-        hydro_generalized_force(
-            qpos, qvel, current_velocity[k], current_acceleration[k], coeffs, force
-        )
-        for j in range(6):
-            qfrc_applied[j] = force[j]
-        mj_step(model_address, data_address)
 
 
 class Simulator:
@@ -108,6 +86,8 @@ class Simulator:
                 if self.model.actuator_dyntype[k] == mujoco.mjtDyn.mjDYN_FILTEREXACT:
                     self.model.actuator_dyntype[k] = mujoco.mjtDyn.mjDYN_FILTER
         self.data = mujoco.MjData(self.model)
+        self._mujoco = mujoco_state(self.model, self.data)  # views: valid while data lives
+        self._force = np.empty(6)  # the step loop's work array
         self.current: Current = (
             require_current("current", current) if current is not None else NoCurrent()
         )
@@ -214,19 +194,10 @@ class Simulator:
         n_steps = check.integer("n_steps", n_steps, ge=0)
         self._ensure_current((self._steps_taken + n_steps + 1) * self._current_subdivision)
         if self.compiled:
-            model_address, data_address = addresses(self.model, self.data)
-            step_open_loop(
-                model_address,
-                data_address,
-                n_steps,
-                self._steps_taken,
-                self.data.qpos,
-                self.data.qvel,
-                self.data.qfrc_applied,
-                self._current_velocity,
-                self._current_acceleration,
-                self.coefficients,
-            )
+            physics_steps(
+                self._mujoco, self.coefficients, self._current_velocity,
+                self._current_acceleration, self._steps_taken, n_steps, self._force,
+            )  # fmt: skip
         else:
             self._step_reference(n_steps)
         self._steps_taken += n_steps
@@ -259,8 +230,10 @@ class Simulator:
         self.data.qfrc_applied[:] = 0.0
         mujoco.set_mjcb_passive(passive)
         try:
-            for _ in range(n_steps):
-                mujoco.mj_step(self.model, self.data)
+            reference_steps(self.model, self.data)(
+                self._mujoco, self.coefficients, self._current_velocity,
+                self._current_acceleration, self._steps_taken, n_steps, np.empty(6),
+            )  # fmt: skip
         finally:
             mujoco.set_mjcb_passive(None)
 

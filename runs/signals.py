@@ -15,8 +15,8 @@ keeps.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from dataclasses import dataclass, fields
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -61,6 +61,8 @@ class RunSignals:
     nu_measured_truth : (N, 6) the true value of what ``nu_measured`` measures: ν over ground,
         or relative to the water with ``velocity_feedback = "water"``; None when not recorded
     first_row : index in the run of row 0 (0 for a whole run; a chunk's first row)
+    diagnostics : (N, ...) arrays by name: the diagnostic outputs of the loop's stages
+        (``runs.loop.pipeline``: a stage's ``outputs``); empty for the shipped stage list
     """
 
     time_s: np.ndarray
@@ -84,6 +86,7 @@ class RunSignals:
     fault_onset_s: float = float("nan")
     nu_measured_truth: np.ndarray | None = None
     first_row: int = 0
+    diagnostics: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:
@@ -179,6 +182,7 @@ class SignalCollector:
         self._scalars: dict[str, object] = {}
         self._rows = 0
         self._whole: RunSignals | None = None
+        self._diagnostics: dict[str, np.ndarray] = {}
 
     def update(self, chunk: RunSignals) -> None:
         if self._rows == 0 and chunk.first_row == 0 and chunk.n_samples == self._n:
@@ -190,6 +194,12 @@ class SignalCollector:
             self._aliases: dict[str, str] = {}  # a field that is another's array (kept once)
             for f in fields(chunk):
                 value = getattr(chunk, f.name)
+                if f.name == "diagnostics":
+                    self._diagnostics = {
+                        name: np.zeros((self._n, *array.shape[1:]), array.dtype)
+                        for name, array in value.items()
+                    }
+                    continue
                 same = [n for n in self._arrays if getattr(chunk, n) is value]
                 if isinstance(value, np.ndarray) and same:
                     self._aliases[f.name] = same[0]
@@ -205,6 +215,8 @@ class SignalCollector:
         for name, array in self._arrays.items():
             if array is not None:
                 array[first : first + count] = getattr(chunk, name)
+        for name, array in self._diagnostics.items():
+            array[first : first + count] = chunk.diagnostics[name]
         self._rows += count
 
     def signals(self) -> RunSignals:
@@ -215,7 +227,10 @@ class SignalCollector:
             raise ValueError(f"SignalCollector: {self._rows} of {self._n} rows received")
         aliased = {name: self._arrays[of] for name, of in self._aliases.items()}
         return RunSignals(  # type: ignore[arg-type]
-            **self._arrays, **aliased, **{**self._scalars, "first_row": 0}
+            **self._arrays,
+            **aliased,
+            **{**self._scalars, "first_row": 0},
+            diagnostics=self._diagnostics,
         )
 
 
@@ -239,9 +254,10 @@ def row_slice(signals: RunSignals, rows: slice) -> RunSignals:
             f.name: value[start:stop] if isinstance(value, np.ndarray) else value
             for f in fields(signals)
             for value in (getattr(signals, f.name),)
-            if f.name != "first_row"
+            if f.name not in ("first_row", "diagnostics")
         },
         first_row=signals.first_row + start,
+        diagnostics={name: a[start:stop] for name, a in signals.diagnostics.items()},
     )
 
 
@@ -272,5 +288,7 @@ def downsampled(signals: RunSignals, rate_hz: float) -> RunSignals:
             f.name: value[rows] if isinstance(value, np.ndarray) else value
             for f in fields(signals)
             for value in (getattr(signals, f.name),)
-        }
+            if f.name != "diagnostics"
+        },
+        diagnostics={name: array[rows] for name, array in signals.diagnostics.items()},
     )

@@ -1,1 +1,1 @@
-"""The closed loop: its records, stages, the chunk driver and ``run``."""
+"""The closed loop: its records, stages, the one stage list, the chunk driver and ``run``."""

@@ -18,7 +18,7 @@ import pytest
 
 from odin_sim.common.mujoco_timers import timers_off
 from odin_sim.runs.config.scenario import load_scenario
-from odin_sim.runs.loop import closed_loop
+from odin_sim.runs.loop import driver
 from odin_sim.runs.loop.closed_loop import drive, make_simulator, prepare
 from odin_sim.runs.signals import SignalCollector
 
@@ -66,7 +66,7 @@ def test_the_signals_are_the_same_with_mujocos_timers_on(scenario, monkeypatch) 
         return collector.signals(), _step_time(simulator.data)[0]
 
     switched, switched_duration = signals()
-    monkeypatch.setattr(closed_loop, "timers_off", contextlib.nullcontext)  # the default timer
+    monkeypatch.setattr(driver, "timers_off", contextlib.nullcontext)  # the default timer
     timed, timed_duration = signals()
     assert switched_duration == 0.0 and timed_duration > 0.0  # the two runs differ in that
     np.testing.assert_array_equal(switched.eta, timed.eta)

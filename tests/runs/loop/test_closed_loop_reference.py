@@ -69,6 +69,8 @@ def test_compiled_loop_equals_reference(controller: str) -> None:
             assert (math.isnan(a) and math.isnan(b)) or a == b, field.name
         elif field.name == "region":  # the scenario's region object (None: point controller)
             assert a is b, field.name
+        elif field.name == "diagnostics":  # the stages' diagnostic outputs (none shipped)
+            assert a == {} and b == {}, field.name
         else:
             assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True), field.name
     worst = max(differences, key=differences.get)

@@ -47,6 +47,7 @@ FORMS = [
     ["sensing.mode=realistic", "thrusters.allocator=box_qp"],
 ]
 NOTICE = "compiling the simulation kernels"
+LOOP_INDEX = "driver.closed_loop_chunk_*-*.nbi"  # the stage list's loop (runs.loop.driver)
 
 CHILD = r"""
 import json, sys
@@ -156,9 +157,9 @@ def test_the_predicted_loop_types_are_those_of_a_real_run(overrides: list[str]) 
     scenario = load_scenario("station-keeping", [*SHORT, *overrides])
     simulator = closed_loop.make_simulator(scenario)
     prepared = closed_loop.prepare(scenario, "smc", simulator)
-    schedule, sensing = prepared.inputs(0, 10)
+    schedule, slots = prepared.chunk_inputs(0, 10)
     arguments = closed_loop.loop_arguments(
-        simulator, prepared, schedule, sensing, 0, 10, closed_loop.allocate_scratch(),
+        simulator, prepared, schedule, slots, 0, 10, closed_loop.allocate_scratch(),
         closed_loop.allocate_outputs(10),
     )  # fmt: skip
     real = tuple(typeof(value) for value in arguments)
@@ -203,7 +204,7 @@ def test_run_says_so_once_when_cold_and_not_when_warm(cache: Path, tmp_path: Pat
 
 
 def test_compare_compiles_in_its_workers_and_says_so_once(cache: Path, tmp_path: Path) -> None:
-    _forget(cache, "closed_loop.closed_loop_chunk-*.nbi")
+    _forget(cache, LOOP_INDEX)
     _forget(cache, "stsmc.stsmc_kernel-*.nbi")
     argv = [
         "compare", "station-keeping", *_sets(), "--out", str(tmp_path / "out"), "-j", "2",
@@ -217,7 +218,7 @@ def test_compare_compiles_in_its_workers_and_says_so_once(cache: Path, tmp_path:
     assert "the stsmc controller" in notices[0] and "the smc controller" not in notices[0]
     assert report["compiled"] == []  # the workers compiled, not this process
     compilers = {line.split()[0] for line in log.read_text().splitlines()
-                 if line.split()[1] == "closed_loop_chunk"}  # fmt: skip
+                 if line.split()[1].startswith("closed_loop_chunk")}  # fmt: skip
     assert len(compilers) == 1, log.read_text()  # by one worker, not by each
     assert (tmp_path / "out" / "comparison.rrd").is_file()
     _report, stderr = _odin_sim(cache, tmp_path, *argv)
@@ -277,7 +278,7 @@ def test_sweep_and_tune_say_so_once_for_their_workers(
     path.write_text(CAMPAIGN if command == "sweep" else TUNING)
     _forget(cache, "smc.smc_kernel-*.nbi")
     if command == "sweep":
-        _forget(cache, "closed_loop.closed_loop_chunk-*.nbi")  # and the box_qp form: never made
+        _forget(cache, LOOP_INDEX)  # and the box_qp form: never made
     argv = [command, str(path), "--out", str(tmp_path / "out"), "--workers", "2"]
     _report, stderr = _odin_sim(cache, tmp_path, *argv)
     notices = _notices(stderr)
