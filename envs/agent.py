@@ -2,7 +2,7 @@
 and an allocation slot that passes eight thrusts through.
 
 The environments do not simulate a plant of their own. Each agent step is one control tick of
-the project's closed loop (``runs.loop.closed_loop``: the same stages, in the same order), with
+the project's closed loop (``runs.loop.pipeline.STAGES``, the same stages in the same order), with
 the agent in the controller's place:
 
 - :data:`AGENT` is a controller plug-in (``control.interface``) whose kernel copies the first

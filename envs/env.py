@@ -240,7 +240,7 @@ class OdinEnv(gym.Env):
 
     def _flagged(self) -> bool:
         """Whether MuJoCo flagged a NaN/Inf/huge state or control (it then resets and carries
-        on, ``runs.loop.closed_loop._check_stable``)."""
+        on, ``runs.loop.driver._check_stable``)."""
         counts = self._warnings  # MuJoCo's counts, a view of mjWarningStat.number
         return any(counts[k] > 0 for k in UNSTABLE_WARNINGS)
 

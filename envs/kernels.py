@@ -1,28 +1,29 @@
 """The compiled agent step: one control tick of the closed loop, cut where the agent acts.
 
-``runs.loop.closed_loop.closed_loop_chunk`` runs, per tick k: true state, measurement and
-reference (the tick record), then the controller, the allocation, the thrusters, the record of
-row k and the physics steps to tick k + 1. An agent step is the same sequence cut after the
-tick record, so that the agent sees tick k's measurement before it acts:
+The closed loop runs, per tick k, the stage list ``runs.loop.pipeline.STAGES``: true state,
+measurement and reference (the tick record), then the controller, the allocation, the
+thrusters, the record of row k and the physics steps to tick k + 1. An agent step is that
+list cut after :data:`OBSERVED_AFTER` (``runs.loop.driver.split_loop``: the tick record is
+complete), so that the agent sees tick k's measurement before it acts. Nothing here restates
+the order of the stages; a stage added to the list runs in the environments too:
 
-- :func:`observe` (at reset, and at a chunk's first tick): true state, measurement, reference
-  of tick k, and the observation made from them;
-- :func:`act`: the agent's controller (``envs.agent.AGENT``), the allocation, the thrusters,
-  the record of row k and the physics steps, then :func:`observe` of tick k + 1 when it lies in
-  the chunk (else :data:`NEEDS_INPUTS`: the caller fetches the next chunk's inputs and
-  observes).
+- :func:`observe` (at reset, and at a chunk's first tick): the first part of tick k, and the
+  observation made from its records;
+- :func:`act`: the rest of tick k with the agent's controller (``envs.agent.AGENT``), then
+  :func:`observe` of tick k + 1 when it lies in the chunk (else :data:`NEEDS_INPUTS`: the
+  caller fetches the next chunk's inputs and observes).
 
-Every stage is the loop's own function (imported from ``runs.loop.closed_loop``), called on
-the loop's own records, so an episode of constant actions is a ``run`` of the constant
-controller bit for bit (tested). :func:`fleet_act` steps N vehicles in one call, in parallel
-(numba ``prange``; each vehicle its own MuJoCo model and data, MuJoCo's C ``mj_step`` runs
-without the GIL).
+Both parts are the loop's own compiled chunk function (one tick of it), on the loop's own
+records and slots, so an episode of constant actions is a ``run`` of the constant controller
+bit for bit (tested). :func:`fleet_act` steps N vehicles in one call, in parallel (numba
+``prange``; each vehicle its own MuJoCo model and data, MuJoCo's C ``mj_step`` runs without
+the GIL).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from llvmlite import ir
@@ -32,24 +33,16 @@ from numba.extending import intrinsic, overload
 from odin_sim.control.interface import TICK_ETA, TICK_NU, TICK_P_D, TICK_V_D
 from odin_sim.control.kinematics import rotation_matrix_into
 from odin_sim.envs.agent import DirectThrustSlot  # also registers its allocation stage
-from odin_sim.hydro.fault_allocation import BlindAllocationSlot, allocation_stage
+from odin_sim.hydro.fault_allocation import BlindAllocationSlot
 from odin_sim.hydro.sensing.stage import SensorNoise
-from odin_sim.runs.loop.closed_loop import (
+from odin_sim.hydro.stepping import MuJoCoState
+from odin_sim.runs.loop.driver import loop_of, split_loop
+from odin_sim.runs.loop.records import (
     ControllerSlot,
     IdealSensing,
     LoopOutputs,
-    LoopScratch,
-    MuJoCoState,
     Plant,
     Schedule,
-    control_stage,
-    measure,
-    physics_steps,
-    record,
-    record_allocation,
-    reference,
-    thruster_stage,
-    true_state,
 )
 
 OBSERVATION_SIZE = 18
@@ -63,18 +56,91 @@ NEEDS_INPUTS = -1
 UNSTABLE = -2
 """Status of :func:`act`: MuJoCo's state is not finite after the physics steps."""
 
+OBSERVED_AFTER = "reference"
+"""The stage after which the agent observes and acts (the tick record is then complete)."""
+LOOP = loop_of()
+"""The closed loop of ``runs.loop.pipeline.STAGES``: its records, slots and their order."""
+_OBSERVED, _ACTED = split_loop(OBSERVED_AFTER)
+observed_part = _OBSERVED.compiled
+"""The stages of a tick up to :data:`OBSERVED_AFTER` (the loop's chunk function, compiled)."""
+acted_part = _ACTED.compiled
+"""The stages of a tick after :data:`OBSERVED_AFTER`."""
+pack_slots = LOOP.pack_slots
+"""The loop's slots tuple from the slots by name (``runs.loop.driver.Loop.pack_slots``)."""
+_RECORD = {name: k for k, name in enumerate(LOOP.records)}
+_ROTATION, _TRUTH, _TICK = _RECORD["rotation"], _RECORD["truth"], _RECORD["tick"]
+_CONTROL_OUT = _RECORD["control_out"]
+_NO_DIAGNOSTICS = ()
+
 
 class AgentIO(NamedTuple):
-    """What the agent step exchanges with Python besides the loop's records."""
+    """What the agent step exchanges with Python besides the loop's records.
 
-    limits: np.ndarray  # (14,) τ_max (6) [N, N m], u_max (8) [N]
-    observation: np.ndarray  # (OBSERVATION_SIZE,)
-    measures: np.ndarray  # (MEASURE_SIZE,)
+    Attributes
+    ----------
+    limits : np.ndarray
+        (14,) τ_max (6) [N, N m], then u_max (8) [N].
+    observation : np.ndarray
+        (:data:`OBSERVATION_SIZE`,) the observation (units there).
+    measures : np.ndarray
+        (:data:`MEASURE_SIZE`,) the reward's measures (units there).
+    """
+
+    limits: np.ndarray
+    observation: np.ndarray
+    measures: np.ndarray
+
+
+def rows_of(arrays: Any, i: int) -> Any:
+    """Row ``i`` of each array of ``arrays`` (a tuple or a NamedTuple of arrays), as the same
+    kind of tuple: one vehicle's records among the fleet's stacked ones (views, no copy).
+
+    Parameters
+    ----------
+    arrays : tuple or NamedTuple of np.ndarray
+        Arrays of one first dimension, N [vehicles].
+    i : int
+        The row [vehicle].
+
+    Returns
+    -------
+    tuple or NamedTuple of np.ndarray
+        ``arrays[k][i]`` for each k, of the type of ``arrays``.
+    """
+    views = [array[i] for array in arrays]
+    return type(arrays)(*views) if hasattr(arrays, "_fields") else tuple(views)
+
+
+@overload(rows_of)
+def _rows_of(arrays, i):
+    """numba's :func:`rows_of`: one ``arrays[k][i]`` per item (a heterogeneous tuple is
+    indexed by constants only), made for the tuple's length."""
+    items = "".join(f"arrays[{k}][i], " for k in range(len(arrays.types)))
+    kind = getattr(arrays, "instance_class", None)
+    namespace: dict[str, object] = {"kind": kind}
+    made = f"kind({items})" if kind is not None else f"({items})"
+    exec(f"def rows(arrays, i):\n    return {made}\n", namespace)
+    return namespace["rows"]
 
 
 @njit(cache=True, _nrt=False)
 def observation_into(tick: np.ndarray, R: np.ndarray, observation: np.ndarray) -> None:
-    """The observation (:data:`OBSERVATION_SIZE`) from the tick record; ``R`` (3, 3) work."""
+    """The observation (:data:`OBSERVATION_SIZE`) from the tick record; ``R`` (3, 3) work.
+
+    Parameters
+    ----------
+    tick : np.ndarray
+        The tick record (``control.interface.TICK_SIZE``,): measured η [m, rad] and ν [m/s,
+        rad/s], p_d [m], v_d [m/s].
+    R : np.ndarray
+        (3, 3) work array, overwritten with the measured attitude's rotation body → W.
+    observation : np.ndarray
+        (:data:`OBSERVATION_SIZE`,) written: η, ν, Rᵀ(p_d − p) [m], v_d [m/s].
+
+    Returns
+    -------
+    None
+    """
     eta = tick[TICK_ETA : TICK_ETA + 6]
     rotation_matrix_into(eta[3], eta[4], eta[5], R)
     for i in range(6):
@@ -90,14 +156,45 @@ def observation_into(tick: np.ndarray, R: np.ndarray, observation: np.ndarray) -
 
 @njit(cache=True)
 def observe(
-    sensing, mj: MuJoCoState, schedule: Schedule, row: int, scratch: LoopScratch, io: AgentIO
+    kernel,
+    slots: tuple,
+    mj: MuJoCoState,
+    plant: Plant,
+    schedule: Schedule,
+    row: int,
+    records: tuple,
+    out: LoopOutputs,
+    io: AgentIO,
 ) -> None:
-    """Tick ``row``'s record (true state, measurement, reference) and the agent's observation."""
-    R, truth, tick = scratch.rotation, scratch.truth, scratch.tick
-    true_state(mj.qpos, mj.qvel, R, truth)
-    step = row * schedule.steps_per_tick
-    measure(truth, R, schedule.current_velocity, step, sensing, scratch.estimate, tick)
-    reference(schedule, row, tick)
+    """The stages of tick ``row`` up to :data:`OBSERVED_AFTER`, and the agent's observation.
+
+    Parameters
+    ----------
+    kernel : the agent's controller kernel (``envs.agent.AGENT_KERNEL``)
+    slots : tuple
+        The loop's slots (``runs.loop.driver.Loop.slot_names``' order).
+    mj : MuJoCoState
+        The vehicle's MuJoCo state (``hydro.stepping.mujoco_state``).
+    plant : Plant
+        B (6, 8) and the hydro coefficients.
+    schedule : Schedule
+        The chunk's timing and inputs.
+    row : int
+        The tick's row of the chunk.
+    records : tuple
+        The loop's records between its stages (``Loop.allocate_records``).
+    out : LoopOutputs
+        The chunk's signal rows.
+    io : AgentIO
+        Written: the observation, and the true position error p − p_d (3,) [m] into
+        ``measures[0:3]``.
+
+    Returns
+    -------
+    None
+    """
+    observed_part(kernel, slots, mj, plant, schedule, row, 1, records, out, _NO_DIAGNOSTICS)
+    truth, tick, R = records[_TRUTH], records[_TICK], records[_ROTATION]
     for i in range(3):
         io.measures[i] = truth[i] - schedule.p_d[row, i]
     observation_into(tick, R, io.observation)  # R is not read again before the next tick
@@ -106,33 +203,36 @@ def observe(
 @njit(cache=True)
 def act(
     kernel,
-    controller: ControllerSlot,
-    sensing,
-    thrusters,
-    allocation,
+    slots: tuple,
     mj: MuJoCoState,
     plant: Plant,
     schedule: Schedule,
     row: int,
-    scratch: LoopScratch,
+    records: tuple,
     out: LoopOutputs,
     io: AgentIO,
 ) -> int:
-    """The rest of tick ``row`` with the agent's action (in ``controller.parameters``), its
-    physics steps, and :func:`observe` of tick ``row + 1`` if it is in the chunk.
+    """The rest of tick ``row`` with the agent's action (in the controller slot's parameters),
+    its physics steps, and :func:`observe` of tick ``row + 1`` if it is in the chunk.
 
-    Returns 0, :data:`NEEDS_INPUTS`, :data:`UNSTABLE`, or the kernel's non-zero status.
+    Parameters
+    ----------
+    kernel, slots, mj, plant, schedule, row, records, out : as :func:`observe`
+    io : AgentIO
+        Read: the limits τ_max [N, N m] and u_max [N]; written: the efforts [-] into
+        ``measures[3:5]``, and the next observation.
+
+    Returns
+    -------
+    int
+        0, :data:`NEEDS_INPUTS`, :data:`UNSTABLE`, or the kernel's non-zero status.
     """
-    truth, tick, control_out = scratch.truth, scratch.tick, scratch.control_out
-    thrust_command, report = scratch.thrust_command, scratch.report
-    status = control_stage(kernel, controller, tick, control_out)
+    status, _ = acted_part(
+        kernel, slots, mj, plant, schedule, row, 1, records, out, _NO_DIAGNOSTICS
+    )
     if status != 0:
         return status
-    allocation_stage(tick[0], control_out, allocation, thrust_command, report)
-    thruster_stage(tick[0], thrust_command, thrusters, mj.ctrl)
-    record(row, truth, tick, control_out, thrust_command, mj.act, plant.configuration, out)
-    record_allocation(row, report, out)
-    physics_steps(mj, plant, schedule, row * schedule.steps_per_tick, scratch.force)
+    control_out = records[_CONTROL_OUT]
     wrench, power = 0.0, 0.0
     for i in range(6):
         wrench += (control_out[i] / io.limits[i]) ** 2
@@ -148,7 +248,7 @@ def act(
             return UNSTABLE
     if row + 1 >= schedule.time_s.shape[0]:
         return NEEDS_INPUTS
-    observe(sensing, mj, schedule, row + 1, scratch, io)
+    observe(kernel, slots, mj, plant, schedule, row + 1, records, out, io)
     return 0
 
 
@@ -182,12 +282,44 @@ MJ_ARRAYS = ("qpos", "qvel", "qfrc_applied", "ctrl", "act")
 column 7 is the address of ``warning[0].number``)."""
 UNSTABLE_WARNINGS = (5, 4, 3, 6)
 """MuJoCo's mjWARN_BADQACC, BADQVEL, BADQPOS, BADCTRL (``mjtWarning``): the warnings that mean
-an unstable simulation (``runs.loop.closed_loop``'s check); ``mjWarningStat`` is two int32,
+an unstable simulation (``runs.loop.driver``'s check); ``mjWarningStat`` is two int32,
 so warning k's count is int32 number 2k from ``warning[0].number``."""
 
 
 class Fleet(NamedTuple):
-    """N vehicles' records, stacked along the first axis (vehicle i is row i of each)."""
+    """N vehicles' arrays besides the loop's records, stacked along the first axis (vehicle i
+    is row i of each). The loop's records and signal rows, stacked the same way, are passed
+    beside it (numba's parallel loop takes records of arrays, not records of records).
+
+    Attributes
+    ----------
+    mujoco : np.ndarray
+        (N, 8) int64: model, data, the addresses of :data:`MJ_ARRAYS`, and of the warnings.
+    sizes : np.ndarray
+        (5,) int64: the lengths of :data:`MJ_ARRAYS`.
+    parameters : np.ndarray
+        (N, 14) the agents' parameter vectors: τ [N, N m], u [N].
+    controller_state : np.ndarray
+        (N, 0) the agents' (empty) states.
+    time_s : np.ndarray
+        (N, C) the chunk's tick times [s].
+    p_d, v_d, a_d : np.ndarray
+        (N, C, 3) the reference [m, m/s, m/s²] in W.
+    current_velocity, current_acceleration : np.ndarray
+        (N, C · steps, 3) the water's velocity [m/s] and its derivative [m/s²] in W.
+    rows : np.ndarray
+        (N,) int64: each vehicle's row in its chunk.
+    lengths : np.ndarray
+        (N,) int64: each vehicle's chunk length [ticks].
+    observation : np.ndarray
+        (N, :data:`OBSERVATION_SIZE`).
+    measures : np.ndarray
+        (N, :data:`MEASURE_SIZE`).
+    status : np.ndarray
+        (N,) int64: :func:`act`'s status of the last call.
+    active : np.ndarray
+        (N,) bool: the vehicles to step.
+    """
 
     mujoco: np.ndarray  # (N, 8) int64: model, data, the addresses of MJ_ARRAYS, warnings
     sizes: np.ndarray  # (5,) int64: lengths of MJ_ARRAYS
@@ -201,25 +333,6 @@ class Fleet(NamedTuple):
     current_acceleration: np.ndarray  # (N, C · steps, 3)
     rows: np.ndarray  # (N,) int64: each vehicle's row in its chunk
     lengths: np.ndarray  # (N,) int64: each vehicle's chunk length (ticks)
-    rotation: np.ndarray  # (N, 3, 3) … the LoopScratch fields, stacked
-    truth: np.ndarray
-    tick: np.ndarray
-    control_out: np.ndarray
-    estimate: np.ndarray
-    thrust_command: np.ndarray
-    report: np.ndarray
-    force: np.ndarray
-    out_eta: np.ndarray  # (N, C, 6) … the LoopOutputs fields, stacked
-    out_nu: np.ndarray
-    out_eta_measured: np.ndarray
-    out_nu_measured: np.ndarray
-    out_wrench_command: np.ndarray
-    out_wrench_realized: np.ndarray
-    out_thrust_command: np.ndarray
-    out_thrust: np.ndarray
-    out_sliding: np.ndarray
-    out_wrench_allocated: np.ndarray
-    out_allocation_attainable: np.ndarray  # (N, C)
     observation: np.ndarray  # (N, OBSERVATION_SIZE)
     measures: np.ndarray  # (N, MEASURE_SIZE)
     status: np.ndarray  # (N,) int64: act's status of the last call
@@ -228,7 +341,8 @@ class Fleet(NamedTuple):
 
 @njit(cache=True)
 def _vehicle(fleet: Fleet, i: int, steps_per_tick: int, dt_control: float):
-    """Vehicle ``i``'s records, as the single-vehicle kernels take them (views of row i)."""
+    """Vehicle ``i``'s MuJoCo state, schedule and controller slot, as the single-vehicle
+    kernels take them (views of row i)."""
     address = fleet.mujoco[i]
     sizes = fleet.sizes
     mj = MuJoCoState(
@@ -244,23 +358,26 @@ def _vehicle(fleet: Fleet, i: int, steps_per_tick: int, dt_control: float):
         steps_per_tick, dt_control, fleet.time_s[i, :n], fleet.p_d[i], fleet.v_d[i],
         fleet.a_d[i], fleet.current_velocity[i], fleet.current_acceleration[i],
     )  # fmt: skip
-    scratch = LoopScratch(
-        fleet.rotation[i], fleet.truth[i], fleet.tick[i], fleet.control_out[i],
-        fleet.estimate[i], fleet.thrust_command[i], fleet.report[i], fleet.force[i],
-    )  # fmt: skip
-    out = LoopOutputs(
-        fleet.out_eta[i], fleet.out_nu[i], fleet.out_eta_measured[i], fleet.out_nu_measured[i],
-        fleet.out_wrench_command[i], fleet.out_wrench_realized[i], fleet.out_thrust_command[i],
-        fleet.out_thrust[i], fleet.out_sliding[i], fleet.out_wrench_allocated[i],
-        fleet.out_allocation_attainable[i],
-    )  # fmt: skip
     controller = ControllerSlot(fleet.parameters[i], fleet.controller_state[i])
-    return mj, schedule, scratch, out, controller
+    return mj, schedule, controller
 
 
-def vehicle_allocation(allocation, parameters: np.ndarray):
+def vehicle_allocation(allocation: Any, parameters: np.ndarray) -> Any:
     """A vehicle's allocation slot in the fleet: the shared blind slot, or a
-    :class:`envs.agent.DirectThrustSlot` over the vehicle's own parameter vector."""
+    :class:`envs.agent.DirectThrustSlot` over the vehicle's own parameter vector.
+
+    Parameters
+    ----------
+    allocation : BlindAllocationSlot or DirectThrustSlot
+        The fleet's shared slot.
+    parameters : np.ndarray
+        (14,) the vehicle's agent parameter vector: τ [N, N m], u [N].
+
+    Returns
+    -------
+    BlindAllocationSlot or DirectThrustSlot
+        The vehicle's slot.
+    """
     if isinstance(allocation, DirectThrustSlot):
         return allocation._replace(controller_parameters=parameters)
     return allocation
@@ -283,6 +400,8 @@ def _vehicle_allocation(allocation, parameters):
 def fleet_act(
     kernel,
     fleet: Fleet,
+    records: tuple,
+    out: LoopOutputs,
     sensing_parameters: np.ndarray,
     sensing_state: np.ndarray,
     noise: tuple,
@@ -301,13 +420,45 @@ def fleet_act(
     environment against the single one fails then). Ideal sensing (its slot, made from its
     parameters and the empty ``noise`` arrays, holds no state) and the blind allocation or the
     agent's thrusts: the vehicles share those slots. numba's parallel loop takes records of
-    arrays, not records of records, so the sensing slot is made inside the loop's body.
+    arrays, not records of records, so the slots are made inside the loop's body.
+
+    Parameters
+    ----------
+    kernel : the agent's controller kernel (``envs.agent.AGENT_KERNEL``)
+    fleet : Fleet
+        The vehicles' arrays; ``fleet.active`` says which to step.
+    records : tuple
+        The loop's records, each stacked (N, *shape) (``envs.vehicle.allocate_stacked``).
+    out : LoopOutputs
+        The chunk's signal rows, each stacked (N, C, k).
+    sensing_parameters, sensing_state : np.ndarray
+        The shared ideal sensing slot's vectors (``hydro.sensing.layout``).
+    noise : tuple
+        The fields of its (empty) ``SensorNoise``.
+    thrusters : ThrusterSlot
+        The shared thruster slot (faults).
+    allocation : BlindAllocationSlot or DirectThrustSlot
+        The shared allocation slot (:func:`vehicle_allocation`).
+    plant : Plant
+        B (6, 8) and the hydro coefficients (the vehicles are alike).
+    steps_per_tick : int
+        Physics steps per control tick.
+    dt_control : float
+        Control period [s].
+    limits : np.ndarray
+        (14,) τ_max [N, N m] and u_max [N] (:class:`AgentIO`).
+    status : np.ndarray
+        (N,) int64, written: each stepped vehicle's :func:`act` status.
+
+    Returns
+    -------
+    None
     """
     for i in prange(fleet.rows.shape[0]):
         if fleet.active[i]:
             status[i] = _fleet_vehicle_act(
-                i, kernel, fleet, sensing_parameters, sensing_state, noise, thrusters,
-                allocation, plant, steps_per_tick, dt_control, limits,
+                i, kernel, fleet, records, out, sensing_parameters, sensing_state, noise,
+                thrusters, allocation, plant, steps_per_tick, dt_control, limits,
             )  # fmt: skip
 
 
@@ -315,6 +466,8 @@ def fleet_act(
 def fleet_act_serial(
     kernel,
     fleet: Fleet,
+    records: tuple,
+    out: LoopOutputs,
     sensing_parameters: np.ndarray,
     sensing_state: np.ndarray,
     noise: tuple,
@@ -327,12 +480,22 @@ def fleet_act_serial(
     status: np.ndarray,
 ) -> None:
     """:func:`fleet_act` on the calling thread (one vehicle, or one numba thread: no
-    thread-pool hand-off, which costs milliseconds on a loaded machine)."""
+    thread-pool hand-off, which costs milliseconds on a loaded machine).
+
+    Parameters
+    ----------
+    kernel, fleet, records, out, sensing_parameters, sensing_state, noise, thrusters, \
+allocation, plant, steps_per_tick, dt_control, limits, status : as :func:`fleet_act`
+
+    Returns
+    -------
+    None
+    """
     for i in range(fleet.rows.shape[0]):
         if fleet.active[i]:
             status[i] = _fleet_vehicle_act(
-                i, kernel, fleet, sensing_parameters, sensing_state, noise, thrusters,
-                allocation, plant, steps_per_tick, dt_control, limits,
+                i, kernel, fleet, records, out, sensing_parameters, sensing_state, noise,
+                thrusters, allocation, plant, steps_per_tick, dt_control, limits,
             )  # fmt: skip
 
 
@@ -341,6 +504,8 @@ def _fleet_vehicle_act(
     i: int,
     kernel,
     fleet: Fleet,
+    records: tuple,
+    out: LoopOutputs,
     sensing_parameters: np.ndarray,
     sensing_state: np.ndarray,
     noise: tuple,
@@ -357,12 +522,13 @@ def _fleet_vehicle_act(
     sensing = IdealSensing(
         sensing_parameters, sensing_state, SensorNoise(imu, ahrs, dvl, depth, usbl, init, offsets)
     )
-    mj, schedule, scratch, out, controller = _vehicle(fleet, i, steps_per_tick, dt_control)
-    io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
+    mj, schedule, controller = _vehicle(fleet, i, steps_per_tick, dt_control)
     own = vehicle_allocation(allocation, fleet.parameters[i])
+    slots = pack_slots(sensing=sensing, controller=controller, allocation=own, thrusters=thrusters)
+    io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
     status = act(
-        kernel, controller, sensing, thrusters, own, mj, plant, schedule, fleet.rows[i],
-        scratch, out, io,
+        kernel, slots, mj, plant, schedule, fleet.rows[i], rows_of(records, i),
+        rows_of(out, i), io,
     )  # fmt: skip
     warnings = carray(_as_int32_pointer(fleet.mujoco[i, 7]), (14,))  # 7 mjWarningStat
     for k in UNSTABLE_WARNINGS:

@@ -177,8 +177,9 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         allocation = first.allocation
         if isinstance(allocation, DirectThrustSlot):
             allocation = allocation._replace(controller_parameters=self.fleet.parameters[0])
+        records, out = first.stacked
         return (
-            AGENT_KERNEL, self.fleet, prepared.sensing_parameters,
+            AGENT_KERNEL, self.fleet, records, out, prepared.sensing_parameters,
             prepared.sensing_state, noise, prepared.thrusters, allocation,
             first.plant, prepared.steps_per_tick, prepared.grid.dt_s, self.limits,
             self.fleet.status,

@@ -12,34 +12,30 @@ import dataclasses
 
 import numpy as np
 
-from odin_sim.control.interface import OUT_SIZE, TICK_SIZE
 from odin_sim.envs.agent import AGENT, AGENT_KERNEL, AGENT_PARAMETERS, DirectThrustSlot
 from odin_sim.envs.kernels import (
+    LOOP,
     MEASURE_SIZE,
     MJ_ARRAYS,
     OBSERVATION_SIZE,
     AgentIO,
     Fleet,
     observe,
+    rows_of,
 )
-from odin_sim.hydro.fault_allocation import REPORT_SIZE
 from odin_sim.hydro.sensing.stage import NoiseStream
+from odin_sim.hydro.stepping import mujoco_state
 from odin_sim.runs.config.scenario import Scenario
-from odin_sim.runs.loop.closed_loop import (
+from odin_sim.runs.loop.driver import chunk_signals
+from odin_sim.runs.loop.records import (
     ControllerSlot,
     LoopOutputs,
-    LoopScratch,
-    MuJoCoState,
     Plant,
-    PreparedRun,
     RealisticSensing,
     Schedule,
-    SensingSlot,
-    chunk_signals,
-    make_simulator,
-    prepare,
-    time_grid,
+    allocate_outputs,
 )
+from odin_sim.runs.loop.run import PreparedRun, make_simulator, prepare, time_grid
 from odin_sim.runs.metrics.stream import merged_results, metric_accumulators
 from odin_sim.runs.signals import RunSignals, SignalCollector, TimeGrid
 
@@ -61,9 +57,25 @@ def _copied(chunk: RunSignals) -> RunSignals:
 
 
 def allocate_fleet(n: int, chunk_ticks: int, steps_per_tick: int, sizes: tuple[int, ...]) -> Fleet:
-    """Zeroed records of ``n`` vehicles (``envs.kernels.Fleet``) for chunks of
-    ``chunk_ticks`` ticks of ``steps_per_tick`` physics steps; ``sizes``: the lengths of
-    ``envs.kernels.MJ_ARRAYS``."""
+    """Zeroed arrays of ``n`` vehicles (``envs.kernels.Fleet``) for chunks of ``chunk_ticks``
+    ticks of ``steps_per_tick`` physics steps.
+
+    Parameters
+    ----------
+    n : int
+        Vehicles.
+    chunk_ticks : int
+        Ticks per chunk of inputs.
+    steps_per_tick : int
+        Physics steps per control tick.
+    sizes : tuple[int, ...]
+        The lengths of ``envs.kernels.MJ_ARRAYS``.
+
+    Returns
+    -------
+    Fleet
+        Zeroed arrays (the MuJoCo addresses are written by each :class:`Vehicle`).
+    """
     c, steps = chunk_ticks, chunk_ticks * steps_per_tick
     z = np.zeros
     return Fleet(
@@ -73,29 +85,67 @@ def allocate_fleet(n: int, chunk_ticks: int, steps_per_tick: int, sizes: tuple[i
         time_s=z((n, c)), p_d=z((n, c, 3)), v_d=z((n, c, 3)), a_d=z((n, c, 3)),
         current_velocity=z((n, steps, 3)), current_acceleration=z((n, steps, 3)),
         rows=z(n, dtype=np.int64), lengths=z(n, dtype=np.int64),
-        rotation=z((n, 3, 3)), truth=z((n, 12)), tick=z((n, TICK_SIZE)),
-        control_out=z((n, OUT_SIZE)), estimate=z((n, 12)), thrust_command=z((n, 8)),
-        report=z((n, REPORT_SIZE)), force=z((n, 6)),
-        out_eta=z((n, c, 6)), out_nu=z((n, c, 6)), out_eta_measured=z((n, c, 6)),
-        out_nu_measured=z((n, c, 6)), out_wrench_command=z((n, c, 6)),
-        out_wrench_realized=z((n, c, 6)), out_thrust_command=z((n, c, 8)),
-        out_thrust=z((n, c, 8)), out_sliding=z((n, c, 6)), out_wrench_allocated=z((n, c, 6)),
-        out_allocation_attainable=z((n, c)),
         observation=z((n, OBSERVATION_SIZE)), measures=z((n, MEASURE_SIZE)),
         status=z(n, dtype=np.int64), active=z(n, dtype=np.bool_),
     )  # fmt: skip
 
 
+def allocate_stacked(n: int, chunk_ticks: int) -> tuple[tuple[np.ndarray, ...], LoopOutputs]:
+    """The loop's records (``runs.loop.driver.Loop.allocate_records``) and a chunk's signal
+    rows (``LoopOutputs``) for ``n`` vehicles, each array stacked along a first axis of n.
+
+    Parameters
+    ----------
+    n : int
+        Vehicles.
+    chunk_ticks : int
+        Rows [ticks] of the signal buffers.
+
+    Returns
+    -------
+    tuple[tuple[np.ndarray, ...], LoopOutputs]
+        Zeroed (n, *shape) records in the loop's order, and zeroed (n, chunk_ticks, k)
+        outputs.
+    """
+    records = tuple(np.zeros((n, *shape)) for shape, _ in LOOP.records.values())
+    rows = allocate_outputs(chunk_ticks)
+    out = LoopOutputs(*(np.zeros((n, *array.shape)) for array in rows))
+    return records, out
+
+
 class Vehicle:
     """Vehicle ``index`` of ``fleet``: a simulator built once, the current episode's state,
     and its records, which are views of row ``index`` of the fleet's stacked arrays (so that
-    the single-vehicle kernels and the fleet kernel work on the same memory)."""
+    the single-vehicle kernels and the fleet kernel work on the same memory).
+
+    Parameters
+    ----------
+    index : int
+        The vehicle's row in the fleet's arrays.
+    fleet : Fleet
+        The fleet's arrays (:func:`allocate_fleet`).
+    stacked : tuple
+        The fleet's loop records and signal rows (:func:`allocate_stacked`).
+    scenario : Scenario
+        A scenario like the episodes' (its rates and duration).
+    action : str
+        The environment's action mode, ``"wrench"`` or ``"thrusts"``.
+    tracks_region : bool
+        The metrics measure the error beyond the region (``reward_error="region"``).
+    """
 
     def __init__(
-        self, index: int, fleet: Fleet, scenario: Scenario, action: str, tracks_region: bool
+        self,
+        index: int,
+        fleet: Fleet,
+        stacked: tuple[tuple[np.ndarray, ...], LoopOutputs],
+        scenario: Scenario,
+        action: str,
+        tracks_region: bool,
     ) -> None:
         self.index = index
         self.fleet = fleet
+        self.stacked = stacked
         self.simulator = make_simulator(scenario)
         self.action = action
         self.controller = AGENT_REGION if tracks_region else AGENT
@@ -103,10 +153,7 @@ class Vehicle:
         self.max_thrust = np.asarray(vehicle.max_thrust, dtype=float)
         self.configuration = np.ascontiguousarray(vehicle.configuration_matrix, dtype=float)
         data = self.simulator.data
-        self.mj = MuJoCoState(
-            int(self.simulator.model._address), int(data._address), data.qpos, data.qvel,
-            data.qfrc_applied, data.ctrl, data.act,
-        )  # fmt: skip
+        self.mj = mujoco_state(self.simulator.model, data)
         fleet.mujoco[index, :2] = self.mj[:2]
         for k, name in enumerate(MJ_ARRAYS):
             array = getattr(data, name)
@@ -117,24 +164,27 @@ class Vehicle:
         assert warnings.dtype == np.int32 and warnings.strides == (8,) and warnings.size == 7
         fleet.mujoco[index, 2 + len(MJ_ARRAYS)] = warnings.ctypes.data
         self.plant = Plant(vehicle.configuration_matrix, self.simulator.coefficients)
-        i = index
-        self.parameters = fleet.parameters[i]
-        self.scratch = LoopScratch(
-            fleet.rotation[i], fleet.truth[i], fleet.tick[i], fleet.control_out[i],
-            fleet.estimate[i], fleet.thrust_command[i], fleet.report[i], fleet.force[i],
-        )  # fmt: skip
-        self.out = LoopOutputs(
-            fleet.out_eta[i], fleet.out_nu[i], fleet.out_eta_measured[i],
-            fleet.out_nu_measured[i], fleet.out_wrench_command[i], fleet.out_wrench_realized[i],
-            fleet.out_thrust_command[i], fleet.out_thrust[i], fleet.out_sliding[i],
-            fleet.out_wrench_allocated[i], fleet.out_allocation_attainable[i],
-        )  # fmt: skip
+        self.parameters = fleet.parameters[index]
+        self.records: tuple[np.ndarray, ...] = rows_of(stacked[0], index)
+        self.out: LoopOutputs = rows_of(stacked[1], index)
         self.io: AgentIO | None = None
         self.scenario: Scenario | None = None
 
     # -- episode ---------------------------------------------------------------------------
     def reset(self, scenario: Scenario, limits: np.ndarray) -> None:
-        """Start an episode of ``scenario`` at its initial pose; observe tick 0."""
+        """Start an episode of ``scenario`` at its initial pose; observe tick 0.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            The episode's scenario (the environment's source draws it).
+        limits : np.ndarray
+            (14,) τ_max [N, N m] and u_max [N] (``envs.kernels.AgentIO``).
+
+        Returns
+        -------
+        None
+        """
         simulator = self.simulator
         simulator.current = scenario.current
         simulator.reset(np.asarray(scenario.initial_eta, dtype=float))
@@ -155,12 +205,12 @@ class Vehicle:
         self.n_ticks = self.prepared.grid.n_samples
         fleet, i = self.fleet, self.index
         self.io = AgentIO(limits, fleet.observation[i], fleet.measures[i])
-        for array in self.scratch:
+        for array in self.records:
             array[...] = 0.0
         self.chunks: list[RunSignals] = []
         self.first = 0  # the run's tick of the chunk's row 0
         self.row = 0  # the chunk's row of the tick the agent acts on next
-        self.place(*self.prepared.inputs(0, min(self.chunk_ticks, self.n_ticks)))
+        self.place(*self.prepared.chunk_inputs(0, min(self.chunk_ticks, self.n_ticks)))
         self.observe()
 
     @property
@@ -168,8 +218,21 @@ class Vehicle:
         """Ticks per chunk of inputs (the fleet's rows)."""
         return self.fleet.time_s.shape[1]
 
-    def place(self, schedule: Schedule, sensing: SensingSlot) -> None:
-        """Copy a chunk's inputs into the fleet's rows; ``schedule`` becomes views of them."""
+    def place(self, schedule: Schedule, slots: tuple) -> None:
+        """Copy a chunk's inputs into the fleet's rows; ``schedule`` becomes views of them, and
+        the chunk's slots the loop's with the agent's controller and allocation slots.
+
+        Parameters
+        ----------
+        schedule : Schedule
+            The chunk's timing and inputs (``PreparedRun.chunk_inputs``).
+        slots : tuple
+            The chunk's slots, in the loop's order (``runs.loop.driver.Loop.slot_names``).
+
+        Returns
+        -------
+        None
+        """
         fleet, i = self.fleet, self.index
         n = schedule.time_s.shape[0]
         steps = n * schedule.steps_per_tick
@@ -184,7 +247,10 @@ class Vehicle:
             fleet.p_d[i, :n], fleet.v_d[i, :n], fleet.a_d[i, :n],
             fleet.current_velocity[i, :steps], fleet.current_acceleration[i, :steps],
         )  # fmt: skip
-        self.sensing = sensing
+        named = dict(zip(LOOP.slot_names, slots, strict=True))
+        named |= {"controller": self.slot, "allocation": self.allocation}
+        self.sensing = named["sensing"]
+        self.slots = tuple(named[name] for name in LOOP.slot_names)
 
     @property
     def tick(self) -> int:
@@ -192,16 +258,29 @@ class Vehicle:
         return self.first + self.row
 
     def observe(self) -> None:
-        """Tick ``row``'s record and observation (:func:`envs.kernels.observe`)."""
-        observe(self.sensing, self.mj, self.schedule, self.row, self.scratch, self.io)
+        """Tick ``row``'s record and observation (:func:`envs.kernels.observe`).
+
+        Returns
+        -------
+        None
+        """
+        observe(
+            AGENT_KERNEL, self.slots, self.mj, self.plant, self.schedule, self.row,
+            self.records, self.out, self.io,
+        )  # fmt: skip
         self.fleet.rows[self.index] = self.row
 
     def act_arguments(self) -> tuple:
-        """The arguments of :func:`envs.kernels.act` for the next tick."""
+        """The arguments of :func:`envs.kernels.act` for the next tick.
+
+        Returns
+        -------
+        tuple
+            ``(kernel, slots, mj, plant, schedule, row, records, out, io)``.
+        """
         return (
-            AGENT_KERNEL, self.slot, self.sensing, self.prepared.thrusters,
-            self.allocation, self.mj, self.plant, self.schedule, self.row, self.scratch,
-            self.out, self.io,
+            AGENT_KERNEL, self.slots, self.mj, self.plant, self.schedule, self.row,
+            self.records, self.out, self.io,
         )  # fmt: skip
 
     def advanced(self) -> None:
@@ -218,13 +297,23 @@ class Vehicle:
         self.row = 0
         if self.first < self.n_ticks:
             n = min(self.chunk_ticks, self.n_ticks - self.first)
-            self.place(*self.prepared.inputs(self.first, n))
+            self.place(*self.prepared.chunk_inputs(self.first, n))
         else:
             self.place(*self.final_inputs())
         self.observe()
 
     def keep_rows(self, count: int) -> None:
-        """Keep a copy of the chunk's first ``count`` rows as signals."""
+        """Keep a copy of the chunk's first ``count`` rows as signals.
+
+        Parameters
+        ----------
+        count : int
+            Rows [ticks] of the chunk to keep.
+
+        Returns
+        -------
+        None
+        """
         s = self.schedule
         rows = slice(0, count)
         schedule = s._replace(
@@ -233,14 +322,24 @@ class Vehicle:
         chunk = chunk_signals(self.scenario, self.prepared, schedule, self.out, self.first, count)  # type: ignore[arg-type]
         self.chunks.append(_copied(chunk))
 
-    def final_inputs(self) -> tuple[Schedule, SensingSlot]:
+    def final_inputs(self) -> tuple[Schedule, tuple]:
         """The inputs of tick n (one past the run's grid): what the final observation is made
         from. Realistic sensing draws its noise from a stream of n + 1 ticks (the run's stream
-        has no row for tick n); the run's own rows 0 … n − 1 are unchanged."""
+        has no row for tick n); the run's own rows 0 … n − 1 are unchanged.
+
+        Returns
+        -------
+        tuple[Schedule, tuple]
+            The schedule of tick n and the slots, as ``PreparedRun.chunk_inputs`` gives them.
+        """
         prepared = self.prepared
-        schedule, sensing = dataclasses.replace(prepared, noise=None).inputs(self.n_ticks, 1)
-        if prepared.noise is None:
-            return schedule, sensing
+        source = prepared.slots["sensing"]
+        ideal = dataclasses.replace(source, noise=None)  # type: ignore[type-var]
+        slots_of_run = {**prepared.slots, "sensing": ideal}
+        tick_n = dataclasses.replace(prepared, slots=slots_of_run)
+        schedule, slots = tick_n.chunk_inputs(self.n_ticks, 1)
+        if not source.realistic:  # type: ignore[attr-defined]
+            return schedule, slots
         scenario = self.scenario
         stream = NoiseStream(
             scenario.sensing, scenario.seed, self.n_ticks + 1, scenario.control_rate_hz
@@ -248,13 +347,19 @@ class Vehicle:
         for first in range(0, self.n_ticks, self.chunk_ticks):
             stream.chunk(first, min(self.chunk_ticks, self.n_ticks - first))
         noise = stream.chunk(self.n_ticks, 1)
-        return schedule, RealisticSensing(
-            prepared.sensing_parameters, prepared.sensing_state, noise
-        )
+        sensing = RealisticSensing(source.parameters, source.state, noise)  # type: ignore[attr-defined]
+        named = dict(zip(LOOP.slot_names, slots, strict=True)) | {"sensing": sensing}
+        return schedule, tuple(named[name] for name in LOOP.slot_names)
 
     def metrics(self) -> dict:
         """The episode's metrics (``runs.metrics.stream``, as ``odin-sim run``'s metrics.json)
-        over the ticks acted on so far; the rows of a chunk cut short are kept first."""
+        over the ticks acted on so far; the rows of a chunk cut short are kept first.
+
+        Returns
+        -------
+        dict
+            The metrics (SI, as ``metrics.json``); empty before two ticks.
+        """
         done = self.tick
         if self.row > 0 and self.first < self.n_ticks:  # cut short: keep the rows run
             self.keep_rows(self.row)
@@ -278,11 +383,27 @@ class Vehicle:
 
 def make_vehicles(scenario: Scenario, options: dict, n: int) -> list[Vehicle]:
     """``n`` vehicles for episodes like ``scenario`` (its duration and rates), on one fleet of
-    records (``options``: the environment's ``action`` and ``reward_error``)."""
+    records (``options``: the environment's ``action`` and ``reward_error``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario like the episodes' (rates, duration).
+    options : dict
+        The environment's options (``action``, ``reward_error``).
+    n : int
+        Vehicles.
+
+    Returns
+    -------
+    list[Vehicle]
+        Vehicle i on row i of one fleet's arrays.
+    """
     steps_per_tick = scenario.physics_steps_per_control
     chunk = min(CHUNK_TICKS, time_grid(scenario).n_samples)
     probe = make_simulator(scenario)
     sizes = tuple(getattr(probe.data, name).shape[0] for name in MJ_ARRAYS)
     fleet = allocate_fleet(n, chunk, steps_per_tick, sizes)
+    stacked = allocate_stacked(n, chunk)
     region = options["reward_error"] == "region"
-    return [Vehicle(i, fleet, scenario, options["action"], region) for i in range(n)]
+    return [Vehicle(i, fleet, stacked, scenario, options["action"], region) for i in range(n)]

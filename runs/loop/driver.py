@@ -94,10 +94,24 @@ def _where(kernel: Callable) -> tuple[str, str]:
     return module, name
 
 
-def chunk_source(stages: Sequence[Stage]) -> str:
+def chunk_source(stages: Sequence[Stage], part: slice = slice(None)) -> str:
     """The source of the module whose ``closed_loop_chunk`` runs ``stages`` (in order) at every
-    tick of rows ``first_row`` … ``first_row + n_rows − 1``; it returns (0, -1), or a stage's
-    non-zero status and the row it was returned at."""
+    tick of rows ``first_row`` … ``first_row + n_rows − 1``.
+
+    Parameters
+    ----------
+    stages : Sequence[Stage]
+        The stage list: its slots, records and outputs are the function's.
+    part : slice
+        The stages of ``stages`` called at each tick (default all of them): a part of the
+        tick, on the records of the whole list (``runs.loop.driver.split_loop``).
+
+    Returns
+    -------
+    str
+        Python source. Its function returns (0, -1), or a stage's non-zero status and the
+        row [tick of the chunk] it was returned at.
+    """
     lines = [_HEADER]
     for stage in stages:
         module, name = _where(stage.kernel)
@@ -120,7 +134,7 @@ def chunk_source(stages: Sequence[Stage]) -> str:
         "    for row in range(first_row, first_row + n_rows):",
         "        step = row * steps_per_tick",
     ]
-    for stage in stages:
+    for stage in stages[part]:
         call = f"{stage.name}({', '.join(stage.arguments)})"
         if stage.status:
             lines += [
@@ -153,12 +167,35 @@ def _chunk_function(source: str, stages: Sequence[Stage]) -> Callable:
     return namespace[name]  # type: ignore[return-value]
 
 
-class Loop:
-    """A stage list made runnable: its records, its compiled chunk, its reference chunk."""
+def _slot_packer(names: Sequence[str]) -> Callable:
+    """``pack_slots_<names>(**slots)``: the slots, given by name, as the loop's tuple (in the
+    stage list's order); compiled under this file's name as :func:`_chunk_function` is."""
+    arguments = ", ".join(names)
+    name = "_".join(("pack_slots", *names))
+    text = f"def {name}({arguments}):\n    return ({arguments}{',' if names else ''})\n"
+    namespace: dict[str, object] = {"__name__": __name__}
+    exec(compile(text, __file__, "exec"), namespace)
+    return namespace[name]  # type: ignore[return-value]
 
-    def __init__(self, stages: Sequence[Stage]) -> None:
+
+class Loop:
+    """A stage list made runnable: its records, its compiled chunk, its reference chunk.
+
+    Parameters
+    ----------
+    stages : Sequence[Stage]
+        The tick's stage list (``runs.loop.pipeline.STAGES`` or one with more stages).
+    first, stop : int, int or None
+        The part of the list called at each tick: ``stages[first:stop]`` (default the whole
+        list). A part takes the slots, records and outputs of the whole list, so that two
+        parts called one after the other on the same arguments are one tick of the whole
+        (how the environments cut a tick where the agent acts: :func:`split_loop`).
+    """
+
+    def __init__(self, stages: Sequence[Stage], first: int = 0, stop: int | None = None) -> None:
         check_stages(stages)
         self.stages = tuple(stages)
+        self.called = self.stages[first:stop]
         self.slot_stages = tuple(stage for stage in self.stages if stage.slot is not None)
         self.records: dict[str, tuple[tuple[int, ...], bool]] = {
             name: (tuple(shape), name in stage.zeroed)
@@ -168,45 +205,151 @@ class Loop:
         self.outputs: dict[str, tuple[int, ...]] = {
             name: tuple(shape) for stage in self.stages for name, shape in stage.outputs.items()
         }
-        self.source = chunk_source(self.stages)
+        self.source = chunk_source(self.stages, slice(first, stop))
         self._compiled: Callable | None = None
+        self._packer: Callable | None = None
 
     @property
     def compiled(self) -> Callable:
-        """``closed_loop_chunk`` compiled (numba, cached on disk); made at the first use."""
+        """The chunk function compiled (numba, cached on disk); made at the first use.
+
+        Returns
+        -------
+        Callable
+            ``closed_loop_chunk(kernel, slots, mj, plant, schedule, first_row, n_rows,
+            records, out, diagnostics) -> (status, row)`` (:func:`chunk_source`).
+        """
         if self._compiled is None:
             self._compiled = njit(cache=True)(_chunk_function(self.source, self.stages))
         return self._compiled
 
+    @property
+    def slot_names(self) -> tuple[str, ...]:
+        """The slots' names, in the order of the loop's ``slots`` tuple.
+
+        Returns
+        -------
+        tuple[str, ...]
+            One name per stage with a slot, in the stage list's order.
+        """
+        return tuple(stage.slot for stage in self.slot_stages)  # type: ignore[misc]
+
+    @property
+    def pack_slots(self) -> Callable:
+        """A compiled function of the slots by keyword that returns the loop's ``slots`` tuple
+        (what compiled code calls so as not to restate the order; numba, cached on disk).
+
+        Returns
+        -------
+        Callable
+            ``pack_slots(**slots) -> tuple``, one keyword per name of :attr:`slot_names`.
+        """
+        if self._packer is None:
+            self._packer = njit(cache=True)(_slot_packer(self.slot_names))
+        return self._packer
+
     def allocate_records(self) -> tuple[np.ndarray, ...]:
-        """Fresh records between the stages (zero where a stage asks, else unset)."""
+        """Fresh records between the stages (zero where a stage asks, else unset).
+
+        Returns
+        -------
+        tuple[np.ndarray, ...]
+            One float64 array per record, of its declared shape, in the stages' order.
+        """
         return tuple(
             np.zeros(shape) if zeroed else np.empty(shape)
             for shape, zeroed in self.records.values()
         )
 
     def allocate_diagnostics(self, n_ticks: int) -> tuple[np.ndarray, ...]:
-        """Zeroed diagnostic outputs for ``n_ticks`` rows, in the stages' order."""
+        """Zeroed diagnostic outputs for ``n_ticks`` rows, in the stages' order.
+
+        Parameters
+        ----------
+        n_ticks : int
+            Rows [ticks] of each output.
+
+        Returns
+        -------
+        tuple[np.ndarray, ...]
+            One (n_ticks, *shape) float64 array per output.
+        """
         return tuple(np.zeros((n_ticks, *shape)) for shape in self.outputs.values())
 
     def reference(self, context: ReferenceTick) -> Callable:
-        """The chunk function as Python, each stage's Python form in place of its kernel."""
+        """The chunk function as Python, each stage's Python form in place of its kernel.
+
+        Parameters
+        ----------
+        context : ReferenceTick
+            What the stages' Python forms are made from (``runs.loop.stages``).
+
+        Returns
+        -------
+        Callable
+            A Python function with the arguments and result of :attr:`compiled`.
+        """
         forms = {
             stage.name: stage.python(context) if stage.python else interpreted(stage.kernel)
-            for stage in self.stages
+            for stage in self.called
         }
         return rebound(self.compiled, **forms)
 
 
-_LOOPS: dict[tuple[Stage, ...], Loop] = {}
+_LOOPS: dict[tuple, Loop] = {}
 
 
-def loop_of(stages: Sequence[Stage] = STAGES) -> Loop:
-    """The :class:`Loop` of ``stages`` (one per stage list in a process)."""
-    key = tuple(stages)
+def loop_of(stages: Sequence[Stage] = STAGES, first: int = 0, stop: int | None = None) -> Loop:
+    """The :class:`Loop` of ``stages`` (one per stage list and part in a process).
+
+    Parameters
+    ----------
+    stages : Sequence[Stage]
+        The tick's stage list.
+    first, stop : int, int or None
+        The part of it called at each tick (:class:`Loop`); default the whole list.
+
+    Returns
+    -------
+    Loop
+        The same object for the same list and part.
+    """
+    key = (tuple(stages), first, stop)
     if key not in _LOOPS:
-        _LOOPS[key] = Loop(key)
+        _LOOPS[key] = Loop(key[0], first, stop)
     return _LOOPS[key]
+
+
+def split_loop(after: str, stages: Sequence[Stage] = STAGES) -> tuple[Loop, Loop]:
+    """A tick of ``stages`` cut after the stage named ``after``: the two parts, each a
+    :class:`Loop` on the records and slots of the whole list.
+
+    Calling the first part and then the second on the same arguments (one row,
+    ``n_rows = 1``) runs the tick as the whole loop does, bit for bit: the same stages in the
+    same order. The environments cut there to let the agent act between two stages.
+
+    Parameters
+    ----------
+    after : str
+        The name of the last stage of the first part.
+    stages : Sequence[Stage]
+        The tick's stage list.
+
+    Returns
+    -------
+    tuple[Loop, Loop]
+        The stages up to ``after``, then the rest.
+
+    Raises
+    ------
+    ValueError
+        No stage of ``stages`` is named ``after``.
+    """
+    names = [stage.name for stage in stages]
+    if after not in names:
+        raise ValueError(f"split_loop: no stage named {after!r} (stages: {', '.join(names)})")
+    cut = names.index(after) + 1
+    return loop_of(stages, 0, cut), loop_of(stages, cut, None)
 
 
 closed_loop_chunk = loop_of(STAGES).compiled
@@ -214,7 +357,18 @@ closed_loop_chunk = loop_of(STAGES).compiled
 
 
 def allocate_scratch(stages: Sequence[Stage] = STAGES) -> tuple[np.ndarray, ...]:
-    """Fresh records between the stages of ``stages`` for one run."""
+    """Fresh records between the stages of ``stages`` for one run.
+
+    Parameters
+    ----------
+    stages : Sequence[Stage]
+        The tick's stage list.
+
+    Returns
+    -------
+    tuple[np.ndarray, ...]
+        :meth:`Loop.allocate_records` of its loop.
+    """
     return loop_of(stages).allocate_records()
 
 
@@ -227,7 +381,36 @@ def drive(
     compiled: bool,
     chunk_ticks: int,
 ) -> None:
-    """The run, chunk by chunk: inputs, the loop over the chunk's ticks, the chunk to ``sinks``."""
+    """The run, chunk by chunk: inputs, the loop over the chunk's ticks, the chunk to ``sinks``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    simulator : Simulator
+        Its plant (compiled, or on the callback path for the reference loop).
+    prepared : PreparedRun
+        The run's set-up (``runs.loop.run.prepare``).
+    sinks : Sequence[ChunkSink]
+        Each chunk's ``RunSignals`` go to every sink, in order.
+    progress : Callable[[float], None] or None
+        Called with the fraction done [-], about every 2 % of the run.
+    compiled : bool
+        The compiled loop (True) or the reference loop (False).
+    chunk_ticks : int
+        Control ticks per chunk.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ControllerError
+        The controller's kernel rejected its inputs, or a plain-Python tick failed.
+    SimulationUnstableError
+        MuJoCo found NaN, Inf or huge values.
+    """
     n = prepared.grid.n_samples
     chunk_ticks = max(1, min(int(chunk_ticks), n))
     loop = prepared.loop
@@ -266,7 +449,30 @@ def chunk_signals(
     diagnostics: Mapping[str, np.ndarray] | None = None,
 ) -> RunSignals:
     """The chunk's rows as RunSignals (views of ``out``'s and ``diagnostics``' first ``count``
-    rows; ``diagnostics``: the stages' diagnostic outputs by name)."""
+    rows; ``diagnostics``: the stages' diagnostic outputs by name).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (region, perturbation window, faults, velocity feedback).
+    prepared : PreparedRun
+        The run's set-up.
+    schedule : Schedule
+        The chunk's timing and inputs.
+    out : LoopOutputs
+        The chunk's signal rows.
+    first : int
+        The run's tick of the chunk's row 0.
+    count : int
+        Rows [ticks] of the chunk.
+    diagnostics : Mapping[str, np.ndarray] or None
+        The stages' diagnostic outputs by name.
+
+    Returns
+    -------
+    RunSignals
+        The chunk's signals (SI, as ``runs.signals``).
+    """
     region = scenario.region if prepared.controller.tracks_region else None
     region_radius = np.nan if region is None else float(region.bounding_radius_m)
     rows = slice(0, count)
@@ -303,7 +509,24 @@ def chunk_signals(
 
 
 def measured_truth(eta: np.ndarray, nu: np.ndarray, current: np.ndarray, water: bool) -> np.ndarray:
-    """The true value of what the controller measures: ν, or ν − [Rᵀ V_c; 0] for "water"."""
+    """The true value of what the controller measures: ν, or ν − [Rᵀ V_c; 0] for "water".
+
+    Parameters
+    ----------
+    eta : np.ndarray
+        (n, 6) true pose [m, rad].
+    nu : np.ndarray
+        (n, 6) true body velocity over ground [m/s, rad/s].
+    current : np.ndarray
+        (n, 3) the water's velocity V_c [m/s] in W.
+    water : bool
+        The controller measures ν relative to the water.
+
+    Returns
+    -------
+    np.ndarray
+        (n, 6) [m/s, rad/s].
+    """
     truth = nu.copy()
     if water:
         R = rotation_matrices(eta[:, 3], eta[:, 4], eta[:, 5])
@@ -362,7 +585,32 @@ def loop_arguments(
     out: LoopOutputs,
     diagnostics: tuple[np.ndarray, ...] = (),
 ) -> tuple:
-    """The arguments of the chunk loop for rows ``first`` … ``first + count − 1``."""
+    """The arguments of the chunk loop for rows ``first`` … ``first + count − 1``.
+
+    Parameters
+    ----------
+    simulator : Simulator
+        The run's plant (its MuJoCo model and data, B, coefficients).
+    prepared : PreparedRun
+        The run's set-up (its kernel).
+    schedule : Schedule
+        The chunk's timing and inputs.
+    slots : tuple
+        The stages' slots, in the loop's order.
+    first, count : int
+        The chunk's rows [ticks] to run.
+    records : tuple[np.ndarray, ...]
+        The records between the stages.
+    out : LoopOutputs
+        The chunk's signal rows.
+    diagnostics : tuple[np.ndarray, ...]
+        The stages' diagnostic outputs.
+
+    Returns
+    -------
+    tuple
+        ``(kernel, slots, mj, plant, schedule, first, count, records, out, diagnostics)``.
+    """
     vehicle = simulator.vehicle
     plant = Plant(vehicle.configuration_matrix, simulator.coefficients)
     mj = mujoco_state(simulator.model, simulator.data)
@@ -380,6 +628,20 @@ def loop_argument_types(realistic: bool, allocator: str, stages: Sequence[Stage]
     Made from stand-in values of the same kinds as :func:`loop_arguments`' (the types depend
     on the records' kinds, dtypes and dimensions, not on their sizes or values): each slot's
     from its stage's ``stand_in`` (or ``make_slot(None)``).
+
+    Parameters
+    ----------
+    realistic : bool
+        Realistic sensing (else ideal).
+    allocator : str
+        The allocator's name.
+    stages : Sequence[Stage]
+        The tick's stage list.
+
+    Returns
+    -------
+    tuple
+        numba types, one per argument of the chunk function.
     """
     vector, matrix = np.empty(2), np.empty((2, 2))
     configuration = np.empty((2, 2), order="F")  # B as VehicleModel holds it
