@@ -104,7 +104,19 @@ class Simulator:
 
     # -- state -------------------------------------------------------------------------------
     def reset(self, eta: np.ndarray | None = None, nu: np.ndarray | None = None) -> None:
-        """Time 0, pose ``eta`` (6,) [m, rad], body velocity ``nu`` (6,) [m/s, rad/s], no thrust."""
+        """Time 0, pose ``eta`` (6,) [m, rad], body velocity ``nu`` (6,) [m/s, rad/s], no thrust.
+
+        Parameters
+        ----------
+        eta : np.ndarray or None
+            (6,) pose [m, rad]; None: zero.
+        nu : np.ndarray or None
+            (6,) body velocity over ground [m/s, rad/s]; None: at rest.
+
+        Returns
+        -------
+        None
+        """
         eta = np.zeros(6) if eta is None else _finite_vector("initial_eta", eta, 6)
         nu = np.zeros(6) if nu is None else _finite_vector("nu", nu, 6)
         mujoco.mj_resetData(self.model, self.data)
@@ -172,7 +184,17 @@ class Simulator:
 
     # -- inputs ------------------------------------------------------------------------------
     def set_thrusts(self, thrusts: np.ndarray) -> None:
-        """Command the eight thrusters [N]; values beyond the limit are clipped to it."""
+        """Command the eight thrusters [N]; values beyond the limit are clipped to it.
+
+        Parameters
+        ----------
+        thrusts : np.ndarray
+            (8,) thrust commands [N].
+
+        Returns
+        -------
+        None
+        """
         u = _finite_vector("thrusts", thrusts, 8)
         self.data.ctrl[:] = np.clip(u, -self.vehicle.max_thrust, self.vehicle.max_thrust)
 
@@ -181,6 +203,16 @@ class Simulator:
 
         The commanded wrench differs from the request when a thrust limit scales it down, and
         the realized wrench lags it by the thrusters' time constant.
+
+        Parameters
+        ----------
+        wrench : np.ndarray
+            (6,) requested body wrench [N, N m].
+
+        Returns
+        -------
+        np.ndarray
+            (6,) the commanded wrench B·u [N, N m].
         """
         tau = _finite_vector("wrench", wrench, 6)
         u = np.empty(8)
@@ -190,7 +222,18 @@ class Simulator:
 
     # -- time --------------------------------------------------------------------------------
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` physics steps with the present thrust commands."""
+        """Advance ``n_steps`` physics steps with the present thrust commands (the one step
+        loop, ``hydro.stepping.physics_steps``, compiled or as Python).
+
+        Parameters
+        ----------
+        n_steps : int
+            Physics steps (of :attr:`timestep` [s] each).
+
+        Returns
+        -------
+        None
+        """
         n_steps = check.integer("n_steps", n_steps, ge=0)
         self._ensure_current((self._steps_taken + n_steps + 1) * self._current_subdivision)
         if self.compiled:
@@ -203,7 +246,17 @@ class Simulator:
         self._steps_taken += n_steps
 
     def advance(self, duration: float) -> None:
-        """Advance by ``duration`` [s], rounded to whole physics steps."""
+        """Advance by ``duration`` [s], rounded to whole physics steps.
+
+        Parameters
+        ----------
+        duration : float
+            Simulated time [s], ≥ 0.
+
+        Returns
+        -------
+        None
+        """
         self.step(round(check.nonnegative("duration", duration) / self.timestep))
 
     # -- internals ---------------------------------------------------------------------------
@@ -242,6 +295,21 @@ class Simulator:
 
         The arrays ``step`` itself reads (one realization serves both), so a closed loop that
         applies the hydrodynamics itself sees the same current as the simulator would.
+
+        Parameters
+        ----------
+        n_steps : int
+            Physics steps.
+
+        Returns
+        -------
+        tuple[np.ndarray, np.ndarray]
+            V_c [m/s] and V̇_c [m/s²], (n_steps, 3) each, in W.
+
+        Raises
+        ------
+        ValueError
+            The integrator is not ``euler`` (the current is then sampled at half steps).
         """
         if self._current_subdivision != 1:
             raise ValueError("current_samples: the current is sampled per step with 'euler' only")
@@ -250,7 +318,18 @@ class Simulator:
 
     def current_sampler(self) -> CurrentSampler:
         """The current at the starts of steps 0, 1, … in pieces (``hydro.currents``): the
-        values ``current_samples`` gives, for a loop that realizes its current chunk by chunk."""
+        values ``current_samples`` gives, for a loop that realizes its current chunk by chunk.
+
+        Returns
+        -------
+        CurrentSampler
+            A sampler at this simulator's time step [s].
+
+        Raises
+        ------
+        ValueError
+            The integrator is not ``euler``.
+        """
         if self._current_subdivision != 1:
             raise ValueError("current_sampler: the current is sampled per step with 'euler' only")
         return self.current.sampler(self.timestep)
@@ -269,7 +348,13 @@ class Simulator:
 def helper_argument_types() -> tuple[tuple, tuple]:
     """numba's argument types of the two kernels :meth:`Simulator.reset` calls from Python,
     ``quat_wxyz_from_euler`` (three angles) and ``quat_to_rotation`` (a slice of ``qpos``, R):
-    what ``runs.loop.kernel_needs`` checks in numba's cache and compiles ahead of a run."""
+    what ``runs.loop.kernel_needs`` checks in numba's cache and compiles ahead of a run.
+
+    Returns
+    -------
+    tuple[tuple, tuple]
+        The numba types of the two kernels' arguments.
+    """
     qpos, R = np.zeros(7), np.empty((3, 3))
     return tuple(typeof(angle) for angle in qpos[4:7]), (typeof(qpos[3:7]), typeof(R))
 

@@ -29,7 +29,21 @@ from odin_sim.hydro.forces import hydro_generalized_force
 
 
 class MuJoCoState(NamedTuple):
-    """MuJoCo's model and data (C addresses) and the views of its arrays the loops use."""
+    """MuJoCo's model and data (C addresses) and the views of its arrays the loops use.
+
+    Attributes
+    ----------
+    model_address, data_address : int
+        The C addresses of ``mjModel`` and ``mjData``.
+    qpos : np.ndarray
+        (7,) position [m] and w-x-y-z quaternion.
+    qvel : np.ndarray
+        (6,) world-frame linear [m/s] and body-frame angular [rad/s] velocity.
+    qfrc_applied : np.ndarray
+        (6,) applied generalized force [N, N m].
+    ctrl, act : np.ndarray
+        (8,) actuator commands and realized (filtered) thrusts [N].
+    """
 
     model_address: int
     data_address: int
@@ -41,7 +55,20 @@ class MuJoCoState(NamedTuple):
 
 
 def mujoco_state(model: mujoco.MjModel, data: mujoco.MjData) -> MuJoCoState:
-    """The addresses of ``model`` and ``data`` and the views of ``data``'s arrays."""
+    """The addresses of ``model`` and ``data`` and the views of ``data``'s arrays.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The vehicle's model.
+    data : mujoco.MjData
+        Its data.
+
+    Returns
+    -------
+    MuJoCoState
+        Views (no copy) of ``data``'s arrays.
+    """
     model_address, data_address = addresses(model, data)
     return MuJoCoState(
         model_address, data_address, data.qpos, data.qvel, data.qfrc_applied, data.ctrl, data.act
@@ -61,7 +88,27 @@ def physics_steps(
     """``n_steps`` MuJoCo steps from step ``first_step`` (the row of the current's (n, 3)
     arrays [m/s, m/s²] in W), each with the hydrodynamic force of its step (``hydro.forces``,
     ``coefficients`` packed by ``pack_coefficients``) in ``qfrc_applied``; ``force`` (6,) is
-    the work array."""
+    the work array.
+
+    Parameters
+    ----------
+    mj : MuJoCoState
+        MuJoCo's addresses and arrays.
+    coefficients : np.ndarray
+        The packed hydrodynamic coefficients (SI).
+    current_velocity, current_acceleration : np.ndarray
+        (n, 3) the water's velocity [m/s] and its derivative [m/s²] in W, per step.
+    first_step : int
+        Their row of the first step.
+    n_steps : int
+        Physics steps.
+    force : np.ndarray
+        (6,) work array: the step's hydrodynamic force [N, N m].
+
+    Returns
+    -------
+    None
+    """
     for j in range(n_steps):
         hydro_generalized_force(
             mj.qpos, mj.qvel, current_velocity[first_step + j],
@@ -74,7 +121,20 @@ def physics_steps(
 
 def reference_steps(model: mujoco.MjModel, data: mujoco.MjData) -> Callable:
     """:func:`physics_steps` as Python for ``model`` and ``data``: MuJoCo's Python ``mj_step``,
-    and no force in ``qfrc_applied`` (zero: the passive callback adds the force instead)."""
+    and no force in ``qfrc_applied`` (zero: the passive callback adds the force instead).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The vehicle's model.
+    data : mujoco.MjData
+        Its data.
+
+    Returns
+    -------
+    Callable
+        A function of :func:`physics_steps`' arguments.
+    """
 
     def no_force(qpos, qvel, current_velocity, current_acceleration, coefficients, force):
         force[:] = 0.0

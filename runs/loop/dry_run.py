@@ -36,7 +36,23 @@ def loop_inputs(
 ) -> dict[str, np.ndarray]:
     """The loop's inputs for ``controller`` on ``scenario``, by name: the prepared run and the
     first chunk's schedule and sensing noise (``max_ticks`` ticks at most; default: a run's
-    chunk, ``runs.loop.closed_loop.CHUNK_TICKS``)."""
+    chunk, ``runs.loop.closed_loop.CHUNK_TICKS``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    controller : str
+        The controller's name (or ``path/file.py:NAME``).
+    max_ticks : int or None
+        Ticks of the first chunk at most; None: ``CHUNK_TICKS``.
+
+    Returns
+    -------
+    dict[str, np.ndarray]
+        Each input by name (SI: times [s], the path [m, m/s, m/s²], the current [m/s,
+        m/s²], the parameter vectors in their own units).
+    """
     simulator = make_simulator(scenario)
     prepared = prepare(scenario, controller, simulator)
     n = min(max_ticks or CHUNK_TICKS, prepared.grid.n_samples)
@@ -71,7 +87,20 @@ def loop_inputs(
 
 
 def path_over_run(scenario: Scenario, samples: int = PATH_SAMPLES) -> dict[str, np.ndarray]:
-    """The desired path's p [m], v [m/s], a [m/s²] at ``samples`` times from 0 to the end."""
+    """The desired path's p [m], v [m/s], a [m/s²] at ``samples`` times from 0 to the end.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its path and duration [s].
+    samples : int
+        Sample times, evenly spaced over the run.
+
+    Returns
+    -------
+    dict[str, np.ndarray]
+        ``path.p_d(run)``, ``path.v_d(run)``, ``path.a_d(run)``: (samples, 3) each.
+    """
     times = np.linspace(0.0, scenario.duration_s, samples)
     p, v, a = scenario.path.sample(times)
     return {"path.p_d(run)": p, "path.v_d(run)": v, "path.a_d(run)": a}
@@ -79,7 +108,18 @@ def path_over_run(scenario: Scenario, samples: int = PATH_SAMPLES) -> dict[str, 
 
 def non_finite(inputs: Mapping[str, np.ndarray]) -> list[str]:
     """Names of the inputs that hold a NaN or an infinity (+inf is allowed in the inputs of
-    :data:`ALLOWED_INFINITY`, NaN nowhere)."""
+    :data:`ALLOWED_INFINITY`, NaN nowhere).
+
+    Parameters
+    ----------
+    inputs : Mapping[str, np.ndarray]
+        Inputs by name (:func:`loop_inputs`).
+
+    Returns
+    -------
+    list[str]
+        The names of the bad ones, in the mapping's order.
+    """
     bad = []
     for name, array in inputs.items():
         values = np.asarray(array, dtype=float)

@@ -72,6 +72,17 @@ class KernelNeed:
     ``kind`` is :data:`LOOP` (with ``realistic`` and ``allocator``: the loop's form),
     :data:`CONTROLLER` (with ``controller``: a name or ``path/file.py:NAME``) or
     :data:`HELPERS`.
+
+    Attributes
+    ----------
+    kind : str
+        :data:`LOOP`, :data:`CONTROLLER` or :data:`HELPERS`.
+    realistic : bool
+        The loop's form: realistic sensing.
+    allocator : str
+        The loop's form: the allocator's name.
+    controller : str
+        The controller's name or file spec.
     """
 
     kind: str
@@ -104,7 +115,20 @@ class KernelNeed:
 
 def run_needs(scenario: Scenario, controller: str) -> frozenset[KernelNeed]:
     """The kernels a run of ``controller`` (a name or file spec) on ``scenario`` calls from
-    Python; none with ``NUMBA_DISABLE_JIT=1``."""
+    Python; none with ``NUMBA_DISABLE_JIT=1``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (its loop form).
+    controller : str
+        The controller's name or ``path/file.py:NAME``.
+
+    Returns
+    -------
+    frozenset[KernelNeed]
+        The loop of its form, the controller, the helpers.
+    """
     if numba.config.DISABLE_JIT:
         return frozenset()
 
@@ -126,6 +150,16 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
     sampled keys (numbers) cannot switch, so one grid combination is loaded (as the campaign's
     runs load it) per scenario file and distinct values under those two tables, not one per
     run.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign.
+
+    Returns
+    -------
+    frozenset[KernelNeed]
+        The union of :func:`run_needs` over its forms and controllers.
     """
     forms: dict[tuple, Scenario] = {}
     for combo in campaign.combinations():
@@ -146,7 +180,18 @@ def campaign_needs(campaign: Campaign) -> frozenset[KernelNeed]:
 
 def tuning_needs(tuning: Tuning) -> frozenset[KernelNeed]:
     """The kernels a tuning's trials need (``runs.config.tuning``): one scenario, one controller
-    (the gains a trial sets do not change the loop's form)."""
+    (the gains a trial sets do not change the loop's form).
+
+    Parameters
+    ----------
+    tuning : Tuning
+        The tuning.
+
+    Returns
+    -------
+    frozenset[KernelNeed]
+        :func:`run_needs` of its scenario and controller.
+    """
     return run_needs(load_scenario(tuning.scenario, tuning.base_overrides()), tuning.controller)
 
 
@@ -171,7 +216,18 @@ def _entries(need: KernelNeed) -> list[tuple[Any, Any]]:
 
 def is_cached(need: KernelNeed) -> bool:
     """Whether numba's on-disk cache holds every function of ``need`` for this machine (what
-    numba would load rather than compile)."""
+    numba would load rather than compile).
+
+    Parameters
+    ----------
+    need : KernelNeed
+        What to look up.
+
+    Returns
+    -------
+    bool
+        Every entry is in the cache's index.
+    """
     codegen = cpu_target.target_context.codegen()
     for cache, signature in _entries(need):
         key = cache._index_key(signature, codegen)
@@ -181,7 +237,18 @@ def is_cached(need: KernelNeed) -> bool:
 
 
 def missing(needs: Iterable[KernelNeed]) -> list[KernelNeed]:
-    """The needs numba's cache does not hold, the longest to compile first."""
+    """The needs numba's cache does not hold, the longest to compile first.
+
+    Parameters
+    ----------
+    needs : Iterable[KernelNeed]
+        What a run or campaign needs.
+
+    Returns
+    -------
+    list[KernelNeed]
+        Those not cached, by expected compile time [s], longest first.
+    """
     return sorted(
         (need for need in set(needs) if not is_cached(need)),
         key=lambda need: (-need.expected_s, need),
@@ -189,7 +256,17 @@ def missing(needs: Iterable[KernelNeed]) -> list[KernelNeed]:
 
 
 def compile_need(need: KernelNeed) -> None:
-    """Compile ``need`` in this process (numba saves it in its cache), or load it if cached."""
+    """Compile ``need`` in this process (numba saves it in its cache), or load it if cached.
+
+    Parameters
+    ----------
+    need : KernelNeed
+        What to compile.
+
+    Returns
+    -------
+    None
+    """
     if need.kind == LOOP:
         closed_loop_chunk.compile(loop_argument_types(need.realistic, need.allocator))
     elif need.kind == CONTROLLER:
@@ -205,7 +282,17 @@ def compile_need(need: KernelNeed) -> None:
 
 def compile_quietly(need: KernelNeed) -> None:
     """:func:`compile_need`, any error dropped: the run that needs the kernel compiles it again
-    and reports the error as the run's own (a pool's warm-up task)."""
+    and reports the error as the run's own (a pool's warm-up task).
+
+    Parameters
+    ----------
+    need : KernelNeed
+        What to compile.
+
+    Returns
+    -------
+    None
+    """
     try:
         compile_need(need)
     except Exception:
@@ -214,7 +301,20 @@ def compile_quietly(need: KernelNeed) -> None:
 
 def expected_seconds(needs: Sequence[KernelNeed], processes: int) -> float:
     """About how long compiling ``needs`` takes on ``processes`` processes [s]: the longest
-    first, each to the least busy process (what a pool does with them in that order)."""
+    first, each to the least busy process (what a pool does with them in that order).
+
+    Parameters
+    ----------
+    needs : Sequence[KernelNeed]
+        What to compile.
+    processes : int
+        Processes compiling in parallel.
+
+    Returns
+    -------
+    float
+        The longest process's total [s].
+    """
     loads = [0.0] * max(1, min(processes, len(needs) or 1))
     for need in sorted(needs, key=lambda n: -n.expected_s):
         loads[loads.index(min(loads))] += need.expected_s
@@ -223,7 +323,22 @@ def expected_seconds(needs: Sequence[KernelNeed], processes: int) -> float:
 
 def notice(needs: Sequence[KernelNeed], processes: int = 1, what: str = "this run needs") -> str:
     """The line the CLI prints once while ``needs`` compile (``processes`` in parallel);
-    ``what`` names who needs them."""
+    ``what`` names who needs them.
+
+    Parameters
+    ----------
+    needs : Sequence[KernelNeed]
+        What compiles.
+    processes : int
+        Processes compiling in parallel.
+    what : str
+        Who needs them, in the sentence.
+
+    Returns
+    -------
+    str
+        One line, with the expected time [s] rounded up to 5 s and numba's cache folder.
+    """
     seconds = 5 * math.ceil(expected_seconds(needs, processes) / 5)
     names = ", ".join(need.label for need in needs)
     return (

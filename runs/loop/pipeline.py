@@ -81,7 +81,35 @@ def _stand_in(slot: str) -> Callable[[bool, str], object]:
 
 @dataclass(frozen=True, eq=False)
 class Stage:
-    """One stage of the tick (module docstring). Compared by identity."""
+    """One stage of the tick (module docstring). Compared by identity.
+
+    Attributes
+    ----------
+    name : str
+        The stage's name in the loop's source (an identifier).
+    kernel : Callable
+        A module-level compiled function, or one that chooses one by its slot's type.
+    arguments : tuple[str, ...]
+        What it is called with (names, optionally indexed).
+    records : Mapping[str, tuple[int, ...]]
+        The records it introduces, name: shape.
+    slot : str or None
+        Its slot's name.
+    make_slot : Callable or None
+        ``make_slot(RunSetup)``: its slot, once per run.
+    chunk_slot : Callable or None
+        ``chunk_slot(slot, first_tick, n_ticks)``: the chunk's slot, if it changes.
+    outputs : Mapping[str, tuple[int, ...]]
+        Its diagnostic outputs, name: shape of one row.
+    stand_in : Callable or None
+        ``stand_in(realistic, allocator)``: a value of its slot's type.
+    python : Callable or None
+        ``python(ReferenceTick)``: its Python form for the reference loop.
+    status : bool
+        It returns a status; non-zero ends the chunk.
+    zeroed : tuple[str, ...]
+        Records made zero rather than left unset.
+    """
 
     name: str
     kernel: Callable
@@ -146,7 +174,22 @@ the signal rows; then the physics steps until the next tick."""
 
 def check_stages(stages: Sequence[Stage]) -> None:
     """Raise ``ValueError`` if two stages, slots, records or outputs share a name, a name is
-    not an identifier or hides a loop name, or a slot has no ``make_slot``."""
+    not an identifier or hides a loop name, or a slot has no ``make_slot``.
+
+    Parameters
+    ----------
+    stages : Sequence[Stage]
+        A stage list.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        Naming the stage and what is wrong.
+    """
     seen: dict[str, str] = dict.fromkeys(LOOP_NAMES, "the loop")
     for stage in stages:
         names = [stage.name, *stage.records, *stage.outputs]

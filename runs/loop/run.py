@@ -37,7 +37,19 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: its signals, the gains used, the vehicle model, and its cost [s]."""
+    """A finished run: its signals, the gains used, the vehicle model, and its cost [s].
+
+    Attributes
+    ----------
+    signals : RunSignals
+        The whole run's full-rate signals (SI).
+    gains : object
+        The controller's gains.
+    vehicle : VehicleModel
+        The vehicle model.
+    wall_time_s : float
+        The run's wall-clock time [s], set-up included.
+    """
 
     signals: RunSignals
     gains: object
@@ -48,7 +60,23 @@ class RunResult:
 @dataclass(frozen=True)
 class StreamedRun:
     """A finished :func:`run_streaming`: its metrics (``runs.metrics.stream``), the gains, the
-    vehicle model, the controller's name, the time grid, and its cost [s]."""
+    vehicle model, the controller's name, the time grid, and its cost [s].
+
+    Attributes
+    ----------
+    metrics : dict
+        The run's metrics (``runs.metrics.stream.merged_results``; SI).
+    gains : object
+        The controller's gains.
+    vehicle : VehicleModel
+        The vehicle model.
+    controller : str
+        The controller's name.
+    grid : TimeGrid
+        The run's control ticks (Δt_c [s]).
+    wall_time_s : float
+        The run's wall-clock time [s].
+    """
 
     metrics: dict
     gains: object
@@ -62,7 +90,29 @@ class StreamedRun:
 class PreparedRun:
     """What one run's loop reads: built once by :func:`prepare`; the inputs of each chunk come
     from :meth:`chunk_inputs`, in order (the current's sampler and the noise stream carry
-    state)."""
+    state).
+
+    Attributes
+    ----------
+    controller : Controller
+        The plug-in.
+    gains : object
+        Its gains.
+    loop : Loop
+        The stage list made runnable (``runs.loop.driver.Loop``).
+    slots : dict[str, object]
+        Each stage's slot by its name, as made for the run.
+    grid : TimeGrid
+        The run's control ticks (Δt_c [s]).
+    steps_per_tick : int
+        Physics steps per control tick.
+    path : object
+        The scenario's desired path (``control.reference``: ``sample(t)`` [m, m/s, m/s²]).
+    current : CurrentSampler
+        The water current's sampler (carries state from chunk to chunk).
+    kernel : object
+        What the loop calls: the controller's kernel, or a ``PythonKernel``.
+    """
 
     controller: Controller
     gains: object
@@ -100,7 +150,20 @@ class PreparedRun:
         return self.slots["sensing"].state  # type: ignore[attr-defined]
 
     def schedule(self, first_tick: int, n_ticks: int) -> Schedule:
-        """The schedule of ticks ``first_tick`` … ``+ n_ticks − 1`` (in order)."""
+        """The schedule of ticks ``first_tick`` … ``+ n_ticks − 1`` (in order).
+
+        Parameters
+        ----------
+        first_tick : int
+            The chunk's first tick of the run.
+        n_ticks : int
+            Ticks of the chunk.
+
+        Returns
+        -------
+        Schedule
+            Its times [s], reference samples and the current per physics step.
+        """
         time_s = self.grid.times(first_tick, n_ticks)
         p_d, v_d, a_d = self.path.sample(time_s)  # type: ignore[attr-defined]
         velocity, acceleration = self.current.next(n_ticks * self.steps_per_tick)
@@ -117,7 +180,20 @@ class PreparedRun:
 
     def chunk_inputs(self, first_tick: int, n_ticks: int) -> tuple[Schedule, tuple]:
         """The schedule and the stages' slots (in the stage list's order) of ticks
-        ``first_tick`` … ``+ n_ticks − 1`` (each call must follow the previous one's ticks)."""
+        ``first_tick`` … ``+ n_ticks − 1`` (each call must follow the previous one's ticks).
+
+        Parameters
+        ----------
+        first_tick : int
+            The chunk's first tick of the run.
+        n_ticks : int
+            Ticks of the chunk.
+
+        Returns
+        -------
+        tuple[Schedule, tuple]
+            The schedule and the slots, in the loop's order (``Loop.slot_names``).
+        """
         schedule = self.schedule(first_tick, n_ticks)
         slots = []
         for stage in self.loop.slot_stages:
@@ -128,14 +204,38 @@ class PreparedRun:
 
     def inputs(self, first_tick: int, n_ticks: int) -> tuple[Schedule, SensingSlot]:
         """The schedule and the sensing slot of ticks ``first_tick`` … ``+ n_ticks − 1``
-        (:meth:`chunk_inputs`, its sensing slot)."""
+        (:meth:`chunk_inputs`, its sensing slot).
+
+        Parameters
+        ----------
+        first_tick : int
+            The chunk's first tick of the run.
+        n_ticks : int
+            Ticks of the chunk.
+
+        Returns
+        -------
+        tuple[Schedule, SensingSlot]
+            The schedule and the chunk's sensing slot.
+        """
         schedule, slots = self.chunk_inputs(first_tick, n_ticks)
         names = [stage.slot for stage in self.loop.slot_stages]
         return schedule, slots[names.index("sensing")]
 
 
 def time_grid(scenario: Scenario) -> TimeGrid:
-    """The run's control ticks (known before it runs: what sinks are built with)."""
+    """The run's control ticks (known before it runs: what sinks are built with).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its duration [s], control rate [Hz] and time step [s].
+
+    Returns
+    -------
+    TimeGrid
+        n = round(duration / Δt_c) ticks of Δt_c [s].
+    """
     return _timing(scenario, float(scenario.timestep_s))[1]
 
 
@@ -153,7 +253,24 @@ def prepare(
     stages: Sequence[Stage] = STAGES,
 ) -> PreparedRun:
     """The loop's inputs for ``controller`` (a Controller or its name) on ``scenario``, for the
-    stage list ``stages``: each stage's slot made from the run's set-up."""
+    stage list ``stages``: each stage's slot made from the run's set-up.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    controller : Controller or str
+        The plug-in, or its name for ``control.registry.load_controller``.
+    simulator : Simulator
+        The run's plant.
+    stages : Sequence[Stage]
+        The tick's stage list.
+
+    Returns
+    -------
+    PreparedRun
+        What the loop reads.
+    """
     plugin = load_controller(controller) if isinstance(controller, str) else controller
     gains = plugin.make_gains(scenario.controller_gains.get(plugin.name, {}))
     steps_per_tick, grid = _timing(scenario, simulator.timestep)
@@ -175,12 +292,36 @@ def prepare(
 
 def loop_form(scenario: Scenario) -> tuple[bool, str]:
     """What chooses the compiled loop a run of ``scenario`` calls: (realistic sensing, the
-    allocator's name); the slot types of :func:`prepare` follow from it."""
+    allocator's name); the slot types of :func:`prepare` follow from it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+
+    Returns
+    -------
+    tuple[bool, str]
+        Realistic sensing, and the allocator's name.
+    """
     return scenario.sensing.realistic, scenario.faults.allocator
 
 
 def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
-    """A simulator for ``scenario`` at its initial pose (the current is applied by the loop)."""
+    """A simulator for ``scenario`` at its initial pose (the current is applied by the loop).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its hydrodynamics, thrusters, time step [s], initial pose [m, rad] and current.
+    compiled : bool
+        The compiled plant (True) or the callback path of the reference loop (False).
+
+    Returns
+    -------
+    Simulator
+        At the scenario's initial pose, at rest.
+    """
     return Simulator(
         params=scenario.hydro,
         thrusters=scenario.thrusters,
@@ -216,6 +357,11 @@ def run(
         whole run in one chunk
     stages : the tick's stage list (``runs.loop.pipeline``; ``docs/adding-a-stage.md``)
 
+    Returns
+    -------
+    RunResult
+        The signals (SI), the gains, the vehicle model and the wall-clock time [s].
+
     Raises
     ------
     ControllerError : the controller cannot be loaded, or its kernel rejected its parameter
@@ -249,6 +395,20 @@ def run_streaming(
     them to 1e-12 relative, bit for bit where a figure is a max, a count or a crossing time).
     Every chunk also goes to ``sinks`` (e.g. ``runs.outputs.record_spool.RecordSpool`` for the
     recording), after the metric accumulators. Parameters and errors as :func:`run`.
+
+    Parameters
+    ----------
+    scenario, controller, progress, compiled, stages : as :func:`run`
+    sinks : Sequence[ChunkSink]
+        Further sinks of each chunk's signals.
+    chunk_ticks : int
+        Control ticks per chunk (the memory bound; the metrics do not depend on it).
+
+    Returns
+    -------
+    StreamedRun
+        The metrics (SI), the gains, the vehicle model, the controller's name, the grid and
+        the wall-clock time [s].
     """
     start = time.perf_counter()
     simulator = make_simulator(scenario, compiled=compiled)

@@ -97,7 +97,22 @@ if TYPE_CHECKING:
 
 @lean_kernel
 def true_state(qpos: np.ndarray, qvel: np.ndarray, R: np.ndarray, truth: np.ndarray) -> None:
-    """Truth record (12,): η [m, rad] and ν over ground [m/s, rad/s]; R (3, 3) body → W."""
+    """Truth record (12,): η [m, rad] and ν over ground [m/s, rad/s]; R (3, 3) body → W.
+
+    Parameters
+    ----------
+    qpos, qvel : np.ndarray
+        MuJoCo's (7,) position [m] and w-x-y-z quaternion, (6,) velocity (world-frame linear
+        [m/s], body-frame angular [rad/s]).
+    R : np.ndarray
+        (3, 3) written: the rotation body → W.
+    truth : np.ndarray
+        (12,) written: η [m, rad], ν [m/s, rad/s].
+
+    Returns
+    -------
+    None
+    """
     quat_to_rotation(qpos[3:7], R)
     phi, theta, psi = euler_from_quat_wxyz(qpos[3:7])
     for i in range(3):
@@ -117,7 +132,27 @@ def measure_sensed(
     tick: np.ndarray,
 ) -> None:
     """Realistic sensing: the estimate of ``sensing.stage.sensed_measure`` (sensors and the
-    estimator), written in ``estimate`` (12,), into the tick record."""
+    estimator), written in ``estimate`` (12,), into the tick record.
+
+    Parameters
+    ----------
+    truth : np.ndarray
+        (12,) true η [m, rad] and ν [m/s, rad/s].
+    R : np.ndarray
+        (3, 3) true rotation body → W.
+    current_velocity : np.ndarray
+        (3,) the water's velocity at this step [m/s] in W.
+    sensing : SensingSlot
+        The sensors' parameters, state (updated) and the chunk's noise.
+    estimate : np.ndarray
+        (12,) written: estimated η [m, rad] and ν [m/s, rad/s].
+    tick : np.ndarray
+        The tick record: its η and ν written.
+
+    Returns
+    -------
+    None
+    """
     sensed_measure(
         truth, R, current_velocity, sensing.parameters, sensing.state, sensing.noise, estimate
     )
@@ -140,6 +175,25 @@ def measure_exact(
     ``sensing.parameters[0]`` is the velocity mode (:data:`VELOCITY_GROUND` or
     :data:`VELOCITY_WATER`); ``current_velocity[step]`` (3,) [m/s] is the water's velocity in
     W (the chunk's (n_steps, 3) array and the tick's physics step).
+
+    Parameters
+    ----------
+    truth : np.ndarray
+        (12,) true η [m, rad] and ν [m/s, rad/s].
+    R : np.ndarray
+        (3, 3) true rotation body → W.
+    current_velocity : np.ndarray
+        (n_steps, 3) the chunk's water velocity [m/s] in W.
+    step : int
+        The tick's physics step (row of ``current_velocity``).
+    sensing : SensingSlot
+        Its ``parameters[0]``: the velocity mode.
+    tick : np.ndarray
+        The tick record: its η and ν written.
+
+    Returns
+    -------
+    None
     """
     for i in range(6):
         tick[TICK_ETA + i] = truth[i]
@@ -165,7 +219,27 @@ def measure(
     """The measurement stage, chosen by the slot's type: :func:`measure_exact` for
     :class:`IdealSensing`, :func:`measure_sensed` (at the water velocity of physics step
     ``step``) for :class:`RealisticSensing`. In compiled code numba makes the choice when it
-    types the call (the overload below), so a compiled loop holds only the stage it calls."""
+    types the call (the overload below), so a compiled loop holds only the stage it calls.
+
+    Parameters
+    ----------
+    truth, R, current_velocity, step : as :func:`measure_exact`
+    sensing : IdealSensing or RealisticSensing
+        The slot, whose type chooses the measurement.
+    estimate : np.ndarray
+        (12,) the estimate (realistic sensing), written.
+    tick : np.ndarray
+        The tick record: its η and ν written.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    TypeError
+        ``sensing`` is neither (Python only).
+    """
     if isinstance(sensing, RealisticSensing):
         measure_sensed(truth, R, current_velocity[step], sensing, estimate, tick)
     elif isinstance(sensing, IdealSensing):
@@ -204,7 +278,21 @@ def _realistic_measure(truth, R, current_velocity, step, sensing, estimate, tick
 @lean_kernel
 def reference(schedule: Schedule, row: int, tick: np.ndarray) -> None:
     """Time [s], control period [s] and the desired p_d, v_d, a_d of the schedule's row ``row``
-    into the tick record."""
+    into the tick record.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        The chunk's timing and reference samples ([s], [m], [m/s], [m/s²]).
+    row : int
+        The tick's row of the chunk.
+    tick : np.ndarray
+        The tick record, written.
+
+    Returns
+    -------
+    None
+    """
     tick[TICK_TIME] = schedule.time_s[row]
     tick[TICK_DT] = schedule.dt_control
     for i in range(3):
@@ -217,7 +305,23 @@ def reference(schedule: Schedule, row: int, tick: np.ndarray) -> None:
 def control_stage(
     kernel, controller: ControllerSlot, tick: np.ndarray, control_out: np.ndarray
 ) -> int:
-    """The controller's kernel on the tick record: τ and s into ``control_out``; its status."""
+    """The controller's kernel on the tick record: τ and s into ``control_out``; its status.
+
+    Parameters
+    ----------
+    kernel : a kernel of ``control.interface.KERNEL_SIGNATURE`` (a C function pointer)
+    controller : ControllerSlot
+        The parameter vector and the state (updated by the kernel).
+    tick : np.ndarray
+        The tick record (``control.interface.TICK_*``).
+    control_out : np.ndarray
+        (OUT_SIZE,) written: τ [N, N m] and s [m/s, rad/s].
+
+    Returns
+    -------
+    int
+        The kernel's status (0: τ written).
+    """
     parameters, state = controller.parameters, controller.state
     return kernel(
         parameters.ctypes, parameters.size, state.ctypes, state.size, tick.ctypes,
@@ -232,13 +336,42 @@ def thruster_stage(
     """Thrust commands [N] at ``time_s`` [s] to the actuators: ctrl_k = g_k c_k + o_k.
 
     (g, o) = (1, 0) for a healthy thruster or before its fault (``hydro.thruster_faults``).
+
+    Parameters
+    ----------
+    time_s : float
+        The tick's time [s].
+    thrust_command : np.ndarray
+        (8,) commanded thrusts c [N].
+    thrusters : ThrusterSlot
+        The fault table.
+    ctrl : np.ndarray
+        (8,) MuJoCo's actuator commands [N], written.
+
+    Returns
+    -------
+    None
     """
     apply_faults(time_s, thrust_command, thrusters.parameters, ctrl)
 
 
 @lean_kernel
 def record_allocation(row: int, report: np.ndarray, out: LoopOutputs) -> None:
-    """Row ``row`` of the allocation signals: expected wrench and the attainability flag."""
+    """Row ``row`` of the allocation signals: expected wrench and the attainability flag.
+
+    Parameters
+    ----------
+    row : int
+        The tick's row of the chunk.
+    report : np.ndarray
+        (REPORT_SIZE,) the allocation's expected wrench [N, N m] and attainability (1 or 0).
+    out : LoopOutputs
+        The chunk's signal rows, written at ``row``.
+
+    Returns
+    -------
+    None
+    """
     for i in range(6):
         out.wrench_allocated[row, i] = report[i]
     out.allocation_attainable[row] = report[6]
@@ -255,7 +388,29 @@ def record(
     configuration: np.ndarray,
     out: LoopOutputs,
 ) -> None:
-    """Row ``row`` of the signals: truth, measurement, τ, s, commands, thrusts, B·thrust."""
+    """Row ``row`` of the signals: truth, measurement, τ, s, commands, thrusts, B·thrust.
+
+    Parameters
+    ----------
+    row : int
+        The tick's row of the chunk.
+    truth : np.ndarray
+        (12,) true η [m, rad] and ν [m/s, rad/s].
+    tick : np.ndarray
+        The tick record (the measurement).
+    control_out : np.ndarray
+        τ [N, N m] and s [m/s, rad/s].
+    thrust_command, act : np.ndarray
+        (8,) commanded and realized thrusts [N].
+    configuration : np.ndarray
+        B (6, 8).
+    out : LoopOutputs
+        The chunk's signal rows, written at ``row``.
+
+    Returns
+    -------
+    None
+    """
     for k in range(8):
         out.thrust_command[row, k] = thrust_command[k]
         out.thrust[row, k] = act[k]
@@ -277,7 +432,23 @@ def record(
 
 @dataclass(frozen=True)
 class RunSetup:
-    """What the slots of a run's stages are made from (once per run, by ``runs.loop.run``)."""
+    """What the slots of a run's stages are made from (once per run, by ``runs.loop.run``).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    simulator : Simulator
+        The run's plant.
+    controller : Controller
+        The plug-in.
+    gains : object
+        Its gains (``Controller.make_gains``).
+    grid : TimeGrid
+        The run's control ticks (Δt_c [s]).
+    steps_per_tick : int
+        Physics steps per control tick.
+    """
 
     scenario: Scenario
     simulator: Simulator
@@ -288,7 +459,18 @@ class RunSetup:
 
 
 def controller_slot(setup: RunSetup) -> ControllerSlot:
-    """The controller's parameter vector (its gains on the nominal model) and zero state."""
+    """The controller's parameter vector (its gains on the nominal model) and zero state.
+
+    Parameters
+    ----------
+    setup : RunSetup
+        The run's set-up.
+
+    Returns
+    -------
+    ControllerSlot
+        The plug-in's parameter vector and a zero state of its ``state_size``.
+    """
     scenario, plugin = setup.scenario, setup.controller
     context = ControllerContext(
         nominal=nominal_model(setup.simulator.vehicle, scenario.model_error),
@@ -303,7 +485,17 @@ def controller_slot(setup: RunSetup) -> ControllerSlot:
 @dataclass(frozen=True)
 class SensingSource:
     """The measurement's run-constant parameters and state, and its noise stream (realistic
-    sensing; None: ideal). :meth:`chunk` is the slot of a chunk."""
+    sensing; None: ideal). :meth:`chunk` is the slot of a chunk.
+
+    Attributes
+    ----------
+    parameters : np.ndarray
+        The sensing parameter vector (``hydro.sensing.layout``; SI).
+    state : np.ndarray
+        The sensors' and the estimator's state (updated in place by the run).
+    noise : NoiseStream or None
+        The run's sensor-noise stream; None for ideal sensing.
+    """
 
     parameters: np.ndarray
     state: np.ndarray
@@ -316,14 +508,39 @@ class SensingSource:
 
     def chunk(self, first_tick: int, n_ticks: int) -> SensingSlot:
         """The slot of ticks ``first_tick`` … ``+ n_ticks − 1`` (in order: the noise stream
-        carries state)."""
+        carries state).
+
+        Parameters
+        ----------
+        first_tick : int
+            The chunk's first tick of the run.
+        n_ticks : int
+            Ticks of the chunk.
+
+        Returns
+        -------
+        SensingSlot
+            An :class:`IdealSensing` (empty noise) or a :class:`RealisticSensing` with the
+            chunk's noise.
+        """
         if self.noise is None:
             return IdealSensing(self.parameters, self.state, empty_noise())
         return RealisticSensing(self.parameters, self.state, self.noise.chunk(first_tick, n_ticks))
 
 
 def sensing_source(setup: RunSetup) -> SensingSource:
-    """The measurement's parameters (velocity mode, sensor models), state and noise stream."""
+    """The measurement's parameters (velocity mode, sensor models), state and noise stream.
+
+    Parameters
+    ----------
+    setup : RunSetup
+        The run's set-up (its scenario's ``[sensing]``, rates and seed).
+
+    Returns
+    -------
+    SensingSource
+        What each chunk's sensing slot is made from.
+    """
     scenario = setup.scenario
     mode = VELOCITY_WATER if scenario.velocity_feedback == "water" else VELOCITY_GROUND
     config = scenario.sensing
@@ -339,12 +556,34 @@ def sensing_source(setup: RunSetup) -> SensingSource:
 
 
 def thruster_slot(setup: RunSetup) -> ThrusterSlot:
-    """The scenario's thruster faults as the (8, 4) table of ``hydro.thruster_faults``."""
+    """The scenario's thruster faults as the (8, 4) table of ``hydro.thruster_faults``.
+
+    Parameters
+    ----------
+    setup : RunSetup
+        The run's set-up.
+
+    Returns
+    -------
+    ThrusterSlot
+        The fault table and an empty state.
+    """
     return ThrusterSlot(fault_table(setup.scenario.faults.faults), np.zeros(0))
 
 
 def allocation_slot_of(setup: RunSetup) -> AllocationSlot:
-    """The scenario's allocator (``thrusters.allocator``) for the vehicle and its faults."""
+    """The scenario's allocator (``thrusters.allocator``) for the vehicle and its faults.
+
+    Parameters
+    ----------
+    setup : RunSetup
+        The run's set-up.
+
+    Returns
+    -------
+    AllocationSlot
+        A ``BlindAllocationSlot`` or a ``FaultTolerantAllocationSlot``.
+    """
     faults = setup.scenario.faults
     vehicle = setup.simulator.vehicle
     return allocation_slot(
@@ -357,7 +596,20 @@ def stand_in_slots(realistic: bool, allocator: str) -> dict[str, object]:
     """Values of the types the four slots above have in a run of this loop form (realistic
     sensing, the allocator's name), by slot name: what ``runs.loop.driver.loop_argument_types``
     predicts the compiled loop from (the types depend on the records' kinds, dtypes and
-    dimensions, not on their sizes or values)."""
+    dimensions, not on their sizes or values).
+
+    Parameters
+    ----------
+    realistic : bool
+        Realistic sensing (else ideal).
+    allocator : str
+        The allocator's name (``thrusters.allocator``).
+
+    Returns
+    -------
+    dict[str, object]
+        ``sensing``, ``controller``, ``allocation``, ``thrusters``: values of their types.
+    """
     vector, matrix = np.empty(2), np.empty((2, 2))
     sensing = (RealisticSensing if realistic else IdealSensing)(vector, vector, empty_noise())
     return {
@@ -375,7 +627,20 @@ def stand_in_slots(realistic: bool, allocator: str) -> dict[str, object]:
 class ReferenceTick:
     """What the Python forms of the stages (the reference loop, ``compiled=False``) are made
     from: the simulator on its callback path, the controller, and the simulator's physics step
-    at the chunk's row 0."""
+    at the chunk's row 0.
+
+    Attributes
+    ----------
+    simulator : Simulator
+        The run's plant, on its callback path.
+    controller : Controller
+        The plug-in.
+    chunk_first_step : int
+        The simulator's physics step at the chunk's row 0.
+    kernel : object
+        What the compiled loop calls: a ``PythonKernel`` for a plain-Python tick, else None
+        or the compiled kernel.
+    """
 
     simulator: Simulator
     controller: Controller
@@ -384,7 +649,18 @@ class ReferenceTick:
 
 
 def controller_reference(context: ReferenceTick) -> Callable:
-    """:func:`control_stage` as Python: the plug-in's Python ``tick`` on the same slot."""
+    """:func:`control_stage` as Python: the plug-in's Python ``tick`` on the same slot.
+
+    Parameters
+    ----------
+    context : ReferenceTick
+        The run's reference context.
+
+    Returns
+    -------
+    Callable
+        A function of :func:`control_stage`'s arguments and result.
+    """
     kernel = context.kernel  # a plain-Python tick: through the same guard as the callback
     tick_function = (
         kernel.call if isinstance(kernel, PythonKernel) else interpreted(context.controller.tick)
@@ -398,7 +674,18 @@ def controller_reference(context: ReferenceTick) -> Callable:
 
 def physics_reference(context: ReferenceTick) -> Callable:
     """The physics steps as the simulator's reference path (``Simulator.step``: the same step
-    loop over MuJoCo's Python ``mj_step``, the forces in its passive callback)."""
+    loop over MuJoCo's Python ``mj_step``, the forces in its passive callback).
+
+    Parameters
+    ----------
+    context : ReferenceTick
+        The run's reference context.
+
+    Returns
+    -------
+    Callable
+        A function of ``hydro.stepping.physics_steps``' arguments.
+    """
     simulator = context.simulator
 
     def steps(mj, coefficients, current_velocity, current_acceleration, first_step, n_steps, force):
