@@ -281,13 +281,14 @@ def compile_need(need: KernelNeed) -> None:
 
 
 def compile_quietly(need: KernelNeed) -> None:
-    """:func:`compile_need`, any error dropped: the run that needs the kernel compiles it again
-    and reports the error as the run's own (a pool's warm-up task).
+    """:func:`compile_need` (its parameter and result), any error dropped: the run that needs
+    the kernel compiles it again and reports the error as the run's own (a pool's warm-up
+    task).
 
     Parameters
     ----------
     need : KernelNeed
-        What to compile.
+        As :func:`compile_need`.
 
     Returns
     -------

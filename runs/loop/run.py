@@ -184,10 +184,8 @@ class PreparedRun:
 
         Parameters
         ----------
-        first_tick : int
-            The chunk's first tick of the run.
-        n_ticks : int
-            Ticks of the chunk.
+        first_tick, n_ticks : int
+            The chunk's ticks, as :meth:`schedule`.
 
         Returns
         -------
@@ -208,10 +206,8 @@ class PreparedRun:
 
         Parameters
         ----------
-        first_tick : int
-            The chunk's first tick of the run.
-        n_ticks : int
-            Ticks of the chunk.
+        first_tick, n_ticks : int
+            The chunk's ticks, as :meth:`schedule`.
 
         Returns
         -------
