@@ -252,6 +252,21 @@ class Vehicle:
         self.sensing = named["sensing"]
         self.slots = tuple(named[name] for name in LOOP.slot_names)
 
+    def record(self, name: str) -> np.ndarray:
+        """This vehicle's record ``name`` of the loop (``runs.loop.driver.Loop.records``).
+
+        Parameters
+        ----------
+        name : str
+            A record's name (``tick``: the tick record, ``truth``, ``control_out``, ...).
+
+        Returns
+        -------
+        np.ndarray
+            A view, overwritten at every tick (copy it to keep it).
+        """
+        return self.records[list(LOOP.records).index(name)]
+
     @property
     def tick(self) -> int:
         """The run's tick the agent acts on next (= agent steps taken)."""

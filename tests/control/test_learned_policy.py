@@ -102,7 +102,7 @@ def _episode(options: dict, seed: int):
     observations, wrenches = [], []
     done = False
     while not done:
-        tick = vehicle.scratch.tick.copy()
+        tick = vehicle.record("tick").copy()
         plugin_observation = np.empty(18)
         LP.env_observation(tick, plugin_observation)
         np.testing.assert_array_equal(plugin_observation, observation)
