@@ -2,10 +2,13 @@
 
 Two interchangeable ways to apply the hydrodynamic forces (``hydro.forces``):
 
-- compiled (default): a numba loop computes the forces into ``qfrc_applied`` and calls
-  MuJoCo's C ``mj_step`` directly (``common.mujoco_c``), a few microseconds per step;
-- reference (``compiled=False``): a Python ``mjcb_passive`` callback adds the same forces, in
-  the same code run by the interpreter, to ``qfrc_passive`` at every force evaluation. It
+- compiled (default): the plant's step loop (``hydro.stepping.physics_steps``, compiled)
+  computes the forces into ``qfrc_applied`` and calls MuJoCo's C ``mj_step`` directly
+  (``common.mujoco_c``), a few microseconds per step;
+- reference (``compiled=False``): the same step loop run as Python over MuJoCo's Python
+  ``mj_step`` (``hydro.stepping.reference_steps``), the forces taken out of it: a Python
+  ``mjcb_passive`` callback adds the same forces, in the same code run by the interpreter,
+  to ``qfrc_passive`` at every force evaluation. It
   works with every integrator (RK4 included) and is what the tests compare the compiled path
   against. ``mujoco.set_mjcb_passive`` is one slot for the whole process: the callback is set
   for the duration of ``step`` and removed afterwards, so only one reference simulator steps
@@ -19,49 +22,24 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from numba import njit, typeof
+from numba import typeof
 
 from odin_sim.common import mujoco_log
 from odin_sim.common import validation as check
 from odin_sim.common.frames import euler_from_quat_wxyz, quat_to_rotation, quat_wxyz_from_euler
 from odin_sim.common.interpreted import interpreted
-from odin_sim.common.mujoco_c import addresses, mj_step
 from odin_sim.hydro.allocation import allocate, allocation_matrix
 from odin_sim.hydro.currents import Current, CurrentSampler, NoCurrent, require_current
 from odin_sim.hydro.forces import hydro_generalized_force, pack_coefficients
 from odin_sim.hydro.model import ThrusterParams, VehicleModel, build_model
 from odin_sim.hydro.params import HydroParams
+from odin_sim.hydro.stepping import mujoco_state, physics_steps, reference_steps
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-
-
-@njit(cache=True)
-def step_open_loop(
-    model_address: int,
-    data_address: int,
-    n_steps: int,
-    first_index: int,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    qfrc_applied: np.ndarray,
-    current_velocity: np.ndarray,
-    current_acceleration: np.ndarray,
-    coeffs: np.ndarray,
-) -> None:
-    """Advance ``n_steps`` physics steps with the hydro forces, thrust commands held."""
-    force = np.empty(6)
-    for i in range(n_steps):
-        k = first_index + i
-        hydro_generalized_force(
-            qpos, qvel, current_velocity[k], current_acceleration[k], coeffs, force
-        )
-        for j in range(6):
-            qfrc_applied[j] = force[j]
-        mj_step(model_address, data_address)
 
 
 class Simulator:
@@ -108,6 +86,8 @@ class Simulator:
                 if self.model.actuator_dyntype[k] == mujoco.mjtDyn.mjDYN_FILTEREXACT:
                     self.model.actuator_dyntype[k] = mujoco.mjtDyn.mjDYN_FILTER
         self.data = mujoco.MjData(self.model)
+        self._mujoco = mujoco_state(self.model, self.data)  # views: valid while data lives
+        self._force = np.empty(6)  # the step loop's work array
         self.current: Current = (
             require_current("current", current) if current is not None else NoCurrent()
         )
@@ -124,7 +104,19 @@ class Simulator:
 
     # -- state -------------------------------------------------------------------------------
     def reset(self, eta: np.ndarray | None = None, nu: np.ndarray | None = None) -> None:
-        """Time 0, pose ``eta`` (6,) [m, rad], body velocity ``nu`` (6,) [m/s, rad/s], no thrust."""
+        """Time 0, pose ``eta`` (6,) [m, rad], body velocity ``nu`` (6,) [m/s, rad/s], no thrust.
+
+        Parameters
+        ----------
+        eta : np.ndarray or None
+            (6,) pose [m, rad]; None: zero.
+        nu : np.ndarray or None
+            (6,) body velocity over ground [m/s, rad/s]; None: at rest.
+
+        Returns
+        -------
+        None
+        """
         eta = np.zeros(6) if eta is None else _finite_vector("initial_eta", eta, 6)
         nu = np.zeros(6) if nu is None else _finite_vector("nu", nu, 6)
         mujoco.mj_resetData(self.model, self.data)
@@ -192,7 +184,17 @@ class Simulator:
 
     # -- inputs ------------------------------------------------------------------------------
     def set_thrusts(self, thrusts: np.ndarray) -> None:
-        """Command the eight thrusters [N]; values beyond the limit are clipped to it."""
+        """Command the eight thrusters [N]; values beyond the limit are clipped to it.
+
+        Parameters
+        ----------
+        thrusts : np.ndarray
+            (8,) thrust commands [N].
+
+        Returns
+        -------
+        None
+        """
         u = _finite_vector("thrusts", thrusts, 8)
         self.data.ctrl[:] = np.clip(u, -self.vehicle.max_thrust, self.vehicle.max_thrust)
 
@@ -201,6 +203,16 @@ class Simulator:
 
         The commanded wrench differs from the request when a thrust limit scales it down, and
         the realized wrench lags it by the thrusters' time constant.
+
+        Parameters
+        ----------
+        wrench : np.ndarray
+            (6,) requested body wrench [N, N m].
+
+        Returns
+        -------
+        np.ndarray
+            (6,) the commanded wrench B·u [N, N m].
         """
         tau = _finite_vector("wrench", wrench, 6)
         u = np.empty(8)
@@ -210,29 +222,41 @@ class Simulator:
 
     # -- time --------------------------------------------------------------------------------
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` physics steps with the present thrust commands."""
+        """Advance ``n_steps`` physics steps with the present thrust commands (the one step
+        loop, ``hydro.stepping.physics_steps``, compiled or as Python).
+
+        Parameters
+        ----------
+        n_steps : int
+            Physics steps (of :attr:`timestep` [s] each).
+
+        Returns
+        -------
+        None
+        """
         n_steps = check.integer("n_steps", n_steps, ge=0)
         self._ensure_current((self._steps_taken + n_steps + 1) * self._current_subdivision)
         if self.compiled:
-            model_address, data_address = addresses(self.model, self.data)
-            step_open_loop(
-                model_address,
-                data_address,
-                n_steps,
-                self._steps_taken,
-                self.data.qpos,
-                self.data.qvel,
-                self.data.qfrc_applied,
-                self._current_velocity,
-                self._current_acceleration,
-                self.coefficients,
-            )
+            physics_steps(
+                self._mujoco, self.coefficients, self._current_velocity,
+                self._current_acceleration, self._steps_taken, n_steps, self._force,
+            )  # fmt: skip
         else:
             self._step_reference(n_steps)
         self._steps_taken += n_steps
 
     def advance(self, duration: float) -> None:
-        """Advance by ``duration`` [s], rounded to whole physics steps."""
+        """Advance by ``duration`` [s], rounded to whole physics steps.
+
+        Parameters
+        ----------
+        duration : float
+            Simulated time [s], ≥ 0.
+
+        Returns
+        -------
+        None
+        """
         self.step(round(check.nonnegative("duration", duration) / self.timestep))
 
     # -- internals ---------------------------------------------------------------------------
@@ -259,8 +283,10 @@ class Simulator:
         self.data.qfrc_applied[:] = 0.0
         mujoco.set_mjcb_passive(passive)
         try:
-            for _ in range(n_steps):
-                mujoco.mj_step(self.model, self.data)
+            reference_steps(self.model, self.data)(
+                self._mujoco, self.coefficients, self._current_velocity,
+                self._current_acceleration, self._steps_taken, n_steps, np.empty(6),
+            )  # fmt: skip
         finally:
             mujoco.set_mjcb_passive(None)
 
@@ -269,6 +295,21 @@ class Simulator:
 
         The arrays ``step`` itself reads (one realization serves both), so a closed loop that
         applies the hydrodynamics itself sees the same current as the simulator would.
+
+        Parameters
+        ----------
+        n_steps : int
+            Physics steps.
+
+        Returns
+        -------
+        tuple[np.ndarray, np.ndarray]
+            V_c [m/s] and V̇_c [m/s²], (n_steps, 3) each, in W.
+
+        Raises
+        ------
+        ValueError
+            The integrator is not ``euler`` (the current is then sampled at half steps).
         """
         if self._current_subdivision != 1:
             raise ValueError("current_samples: the current is sampled per step with 'euler' only")
@@ -277,7 +318,18 @@ class Simulator:
 
     def current_sampler(self) -> CurrentSampler:
         """The current at the starts of steps 0, 1, … in pieces (``hydro.currents``): the
-        values ``current_samples`` gives, for a loop that realizes its current chunk by chunk."""
+        values ``current_samples`` gives, for a loop that realizes its current chunk by chunk.
+
+        Returns
+        -------
+        CurrentSampler
+            A sampler at this simulator's time step [s].
+
+        Raises
+        ------
+        ValueError
+            The integrator is not ``euler``.
+        """
         if self._current_subdivision != 1:
             raise ValueError("current_sampler: the current is sampled per step with 'euler' only")
         return self.current.sampler(self.timestep)
@@ -296,7 +348,13 @@ class Simulator:
 def helper_argument_types() -> tuple[tuple, tuple]:
     """numba's argument types of the two kernels :meth:`Simulator.reset` calls from Python,
     ``quat_wxyz_from_euler`` (three angles) and ``quat_to_rotation`` (a slice of ``qpos``, R):
-    what ``runs.loop.kernel_needs`` checks in numba's cache and compiles ahead of a run."""
+    what ``runs.loop.kernel_needs`` checks in numba's cache and compiles ahead of a run.
+
+    Returns
+    -------
+    tuple[tuple, tuple]
+        The numba types of the two kernels' arguments.
+    """
     qpos, R = np.zeros(7), np.empty((3, 3))
     return tuple(typeof(angle) for angle in qpos[4:7]), (typeof(qpos[3:7]), typeof(R))
 
