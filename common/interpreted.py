@@ -37,6 +37,24 @@ def rebound(kernel: Any, **names: Callable) -> Callable:
     calls: how a loop written once (``hydro.stepping.physics_steps``, the closed loop's chunk
     of ``runs.loop.driver``) is also the reference loop. Each name must be a global the
     function uses (a misspelt one would silently change nothing): ``ValueError`` otherwise.
+
+    Parameters
+    ----------
+    kernel : Any
+        A compiled kernel (a numba dispatcher) or a plain Python function.
+    **names : Callable
+        Global name → the function to call under that name instead.
+
+    Returns
+    -------
+    Callable
+        A new Python function with ``kernel``'s code, defaults and closure, whose globals are
+        the kernel's with ``names`` replaced (the kernel's own globals are not changed).
+
+    Raises
+    ------
+    ValueError
+        When a name is not a global that the function uses.
     """
     function = interpreted(kernel)
     unknown = sorted(set(names) - set(function.__code__.co_names))

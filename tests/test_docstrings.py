@@ -1,48 +1,27 @@
 """The documented API's docstrings are complete numpydoc: every public function, method and
 class that the API reference renders (``docs/api/*.md``) has a ``Parameters`` section naming
 each parameter and a ``Returns`` (or ``Yields``) section when it returns something
-(``tools/docstring_coverage.py --api``); the only exceptions are the files being rewritten on
-another branch, named with the reason.
+(``tools/docstring_coverage.py --api``), with no exception.
 """
 
 from __future__ import annotations
 
 import ast
-from fnmatch import fnmatch
 
 import pytest
 
 from tests.support.paths import REPO
 from tools import docstring_coverage as coverage
 
-STAGES2 = "rewritten on branch stages2; its helper documents them"
-ALLOWED = {
-    "runs/loop/*": STAGES2,
-    "hydro/simulator.py": STAGES2,
-    "hydro/stepping.py": STAGES2,
-    "envs/kernels.py": STAGES2,
-    "envs/vehicle.py": STAGES2,
-}
-"""Files whose definitions may lack sections for now (a glob pattern → why). Some of them are
-new on that branch (``hydro/stepping.py``): the list names them before they arrive."""
-
-
-def _allowed(file: str) -> bool:
-    return any(fnmatch(file, pattern) for pattern in ALLOWED)
-
 
 def test_documented_api_has_parameters_and_returns() -> None:
-    """Every rendered public definition outside ``ALLOWED`` has the sections it needs.
+    """Every rendered public definition has the sections it needs.
 
     If this fails, write the sections the message names (numpydoc, with units in SI on every
     physical quantity); ``python tools/docstring_coverage.py --api --missing`` lists them.
     """
     found = coverage.api_definitions(REPO)
-    lacking = [
-        f"{d.file}:{d.line} {d.name}: no {', '.join(d.missing)}"
-        for d in found
-        if d.missing and not _allowed(d.file)
-    ]
+    lacking = [f"{d.file}:{d.line} {d.name}: no {', '.join(d.missing)}" for d in found if d.missing]
     assert not lacking, "documented API without its numpydoc sections:\n  " + "\n  ".join(lacking)
 
 

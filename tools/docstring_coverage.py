@@ -211,6 +211,28 @@ def definitions(path: Path) -> list[Definition]:
     return out
 
 
+def module_data(path: Path) -> set[str]:
+    """The names a module assigns at its top level (its constants, such as a stage list).
+
+    Parameters
+    ----------
+    path : Path
+        A Python source file.
+
+    Returns
+    -------
+    set[str]
+        The targets of its module-level ``=`` and annotated assignments.
+    """
+    names: set[str] = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign):
+            names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            names.add(node.target.id)
+    return names
+
+
 def module_file(module: str, repo: Path = REPO) -> Path:
     """The source file of an ``odin_sim`` module, through ``pyproject.toml``'s package-dir.
 
@@ -311,6 +333,8 @@ def api_definitions(repo: Path = REPO) -> list[Definition]:
             continue
         for member in members:
             chosen = [d for d in found if d.name == member or d.name.startswith(member + ".")]
+            if not chosen and member in module_data(module_file(module, repo)):
+                continue  # a module-level constant: rendered with its value, no sections
             if not chosen:
                 raise ValueError(f"docs/api: {module}.{member} is not a definition of the module")
             out += chosen
