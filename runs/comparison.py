@@ -373,7 +373,8 @@ def _write_staged(
 
 
 FIGURE_NAMES_BY_COST = ("thrusters.png", "paths_3d.png", "error.png")
-"""The comparison's figures, the longest to draw first (≈ 1.4, 1.0 and 0.6 s measured)."""
+"""The comparison's figures, the longest to draw first (≈ 1.0, 0.85 and 0.6 s of CPU time
+measured at a load average of 6, the thrusters' lines drawn from their envelope)."""
 
 
 def _start_figures(

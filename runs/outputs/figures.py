@@ -7,6 +7,11 @@ The Rerun recordings are the interactive view; these pictures are for README and
   window shaded and the region radius marked (Fig. 5);
 - ``thrusters.png``: the eight thruster forces of each controller (Fig. 6).
 
+The time series are drawn from their envelope per pixel column
+(``runs.outputs.line_envelope``): the same picture, every spike and the chattering's height
+kept, from about a third of the samples (the thruster figure's 32 lines of 13 500 samples
+were most of its drawing time).
+
 matplotlib is imported by the functions that draw (:func:`preload`), not with this module, so
 that a process that only names the figures (``odin-sim compare``'s own, which hands the drawing
 to its workers) never loads it.
@@ -25,6 +30,7 @@ import numpy as np
 from odin_sim.common.atomic import atomic_path
 from odin_sim.control.interface import ControllerError
 from odin_sim.control.registry import load_controller
+from odin_sim.runs.outputs.line_envelope import envelope_indices
 from odin_sim.runs.outputs.record_spool import RecordRows
 from odin_sim.runs.signals import RunSignals
 
@@ -42,6 +48,12 @@ DRAWING_MODULES = (
 )  # fmt: skip
 """What drawing a figure imports: matplotlib's object API (no pyplot state, no display
 backend), its 3-D axes and the Agg renderer that writes the PNG."""
+DPI = 110
+"""Resolution of the PNG files [pixels per inch]."""
+COLUMNS_PER_PIXEL = 2
+"""Envelope columns per pixel of a time-series axis' width (``runs.outputs.line_envelope``):
+our choice, two, so that a column stays narrower than a pixel however the layout widens the
+axis."""
 
 
 def preload() -> None:
@@ -86,7 +98,7 @@ def write_comparison_figure(
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / name
     with atomic_path(path) as partial:  # common.atomic: complete or absent
-        figure.savefig(partial, dpi=110, format="png")
+        figure.savefig(partial, dpi=DPI, format="png")
     return path
 
 
@@ -150,12 +162,20 @@ def _time_series_figure(
     return figure
 
 
+def _plot_series(axis: Axes, t: np.ndarray, y: np.ndarray, **style: object) -> None:
+    """``axis.plot(t, y, **style)`` of the samples the axis' pixel columns show
+    (``runs.outputs.line_envelope``: every spike and the chattering's full height kept)."""
+    width_px = axis.get_position().width * axis.figure.get_figwidth() * DPI
+    keep = envelope_indices(t, y, max(1, math.ceil(COLUMNS_PER_PIXEL * width_px)))
+    axis.plot(t[keep], y[keep], **style)
+
+
 def _draw_error(axis: Axes, signals: Drawn) -> None:
     t = signals.time_s
     for i, label in enumerate("xyz"):
-        axis.plot(t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
+        _plot_series(axis, t, signals.position_error[:, i], linewidth=0.9, label=f"e_{label}")
     norm = np.linalg.norm(signals.position_error, axis=1)
-    axis.plot(t, norm, color="k", linewidth=1.0, label="|e|")
+    _plot_series(axis, t, norm, color="k", linewidth=1.0, label="|e|")
     radius = signals.region_radius_m
     if math.isfinite(radius):
         axis.axhline(radius, color="tab:red", linestyle=":", label=f"r = {radius:g} m")
@@ -163,7 +183,7 @@ def _draw_error(axis: Axes, signals: Drawn) -> None:
 
 def _draw_thrust(axis: Axes, signals: Drawn) -> None:
     for k in range(signals.thrust.shape[1]):
-        axis.plot(signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
+        _plot_series(axis, signals.time_s, signals.thrust[:, k], linewidth=0.7, label=f"T{k + 1}")
 
 
 def _error_figure(runs: Mapping[str, Drawn], title: str) -> Figure:
