@@ -19,6 +19,11 @@ Run by hand (not a timed test), from the repository root, optionally against ano
 4. **The fixed costs per process**, each a new Python of the executable's environment: the
    interpreter alone, the CLI's imports, a worker's (the simulation's modules and numba's
    compiler state), Rerun's (the recordings) and matplotlib's (the figures); CPU time.
+5. **The physics floor** of the main job, measured in the same rounds: the bare
+   ``mujoco.mj_step`` of the ODIN model (no hydrodynamics, no controller: less than a run can
+   cost) in µs per step, times the main job's physics steps (its runs × duration_s /
+   timestep_s, read from the scenarios), divided by the CPUs. The main job's ratio to it says
+   how far above the physics its fixed costs are, whatever the machine's speed that day.
 
 Every command writes into a temporary folder; rounds alternate which executable goes first.
 CPU time counts every process a command starts, also those it does not wait for (a fork
@@ -69,6 +74,28 @@ FIXED_COSTS = {
     "matplotlib.backends.backend_agg",
 }
 """The fixed costs of a process, as ``python -c`` programs (each after a warm command)."""
+FLOOR_PROGRAM = """
+import statistics, sys, time
+import mujoco
+from odin_sim.control.registry import PAPER_CONTROLLERS
+from odin_sim.hydro.model import build_model
+from odin_sim.runs.config.scenario import load_scenario
+model = build_model().model
+data = mujoco.MjData(model)
+per_step = []
+for _ in range(7):
+    mujoco.mj_resetData(model, data)
+    data.ctrl[:] = [4.0, -3.0, 2.0, 5.0, 1.0, -2.0, 3.0, 0.5]
+    start = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=20_000)
+    per_step.append((time.perf_counter() - start) / 20_000)
+scenarios = [load_scenario(name) for name in sys.argv[1:]]
+steps = sum(len(PAPER_CONTROLLERS) * round(s.duration_s / s.timestep_s) for s in scenarios)
+print(statistics.median(per_step), steps, len(scenarios) * len(PAPER_CONTROLLERS))
+"""
+"""Prints the bare ``mj_step``'s median time per step [s] (7 × 20 000 steps of the ODIN model,
+moderate thrusts), the physics steps of the main job's runs (its scenarios, given as
+arguments, each run by the paper's four controllers) and the number of runs."""
 PR_SET_CHILD_SUBREAPER = 36
 
 
@@ -118,6 +145,18 @@ def timed(
     return wall, cpu_of_children() - before
 
 
+def physics_floor(executable: Path, work: Path) -> tuple[float, int, int]:
+    """(bare mj_step [s per step], physics steps, runs) of the main job, measured with
+    ``executable``'s Python (:data:`FLOOR_PROGRAM`)."""
+    scenarios = [argv[1] for argv in MAIN_JOB]
+    done = subprocess.run([str(executable.parent / "python"), "-c", FLOOR_PROGRAM, *scenarios],
+                          cwd=work, capture_output=True, text=True, check=False)  # fmt: skip
+    if done.returncode != 0:
+        sys.exit(f"the physics floor's program failed:\n{done.stderr[-2000:]}")
+    per_step, steps, runs = done.stdout.split()
+    return float(per_step), int(steps), int(runs)
+
+
 def _cell(values: list[float]) -> str:
     return f"{statistics.median(values):.2f} ({min(values):.2f}-{max(values):.2f})"
 
@@ -149,6 +188,7 @@ def main() -> None:
     main_job: dict[str, list[tuple[float, float]]] = {}
     parts: dict[tuple[str, str], list[tuple[float, float]]] = {}
     fixed: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    floor: dict[str, list[tuple[float, int, int]]] = {}
     with tempfile.TemporaryDirectory(prefix="odin-first-run-") as scratch:
         root = Path(scratch)
         for round_ in range(args.repeats):
@@ -189,6 +229,7 @@ def main() -> None:
                     )
                     print(f"round {round_ + 1}, {name}, {part}: wall, CPU "
                           f"{fixed[name, part][-1]} s", flush=True)  # fmt: skip
+                floor.setdefault(name, []).append(physics_floor(executable, work))
                 wall, cpu = main_job[name][-1]
                 print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)",
                       flush=True)  # fmt: skip
@@ -199,6 +240,27 @@ def main() -> None:
            {(n, "main job"): v for n, v in main_job.items()}, executables)  # fmt: skip
     _table("breakdown, warm", "", parts, executables)
     _table("fixed cost of a process", "", fixed, executables)
+    _floor_lines(floor, main_job)
+
+
+def _floor_lines(
+    floor: dict[str, list[tuple[float, int, int]]],
+    main_job: dict[str, list[tuple[float, float]]],
+) -> None:
+    """The physics floor of the main job per executable, and the main job's ratio to it."""
+    cpus = os.cpu_count() or 1
+    print(f"\n| physics floor of the main job ({cpus} CPUs) | bare mj_step [µs/step] | steps "
+          "| floor, wall [s] | floor, CPU [s] | main job / floor, wall | CPU |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name, samples in floor.items():
+        per_step = statistics.median(p for p, _, _ in samples)
+        steps, runs = samples[0][1], samples[0][2]
+        cpu_floor = per_step * steps
+        wall_floor = cpu_floor / min(cpus, runs)
+        wall = statistics.median(w for w, _ in main_job[name])
+        cpu = statistics.median(c for _, c in main_job[name])
+        print(f"| {name}: {runs} runs | {per_step * 1e6:.2f} | {steps} | {wall_floor:.2f} "
+              f"| {cpu_floor:.2f} | {wall / wall_floor:.2f} | {cpu / cpu_floor:.2f} |")  # fmt: skip
 
 
 def _table(
