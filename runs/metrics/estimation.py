@@ -46,12 +46,21 @@ def squared_errors(
     signals: RunSignals, rows: slice | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Per row of ``rows``: ‖p̂ − p‖² [m²], ‖v̂ − v‖² [m²/s²], ϑ² [rad²]; None without an
-    estimate."""
+    estimate.
+
+    Where the measurement equals the truth bit for bit (ideal sensing), the three are zeros
+    without the rotation matrices: the formulas give exactly 0 there (E = Rᵀ R is then
+    symmetric to the last bit, so vee(E − Eᵀ) = 0 and ϑ = atan2(0, cos ϑ) = 0; tested).
+    """
     if signals.eta_measured is None or signals.nu_measured is None:
         return None
     eta, eta_hat = signals.eta[rows], signals.eta_measured[rows]
     truth = signals.nu if signals.nu_measured_truth is None else signals.nu_measured_truth
-    dv = signals.nu_measured[rows, :3] - truth[rows, :3]
+    v_hat, v = signals.nu_measured[rows, :3], truth[rows, :3]
+    if np.array_equal(eta_hat, eta) and np.array_equal(v_hat, v):
+        zeros = np.zeros(eta.shape[0])
+        return zeros, zeros.copy(), zeros.copy()
+    dv = v_hat - v
     dp = eta_hat[:, :3] - eta[:, :3]
     angle = attitude_error_rad(eta_hat, eta)
     return np.sum(dp * dp, axis=1), np.sum(dv * dv, axis=1), angle**2
