@@ -33,7 +33,7 @@ from numba import njit
 from odin_sim.common.lean_kernel import lean_kernel
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_rotation_entries(
     cf: float, sf: float, ct: float, st: float, cp: float, sp: float
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
@@ -65,7 +65,7 @@ def euler_rotation_entries(
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def rotation_matrix_into(phi: float, theta: float, psi: float, out: np.ndarray) -> np.ndarray:
     """Write the body-to-world rotation :math:`R = R_z(\\psi) R_y(\\theta) R_x(\\phi)` into out.
 
@@ -91,7 +91,7 @@ def rotation_matrix_into(phi: float, theta: float, psi: float, out: np.ndarray) 
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
     """Body-to-world rotation :math:`R = R_z(\\psi) R_y(\\theta) R_x(\\phi)`.
 
@@ -211,7 +211,7 @@ def euler_from_quat_wxyz(q: np.ndarray) -> tuple[float, float, float]:
     return phi, theta, psi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_quat_entries(
     cr: float, sr: float, cp: float, sp: float, cy: float, sy: float
 ) -> tuple[float, float, float, float]:
@@ -246,7 +246,7 @@ def euler_quat_entries(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_from_euler_into(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """out = q of R = R_z(ψ) R_y(θ) R_x(φ) (ZYX Euler angles [rad]).
 
@@ -263,7 +263,7 @@ def quat_from_euler_into(phi: float, theta: float, psi: float, out: np.ndarray) 
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_wxyz_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
     """Unit quaternion [w, x, y, z] of :math:`R_z(\\psi) R_y(\\theta) R_x(\\phi)` (body to world).
 
@@ -302,7 +302,7 @@ def quat_xyzw_from_euler(euler: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z, w], axis=-1)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_multiply(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """out = a ⊗ b (Hamilton product); out may not alias a or b.
 
@@ -319,7 +319,7 @@ def quat_multiply(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     out[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_exp(x: float, y: float, z: float, out: np.ndarray) -> None:
     """out = Exp(θ) = [cos(|θ|/2), sin(|θ|/2) θ/|θ|] for the rotation vector θ [rad].
 
@@ -339,7 +339,7 @@ def quat_exp(x: float, y: float, z: float, out: np.ndarray) -> None:
     out[0], out[1], out[2], out[3] = math.cos(0.5 * angle), s * x, s * y, s * z
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_log(q: np.ndarray, out: np.ndarray) -> None:
     """out = Log(q), the rotation vector [rad] of q (shortest: w taken >= 0).
 
@@ -361,7 +361,7 @@ def quat_log(q: np.ndarray, out: np.ndarray) -> None:
     out[0], out[1], out[2] = k * x, k * y, k * z
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_error(q_hat: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
     """out = Log(q̂⁻¹ ⊗ q) [rad]: the local rotation taking q̂ to q.
 
@@ -379,7 +379,7 @@ def quat_error(q_hat: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
     quat_log(d, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def quat_normalize(q: np.ndarray) -> None:
     """Scale q to unit norm in place.
 

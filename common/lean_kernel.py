@@ -17,6 +17,15 @@ come from the caller instead (the records between stages, ``runs.loop.pipeline``
 
 Arrays handed to a lean kernel are owned by the caller, which keeps them alive for the call:
 the closed loop's records and buffers are made in Python before the loop starts.
+
+Every other kernel of the package says ``_nrt=True`` itself (``@njit(cache=True, _nrt=True)``),
+and ``tests/common/test_lean_kernel.py`` checks it. numba compiles a callee that does not set
+the flag with the flag of its first caller, keeps that one build for every caller of the same
+signature, and caches it on disk under a key without the flag: a helper first reached from a
+lean kernel was then its lean build for an ordinary caller too, in every process that loaded
+the cache. A lean build that returns an array (``frames.rotation_matrix_into`` returns its
+``out``) hands it back without a reference, which the ordinary caller then releases: the heap
+broke ("double free") after a Gymnasium episode had filled the cache before a comparison.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ class FuzzySMCGains:
         require_positive("fuzzy_smc", "lam", self.lam)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def fuzzy_smc_wrench(
     gains: np.ndarray,
     state: np.ndarray,
@@ -138,7 +138,7 @@ def fuzzy_smc_parameters(gains: FuzzySMCGains, context: ControllerContext) -> np
     )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def fuzzy_smc_tick(
     parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
 ) -> int:

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _cell(grid: np.ndarray, x: float) -> int:
     """Index i of the cell grid[i] <= x <= grid[i + 1] (x already clipped), by bisection."""
     lo = 0
@@ -27,7 +27,7 @@ def _cell(grid: np.ndarray, x: float) -> int:
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def fuzzy_gain(
     s: float, s_dot: float, s_grid: np.ndarray, s_dot_grid: np.ndarray, table: np.ndarray
 ) -> float:
@@ -58,7 +58,7 @@ def fuzzy_gain(
     return low + ty * (high - low)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _fuzzy_gain_many(
     s: np.ndarray, s_dot: np.ndarray, s_grid: np.ndarray, s_dot_grid: np.ndarray, table: np.ndarray
 ) -> np.ndarray:

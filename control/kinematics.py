@@ -68,7 +68,7 @@ COS_PITCH_MIN: float = math.cos(PITCH_LIMIT_RAD)
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _check_pitch(theta: float) -> float:
     """Return cos(theta) [-], raising ``ValueError`` near the Euler singularity or on NaN."""
     c = math.cos(theta)
@@ -81,7 +81,7 @@ def _check_pitch(theta: float) -> float:
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_rate_matrix_into(phi: float, theta: float, out: np.ndarray) -> np.ndarray:
     """Write the Euler-rate matrix :math:`T(\\phi, \\theta)` into out (see
     :func:`euler_rate_matrix`).
@@ -118,7 +118,7 @@ def euler_rate_matrix_into(phi: float, theta: float, out: np.ndarray) -> np.ndar
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     """Matrix :math:`T` with :math:`\\dot\\eta_2 = T(\\phi, \\theta)\\,\\omega_{body}`.
 
@@ -146,7 +146,7 @@ def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     return euler_rate_matrix_into(phi, theta, np.empty((3, 3)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_rate_matrix_inv_into(phi: float, theta: float, out: np.ndarray) -> np.ndarray:
     """Write :math:`T^{-1}(\\phi, \\theta)` into out (see :func:`euler_rate_matrix_inv`).
 
@@ -182,7 +182,7 @@ def euler_rate_matrix_inv_into(phi: float, theta: float, out: np.ndarray) -> np.
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def euler_rate_matrix_inv(phi: float, theta: float) -> np.ndarray:
     """Inverse Euler-rate matrix, :math:`\\omega_{body} = T^{-1}(\\phi, \\theta)\\,\\dot\\eta_2`.
 
@@ -213,7 +213,7 @@ def euler_rate_matrix_inv(phi: float, theta: float) -> np.ndarray:
     return euler_rate_matrix_inv_into(phi, theta, np.empty((3, 3)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Write :math:`J(\\eta)` into out (see :func:`jacobian`).
 
@@ -240,7 +240,7 @@ def jacobian_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian(eta: np.ndarray) -> np.ndarray:
     """Pose Jacobian :math:`J(\\eta) = \\operatorname{blockdiag}(R, T)`, :math:`\\dot\\eta = J\\nu`.
 
@@ -261,7 +261,7 @@ def jacobian(eta: np.ndarray) -> np.ndarray:
     return jacobian_into(eta, np.empty((6, 6)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian_inv_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Write :math:`J^{-1}(\\eta)` into out (see :func:`jacobian_inv`).
 
@@ -290,7 +290,7 @@ def jacobian_inv_into(eta: np.ndarray, out: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian_inv(eta: np.ndarray) -> np.ndarray:
     """Inverse pose Jacobian :math:`J^{-1} = \\operatorname{blockdiag}(R^T, T^{-1})` (Eq. 2).
 
@@ -312,7 +312,7 @@ def jacobian_inv(eta: np.ndarray) -> np.ndarray:
     return jacobian_inv_into(eta, np.empty((6, 6)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian_inv_dot_into(eta: np.ndarray, eta_dot: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Write :math:`\\tfrac{d}{dt} J^{-1}(\\eta)` into out (see :func:`jacobian_inv_dot`).
 
@@ -364,7 +364,7 @@ def jacobian_inv_dot_into(eta: np.ndarray, eta_dot: np.ndarray, out: np.ndarray)
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def jacobian_inv_dot(eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
     """Time derivative of the inverse Jacobian, :math:`\\tfrac{d}{dt} J^{-1}(\\eta)`, analytic.
 
@@ -392,7 +392,7 @@ def jacobian_inv_dot(eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
     return jacobian_inv_dot_into(eta, eta_dot, np.empty((6, 6)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def wrap_angle(a: float) -> float:
     """Wrap an angle to the half-open interval (-π, π].
 

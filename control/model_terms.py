@@ -75,7 +75,7 @@ def nominal_model(vehicle: VehicleModel, model_error: float = 0.0) -> NominalMod
     return NominalModel(mass_matrix=M, coefficients=coeffs)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """out = C(ν) x for the Kirchhoff form of the Coriolis matrix (Fossen 2011, Eq. 3.46).
 
@@ -109,7 +109,7 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
     out[5] = -(h[0] * x[1] - h[1] * x[0]) - (h[3] * x[4] - h[4] * x[3])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """out = D(ν) x, the damping of the simulated hull (docs/formulation.md §2, ``hydro.forces``).
 
@@ -134,7 +134,7 @@ def damping_times(coeffs: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.nda
         out[i] = (coeffs[i] + coeffs[6 + i] * drag_speed) * x[i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def restoring(coeffs: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
     """out = g(η) = −[f_W + f_B; r_g × f_W + r_b × f_B], forces in B (z-up world frame).
 

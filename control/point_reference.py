@@ -8,7 +8,7 @@ from numba import njit
 from odin_sim.control.reference import point_reference_velocity_into
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def point_sliding(
     eta: np.ndarray,
     nu: np.ndarray,
@@ -38,7 +38,7 @@ def point_sliding(
         s[i] = nu[i] - nu_r[i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def sign(x: float) -> float:
     """sgn(x): −1, 0 or 1 (the paper's definition, Section 3.1).
 

@@ -398,7 +398,7 @@ class HelixPath:
 # --------------------------------------------------------------------------- kernels
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def pose_error_into(eta: np.ndarray, eta_d: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Write Δη = η − η_d into out, angles wrapped (see :func:`pose_error`).
 
@@ -421,7 +421,7 @@ def pose_error_into(eta: np.ndarray, eta_d: np.ndarray, out: np.ndarray) -> np.n
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def pose_error(eta: np.ndarray, eta_d: np.ndarray) -> np.ndarray:
     """Pose error Δη = η − η_d (Eq. 37) with the angle rows wrapped to (-π, π].
 
@@ -438,7 +438,7 @@ def pose_error(eta: np.ndarray, eta_d: np.ndarray) -> np.ndarray:
     return pose_error_into(eta, eta_d, np.empty(6))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def point_reference_velocity_into(
     eta: np.ndarray,
     eta_d: np.ndarray,
@@ -490,7 +490,7 @@ def point_reference_velocity_into(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def point_reference_velocity(
     eta: np.ndarray, eta_d: np.ndarray, eta_d_dot: np.ndarray, lam: float
 ) -> np.ndarray:
@@ -526,7 +526,7 @@ def point_reference_velocity(
     return point_reference_velocity_into(eta, eta_d, eta_d_dot, lam, np.empty((6, 6)), np.empty(6))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def sliding_variable(nu: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
     """Sliding variable s = ν − ν_r (Eq. 35, body frame).
 

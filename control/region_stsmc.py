@@ -86,7 +86,7 @@ class RegionSTSMCGains:
         require_nonnegative("region_stsmc", "lam_p", self.lam_p)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def region_reference(
     gains: np.ndarray,
     eta: np.ndarray,
@@ -174,7 +174,7 @@ def region_reference(
     return potential
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def region_stsmc_wrench(
     gains: np.ndarray,
     state: np.ndarray,
@@ -288,7 +288,7 @@ def region_stsmc_parameters(gains: RegionSTSMCGains, context: ControllerContext)
     )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def region_stsmc_tick(
     parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray
 ) -> int:

@@ -63,7 +63,7 @@ RegionArrays = tuple[np.ndarray, np.ndarray, np.ndarray]
 # --------------------------------------------------------------------------- kernel
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def region_terms_into(
     dp: np.ndarray,
     kinds: np.ndarray,
@@ -145,7 +145,7 @@ def region_terms_into(
     return P
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def region_terms(
     dp: np.ndarray, kinds: np.ndarray, params: np.ndarray, kp: np.ndarray
 ) -> tuple[float, np.ndarray, np.ndarray]:

@@ -52,7 +52,7 @@ class SMCGains:
         require_positive("smc", "lam", self.lam)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def smc_wrench(
     gains: np.ndarray,
     state: np.ndarray,
@@ -89,7 +89,7 @@ def smc_wrench(
         state[i] += nu_r[i] * dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def smc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
 

@@ -56,7 +56,7 @@ class STSMCGains:
         require_positive("stsmc", "lam", self.lam)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def super_twisting(
     kappa: float, K: float, s: np.ndarray, z: np.ndarray, dt: float, tau: np.ndarray
 ) -> None:
@@ -83,7 +83,7 @@ def super_twisting(
         z[i] -= K * sg * dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def stsmc_wrench(
     gains: np.ndarray,
     state: np.ndarray,
@@ -121,7 +121,7 @@ def stsmc_wrench(
         state[6 + i] += nu_r[i] * dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def stsmc_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """One control tick on the loop's records (``control.interface``): τ and s into ``out``.
 

@@ -54,7 +54,7 @@ class AgentGains:
     """The agent has no gains: its action is written into its parameter vector each tick."""
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def agent_tick(parameters: np.ndarray, state: np.ndarray, tick: np.ndarray, out: np.ndarray) -> int:
     """τ = ``parameters[0:6]`` [N, N m] into ``out``; the sliding slot is zero.
 

@@ -154,7 +154,7 @@ def observation_into(tick: np.ndarray, R: np.ndarray, observation: np.ndarray) -
         observation[15 + i] = tick[TICK_V_D + i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def observe(
     kernel,
     slots: tuple,
@@ -200,7 +200,7 @@ def observe(
     observation_into(tick, R, io.observation)  # R is not read again before the next tick
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def act(
     kernel,
     slots: tuple,
@@ -339,7 +339,7 @@ class Fleet(NamedTuple):
     active: np.ndarray  # (N,) bool: the vehicles to step
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _vehicle(fleet: Fleet, i: int, steps_per_tick: int, dt_control: float):
     """Vehicle ``i``'s MuJoCo state, schedule and controller slot, as the single-vehicle
     kernels take them (views of row i)."""
@@ -396,7 +396,7 @@ def _vehicle_allocation(allocation, parameters):
     return None
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, _nrt=True)
 def fleet_act(
     kernel,
     fleet: Fleet,
@@ -462,7 +462,7 @@ def fleet_act(
             )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def fleet_act_serial(
     kernel,
     fleet: Fleet,
@@ -499,7 +499,7 @@ allocation, plant, steps_per_tick, dt_control, limits, status : as :func:`fleet_
             )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _fleet_vehicle_act(
     i: int,
     kernel,

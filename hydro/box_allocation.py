@@ -41,7 +41,7 @@ AT_UPPER = 1
 FIXED = 2  # lo == hi: never free (a removed thruster)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def least_norm_matrix(A: np.ndarray, w: np.ndarray) -> np.ndarray:
     """W^{-1/2} (A W^{-1/2})⁺ (n, 6): u = P b is the weighted least-norm least-squares solution.
 
@@ -76,7 +76,7 @@ def least_norm_matrix(A: np.ndarray, w: np.ndarray) -> np.ndarray:
     return P
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _free_solution(
     A: np.ndarray, b: np.ndarray, w: np.ndarray, status: np.ndarray, u: np.ndarray,
     candidate: np.ndarray, multiplier_basis: np.ndarray,
@@ -128,7 +128,7 @@ def _free_solution(
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _active_set(
     A: np.ndarray, b: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     u: np.ndarray, status: np.ndarray, stage: int, tolerance: float,
@@ -194,7 +194,7 @@ def _active_set(
     return MAX_ITERATIONS
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def box_allocate(
     A: np.ndarray, b: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray, u: np.ndarray
 ) -> tuple[bool, int]:

@@ -589,7 +589,7 @@ class _PerAxisSampler:
         return velocity, acceleration
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _gauss_markov_filtered(
     white: np.ndarray, std: np.ndarray, decay: float, innovation_std: np.ndarray, alpha: float,
     last: np.ndarray, started: bool,

@@ -173,7 +173,7 @@ def blind_allocation(
     report[6] = 1.0 if scale >= 1.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def fault_tolerant_allocation(
     time_s: float, tau: np.ndarray, slot: AllocationSlot, thrust_command: np.ndarray,
     report: np.ndarray,

@@ -62,7 +62,7 @@ VARIANCE_FLOOR = 1e-14
 """Smallest measurement variance [unit²] the filter assumes (a zero-noise sensor stays finite)."""
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _apply_a(X: np.ndarray, Rh: np.ndarray, f: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """out = A X for the continuous error dynamics A (see module docstring); X (18, n)."""
     n = X.shape[1]
@@ -86,7 +86,7 @@ def _apply_a(X: np.ndarray, Rh: np.ndarray, f: np.ndarray, w: np.ndarray, out: n
         out[E_TH + 2, j] = -(w[0] * X[E_TH + 1, j] - w[1] * X[E_TH + 0, j]) - X[E_BG + 2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def propagate(
     x: np.ndarray,
     P: np.ndarray,
@@ -152,7 +152,7 @@ def propagate(
         x[X_V + i] += a * dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def scalar_update(
     P: np.ndarray, dx: np.ndarray, h: np.ndarray, residual: float, variance: float
 ) -> float:
@@ -194,7 +194,7 @@ def scalar_update(
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def inject(x: np.ndarray, P: np.ndarray, dx: np.ndarray) -> None:
     """x̂ ← x̂ ⊕ δx (q ← q ⊗ Exp(δθ)), δx ← 0, P symmetrised.
 
@@ -228,7 +228,7 @@ def inject(x: np.ndarray, P: np.ndarray, dx: np.ndarray) -> None:
             P[j, i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def update_attitude(
     x: np.ndarray, P: np.ndarray, dx: np.ndarray, q_measured: np.ndarray, std: np.ndarray
 ) -> None:
@@ -253,7 +253,7 @@ def update_attitude(
     inject(x, P, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def update_depth(x: np.ndarray, P: np.ndarray, dx: np.ndarray, z: float, std: float) -> None:
     """Pressure update: r = z_m − p̂_z, H_p = e_z, σ [m].
 
@@ -272,7 +272,7 @@ def update_depth(x: np.ndarray, P: np.ndarray, dx: np.ndarray, z: float, std: fl
     inject(x, P, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def update_velocity(
     x: np.ndarray, P: np.ndarray, dx: np.ndarray, v_body: np.ndarray, std: float, water: bool
 ) -> None:
@@ -312,7 +312,7 @@ def update_velocity(
     inject(x, P, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def update_position(
     x: np.ndarray,
     P: np.ndarray,

@@ -31,7 +31,7 @@ from odin_sim.hydro.sensing.layout import (
 from odin_sim.hydro.sensing.stage import SensorNoise, sensed_measure
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def error_state(
     eta: np.ndarray, nu: np.ndarray, current: np.ndarray, R: np.ndarray, state: np.ndarray,
     dx: np.ndarray,
@@ -66,7 +66,7 @@ def error_state(
         dx[15 + i] = current[i] - x[X_C + i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def replay(
     eta: np.ndarray,
     nu: np.ndarray,

@@ -40,7 +40,7 @@ from odin_sim.hydro.sensing.layout import (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def imu_sample(
     omega: np.ndarray,
     specific_force: np.ndarray,
@@ -82,7 +82,7 @@ def imu_sample(
         bias[3 + i] += wa * noise[9 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def ahrs_sample(q: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.ndarray) -> None:
     """out (4) = q ⊗ Exp(σ_rp n₁, σ_rp n₂, σ_h n₃), the measured attitude quaternion.
 
@@ -103,7 +103,7 @@ def ahrs_sample(q: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.nd
     quat_multiply(q, e, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def dvl_std(speed: float, scale: float, floor: float) -> float:
     """Per-axis σ [m/s] = scale·speed + floor.
 
@@ -124,7 +124,7 @@ def dvl_std(speed: float, scale: float, floor: float) -> float:
     return scale * speed + floor
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def dvl_sample(
     R: np.ndarray,
     v_world: np.ndarray,
@@ -169,7 +169,7 @@ def dvl_sample(
     valid[1] = 1.0 if noise[7] >= params[P_DVL_DROPOUT] else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def depth_sample(z: float, noise: np.ndarray, params: np.ndarray) -> float:
     """Measured z [m] (W, up) = z + σ_z n.
 
@@ -190,7 +190,7 @@ def depth_sample(z: float, noise: np.ndarray, params: np.ndarray) -> float:
     return z + params[P_DEPTH_STD] * noise[0]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def usbl_std(p: np.ndarray, params: np.ndarray) -> float:
     """Per-axis σ [m] = floor + per_range · slant range to the transceiver.
 
@@ -212,7 +212,7 @@ def usbl_std(p: np.ndarray, params: np.ndarray) -> float:
     return params[P_USBL_FLOOR] + params[P_USBL_SCALE] * math.sqrt(d2)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def usbl_sample(p: np.ndarray, noise: np.ndarray, params: np.ndarray, out: np.ndarray) -> None:
     """out (3) = p + σ(p) n [m] in W.
 

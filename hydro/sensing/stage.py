@@ -421,7 +421,7 @@ def state_vector(config: SensingConfig) -> np.ndarray:
     return np.zeros(S_SIZE if config.realistic else 0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _initialize(
     truth: np.ndarray, v_world: np.ndarray, params: np.ndarray, state: np.ndarray,
     init: np.ndarray,
@@ -458,7 +458,7 @@ def _initialize(
         state[S_V_PREV + i] = v_world[i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def sensed_measure(
     truth: np.ndarray,
     R: np.ndarray,
@@ -589,7 +589,7 @@ def sensed_measure(
     write_estimate(x, state[S_IMU : S_IMU + 3], params[P_VELOCITY_MODE] == 1.0, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def write_estimate(x: np.ndarray, gyro: np.ndarray, water: bool, out: np.ndarray) -> None:
     """out = η̂ (6), ν̂ (6) from the nominal state and the latest gyro sample.
 

@@ -220,7 +220,7 @@ class Loop:
             records, out, diagnostics) -> (status, row)`` (:func:`chunk_source`).
         """
         if self._compiled is None:
-            self._compiled = njit(cache=True)(_chunk_function(self.source, self.stages))
+            self._compiled = njit(cache=True, _nrt=True)(_chunk_function(self.source, self.stages))
         return self._compiled
 
     @property
@@ -245,7 +245,7 @@ class Loop:
             ``pack_slots(**slots) -> tuple``, one keyword per name of :attr:`slot_names`.
         """
         if self._packer is None:
-            self._packer = njit(cache=True)(_slot_packer(self.slot_names))
+            self._packer = njit(cache=True, _nrt=True)(_slot_packer(self.slot_names))
         return self._packer
 
     def allocate_records(self) -> tuple[np.ndarray, ...]:

@@ -122,7 +122,7 @@ def true_state(qpos: np.ndarray, qvel: np.ndarray, R: np.ndarray, truth: np.ndar
     truth[3], truth[4], truth[5] = phi, theta, psi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def measure_sensed(
     truth: np.ndarray,
     R: np.ndarray,
