@@ -17,10 +17,10 @@ q = q̂ ⊗ Exp(δθ).
 - rotation vector ↔ quaternion and the estimator's algebra: :func:`quat_exp`,
   :func:`quat_log`, :func:`quat_multiply`, :func:`quat_error`, :func:`quat_normalize`.
 
-The kernels are numba ``@njit(cache=True)`` (``@lean_kernel`` where the loop calls them at
-every tick: no allocation, no reference counting) on float64 scalars and arrays; the NumPy
-variants run the kernels' own formula (its ``py_func``) on arrays, with the same operations
-in the same order. This module is infrastructure: it imports no other odin_sim layer.
+The kernels are numba ``@njit(cache=True, _nrt=True)`` (``@lean_kernel`` where the loop calls
+them at every tick: no allocation, no reference counting) on float64 scalars and arrays; the
+NumPy variants run the kernels' own formula (its ``py_func``) on arrays, with the same
+operations in the same order. This module is infrastructure: it imports no other odin_sim layer.
 """
 
 from __future__ import annotations

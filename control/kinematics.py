@@ -17,12 +17,12 @@ inverse raises ``ValueError`` when :math:`|\\cos\\theta| < \\cos(89°)` (or θ i
 so a closed loop fails loudly instead of propagating NaN. :func:`rotation_matrix` and the
 quaternion conversions are defined everywhere and never raise for that reason.
 
-All numerical functions are numba ``@njit(cache=True)`` kernels on float64 scalars and arrays,
-so a closed-loop kernel can call them. The ``*_into`` variants write into a caller's array and
-allocate nothing. The attitude conversions (:func:`rotation_matrix`, :func:`rotation_matrix_into`,
-:func:`euler_from_quat_wxyz`, :func:`quat_wxyz_from_euler`) are ``common.frames``' (the one
-module of every rotation, quaternion and Euler conversion), re-exported here for controllers
-and plug-ins. MuJoCo quaternions are w-x-y-z.
+All numerical functions are numba ``@njit(cache=True, _nrt=True)`` kernels on float64 scalars
+and arrays, so a closed-loop kernel can call them. The ``*_into`` variants write into a caller's
+array and allocate nothing. The attitude conversions (:func:`rotation_matrix`,
+:func:`rotation_matrix_into`, :func:`euler_from_quat_wxyz`, :func:`quat_wxyz_from_euler`) are
+``common.frames``' (the one module of every rotation, quaternion and Euler conversion),
+re-exported here for controllers and plug-ins. MuJoCo quaternions are w-x-y-z.
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ path.
   follow the straight line to the finish with a rest-to-rest minimum-jerk timing law.
 - :class:`HelixPath`: a vertical-axis helix entered from rest with a smooth speed ramp.
 
-The reference-velocity kernels (Eq. 35-37) are numba ``@njit(cache=True)`` so a closed-loop
-kernel can call them.
+The reference-velocity kernels (Eq. 35-37) are numba ``@njit(cache=True, _nrt=True)`` so a
+closed-loop kernel can call them.
 """
 
 from __future__ import annotations
