@@ -7,7 +7,8 @@ calling :func:`odin_sim.runs.sweep.task.run_task`. At most ``window`` tasks are 
 whatever the campaign's size; results are taken with ``distributed.as_completed`` in the order
 they finish, de-duplicated by run key, and written in batches (``flush_rows`` rows or
 ``flush_interval_s`` seconds) to the partial folder. Each task has an explicit Dask key
-derived from the campaign's hash and the run's index. A worker that dies mid-run has its task
+derived from the campaign's hash, the session and the run's index (a fresh session token each
+time, since Dask refuses a key it is still cancelling). A worker that dies mid-run has its task
 rescheduled by Dask (``distributed.scheduler.allowed-failures`` deaths per task, then the run
 is recorded as an error). Whatever ends the loop (the end, Ctrl-C, a signal), the rows already
 received are written before it returns or raises.
@@ -16,6 +17,7 @@ received are written before it returns or raises.
 from __future__ import annotations
 
 import time
+import uuid
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,22 +81,41 @@ def key_columns(campaign: Campaign) -> list[str]:
     return ["controller", "seed", "run_seed", *campaign.grid_keys, *campaign.sample_keys, "sample"]
 
 
-def task_key(campaign: Campaign, task: Task) -> str:
-    """The Dask key of a task: unique per campaign content and run.
+def session_token() -> str:
+    """A fresh token for the Dask keys of one session (one ``execute`` or one tuning batch).
 
-    Parameters
-    ----------
-    campaign : Campaign
-        The campaign (its file's SHA-256).
-    task : Task
-        The run (its index).
+    Dask refuses a key it is still cancelling: a task submitted under the key of a task just
+    cancelled (an interrupted session, resumed at once on the same cluster) comes back
+    cancelled itself. Keys that differ per session never meet their cancelled namesakes.
 
     Returns
     -------
     str
-        ``odin-sim-run-<sha256[:12]>-<index>``.
+        12 random hexadecimal digits.
     """
-    return f"odin-sim-run-{campaign.sha256[:12]}-{task.index}"
+    return uuid.uuid4().hex[:12]
+
+
+def task_key(kind: str, sha256: str, session: str, index: int) -> str:
+    """The Dask key of a task: unique per file content, session and run.
+
+    Parameters
+    ----------
+    kind : str
+        ``"run"`` (a campaign's run) or ``"tune"`` (a tuning's).
+    sha256 : str
+        The campaign's or tuning's file SHA-256.
+    session : str
+        This session's :func:`session_token`.
+    index : int
+        The run's index [-].
+
+    Returns
+    -------
+    str
+        ``odin-sim-<kind>-<sha256[:12]>-<session>-<index>``.
+    """
+    return f"odin-sim-{kind}-{sha256[:12]}-{session}-{index}"
 
 
 def worker_threads(client: Any) -> int:
@@ -151,6 +172,8 @@ def take_row(future: Any, task: Task) -> dict[str, object]:
     """
     if future.status == "finished":
         row = future.result()
+    elif future.status == "cancelled":  # by someone else: this session's keys are its own
+        row = failed_row(task, "the task was cancelled on the cluster")
     else:
         error = future.exception()
         row = failed_row(task, f"{type(error).__name__}: {error}")
@@ -207,12 +230,15 @@ def execute(
     buffer: list[Mapping[str, object]] = []
     last_flush = time.monotonic()
     executed = submitted = 0
+    session = session_token()
 
     def submit_next() -> None:
         nonlocal submitted
         task = next(missing, None)
         if task is not None:
-            future = submit_task(client, task, task_key(campaign, task))
+            future = submit_task(
+                client, task, task_key("run", campaign.sha256, session, task.index)
+            )
             pending[future] = task
             futures.add(future)
             submitted += 1

@@ -346,12 +346,13 @@ def evaluate_batch(
     """
     from distributed import as_completed
 
-    from odin_sim.runs.sweep.engine import submit_task, take_row
+    from odin_sim.runs.sweep.engine import session_token, submit_task, take_row, task_key
 
     pending: dict[Any, Task] = {}
+    session = session_token()
     for number, params in trials:
         for task in trial_tasks(tuning, number, params):
-            key = f"odin-sim-tune-{tuning.sha256[:12]}-{task.index}"
+            key = task_key("tune", tuning.sha256, session, task.index)
             pending[submit_task(client, task, key)] = task
     rows: dict[int, list[dict]] = {number: [] for number, _ in trials}
     try:

@@ -28,7 +28,13 @@ import pytest
 from odin_sim.runs import cli
 from odin_sim.runs.config.campaign import load_campaign
 from odin_sim.runs.sweep import cluster as sweep_cli
-from odin_sim.runs.sweep.engine import run_campaign
+from odin_sim.runs.sweep.engine import (
+    run_campaign,
+    session_token,
+    submit_task,
+    take_row,
+    task_key,
+)
 from odin_sim.runs.sweep.task import VOLATILE_COLUMNS
 from odin_sim.runs.sweep.workers import (
     CLUSTER_CONFIG,
@@ -143,16 +149,19 @@ def test_a_worker_killed_mid_campaign_loses_and_duplicates_nothing(
     assert result.executed == RUNS
 
 
+@pytest.mark.parametrize("rows_before", [1, 5])
 def test_resume_after_an_interruption_runs_only_the_missing_rows(
-    campaign_file, reference, tmp_path, local_client
+    rows_before, campaign_file, reference, tmp_path, local_client
 ):
+    """Interrupted after ``rows_before`` rows, with the other runs in flight (then cancelled),
+    and resumed at once on the same cluster: the resumed runs are not cancelled with them."""
     out = tmp_path / "out"
     campaign = load_campaign(campaign_file)
     seen: list[object] = []
 
-    def interrupt_at_five(row) -> None:
+    def interrupt(row) -> None:
         seen.append(row["run"])
-        if len(seen) == 5:
+        if len(seen) == rows_before:
             raise KeyboardInterrupt
 
     with local_client(2) as client:
@@ -162,16 +171,46 @@ def test_resume_after_an_interruption_runs_only_the_missing_rows(
                 campaign,
                 out,
                 client,
-                on_row=interrupt_at_five,
+                on_row=interrupt,
                 flush_rows=10**6,
                 flush_interval_s=1e9,
             )
         assert not (out / "runs.parquet").exists()
         assert (out / "partial" / "manifest.json").is_file()
         result = run_campaign(campaign, out, client, resume=True, figures=False)
-    assert result.reused == 5 and result.executed == result.submitted == RUNS - 5
+    assert result.reused == rows_before
+    assert result.executed == result.submitted == RUNS - rows_before
     assert_same_table(pq.read_table(out / "runs.parquet"), reference)
     assert not (out / "partial").exists()
+
+
+def test_runs_cancelled_and_resubmitted_at_once_by_a_new_session_finish(
+    campaign_file, local_client
+):
+    """What a resume does to the runs an interruption cancelled, without the time in between:
+    each is submitted again at once under the next session's key. (Under the same key, Dask
+    hands back the cancelled future, and the run would be stored as an error row.)"""
+    from distributed import as_completed, wait
+
+    campaign = load_campaign(campaign_file)
+    tasks = list(campaign.tasks())[:8]
+    with local_client(2) as client:
+        first = session_token()
+        futures = [
+            submit_task(client, t, task_key("run", campaign.sha256, first, t.index)) for t in tasks
+        ]
+        wait(futures, return_when="FIRST_COMPLETED")
+        for future in futures:
+            future.cancel()
+        second = session_token()
+        assert second != first
+        again = {
+            submit_task(client, t, task_key("run", campaign.sha256, second, t.index)): t
+            for t in tasks
+        }
+        rows = [take_row(future, again[future]) for future in as_completed(list(again))]
+    assert sorted(r["index"] for r in rows) == [t.index for t in tasks]
+    assert {r["status"] for r in rows} == {"ok"}, {r["message"] for r in rows}
 
 
 def descendants(pid: int) -> list[psutil.Process]:
