@@ -305,12 +305,13 @@ class OdinEnv(gym.Env):
             vehicle.next_inputs()
         reward, error, effort, beyond = self.reward_terms.one(vehicle.io.measures)
         terminated = unstable or beyond
-        truncated = not terminated and vehicle.tick >= vehicle.n_ticks
+        tick, n_ticks = vehicle.tick, vehicle.n_ticks
+        truncated = not terminated and tick >= n_ticks
         if terminated:
-            left = vehicle.n_ticks - vehicle.tick
+            left = n_ticks - tick
             reward -= self.options["error_weight"] * self.options["max_error_m"] * left
         info = {
-            "tick": vehicle.tick, "time_s": vehicle.tick * self.control_period_s,
+            "tick": tick, "time_s": tick * self.control_period_s,
             "action_clipped": clipped, "clipped_steps": self._clipped,
             "error_m": error, "effort": effort,
         }  # fmt: skip

@@ -49,7 +49,9 @@ from odin_sim.envs.env import (
 from odin_sim.envs.kernels import NEEDS_INPUTS, UNSTABLE, fleet_act, fleet_act_serial
 from odin_sim.envs.options import EnvOptionError, parse_options
 from odin_sim.envs.sources import EpisodeSource
-from odin_sim.envs.vehicle import make_vehicles
+from odin_sim.envs.vehicle import COUNTERS, make_vehicles
+
+_FIRST, _N_TICKS = COUNTERS.index("first"), COUNTERS.index("n_ticks")
 
 
 class OdinVectorEnv(gym.vector.VectorEnv):
@@ -92,6 +94,7 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         self.timestep_s = float(base.timestep_s)
         self.vehicles = make_vehicles(base, self.options, num_envs)
         self.fleet = self.vehicles[0].fleet
+        self._counters = self.vehicles[0].counters  # (num_envs, 2): first, n_ticks
         first = self.vehicles[0]
         self.limits = np.concatenate(
             [wrench_limits(first.simulator.allocation, first.max_thrust), first.max_thrust]
@@ -172,17 +175,17 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         RuntimeError
             On an unexpected kernel status.
         """
+        fleet = self.fleet
         stepping = ~self._autoreset
         clipped = self._write_actions(actions, stepping)
-        self.fleet.active[:] = stepping
-        fleet_arguments = self._fleet_arguments()
+        fleet.active[:] = stepping
         parallel = self.num_envs > 1 and numba.get_num_threads() > 1
         with timers_off():
-            (fleet_act if parallel else fleet_act_serial)(*fleet_arguments)
-        statuses = self.fleet.status
-        for i in np.flatnonzero(stepping):
-            self.vehicles[i].advanced()
-        bad = stepping & ~np.isin(statuses, (0, NEEDS_INPUTS, UNSTABLE))
+            (fleet_act if parallel else fleet_act_serial)(*self._fleet_arguments())
+        fleet.rows[stepping] += 1  # Vehicle.advanced of each stepped vehicle
+        statuses = fleet.status
+        known = (statuses == 0) | (statuses == NEEDS_INPUTS) | (statuses == UNSTABLE)
+        bad = stepping & ~known
         if bad.any():
             raise RuntimeError(
                 f"{self.source.env_id}: the agent's kernel returned {statuses[bad][0]}"
@@ -190,11 +193,11 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         unstable = stepping & (statuses == UNSTABLE)  # the kernel checks MuJoCo's warnings too
         for i in np.flatnonzero(stepping & (statuses == NEEDS_INPUTS)):
             self.vehicles[i].next_inputs()
-        measures = self.fleet.measures
+        measures = fleet.measures
         reward, error, effort = self.reward_terms(measures)
         terminated = stepping & (unstable | self.reward_terms.beyond(measures))
-        ticks = np.array([v.tick for v in self.vehicles])
-        lengths = np.array([v.n_ticks for v in self.vehicles])
+        ticks = self._counters[:, _FIRST] + fleet.rows  # Vehicle.tick of each
+        lengths = self._counters[:, _N_TICKS]
         truncated = stepping & ~terminated & (ticks >= lengths)
         rewards = np.where(stepping, reward, 0.0)
         weight, bound = self.options["error_weight"], self.options["max_error_m"]
@@ -202,10 +205,10 @@ class OdinVectorEnv(gym.vector.VectorEnv):
         infos: dict = {}
         step_info = {
             "tick": ticks, "time_s": ticks * self.control_period_s, "action_clipped": clipped,
-            "clipped_steps": self._clipped.copy(), "error_m": error, "effort": effort,
+            "clipped_steps": self._clipped, "error_m": error, "effort": effort,
         }  # fmt: skip
         for key, values in step_info.items():
-            infos[key] = np.where(stepping, values, np.zeros_like(values))
+            infos[key] = np.where(stepping, values, values.dtype.type(0))
             infos[f"_{key}"] = stepping.copy()
         for i in np.flatnonzero(terminated | truncated):
             ended = {"metrics": self.vehicles[i].metrics(), "unstable": bool(unstable[i])}
@@ -244,16 +247,17 @@ class OdinVectorEnv(gym.vector.VectorEnv):
                 f"{self.source.env_id}: actions: expected shape {self.action_space.shape}, got "
                 f"{np.shape(actions)}"
             )
-        if not np.all(np.isfinite(a[stepping])):
+        if not np.isfinite(a).all() and not np.isfinite(a[stepping]).all():
             raise ValueError(f"{self.source.env_id}: actions: expected finite numbers")
         clipped_actions = np.clip(a, -1.0, 1.0)
-        clipped = np.any(clipped_actions != a, axis=1) & stepping
+        clipped = (clipped_actions != a).any(axis=1) & stepping
         self._clipped += clipped
         parameters = self.fleet.parameters
-        rows = np.flatnonzero(stepping)
         if self.options["action"] == "wrench":
-            parameters[rows, :6] = clipped_actions[rows] * self.wrench_max
+            wrench = parameters[:, :6]
+            np.multiply(clipped_actions, self.wrench_max, out=wrench, where=stepping[:, None])
         else:
+            rows = np.flatnonzero(stepping)
             thrusts = clipped_actions[rows] * self.vehicles[0].max_thrust
             parameters[rows, 6:] = thrusts
             parameters[rows, :6] = thrust_wrench(self.vehicles[0].configuration, thrusts)

@@ -47,6 +47,36 @@ AGENT_REGION = dataclasses.replace(AGENT, tracks_region=True)
 """The agent, its metrics measuring the error beyond the region (``reward_error="region"``)."""
 
 
+class FleetCounter:
+    """An int of each vehicle kept in a fleet-wide int64 array (the vehicle holds a view of
+    its row), so that the vector environment reads and advances every vehicle's at once.
+
+    Parameters
+    ----------
+    view : str
+        The vehicle's attribute holding the view of its row.
+    position : int
+        The counter's place in that view.
+    """
+
+    def __init__(self, view: str, position: int) -> None:
+        self.view = view
+        self.position = position
+
+    def __get__(self, vehicle: Vehicle | None, owner: type) -> int:
+        if vehicle is None:
+            return self  # type: ignore[return-value]
+        return int(getattr(vehicle, self.view)[self.position])
+
+    def __set__(self, vehicle: Vehicle, value: int) -> None:
+        getattr(vehicle, self.view)[self.position] = value
+
+
+COUNTERS = ("first", "n_ticks")
+"""The columns of the fleet's (n, 2) int64 ``counters`` (:class:`Vehicle`): each vehicle's
+run tick of its chunk's row 0, and its episode's ticks."""
+
+
 def _copied(chunk: RunSignals) -> RunSignals:
     """A chunk's signals with their own arrays (the loop's buffers are reused)."""
     values = {}
@@ -132,7 +162,23 @@ class Vehicle:
         The environment's action mode, ``"wrench"`` or ``"thrusts"``.
     tracks_region : bool
         The metrics measure the error beyond the region (``reward_error="region"``).
+    counters : np.ndarray
+        The fleet's (n, 2) int64 :data:`COUNTERS`; the vehicle's are its row ``index``.
+
+    Attributes
+    ----------
+    row : int
+        The chunk's row of the tick the agent acts on next (``fleet.rows[index]``, which the
+        compiled step reads).
+    first : int
+        The run's tick of the chunk's row 0.
+    n_ticks : int
+        The episode's ticks.
     """
+
+    row = FleetCounter("_row", 0)
+    first = FleetCounter("_counters", COUNTERS.index("first"))
+    n_ticks = FleetCounter("_counters", COUNTERS.index("n_ticks"))
 
     def __init__(
         self,
@@ -142,9 +188,13 @@ class Vehicle:
         scenario: Scenario,
         action: str,
         tracks_region: bool,
+        counters: np.ndarray,
     ) -> None:
         self.index = index
         self.fleet = fleet
+        self.counters = counters
+        self._row = fleet.rows[index : index + 1]
+        self._counters = counters[index]
         self.stacked = stacked
         self.simulator = make_simulator(scenario)
         self.action = action
@@ -208,8 +258,8 @@ class Vehicle:
         for array in self.records:
             array[...] = 0.0
         self.chunks: list[RunSignals] = []
-        self.first = 0  # the run's tick of the chunk's row 0
-        self.row = 0  # the chunk's row of the tick the agent acts on next
+        self.first = 0
+        self.row = 0
         self.place(*self.prepared.chunk_inputs(0, min(self.chunk_ticks, self.n_ticks)))
         self.observe()
 
@@ -283,7 +333,6 @@ class Vehicle:
             AGENT_KERNEL, self.slots, self.mj, self.plant, self.schedule, self.row,
             self.records, self.out, self.io,
         )  # fmt: skip
-        self.fleet.rows[self.index] = self.row
 
     def act_arguments(self) -> tuple:
         """The arguments of :func:`envs.kernels.act` for the next tick.
@@ -299,9 +348,9 @@ class Vehicle:
         )  # fmt: skip
 
     def advanced(self) -> None:
-        """After the compiled step acted on row ``row``: the next row."""
+        """After the compiled step acted on row ``row``: the next row (the vector environment
+        advances all its vehicles' ``fleet.rows`` at once instead)."""
         self.row += 1
-        self.fleet.rows[self.index] = self.row
 
     def next_inputs(self) -> None:
         """After the chunk's last row: keep its signals, fetch the next chunk (or, after the
@@ -421,4 +470,7 @@ def make_vehicles(scenario: Scenario, options: dict, n: int) -> list[Vehicle]:
     fleet = allocate_fleet(n, chunk, steps_per_tick, sizes)
     stacked = allocate_stacked(n, chunk)
     region = options["reward_error"] == "region"
-    return [Vehicle(i, fleet, stacked, scenario, options["action"], region) for i in range(n)]
+    counters = np.zeros((n, len(COUNTERS)), dtype=np.int64)
+    return [
+        Vehicle(i, fleet, stacked, scenario, options["action"], region, counters) for i in range(n)
+    ]
