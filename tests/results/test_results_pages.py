@@ -14,6 +14,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.support.paths import REPO as ROOT
@@ -95,7 +96,7 @@ def _scaled(path: Path, keys: tuple[str, ...], factor: float) -> None:
 @pytest.mark.parametrize(
     ("file", "keys"),
     [
-        ("benchmarks/envs.json", ("steps_per_s", "N=64", "median")),
+        ("benchmarks/envs.json", ("physics_steps_per_s", "N=64", "median")),
         ("benchmarks/envs.json", ("load_before", 0)),
         ("learned_policy/env_returns.json", ("zero action", "mean_return")),
         ("learned_policy/station-keeping/metrics.json", ("runs", "Policy", "max_excess_m")),
@@ -122,3 +123,19 @@ def test_a_missing_figure_is_refused(tmp_path: Path) -> None:
     context = pages.Context(tmp_path, tmp_path / "page.md")
     with pytest.raises(FileNotFoundError, match="no such file"):
         pages.figure_block(context, "nowhere/figure.png", "a", "figure")
+
+
+def test_the_envs_ratios_are_taken_per_round_and_their_chain_is_the_target() -> None:
+    """``benchmarks/envs.py``'s ratios are each round's (its items measured in that round),
+    not ratios of medians taken at other moments; the decomposition's four factors multiply to
+    N = 64 ÷ floor × cores in every round."""
+    data = json.loads((ROOT / "docs/results/benchmarks/envs.json").read_text())
+    rates, ratios = data["physics_steps_per_s"], data["ratios"]
+    cores = data["numba_threads"]
+    floor, n64 = rates["floor"]["rounds"], rates["N=64"]["rounds"]
+    assert len(floor) == data["repeats"]
+    expected = [n / (f * cores) for n, f in zip(n64, floor, strict=True)]
+    assert ratios["target"]["rounds"] == pytest.approx(expected, rel=1e-12)
+    assert ratios["target"]["median"] == pytest.approx(np.median(expected), rel=1e-12)
+    chain = np.prod([ratios[k]["rounds"] for k in ("memory", "scaling", "env_work", "python")], 0)
+    assert chain == pytest.approx(expected, rel=1e-12)
