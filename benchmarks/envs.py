@@ -11,8 +11,9 @@ reset falls inside a timed round). Printed: agent steps/s and physics steps/s (5
 step at the default 0.05 s period and 1 ms physics).
 
 Baseline, measured in the same rounds: MuJoCo's bare ``mj_step`` on one MjData of the same
-model, from a compiled loop (the floor: no forces, no controller, no Python), as steps/s on one
-core; issue 21's target is N = 64 at ≥ 0.7 × floor × cores (the cores numba's threads use).
+model (started in an env vehicle's state, as the other bare items), from a compiled loop (the
+floor: no forces, no controller, no Python), as steps/s on one core; issue 21's target is
+N = 64 at ≥ 0.7 × floor × cores (the cores numba's threads use).
 The machine's speed changes within a run (other processes share its cores), so every ratio is
 taken per round, between items measured in that round, and reported as the median of the
 rounds' ratios and their range.
@@ -28,11 +29,13 @@ every round):
 - ``parallel``: the same in a ``prange``, one call per agent step: the bare step of the
   vector env's work on all cores;
 - ``hydro64``: the hydrodynamic force of those 64 × 50 steps alone, one thread (calls/s);
+- ``own64``: the bare step of a second 64-vehicle env's MjData, each vehicle with its own
+  MjModel (as the env makes them), one thread;
 - ``physics64``: the env's physics steps alone (``hydro.stepping.physics_steps``: the force
-  and ``mj_step``, on a second 64-vehicle env's MjData), one thread;
+  and ``mj_step``, on the same MjData), one thread;
 - ``kernel_serial``, ``kernel``, ``kernel_chunk1``: the vector env's compiled step
   (``envs.kernels.fleet_act_serial`` and ``fleet_act``, the latter with numba's default and
-  with a chunk size of 1 vehicle), called directly on a second 64-vehicle env: the env's own
+  with a chunk size of 1 vehicle), called directly on that second env: the env's own
   work per physics step beyond ``mj_step``, and the ``prange``'s scheduling;
 - ``single``, ``N=1``, ``N=16``, ``N=64``: the environments through Gymnasium;
   ``N=64 clocked`` again, with the compiled call timed inside ``step``: the Python share of a
@@ -88,6 +91,7 @@ ITEMS = {
     "serial64": "bare `mj_step`, 64 MjData in turn, one core",
     "parallel": "bare `mj_step`, 64 MjData in a `prange`",
     "hydro64": "hydrodynamic force alone, 64 × 50 per agent step, one core [calls/s]",
+    "own64": "bare `mj_step` of the env's 64 vehicles (a MjModel each), one core",
     "physics64": "the env's physics steps alone (force + `mj_step`), 64 vehicles, one core",
     "kernel_serial": "the env's compiled step, 64 vehicles, one core",
     "kernel": "the env's compiled step, 64 vehicles, `prange`",
@@ -111,10 +115,15 @@ RATIOS = {
         "kernel_serial",
         ("serial64",),
     ),
-    "physics": (
-        "(c) env's physics steps alone ÷ bare `mj_step`, one core",
-        "physics64",
+    "models": (
+        "(c) the env's 64 MjModel and MjData ÷ 64 MjData of one MjModel, bare, one core",
+        "own64",
         ("serial64",),
+    ),
+    "physics": (
+        "(c) env's physics steps alone ÷ their bare `mj_step`, one core",
+        "physics64",
+        ("own64",),
     ),
     "tick_stages": (
         "(c) env's compiled step ÷ its physics steps alone, one core",
@@ -156,6 +165,13 @@ def _bare_serial(model: int, datas: np.ndarray, n: int) -> None:
 
 
 @njit(cache=True, _nrt=True)
+def _bare_own(addresses: np.ndarray, n: int) -> None:
+    for i in range(addresses.shape[0]):
+        for _ in range(n):
+            mj_step(addresses[i, 0], addresses[i, 1])
+
+
+@njit(cache=True, _nrt=True)
 def _hydro_calls(
     qpos: np.ndarray, qvel: np.ndarray, coefficients: np.ndarray, calls: int, force: np.ndarray
 ) -> None:
@@ -175,6 +191,15 @@ def _fleet_physics(
             mj, coefficients, schedule.current_velocity, schedule.current_acceleration, 0,
             steps_per_tick, force,
         )  # fmt: skip
+
+
+def _like(model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjData:
+    """A MjData of ``model`` in ``data``'s state (pose, velocity, commands, thrusts, applied
+    force): the bare steps start where the env's vehicles are."""
+    like = mujoco.MjData(model)
+    for name in ("qpos", "qvel", "ctrl", "act", "qfrc_applied"):
+        getattr(like, name)[:] = getattr(data, name)
+    return like
 
 
 def _timed(call: Callable[[], object], repeat: int = 1) -> float:
@@ -367,11 +392,12 @@ def main() -> None:
         vectors[n] = env
     probe = gym.make_vec(ENV_ID, num_envs=FLEET, vectorization_mode="vector_entry_point", **OPTIONS)
     probe.reset(seed=FLEET)
+    probe.step(rng.uniform(-0.3, 0.3, probe.action_space.shape).astype(np.float32))
     steps_per_agent = round(single.unwrapped.control_period_s / single.unwrapped.timestep_s)
     model = single.unwrapped.vehicle.simulator.model
     m = model._address
-    one_data = mujoco.MjData(model)
-    datas_keep = [mujoco.MjData(model) for _ in range(FLEET)]
+    datas_keep = [_like(model, vehicle.simulator.data) for vehicle in probe.vehicles]
+    one_data = _like(model, probe.vehicles[0].simulator.data)
     datas = np.array([d._address for d in datas_keep], dtype=np.intp)
     thread_datas = datas[:cores].copy()
     coefficients = probe.vehicles[0].plant.hydro_coefficients
@@ -417,6 +443,7 @@ def main() -> None:
         "serial64": lambda: rate(lambda: _bare_serial(m, datas, steps_per_agent), ticks),
         "parallel": lambda: rate(lambda: _bare_parallel(m, datas, steps_per_agent), ticks),
         "hydro64": lambda: rate(lambda: _hydro_calls(qpos, qvel, coefficients, fleet_steps, force)),
+        "own64": lambda: rate(lambda: _bare_own(probe.fleet.mujoco, steps_per_agent), ticks),
         "physics64": lambda: rate(
             lambda: _fleet_physics(probe.fleet, coefficients, steps_per_agent, force), ticks
         ),
@@ -428,7 +455,6 @@ def main() -> None:
     assert list(measure) == list(ITEMS)
     rounds: dict[str, list[float]] = {name: [] for name in ITEMS}
     with timers_off():
-        probe.step(rng.uniform(-0.3, 0.3, probe.action_space.shape).astype(np.float32))
         for call in measure.values():  # compile / load, and warm up
             call()
         clock_python.clear()
