@@ -13,7 +13,10 @@ used, so that a command or a process that does not need them never pays for them
   folder does not hold it (``control.fuzzy_surface_cache``);
 - ``trimesh``: the recording's meshes, when they are not in the mesh cache;
 - ``scipy.stats``, ``scipy.optimize``: a campaign's Latin hypercube and the fault allocation's
-  linear program, each in one function (~0.3-0.5 s to import).
+  linear program, each in one function (~0.3-0.5 s to import);
+- ``odin_sim.runs.cli``: the command line itself (numba, MuJoCo, the controllers: ~1 s), imported
+  by the entry point ``runs.launch`` once it has started ``compare``'s fork server, so that the
+  server's imports and the command's run at once.
 
 An odin_sim module that imports one of these at its top (``runs.outputs.recording`` imports
 ``rerun``, ``runs.sweep.engine`` imports ``pyarrow``, ...) counts as heavy too: it may be
@@ -34,6 +37,7 @@ HEAVY_IMPORTS: tuple[str, ...] = (
     "trimesh",
     "scipy.stats",
     "scipy.optimize",
+    "odin_sim.runs.cli",
 )
 """Modules (and their submodules) that may be imported inside a function."""
 

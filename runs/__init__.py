@@ -23,8 +23,6 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-import odin_sim.common.numba_cache  # noqa: F401  (before any kernel is compiled)
-
 EXPORTS: dict[str, str] = {
     # scenarios
     "Scenario": "odin_sim.runs.config.scenario",

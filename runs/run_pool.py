@@ -2,8 +2,8 @@
 
 The pool is a ``concurrent.futures.ProcessPoolExecutor`` of processes forked from
 multiprocessing's *fork server*: a process started afresh (as "spawn" starts one), with one
-Python thread, that imports once what every worker needs (:data:`WORKER_MODULES`: the run's
-modules and numba's compiler state; :data:`FIGURE_MODULES` with figures) and then forks each
+Python thread, that imports once what every worker needs (``runs.fork_server.WORKER_MODULES``:
+the run's modules and numba's compiler state; ``FIGURE_MODULES`` with figures) and then forks each
 worker from itself. The server never makes a MuJoCo model, compiles or loads a kernel, or
 starts a thread of its own (numpy's and SciPy's OpenBLAS start theirs at import, and handle a
 fork); each worker loads the kernels it runs from numba's cache itself. So the pool never
@@ -15,6 +15,8 @@ progress through one queue; a worker forked by the server leaves with ``os._exit
 
 What makes a command cheaper than a pool per step:
 
+- ``odin-sim`` starts the server before its own imports (``runs.fork_server.start_early``,
+  from ``runs.launch``), so that the server's imports and the command's overlap;
 - the modules are imported and numba's compiler state made once, by the server, while the
   command's own process checks the kernels and prepares the runs; a forked worker starts
   ready (:func:`prepare_worker` has nothing left to do);
@@ -32,23 +34,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import importlib
-import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from odin_sim.runs import stopping
+from odin_sim.runs.fork_server import FIGURE_MODULES, WORKER_MODULES, context
 from odin_sim.runs.loop.kernel_needs import compile_quietly
 
-WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
-"""What a run needs before its first kernel call (``runs.loop.numba_ready``: the run's modules,
-MuJoCo, numba, and numba's compiler state): imported by the fork server."""
-FIGURE_MODULES = (
-    "odin_sim.runs.outputs.figures", "matplotlib.figure", "mpl_toolkits.mplot3d",
-    "matplotlib.backends.backend_agg",
-)  # fmt: skip
-"""What drawing the figures imports (``runs.outputs.figures.DRAWING_MODULES``): imported by
-the fork server too when the command draws figures."""
 _QUEUE: Any = None
 """The progress queue, in a worker process."""
 
@@ -91,8 +84,8 @@ def prepare_figures() -> None:
 
 class RunPool:
     """``workers`` processes forked from the fork server, started now (the server first, if
-    this process has none yet: it imports :data:`WORKER_MODULES`, and :data:`FIGURE_MODULES`
-    if ``figures``); use as a context manager.
+    this process has none yet: it imports ``runs.fork_server.WORKER_MODULES``, and
+    ``FIGURE_MODULES`` if ``figures``); use as a context manager.
 
     Parameters
     ----------
@@ -103,14 +96,14 @@ class RunPool:
     """
 
     def __init__(self, workers: int, figures: bool = False) -> None:
-        context = mp.get_context("forkserver")
-        # Only the server's first start reads this; a later pool of the same process forks
-        # from the server as it is (a worker imports what it lacks itself).
-        context.set_forkserver_preload([*WORKER_MODULES, *(FIGURE_MODULES if figures else ())])
-        self.queue = context.Queue()
+        # Only the server's first start reads the preload; a server started early
+        # (``runs.launch``) or by an earlier pool of the same process is used as it is (a
+        # worker imports what it lacks itself).
+        mp_context = context(figures)
+        self.queue = mp_context.Queue()
         self.workers = workers
         self.executor = cf.ProcessPoolExecutor(
-            max_workers=workers, mp_context=context, initializer=_init_worker,
+            max_workers=workers, mp_context=mp_context, initializer=_init_worker,
             initargs=(self.queue, os.getpid()),
         )  # fmt: skip
         for _ in range(workers):  # a process is spawned per task while none is idle

@@ -30,7 +30,7 @@ the Python API (``odin_sim.runs``: ``record_run``, ``compare``, ``sweep_campaign
 
 from __future__ import annotations
 
-from odin_sim.runs.cli import headless  # noqa: F401  # isort: skip  (before MuJoCo is imported)
+from odin_sim.runs import headless  # noqa: F401  # isort: skip  (before MuJoCo is imported)
 
 import argparse
 import sys

@@ -1,4 +1,4 @@
-"""The command and its workers run MuJoCo without OpenGL (runs.cli.headless), unless the user
+"""The command and its workers run MuJoCo without OpenGL (runs.headless), unless the user
 chose a backend: ``MUJOCO_GL`` is set to ``disable`` only when unset, before MuJoCo is imported."""
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """The command line and the processes it starts use no display: MuJoCo without OpenGL.
 
-Imported first by ``odin_sim.runs.cli``, before anything imports ``mujoco``: with
+Imported first by ``odin_sim.runs.launch`` (the command's entry point, before the fork server
+starts) and ``odin_sim.runs.cli``, before anything imports ``mujoco``: with
 ``MUJOCO_GL=disable`` MuJoCo's import skips its OpenGL context, whose GLFW library search starts
 a Python subprocess per candidate library (≈ 0.3 s of wall time in every process measured on
 this project's machine) for a renderer no command uses (recordings are Rerun's, figures

@@ -1,0 +1,71 @@
+"""``compare``'s fork server started before the command's imports (runs.fork_server,
+runs.launch): which command lines start it, and that the entry point starts it before numba."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from odin_sim.runs import fork_server
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["compare", "paper-constant"], False),
+        (["compare", "paper-constant", "--figures"], True),
+        (["compare", "paper-constant", "-j", "2", "--figures"], True),
+        (["compare", "paper-constant", "--jobs=3"], False),
+        (["compare", "paper-constant", "-c", "smc", "-c", "stsmc"], False),
+        (["compare", "paper-constant", "-j", "1"], None),
+        (["compare", "paper-constant", "-j1", "--figures"], None),
+        (["compare", "paper-constant", "--jobs", "1"], None),
+        (["compare", "paper-constant", "--jobs=1"], None),
+        (["compare", "paper-constant", "-c", "smc"], None),
+        (["compare", "paper-constant", "--controller=smc"], None),
+        (["compare", "paper-constant", "-j", "two"], None),
+        (["compare", "--help"], None),
+        (["run", "paper-constant", "-c", "smc"], None),
+        (["list"], None),
+        ([], None),
+    ],
+)
+def test_a_pool_is_expected_only_for_a_compare_with_two_workers(
+    argv: list[str], expected: bool | None
+) -> None:
+    assert fork_server.pool_expected(argv, cpus=2) is expected
+
+
+def test_one_cpu_runs_in_the_command_process() -> None:
+    assert fork_server.pool_expected(["compare", "paper-constant"], cpus=1) is None
+
+
+def test_the_preload_names_the_figure_modules_only_with_figures() -> None:
+    assert fork_server.preload(False) == list(fork_server.WORKER_MODULES)
+    assert fork_server.preload(True) == [*fork_server.WORKER_MODULES, *fork_server.FIGURE_MODULES]
+
+
+CODE = """
+import sys
+from multiprocessing import forkserver
+import odin_sim.runs.launch  # the entry point's module
+from odin_sim.runs import fork_server
+before = sorted(m for m in ("numba", "mujoco", "numpy") if m in sys.modules)
+started = fork_server.start_early(sys.argv[1:])
+print(before, started, forkserver._forkserver._forkserver_pid is not None)
+"""
+
+
+@pytest.mark.parametrize(
+    ("argv", "server"),
+    [(["compare", "paper-constant", "--figures"], True), (["list"], False)],
+)
+def test_the_entry_point_starts_the_server_before_importing_numba(
+    argv: list[str], server: bool
+) -> None:
+    done = subprocess.run([sys.executable, "-c", CODE, *argv], capture_output=True, text=True,
+                          timeout=300, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["[]", str(server), str(server)]
