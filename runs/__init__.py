@@ -41,6 +41,7 @@ EXPORTS: dict[str, str] = {
     "Comparison": "odin_sim.runs.comparison",
     "RunOutcome": "odin_sim.runs.comparison",
     "compare": "odin_sim.runs.comparison",
+    "compare_many": "odin_sim.runs.comparison",
     "record_run": "odin_sim.runs.comparison",
     "resolve_controllers": "odin_sim.runs.comparison",
     # odin-sim sweep / tune

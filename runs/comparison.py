@@ -34,7 +34,7 @@ import math
 import os
 import shutil
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -319,6 +319,7 @@ def _run_all(
                 raise RunFailedError(name, traceback.format_exc()) from None
         return outcomes
 
+    pool.drain(lambda _name, _fraction: None)  # an earlier comparison's last reports, if any
     if cold:
         pool.warm_up(cold)
     futures = {pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()}
@@ -387,8 +388,10 @@ def _execute_and_write(
     stream: TextIO | None,
     comparison: bool,
     figures: bool = False,
+    pool: RunPool | None = None,
 ) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """Run, then move every output into ``out`` only when all runs succeeded.
+    """Run, then move every output into ``out`` only when all runs succeeded (in ``pool``, kept
+    by the caller across several comparisons, if given; else in a pool of ``jobs`` of its own).
 
     One writer per folder: ``out``'s lock is held from before the runs until the results are in
     place (a second writer gets a one-line error, status 2). Staging folders that earlier runs
@@ -399,7 +402,7 @@ def _execute_and_write(
     try:
         with atomic.output_lock(out):
             return _write_staged(
-                scenario, controllers, out, created, jobs, stream, comparison, figures
+                scenario, controllers, out, created, jobs, stream, comparison, figures, pool
             )
     except atomic.FolderBusyError as exc:  # not removed even if created here: the holder's
         raise UserError(f"--out {exc}; wait for it or choose another --out") from None
@@ -414,15 +417,18 @@ def _write_staged(
     stream: TextIO | None,
     comparison: bool,
     figures: bool,
+    shared: RunPool | None,
 ) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held)."""
+    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held); in
+    the ``shared`` pool if given."""
     atomic.clean_abandoned_staging(out)
     staging = atomic.make_staging(out)
     spools = staging / ".spools"  # scratch: never listed for the commit, removed with staging
     spools.mkdir()
     bar = Progress(list(controllers), stream, scenario.duration_s)
     try:
-        with RunPool(jobs, figures) if jobs > 1 else contextlib.nullcontext() as pool:
+        own = RunPool(jobs, figures) if shared is None and jobs > 1 else None
+        with own or contextlib.nullcontext(shared) as pool:
             try:
                 outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
             finally:
@@ -608,18 +614,88 @@ def compare(
     KeyboardInterrupt
         Ctrl-C, or SIGTERM / SIGHUP inside ``runs.stopping.handling``; nothing is written.
     """
-    specs = resolve_controllers(controllers or registry.PAPER_CONTROLLERS)
+    (done,) = compare_many(
+        [scenario], controllers, [out], overrides=overrides, jobs=jobs, figures=figures,
+        stream=stream,
+    )  # fmt: skip
+    return done
+
+
+def _jobs(jobs: int | None, runs: int) -> int:
+    """The worker processes of a comparison of ``runs`` controllers (``jobs`` None: the
+    default, ``min(4, CPUs)``), at most one per controller."""
     if jobs is not None and jobs < 1:
         raise UserError(f"--jobs: expected an integer >= 1, got {jobs}")
-    jobs = min(jobs if jobs is not None else min(4, os.cpu_count() or 1), len(specs))
-    loaded = _scenario(scenario, overrides)
-    folder = _out(out, loaded)
-    check_out_dir(folder)
-    check_output_size(loaded, len(specs), True, folder)
-    outcomes, written = _execute_and_write(
-        loaded, specs, folder, jobs=jobs, stream=stream, comparison=True, figures=figures
-    )
-    return Comparison(loaded, outcomes, written)
+    return min(jobs if jobs is not None else min(4, os.cpu_count() or 1), runs)
+
+
+def compare_many(
+    scenarios: Sequence[Scenario | str | os.PathLike],
+    controllers: Sequence[str] | None = None,
+    outs: Sequence[str | os.PathLike | None] | None = None,
+    *,
+    overrides: Sequence[str] = (),
+    jobs: int | None = None,
+    figures: bool = False,
+    stream: TextIO | None = None,
+) -> Iterator[Comparison]:
+    """:func:`compare` of each scenario in turn, in one pool of worker processes started once
+    (``odin-sim compare A B``): each scenario's outputs, errors and files exactly as
+    ``compare`` writes them alone.
+
+    Every scenario is loaded and checked before the first run. Each comparison is yielded
+    once its files are in place, so a later one's failure leaves the earlier ones written.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario, str or path
+        The scenarios, in the order they are run.
+    controllers : sequence of str, optional
+        As :func:`compare` (default: the paper's four), the same for every scenario.
+    outs : sequence of (str, path or None), optional
+        Each scenario's output folder (None, or the sequence omitted: ``out/<scenario name>``).
+    overrides : sequence of str
+        ``KEY=VALUE`` overrides applied to every scenario, only with names or paths.
+    jobs : int, optional
+        As :func:`compare`.
+    figures : bool
+        Also draw each comparison's figures.
+    stream : text stream, optional
+        Where the progress bars and the kernel-compilation notice go (None: quiet).
+
+    Yields
+    ------
+    Comparison
+        Each scenario's comparison, in order, once its files are in place.
+
+    Raises
+    ------
+    UserError, ScenarioError, RunFailedError, KeyboardInterrupt
+        As :func:`compare`; also for two scenarios with the same output folder (before any
+        run).
+    """
+    specs = resolve_controllers(controllers or registry.PAPER_CONTROLLERS)
+    jobs = _jobs(jobs, len(specs))
+    loaded = [_scenario(scenario, overrides) for scenario in scenarios]
+    folders = [_out(o, s) for o, s in zip(outs or [None] * len(loaded), loaded, strict=True)]
+    seen: dict[Path, str] = {}
+    for scenario, folder in zip(loaded, folders, strict=True):
+        if folder.resolve() in seen:
+            raise UserError(
+                f"{scenario.name} and {seen[folder.resolve()]} would both write {folder}; "
+                "give each scenario once, or its own --out"
+            )
+        seen[folder.resolve()] = scenario.name
+        check_out_dir(folder)
+        check_output_size(scenario, len(specs), True, folder)
+    several = len(loaded) > 1 and jobs > 1  # one alone: the pool of its own, in _write_staged
+    with RunPool(jobs, figures) if several else contextlib.nullcontext() as pool:
+        for scenario, folder in zip(loaded, folders, strict=True):
+            outcomes, written = _execute_and_write(
+                scenario, specs, folder, jobs=jobs, stream=stream, comparison=True,
+                figures=figures, pool=pool,
+            )  # fmt: skip
+            yield Comparison(scenario, outcomes, written)
 
 
 def record_run(

@@ -54,12 +54,12 @@ def context(figures: bool) -> mp.context.BaseContext:
     Parameters
     ----------
     figures : bool
-        Whether the command draws figures.
+        Whether the server, if it starts now, imports :data:`FIGURE_MODULES` too.
 
     Returns
     -------
     multiprocessing.context.BaseContext
-        The ``"forkserver"`` context.
+        ``multiprocessing.get_context("forkserver")``, its preload set.
     """
     chosen = mp.get_context("forkserver")
     chosen.set_forkserver_preload(preload(figures))

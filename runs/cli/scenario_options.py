@@ -7,7 +7,7 @@ import argparse
 from odin_sim.runs.config.overrides import read_overrides_file
 
 
-def add_scenario_options(p: argparse.ArgumentParser) -> None:
+def add_scenario_options(p: argparse.ArgumentParser, several: bool = False) -> None:
     """The options of ``run`` and ``compare``: the scenario, --out, --seed, --overrides, --set,
     -q.
 
@@ -15,16 +15,30 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     ----------
     p : argparse.ArgumentParser
         The command's parser.
+    several : bool
+        Whether the command takes one or more scenarios (``compare``: ``args.scenario`` is then
+        a list) rather than one.
     """
-    p.add_argument(
-        "scenario",
-        metavar="SCENARIO",
-        help="a scenario name (see 'list') or the path of a scenario .toml file",
-    )
+    if several:
+        p.add_argument(
+            "scenario",
+            metavar="SCENARIO",
+            nargs="+",
+            help="one or more scenarios, each a name (see 'list') or the path of a scenario "
+            ".toml file; several are run one after the other by the same worker processes, "
+            "each with the outputs it has alone",
+        )
+    else:
+        p.add_argument(
+            "scenario",
+            metavar="SCENARIO",
+            help="a scenario name (see 'list') or the path of a scenario .toml file",
+        )
     p.add_argument(
         "--out",
         metavar="DIR",
-        help="output folder (default: out/<scenario>); files of the same names are replaced",
+        help="output folder (default: out/<scenario>); files of the same names are replaced"
+        + ("; with several scenarios, DIR/<scenario> for each" if several else ""),
     )
     p.add_argument(
         "--seed",

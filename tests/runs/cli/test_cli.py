@@ -503,3 +503,56 @@ def test_a_comparison_without_figures_removes_stale_ones(tmp_path: Path):
     assert (out / "figures" / "error.png").is_file()
     assert cli.main(base) == 0
     assert not (out / "figures").exists()  # no figures of an earlier run beside new metrics
+
+
+def _without_wall_times(path: Path) -> dict:
+    data = json.loads(path.read_text())
+    for run in data["meta"]["controllers"].values():
+        run.pop("wall_time_s")
+    return data
+
+
+def test_several_scenarios_in_one_compare_write_what_each_writes_alone(tmp_path: Path, capsys):
+    """``compare A B``: one pool for both, and each scenario's folder as its own compare
+    writes it (metrics, recordings, figures; summary lines in order)."""
+    base = ["--figures", *SHORT, "-c", "smc", "-c", "stsmc", "--jobs", "2"]
+    scenarios = ["station-keeping", "paper-sine-noise"]
+    alone = tmp_path / "alone"
+    for name in scenarios:
+        assert cli.main(["compare", name, "-q", *base, "--out", str(alone / name)]) == 0
+    capsys.readouterr()
+    together = tmp_path / "together"
+    assert cli.main(["compare", *scenarios, *base, "--out", str(together)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.index("station-keeping: 3 s simulated") < printed.index(
+        "paper-sine-noise: 3 s simulated"
+    )
+    assert sorted(p.name for p in together.iterdir()) == sorted(scenarios)
+    for name in scenarios:
+        one, both = alone / name, together / name
+        assert sorted(p.name for p in both.iterdir()) == sorted(p.name for p in one.iterdir())
+        assert _without_wall_times(both / "metrics.json") == _without_wall_times(
+            one / "metrics.json"
+        )
+        for figure in ("paths_3d.png", "error.png", "thrusters.png"):
+            assert (both / "figures" / figure).read_bytes() == (
+                one / "figures" / figure
+            ).read_bytes()
+        assert entity_paths(both / "comparison.rrd") == entity_paths(one / "comparison.rrd")
+
+
+@pytest.mark.parametrize(
+    ("scenarios", "message"),
+    [
+        (["station-keeping", "station-keeping"], "would both write"),
+        (["station-keeping", "no-such-scenario"], "no-such-scenario"),
+    ],
+)
+def test_several_scenarios_are_all_checked_before_any_run(
+    tmp_path: Path, capsys, scenarios: list[str], message: str
+):
+    out = tmp_path / "out"
+    assert cli.main(["compare", *scenarios, "-q", *SHORT, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("odin-sim: error:") and message in err[0]
+    assert not out.exists()
