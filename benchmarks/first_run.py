@@ -9,8 +9,11 @@ Run by hand (not a timed test), from the repository root, optionally against ano
    compare paper-constant``: each cold command in a fresh, empty ``NUMBA_CACHE_DIR`` (every
    kernel compiled), each warm one right after it in the same folder. Medians over
    ``--repeats`` (least and most in brackets).
-2. **The main job, warm**: README's two commands ``odin-sim compare paper-constant --figures``
-   and ``odin-sim compare paper-sine-noise --figures``, and their sum.
+2. **The main job, warm**, in both forms: README's two commands ``odin-sim compare
+   paper-constant --figures`` and ``odin-sim compare paper-sine-noise --figures`` one after the
+   other (their sum), and the one command ``odin-sim compare paper-constant paper-sine-noise
+   --figures`` (one start-up, one pool: the same files), for an executable whose ``compare``
+   takes several scenarios.
 3. **The breakdown** of a warm compare's fixed costs: ``odin-sim --version`` (Python and the
    CLI's imports), ``odin-sim list``, one 270 s ``run`` of region STSMC, ``compare`` without and
    with ``--figures``; each with its CPU time (user + system of the command and its
@@ -54,6 +57,8 @@ RUN = ["run", "station-keeping", "-c", "region_stsmc", "-q"]
 COMPARE = ["compare", "paper-constant", "-q"]
 MAIN_JOB = (["compare", "paper-constant", "--figures", "-q"],
             ["compare", "paper-sine-noise", "--figures", "-q"])  # fmt: skip
+MAIN_JOB_ONE = (["compare", "paper-constant", "paper-sine-noise", "--figures", "-q"],)
+"""The main job as one command (each scenario's files in ``--out``/<scenario>)."""
 BREAKDOWN = {
     "--version (start-up, imports)": ["--version"],
     "list": ["list"],
@@ -145,6 +150,13 @@ def timed(
     return wall, cpu_of_children() - before
 
 
+def takes_several_scenarios(executable: Path) -> bool:
+    """Whether ``executable``'s ``compare`` takes several scenarios (its ``--help``)."""
+    done = subprocess.run([str(executable), "compare", "--help"], capture_output=True, text=True,
+                          check=False)  # fmt: skip
+    return "SCENARIO [SCENARIO ...]" in done.stdout
+
+
 def physics_floor(executable: Path, work: Path) -> tuple[float, int, int]:
     """(bare mj_step [s per step], physics steps, runs) of the main job, measured with
     ``executable``'s Python (:data:`FLOOR_PROGRAM`)."""
@@ -186,6 +198,8 @@ def main() -> None:
     cold: dict[tuple[str, str], list[tuple[float, float]]] = {}
     warm: dict[tuple[str, str], list[tuple[float, float]]] = {}
     main_job: dict[str, list[tuple[float, float]]] = {}
+    main_one: dict[str, list[tuple[float, float]]] = {}
+    several = {name: takes_several_scenarios(e) for name, e in executables.items()}
     parts: dict[tuple[str, str], list[tuple[float, float]]] = {}
     fixed: dict[tuple[str, str], list[tuple[float, float]]] = {}
     floor: dict[str, list[tuple[float, int, int]]] = {}
@@ -217,6 +231,10 @@ def main() -> None:
                 cache, work = root / f"warm-{name}", root / f"work-{name}"
                 timed(executable, [MAIN_JOB[1]], cache, work)  # paper-sine-noise's kernels too
                 main_job.setdefault(name, []).append(timed(executable, list(MAIN_JOB), cache, work))
+                if several[name]:
+                    main_one.setdefault(name, []).append(
+                        timed(executable, list(MAIN_JOB_ONE), cache, work)
+                    )
                 for part, argv in BREAKDOWN.items():
                     parts.setdefault((name, part), []).append(
                         timed(executable, [argv], cache, work)
@@ -231,23 +249,36 @@ def main() -> None:
                           f"{fixed[name, part][-1]} s", flush=True)  # fmt: skip
                 floor.setdefault(name, []).append(physics_floor(executable, work))
                 wall, cpu = main_job[name][-1]
-                print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)",
-                      flush=True)  # fmt: skip
+                one = (f"; as one command {main_one[name][-1][0]:.2f} s "
+                       f"(CPU {main_one[name][-1][1]:.2f} s)" if several[name] else "")  # fmt: skip
+                print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)"
+                      f"{one}", flush=True)  # fmt: skip
     print(f"\nload after: {os.getloadavg()}")
     _table("command", "cold", {(n, label): cold[n, label] for n, label in cold}, executables)
     _table("command", "warm", {(n, label): warm[n, label] for n, label in warm}, executables)
     _table("main job: both README compares with --figures, warm", "",
            {(n, "main job"): v for n, v in main_job.items()}, executables)  # fmt: skip
+    _table("main job as one command: compare paper-constant paper-sine-noise --figures, warm",
+           "", {(n, "one command"): v for n, v in main_one.items()},
+           {n: e for n, e in executables.items() if n in main_one})  # fmt: skip
     _table("breakdown, warm", "", parts, executables)
     _table("fixed cost of a process", "", fixed, executables)
-    _floor_lines(floor, main_job)
+    _floor_lines(floor, {"two commands": main_job, "one command": main_one})
+    for name in main_one:
+        for other in main_job:
+            wall = statistics.median(w for w, _ in main_one[name])
+            cpu = statistics.median(c for _, c in main_one[name])
+            print(f"main job as one command ({name}) / as two commands ({other}): wall "
+                  f"{wall / statistics.median(w for w, _ in main_job[other]):.2f}, CPU "
+                  f"{cpu / statistics.median(c for _, c in main_job[other]):.2f}")  # fmt: skip
 
 
 def _floor_lines(
     floor: dict[str, list[tuple[float, int, int]]],
-    main_job: dict[str, list[tuple[float, float]]],
+    forms: dict[str, dict[str, list[tuple[float, float]]]],
 ) -> None:
-    """The physics floor of the main job per executable, and the main job's ratio to it."""
+    """The physics floor of the main job per executable, and the ratio of each form of the main
+    job (``forms``: form -> executable -> (wall, CPU) samples) to it."""
     cpus = os.cpu_count() or 1
     print(f"\n| physics floor of the main job ({cpus} CPUs) | bare mj_step [µs/step] | steps "
           "| floor, wall [s] | floor, CPU [s] | main job / floor, wall | CPU |")  # fmt: skip
@@ -257,10 +288,14 @@ def _floor_lines(
         steps, runs = samples[0][1], samples[0][2]
         cpu_floor = per_step * steps
         wall_floor = cpu_floor / min(cpus, runs)
-        wall = statistics.median(w for w, _ in main_job[name])
-        cpu = statistics.median(c for _, c in main_job[name])
-        print(f"| {name}: {runs} runs | {per_step * 1e6:.2f} | {steps} | {wall_floor:.2f} "
-              f"| {cpu_floor:.2f} | {wall / wall_floor:.2f} | {cpu / cpu_floor:.2f} |")  # fmt: skip
+        for form, main_job in forms.items():
+            if name not in main_job:
+                continue
+            wall = statistics.median(w for w, _ in main_job[name])
+            cpu = statistics.median(c for _, c in main_job[name])
+            print(f"| {name}, {form}: {runs} runs | {per_step * 1e6:.2f} | {steps} "
+                  f"| {wall_floor:.2f} | {cpu_floor:.2f} | {wall / wall_floor:.2f} "
+                  f"| {cpu / cpu_floor:.2f} |")  # fmt: skip
 
 
 def _table(
