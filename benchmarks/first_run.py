@@ -3,12 +3,17 @@
 Run by hand (not a timed test), from the repository root, optionally against another install
 (the ``odin-sim`` executable of another virtual environment, e.g. of an older commit)::
 
-    python benchmarks/first_run.py [--against OTHER/bin/odin-sim] [--repeats 3]
+    python benchmarks/first_run.py [--against OTHER/bin/odin-sim] [--repeats 3] [--json PATH]
 
-1. **Cold and warm**, for ``odin-sim run station-keeping -c region_stsmc`` and ``odin-sim
-   compare paper-constant``: each cold command in a fresh, empty ``NUMBA_CACHE_DIR`` (every
-   kernel compiled), each warm one right after it in the same folder. Medians over
-   ``--repeats`` (least and most in brackets).
+``--json PATH`` also writes the figures as data (:func:`figures`); README's expected times
+beside the main job and the Performance page's table are rendered from
+``docs/results/benchmarks/first_run.json`` (``tools/benchmark_report.py``, ``tools/pages.py``).
+
+1. **Cold and warm**, for ``odin-sim run station-keeping -c region_stsmc``, ``odin-sim
+   compare paper-constant`` and README's main job (the one command where the executable's
+   ``compare`` takes several scenarios, else the two): each cold command in a fresh, empty
+   ``NUMBA_CACHE_DIR`` (every kernel compiled), each warm one right after it in the same
+   folder. Medians over ``--cold-repeats`` rounds (least and most in brackets).
 2. **The main job, warm**, in both forms: README's two commands ``odin-sim compare
    paper-constant --figures`` and ``odin-sim compare paper-sine-noise --figures`` one after the
    other (their sum), and the one command ``odin-sim compare paper-constant paper-sine-noise
@@ -42,6 +47,8 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import datetime
+import json
 import os
 import resource
 import shutil
@@ -169,6 +176,57 @@ def physics_floor(executable: Path, work: Path) -> tuple[float, int, int]:
     return float(per_step), int(steps), int(runs)
 
 
+def _spread(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def _summary(samples: list[tuple[float, float]]) -> dict[str, dict[str, float]]:
+    """The median and range of (wall [s], CPU [s]) samples."""
+    return {"wall_s": _spread([w for w, _ in samples]), "cpu_s": _spread([c for _, c in samples])}
+
+
+def figures(
+    executables: dict[str, Path],
+    tables: dict[str, dict[tuple[str, str], list[tuple[float, float]]]],
+    main_forms: dict[str, dict[str, list[tuple[float, float]]]],
+    floor: dict[str, list[tuple[float, int, int]]],
+) -> dict:
+    """The run's figures as data (what ``--json`` writes, ``tools/benchmark_report.py`` renders).
+
+    Parameters
+    ----------
+    executables : dict[str, Path]
+        ``this`` and, with ``--against``, ``other``.
+    tables : dict
+        Table name -> (executable, item) -> (wall [s], CPU [s]) samples.
+    main_forms : dict
+        The main job's form -> executable -> (wall [s], CPU [s]) samples.
+    floor : dict
+        Executable -> (bare mj_step [s/step], physics steps, runs) samples.
+
+    Returns
+    -------
+    dict
+        Per executable: each table's items, the main job's forms (median, least, most wall and
+        CPU time [s]) and the physics floor (bare ``mj_step`` [µs/step], steps, runs, floor
+        wall and CPU time [s] on the CPUs).
+    """
+    cpus = os.cpu_count() or 1
+    data: dict = {"benchmark": "benchmarks/first_run.py", "cpus": cpus,
+                  "executables": {n: str(e) for n, e in executables.items()}}  # fmt: skip
+    for name in executables:
+        item: dict = {t: {part: _summary(v) for (n, part), v in rows.items() if n == name}
+                      for t, rows in tables.items()}  # fmt: skip
+        item["main_job"] = {f: _summary(v[name]) for f, v in main_forms.items() if name in v}
+        per_step = statistics.median(p for p, _, _ in floor[name])
+        steps, runs = floor[name][0][1], floor[name][0][2]
+        cpu_floor = per_step * steps
+        item["floor"] = {"mj_step_us": per_step * 1e6, "steps": steps, "runs": runs,
+                         "cpu_s": cpu_floor, "wall_s": cpu_floor / min(cpus, runs)}  # fmt: skip
+        data[name] = item
+    return data
+
+
 def _cell(values: list[float]) -> str:
     return f"{statistics.median(values):.2f} ({min(values):.2f}-{max(values):.2f})"
 
@@ -182,6 +240,9 @@ def main() -> None:
     parser.add_argument("--against", type=Path, help="another install's odin-sim executable")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument(
+        "--json", type=Path, default=None, help="also write the figures here (JSON)"
+    )
+    parser.add_argument(
         "--cold-repeats",
         type=int,
         help="rounds with the cold commands "
@@ -191,7 +252,9 @@ def main() -> None:
     cold_rounds = args.repeats if args.cold_repeats is None else args.cold_repeats
     executables = {"this": HERE} | ({"other": args.against} if args.against else {})
     subreaper = become_subreaper()
-    print(f"load before: {os.getloadavg()}; {os.cpu_count()} CPUs; executables: "
+    load = os.getloadavg()
+    started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    print(f"load before: {load}; {os.cpu_count()} CPUs; executables: "
           + ", ".join(f"{k} = {v}" for k, v in executables.items())
           + ("" if subreaper else "; NOT a subreaper: CPU misses unreaped processes"),
           flush=True)  # fmt: skip
@@ -209,17 +272,18 @@ def main() -> None:
             names = list(executables) if round_ % 2 == 0 else list(executables)[::-1]
             for name in names:
                 executable = executables[name]
-                cold_commands = (("run", RUN), ("compare", COMPARE)) if round_ < cold_rounds else ()
-                for label, argv in cold_commands:  # later rounds: round 1's warm cache serves
-                    cache = root / f"cache-{name}-{label}-{round_}"
+                main_form = list(MAIN_JOB_ONE if several[name] else MAIN_JOB)
+                cold_commands = (
+                    (("run", [RUN]), ("compare", [COMPARE]), ("main job", main_form))
+                    if round_ < cold_rounds
+                    else ()
+                )
+                for label, argvs in cold_commands:  # later rounds: round 1's warm cache serves
+                    cache = root / f"cache-{name}-{label.replace(' ', '-')}-{round_}"
                     work = root / f"work-{name}"
                     work.mkdir(exist_ok=True)
-                    cold.setdefault((name, label), []).append(
-                        timed(executable, [argv], cache, work)
-                    )
-                    warm.setdefault((name, label), []).append(
-                        timed(executable, [argv], cache, work)
-                    )
+                    cold.setdefault((name, label), []).append(timed(executable, argvs, cache, work))
+                    warm.setdefault((name, label), []).append(timed(executable, argvs, cache, work))
                     first, later = cold[name, label][-1], warm[name, label][-1]
                     print(f"round {round_ + 1}, {name}, {label}: wall, CPU cold {first} s, "
                           f"warm {later} s", flush=True)  # fmt: skip
@@ -253,7 +317,8 @@ def main() -> None:
                        f"(CPU {main_one[name][-1][1]:.2f} s)" if several[name] else "")  # fmt: skip
                 print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)"
                       f"{one}", flush=True)  # fmt: skip
-    print(f"\nload after: {os.getloadavg()}")
+    load_after = os.getloadavg()
+    print(f"\nload after: {load_after}")
     _table("command", "cold", {(n, label): cold[n, label] for n, label in cold}, executables)
     _table("command", "warm", {(n, label): warm[n, label] for n, label in warm}, executables)
     _table("main job: both README compares with --figures, warm", "",
@@ -271,6 +336,16 @@ def main() -> None:
             print(f"main job as one command ({name}) / as two commands ({other}): wall "
                   f"{wall / statistics.median(w for w, _ in main_job[other]):.2f}, CPU "
                   f"{cpu / statistics.median(c for _, c in main_job[other]):.2f}")  # fmt: skip
+    if args.json is not None:
+        data = figures(
+            executables, {"cold": cold, "warm": warm, "breakdown": parts, "fixed": fixed},
+            {"two commands": main_job, "one command": main_one}, floor,
+        )  # fmt: skip
+        data.update(repeats=args.repeats, cold_repeats=cold_rounds, load_before=list(load),
+                    load_after=list(load_after), date_utc=started)  # fmt: skip
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
 
 
 def _floor_lines(

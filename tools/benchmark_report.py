@@ -1,9 +1,12 @@
-"""The benchmarks' committed figures: the Gymnasium environments' throughput.
+"""The benchmarks' committed figures: the Gymnasium environments' throughput, and what a new
+user waits for.
 
-``python benchmarks/envs.py --json docs/results/benchmarks/envs.json`` measures and writes the
-data (medians and ranges over interleaved rounds, the load, the set-up); this renders it
-(``tools/pages.py``, which runs nothing): README's Gymnasium paragraph and the Performance
-page's table, so that the figures they quote are the file's.
+``python benchmarks/envs.py --json docs/results/benchmarks/envs.json`` and ``python
+benchmarks/first_run.py --against OTHER/bin/odin-sim --json
+docs/results/benchmarks/first_run.json`` measure and write the data (medians and ranges over
+interleaved rounds, the load, the set-up); this renders it (``tools/pages.py``, which runs
+nothing): README's Gymnasium paragraph and its expected times beside the main job, and the
+Performance page's tables, so that the figures they quote are the file's.
 """
 
 from __future__ import annotations
@@ -92,5 +95,126 @@ def envs_table_block(context) -> str:
     return "\n".join(lines)
 
 
-BLOCKS = {"envs-throughput": envs_paragraph_block, "envs-throughput-table": envs_table_block}
+FIRST_RUN = Path("benchmarks/first_run.json")
+"""The first and later commands' times, under ``docs/results``."""
+
+
+def _first_run(context) -> dict:
+    return json.loads((context.results / FIRST_RUN).read_text(encoding="utf-8"))
+
+
+def _wall(item: dict, note: str = "") -> str:
+    """A median wall time and its range [s], with a note: 9.8 s (9.5–10.4; note); one sample
+    alone: 9.8 s (note)."""
+    wall = item["wall_s"]
+    spread = f"{wall['min']:.1f}–{wall['max']:.1f}" if wall["min"] != wall["max"] else ""
+    inside = "; ".join(part for part in (spread, note) if part)
+    return f"{wall['median']:.1f} s ({inside})" if inside else f"{wall['median']:.1f} s"
+
+
+def _rounds(n: int) -> str:
+    return f"{n} round{'' if n == 1 else 's'}"
+
+
+def first_run_expected_block(context) -> str:
+    """README's expected times beside the main job: the first and later one command, the two
+    commands, and the physics floor."""
+    data = _first_run(context)
+    this = data["this"]
+    one, two = this["main_job"]["one command"], this["main_job"]["two commands"]
+    floor = this["floor"]
+    cold = this["cold"]["main job"]
+    first = _wall(cold, f"the kernels compile once; {_rounds(data['cold_repeats'])}")
+    later = _wall(one, f"medians of {_rounds(data['repeats'])}")
+    steps = f"{floor['steps'] // floor['runs']:,}".replace(",", " ")
+    ratio = one["wall_s"]["median"] / floor["wall_s"]
+    return (
+        f"Expected on this project's 2-core machine (`{data['benchmark']}`, {data['date_utc']}, "
+        f"load average {data['load_before'][0]:.1f} before and {data['load_after'][0]:.1f} "
+        f"after): the first time about {first}, later about {later}. The two compares of each "
+        f"scenario alone, one after the other (the same files), take {_wall(two)}. The physics "
+        f"floor of the eight runs is {floor['wall_s']:.1f} s on {data['cpus']} cores "
+        f"({floor['runs']} runs × {steps} steps × {floor['mj_step_us']:.2f} µs of a bare "
+        f"`mj_step`, measured in the same rounds): the one command takes {ratio:.1f} times it."
+    )
+
+
+def _cell(item: dict, key: str) -> str:
+    value = item[key]
+    return f"{value['median']:.2f} ({value['min']:.2f}–{value['max']:.2f})"
+
+
+def _form(data: dict, name: str) -> str:
+    """The form of ``name``'s main job: one command where its compare takes several scenarios."""
+    return "one command" if "one command" in data[name]["main_job"] else "two commands"
+
+
+def _label(data: dict, name: str, table: str, item: str) -> str:
+    """An item's label: the cold main job names its form; a ratio across forms says so."""
+    across = name == "this" and "other" in data and _form(data, "this") != _form(data, "other")
+    if table in ("cold", "warm") and item == "main job":
+        note = " (ratios to other's two commands)" if across else ""
+        return f"main job ({_form(data, name)}){note}"
+    if across and _counterpart(data, table, item) != item:
+        return f"{item} (ratios to other's two commands)"
+    return item
+
+
+def _counterpart(data: dict, table: str, item: str) -> str:
+    """The other install's item a ratio divides by: the main job's two commands for this
+    install's one command (what README's main job was before), else the same item."""
+    if table == "main_job" and item == "one command":
+        return "two commands"
+    return item
+
+
+def first_run_table_block(context) -> str:
+    """The Performance page's table: every command and fixed cost the benchmark times, per
+    install, with its ratio to the other install's in the same rounds."""
+    data = _first_run(context)
+    names = [n for n in ("this", "other") if n in data]
+    lines = [
+        f"{data['date_utc']}, {data['repeats']} rounds ({data['cold_repeats']} with the cold "
+        f"commands), load average {data['load_before'][0]:.1f} before and "
+        f"{data['load_after'][0]:.1f} after; `this` = `{data['executables']['this']}`"
+        + (f", `other` = `{data['executables']['other']}`" if "other" in data else "")
+        + "; medians (least–most) [s].",
+        "",
+        "| install: item | wall [s] | CPU [s] | wall / other | CPU / other |",
+        "|" + " --- |" * 5,
+    ]
+    tables = (("cold", "first, "), ("warm", "later, "), ("main_job", "main job, warm, "),
+              ("breakdown", "warm "), ("fixed", "a process: "))  # fmt: skip
+    for name in names:
+        for table, prefix in tables:
+            for item, times in data[name][table].items():
+                ratio = ["–", "–"]
+                if name == "this" and "other" in data:
+                    theirs = data["other"][table].get(_counterpart(data, table, item))
+                    if theirs:
+                        ratio = [f"{times[k]['median'] / theirs[k]['median']:.2f}"
+                                 for k in ("wall_s", "cpu_s")]  # fmt: skip
+                label = _label(data, name, table, item)
+                lines.append(
+                    f"| {name}: {prefix}{label} | {_cell(times, 'wall_s')} "
+                    f"| {_cell(times, 'cpu_s')} | {ratio[0]} | {ratio[1]} |"
+                )
+    for name in names:
+        floor = data[name]["floor"]
+        for form, times in data[name]["main_job"].items():
+            lines.append(
+                f"| {name}: main job ({form}) ÷ physics floor ({floor['wall_s']:.2f} s wall, "
+                f"{floor['cpu_s']:.2f} s CPU; bare `mj_step` {floor['mj_step_us']:.2f} µs) "
+                f"| {times['wall_s']['median'] / floor['wall_s']:.2f} "
+                f"| {times['cpu_s']['median'] / floor['cpu_s']:.2f} | | |"
+            )
+    return "\n".join(lines)
+
+
+BLOCKS = {
+    "envs-throughput": envs_paragraph_block,
+    "envs-throughput-table": envs_table_block,
+    "first-run-expected": first_run_expected_block,
+    "first-run-table": first_run_table_block,
+}
 """The generated blocks of README and the Performance page (``tools/pages.py``)."""

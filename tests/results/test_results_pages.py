@@ -53,7 +53,9 @@ def test_every_renderer_is_used_and_every_results_page_is_generated(
     for name in RESULTS_PAGES:
         assert ROOT / name in expected, f"{name} holds no generated block"
     readme = pages.block_names((ROOT / "README.md").read_text())
-    assert {"claims", "policy-training", "policy-comparison", "envs-throughput"} <= set(readme)
+    assert {
+        "claims", "policy-training", "policy-comparison", "envs-throughput", "first-run-expected"
+    } <= set(readme)  # fmt: skip
     summaries = sorted((ROOT / "docs/results/campaigns").glob("*/summary.md"))
     summaries.append(ROOT / "docs/results/learned_policy/summary.md")
     assert all(path in expected for path in summaries)
@@ -97,12 +99,16 @@ def _scaled(path: Path, keys: tuple[str, ...], factor: float) -> None:
     [
         ("benchmarks/envs.json", ("steps_per_s", "N=64", "median")),
         ("benchmarks/envs.json", ("load_before", 0)),
+        ("benchmarks/first_run.json", ("this", "main_job", "one command", "wall_s", "median")),
+        ("benchmarks/first_run.json", ("this", "cold", "main job", "wall_s", "median")),
+        ("benchmarks/first_run.json", ("this", "floor", "mj_step_us")),
         ("learned_policy/env_returns.json", ("zero action", "mean_return")),
         ("learned_policy/station-keeping/metrics.json", ("runs", "Policy", "max_excess_m")),
     ],
 )
 def test_readmes_figures_follow_their_data(tmp_path: Path, file: str, keys: tuple) -> None:
-    """README's Gymnasium throughput and learned-policy figures are rendered, not pasted."""
+    """README's Gymnasium throughput, expected times of the main job and learned-policy figures
+    are rendered, not pasted."""
     results = tmp_path / "results"
     shutil.copytree(ROOT / "docs/results", results)
     _scaled(results / file, keys, 1.5)
