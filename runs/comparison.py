@@ -15,8 +15,10 @@ Each worker runs one simulation at a time in bounded memory
 (``runs.loop.closed_loop.run_streaming``): the metrics are computed as the run goes, and the
 rows at the record rate are written as it goes to a spool file in the staging folder
 (``runs.outputs.record_spool``). The workers hand back the metrics, the spool's handle and a
-bounded overview; this process then writes the recordings from the spools, chunk by chunk,
-while the workers draw the figures from the overviews. No step holds a whole run. When numba's
+bounded overview; this process writes the recordings from the spools, chunk by chunk (each
+run's own as soon as it is back, while the others run; ``comparison.rrd`` at the end), while
+the workers draw the figures from the overviews. The runs are handed to the pool the longest
+first (:data:`RUNS_BY_COST`). No step holds a whole run. When numba's
 cache lacks a kernel the runs need, one line on the progress stream says so, with the
 expected time and the cache folder (``runs.loop.kernel_needs``), and the pool compiles each
 missing kernel once before the runs.
@@ -34,7 +36,7 @@ import math
 import os
 import shutil
 import traceback
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -286,6 +288,18 @@ def _kernels_to_compile(
     return missing
 
 
+RUNS_BY_COST = ("region_stsmc", "fuzzy_smc", "smc", "stsmc")
+"""The paper's controllers, the longest run first (1.41, 1.31, 1.26 and 1.19 s of a 270 s paper
+run on this project's machine, 2026-12-18): the pool is handed the runs in this order, so that
+its two workers finish at about the same time (longest processing time first). A controller
+not listed (a plug-in, perhaps in plain Python) goes first."""
+
+
+def _cost_rank(name: str) -> int:
+    """Where the run of controller ``name`` goes in the pool's queue (:data:`RUNS_BY_COST`)."""
+    return RUNS_BY_COST.index(name) if name in RUNS_BY_COST else -1
+
+
 def _run_all(
     scenario: Scenario,
     controllers: Mapping[str, str],
@@ -293,6 +307,7 @@ def _run_all(
     bar: Progress,
     spools: Path,
     figures: bool = False,
+    on_done: Callable[[str, RunOutcome], None] | None = None,
 ) -> dict[str, RunOutcome]:
     """Every controller's run (name -> spec): in this process if ``pool`` is None, else in the
     pool's spawn processes (each worker loads the controller from its spec), after the kernels
@@ -322,7 +337,10 @@ def _run_all(
     pool.drain(lambda _name, _fraction: None)  # an earlier comparison's last reports, if any
     if cold:
         pool.warm_up(cold)
-    futures = {pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()}
+    futures = {
+        pool.submit(_pool_task, scenario, controllers[n], n, spool[n]): n
+        for n in sorted(controllers, key=_cost_rank)
+    }
     if figures:  # a worker with no run left imports matplotlib while the others finish
         for _ in range(pool.workers):
             pool.submit(prepare_figures)
@@ -346,6 +364,8 @@ def _run_all(
                 raise RunFailedError(name, detail)
             outcomes[name] = future.result()
             bar.update(name, 1.0)
+            if on_done is not None:
+                on_done(name, outcomes[name])
     pool.drain(bar.update)
     return {name: outcomes[name] for name in controllers}
 
@@ -430,11 +450,13 @@ def _write_staged(
         own = RunPool(jobs, figures) if shared is None and jobs > 1 else None
         with own or contextlib.nullcontext(shared) as pool:
             try:
-                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
+                early = _RecordedEarly(scenario, staging) if pool is not None else None
+                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures, early)
             finally:
                 bar.close()
             drawn = _start_figures(pool, scenario, outcomes, staging) if figures else {}
-            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn)
+            done = early.names if early is not None else set()
+            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn, done)
         write_json(
             staging / "metrics.json",
             {
@@ -482,6 +504,23 @@ def _start_figures(
     return {n: drawn[n] for n in FIGURE_NAMES}
 
 
+class _RecordedEarly:
+    """Each run's own recording, written into ``staging`` as soon as the run is back from its
+    worker, while the other runs go on (a core the runs leave idle at their end does it)."""
+
+    def __init__(self, scenario: Scenario, staging: Path) -> None:
+        self.scenario = scenario
+        self.staging = staging
+        self.names: set[str] = set()
+
+    def __call__(self, name: str, outcome: RunOutcome) -> None:
+        from odin_sim.runs.outputs.recording import write_run_recording
+
+        info = recording_info(self.scenario, outcome)
+        write_run_recording(self.staging / f"{name}.rrd", outcome.recorded, info)
+        self.names.add(name)
+
+
 def _write_outputs(
     scenario: Scenario,
     outcomes: Mapping[str, RunOutcome],
@@ -489,15 +528,18 @@ def _write_outputs(
     comparison: bool,
     figures: bool,
     drawn: Mapping[str, Any],
+    recorded: Collection[str] = (),
 ) -> list[str]:
-    """The recordings, and the figures (``drawn``: being drawn, or drawn) into ``staging``;
-    the names written, in the order they are listed."""
+    """The recordings (but those of the runs in ``recorded``, written already), and the figures
+    (``drawn``: being drawn, or drawn) into ``staging``; the names written, in the order they
+    are listed."""
     from odin_sim.runs.outputs.recording import write_comparison_recording, write_run_recording
 
     infos = {name: recording_info(scenario, o) for name, o in outcomes.items()}
     names = []
     for name, outcome in outcomes.items():
-        write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
+        if name not in recorded:
+            write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
         names.append(f"{name}.rrd")
     if comparison:
         write_comparison_recording(

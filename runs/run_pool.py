@@ -23,7 +23,8 @@ What makes a command cheaper than a pool per step:
 - the kernels numba's cache lacks are compiled before any run, the longest first, each by one
   worker (:meth:`RunPool.warm_up`): not once by every worker whose run needs it;
 - after the runs, the same workers draw the figures (each in its own process: they share
-  nothing) while the command's process writes the recordings.
+  nothing) while the command's process writes the recordings (each run's own as soon as the
+  run is back).
 
 Leaving the block terminates any worker still running (an error, Ctrl-C, a signal) and waits
 for all of them.

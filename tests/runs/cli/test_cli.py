@@ -477,6 +477,16 @@ def test_figures_drawn_by_the_workers_are_those_drawn_here(tmp_path: Path):
     runs = [json.loads((d / "metrics.json").read_text())["runs"] for d in (here, pool)]
     assert runs[0] == runs[1]
     assert sorted(p.name for p in pool.iterdir()) == sorted(p.name for p in here.iterdir())
+    for recording in ("smc.rrd", "stsmc.rrd", "comparison.rrd"):  # each run's written early
+        assert entity_paths(pool / recording) == entity_paths(here / recording)
+
+
+def test_the_pool_is_handed_the_longest_runs_first():
+    """The paper's controllers by the cost of their runs (LPT on the workers); a controller of
+    unknown cost, a plug-in, first."""
+    assert set(comparison.RUNS_BY_COST) == set(PAPER_CONTROLLERS)
+    order = sorted([*PAPER_CONTROLLERS, "plugin"], key=comparison._cost_rank)
+    assert order == ["plugin", *comparison.RUNS_BY_COST]
 
 
 def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys, monkeypatch):
