@@ -23,8 +23,6 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-import odin_sim.common.numba_cache  # noqa: F401  (before any kernel is compiled)
-
 EXPORTS: dict[str, str] = {
     # scenarios
     "Scenario": "odin_sim.runs.config.scenario",
@@ -43,6 +41,7 @@ EXPORTS: dict[str, str] = {
     "Comparison": "odin_sim.runs.comparison",
     "RunOutcome": "odin_sim.runs.comparison",
     "compare": "odin_sim.runs.comparison",
+    "compare_many": "odin_sim.runs.comparison",
     "record_run": "odin_sim.runs.comparison",
     "resolve_controllers": "odin_sim.runs.comparison",
     # odin-sim sweep / tune

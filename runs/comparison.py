@@ -15,8 +15,10 @@ Each worker runs one simulation at a time in bounded memory
 (``runs.loop.closed_loop.run_streaming``): the metrics are computed as the run goes, and the
 rows at the record rate are written as it goes to a spool file in the staging folder
 (``runs.outputs.record_spool``). The workers hand back the metrics, the spool's handle and a
-bounded overview; this process then writes the recordings from the spools, chunk by chunk,
-while the workers draw the figures from the overviews. No step holds a whole run. When numba's
+bounded overview; this process writes the recordings from the spools, chunk by chunk (each
+run's own as soon as it is back, while the others run; ``comparison.rrd`` at the end), while
+the workers draw the figures from the overviews. The runs are handed to the pool the longest
+first (:data:`RUNS_BY_COST`). No step holds a whole run. When numba's
 cache lacks a kernel the runs need, one line on the progress stream says so, with the
 expected time and the cache folder (``runs.loop.kernel_needs``), and the pool compiles each
 missing kernel once before the runs.
@@ -34,7 +36,7 @@ import math
 import os
 import shutil
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -286,6 +288,18 @@ def _kernels_to_compile(
     return missing
 
 
+RUNS_BY_COST = ("region_stsmc", "fuzzy_smc", "smc", "stsmc")
+"""The paper's controllers, the longest run first (1.41, 1.31, 1.26 and 1.19 s of a 270 s paper
+run on this project's machine, 2026-12-18): the pool is handed the runs in this order, so that
+its two workers finish at about the same time (longest processing time first). A controller
+not listed (a plug-in, perhaps in plain Python) goes first."""
+
+
+def _cost_rank(name: str) -> int:
+    """Where the run of controller ``name`` goes in the pool's queue (:data:`RUNS_BY_COST`)."""
+    return RUNS_BY_COST.index(name) if name in RUNS_BY_COST else -1
+
+
 def _run_all(
     scenario: Scenario,
     controllers: Mapping[str, str],
@@ -293,6 +307,7 @@ def _run_all(
     bar: Progress,
     spools: Path,
     figures: bool = False,
+    on_done: Callable[[str, RunOutcome], None] | None = None,
 ) -> dict[str, RunOutcome]:
     """Every controller's run (name -> spec): in this process if ``pool`` is None, else in the
     pool's spawn processes (each worker loads the controller from its spec), after the kernels
@@ -319,9 +334,13 @@ def _run_all(
                 raise RunFailedError(name, traceback.format_exc()) from None
         return outcomes
 
+    pool.drain(lambda _name, _fraction: None)  # an earlier comparison's last reports, if any
     if cold:
         pool.warm_up(cold)
-    futures = {pool.submit(_pool_task, scenario, s, n, spool[n]): n for n, s in controllers.items()}
+    futures = {
+        pool.submit(_pool_task, scenario, controllers[n], n, spool[n]): n
+        for n in sorted(controllers, key=_cost_rank)
+    }
     if figures:  # a worker with no run left imports matplotlib while the others finish
         for _ in range(pool.workers):
             pool.submit(prepare_figures)
@@ -345,6 +364,8 @@ def _run_all(
                 raise RunFailedError(name, detail)
             outcomes[name] = future.result()
             bar.update(name, 1.0)
+            if on_done is not None:
+                on_done(name, outcomes[name])
     pool.drain(bar.update)
     return {name: outcomes[name] for name in controllers}
 
@@ -387,8 +408,10 @@ def _execute_and_write(
     stream: TextIO | None,
     comparison: bool,
     figures: bool = False,
+    pool: RunPool | None = None,
 ) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """Run, then move every output into ``out`` only when all runs succeeded.
+    """Run, then move every output into ``out`` only when all runs succeeded (in ``pool``, kept
+    by the caller across several comparisons, if given; else in a pool of ``jobs`` of its own).
 
     One writer per folder: ``out``'s lock is held from before the runs until the results are in
     place (a second writer gets a one-line error, status 2). Staging folders that earlier runs
@@ -399,7 +422,7 @@ def _execute_and_write(
     try:
         with atomic.output_lock(out):
             return _write_staged(
-                scenario, controllers, out, created, jobs, stream, comparison, figures
+                scenario, controllers, out, created, jobs, stream, comparison, figures, pool
             )
     except atomic.FolderBusyError as exc:  # not removed even if created here: the holder's
         raise UserError(f"--out {exc}; wait for it or choose another --out") from None
@@ -414,21 +437,26 @@ def _write_staged(
     stream: TextIO | None,
     comparison: bool,
     figures: bool,
+    shared: RunPool | None,
 ) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held)."""
+    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held); in
+    the ``shared`` pool if given."""
     atomic.clean_abandoned_staging(out)
     staging = atomic.make_staging(out)
     spools = staging / ".spools"  # scratch: never listed for the commit, removed with staging
     spools.mkdir()
     bar = Progress(list(controllers), stream, scenario.duration_s)
     try:
-        with RunPool(jobs, figures) if jobs > 1 else contextlib.nullcontext() as pool:
+        own = RunPool(jobs, figures) if shared is None and jobs > 1 else None
+        with own or contextlib.nullcontext(shared) as pool:
             try:
-                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures)
+                early = _RecordedEarly(scenario, staging) if pool is not None else None
+                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures, early)
             finally:
                 bar.close()
             drawn = _start_figures(pool, scenario, outcomes, staging) if figures else {}
-            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn)
+            done = early.names if early is not None else set()
+            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn, done)
         write_json(
             staging / "metrics.json",
             {
@@ -476,6 +504,23 @@ def _start_figures(
     return {n: drawn[n] for n in FIGURE_NAMES}
 
 
+class _RecordedEarly:
+    """Each run's own recording, written into ``staging`` as soon as the run is back from its
+    worker, while the other runs go on (a core the runs leave idle at their end does it)."""
+
+    def __init__(self, scenario: Scenario, staging: Path) -> None:
+        self.scenario = scenario
+        self.staging = staging
+        self.names: set[str] = set()
+
+    def __call__(self, name: str, outcome: RunOutcome) -> None:
+        from odin_sim.runs.outputs.recording import write_run_recording
+
+        info = recording_info(self.scenario, outcome)
+        write_run_recording(self.staging / f"{name}.rrd", outcome.recorded, info)
+        self.names.add(name)
+
+
 def _write_outputs(
     scenario: Scenario,
     outcomes: Mapping[str, RunOutcome],
@@ -483,15 +528,18 @@ def _write_outputs(
     comparison: bool,
     figures: bool,
     drawn: Mapping[str, Any],
+    recorded: Collection[str] = (),
 ) -> list[str]:
-    """The recordings, and the figures (``drawn``: being drawn, or drawn) into ``staging``;
-    the names written, in the order they are listed."""
+    """The recordings (but those of the runs in ``recorded``, written already), and the figures
+    (``drawn``: being drawn, or drawn) into ``staging``; the names written, in the order they
+    are listed."""
     from odin_sim.runs.outputs.recording import write_comparison_recording, write_run_recording
 
     infos = {name: recording_info(scenario, o) for name, o in outcomes.items()}
     names = []
     for name, outcome in outcomes.items():
-        write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
+        if name not in recorded:
+            write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
         names.append(f"{name}.rrd")
     if comparison:
         write_comparison_recording(
@@ -608,18 +656,88 @@ def compare(
     KeyboardInterrupt
         Ctrl-C, or SIGTERM / SIGHUP inside ``runs.stopping.handling``; nothing is written.
     """
-    specs = resolve_controllers(controllers or registry.PAPER_CONTROLLERS)
+    (done,) = compare_many(
+        [scenario], controllers, [out], overrides=overrides, jobs=jobs, figures=figures,
+        stream=stream,
+    )  # fmt: skip
+    return done
+
+
+def _jobs(jobs: int | None, runs: int) -> int:
+    """The worker processes of a comparison of ``runs`` controllers (``jobs`` None: the
+    default, ``min(4, CPUs)``), at most one per controller."""
     if jobs is not None and jobs < 1:
         raise UserError(f"--jobs: expected an integer >= 1, got {jobs}")
-    jobs = min(jobs if jobs is not None else min(4, os.cpu_count() or 1), len(specs))
-    loaded = _scenario(scenario, overrides)
-    folder = _out(out, loaded)
-    check_out_dir(folder)
-    check_output_size(loaded, len(specs), True, folder)
-    outcomes, written = _execute_and_write(
-        loaded, specs, folder, jobs=jobs, stream=stream, comparison=True, figures=figures
-    )
-    return Comparison(loaded, outcomes, written)
+    return min(jobs if jobs is not None else min(4, os.cpu_count() or 1), runs)
+
+
+def compare_many(
+    scenarios: Sequence[Scenario | str | os.PathLike],
+    controllers: Sequence[str] | None = None,
+    outs: Sequence[str | os.PathLike | None] | None = None,
+    *,
+    overrides: Sequence[str] = (),
+    jobs: int | None = None,
+    figures: bool = False,
+    stream: TextIO | None = None,
+) -> Iterator[Comparison]:
+    """:func:`compare` of each scenario in turn, in one pool of worker processes started once
+    (``odin-sim compare A B``): each scenario's outputs, errors and files exactly as
+    ``compare`` writes them alone.
+
+    Every scenario is loaded and checked before the first run. Each comparison is yielded
+    once its files are in place, so a later one's failure leaves the earlier ones written.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario, str or path
+        The scenarios, in the order they are run.
+    controllers : sequence of str, optional
+        As :func:`compare` (default: the paper's four), the same for every scenario.
+    outs : sequence of (str, path or None), optional
+        Each scenario's output folder (None, or the sequence omitted: ``out/<scenario name>``).
+    overrides : sequence of str
+        ``KEY=VALUE`` overrides applied to every scenario, only with names or paths.
+    jobs : int, optional
+        As :func:`compare`.
+    figures : bool
+        Also draw each comparison's figures.
+    stream : text stream, optional
+        Where the progress bars and the kernel-compilation notice go (None: quiet).
+
+    Yields
+    ------
+    Comparison
+        Each scenario's comparison, in order, once its files are in place.
+
+    Raises
+    ------
+    UserError, ScenarioError, RunFailedError, KeyboardInterrupt
+        As :func:`compare`; also for two scenarios with the same output folder (before any
+        run).
+    """
+    specs = resolve_controllers(controllers or registry.PAPER_CONTROLLERS)
+    jobs = _jobs(jobs, len(specs))
+    loaded = [_scenario(scenario, overrides) for scenario in scenarios]
+    folders = [_out(o, s) for o, s in zip(outs or [None] * len(loaded), loaded, strict=True)]
+    seen: dict[Path, str] = {}
+    for scenario, folder in zip(loaded, folders, strict=True):
+        if folder.resolve() in seen:
+            raise UserError(
+                f"{scenario.name} and {seen[folder.resolve()]} would both write {folder}; "
+                "give each scenario once, or its own --out"
+            )
+        seen[folder.resolve()] = scenario.name
+        check_out_dir(folder)
+        check_output_size(scenario, len(specs), True, folder)
+    several = len(loaded) > 1 and jobs > 1  # one alone: the pool of its own, in _write_staged
+    with RunPool(jobs, figures) if several else contextlib.nullcontext() as pool:
+        for scenario, folder in zip(loaded, folders, strict=True):
+            outcomes, written = _execute_and_write(
+                scenario, specs, folder, jobs=jobs, stream=stream, comparison=True,
+                figures=figures, pool=pool,
+            )  # fmt: skip
+            yield Comparison(scenario, outcomes, written)
 
 
 def record_run(
