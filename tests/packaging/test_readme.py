@@ -54,3 +54,12 @@ def test_the_set_up_commands_are_what_ci_runs() -> None:
     # .ci/run installs quietly into its own fresh venv; the commands after the venv are README's
     assert test_command.split(" && ", 2)[2].replace("pip install", "pip install --quiet") in ci
     assert docs_command.replace("pip install", "pip install --quiet") in ci
+
+
+def test_getting_started_gives_readme_set_up_commands() -> None:
+    """The site's Getting started repeats README's two set-up commands word for word."""
+    page = (REPO / "docs" / "getting-started.md").read_text(encoding="utf-8")
+    commands = [b.strip() for b in _fenced("") if b.startswith("python3 -m venv")]
+    assert len(commands) == 2
+    theirs = {b.strip() for b in fenced(page, "") if b.startswith("python3 -m venv")}
+    assert set(commands) <= theirs
