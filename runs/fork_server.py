@@ -9,6 +9,11 @@ own (≈ 1.4 s of CPU time with the figures' on this project's machine, against 
 once, on two cores, instead of one after the other. ``runs.run_pool`` then forks its workers
 from the running server; in a process that did not start one early, ``RunPool`` starts it.
 
+The server is started with SIGINT ignored (:func:`ensure_running`), as multiprocessing's
+server ignores it anyway once its imports are done: a Ctrl-C to the terminal's process group
+during those imports would otherwise print the server's traceback. The command's process
+handles the stop and ends the workers, which ignore SIGINT too (``runs.run_pool``).
+
 This module imports nothing of odin_sim, numba, numpy or MuJoCo: importing it costs nothing
 before the server starts.
 """
@@ -17,8 +22,10 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import threading
 from collections.abc import Sequence
-from multiprocessing import forkserver
+from multiprocessing import forkserver, resource_tracker
 
 WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
 """What a run needs before its first kernel call (``runs.loop.numba_ready``: the run's modules,
@@ -64,6 +71,35 @@ def context(figures: bool) -> mp.context.BaseContext:
     chosen = mp.get_context("forkserver")
     chosen.set_forkserver_preload(preload(figures))
     return chosen
+
+
+def ensure_running(figures: bool) -> None:
+    """Start the fork server if it is not running, with SIGINT ignored from its first
+    instruction: the disposition ``SIG_IGN`` survives the server's ``exec``. Meanwhile this
+    process blocks SIGINT rather than losing it: a Ctrl-C in that instant is delivered to its
+    own handler as soon as the server has started (Linux keeps a blocked signal pending even
+    while it is ignored). Outside the main thread, where no handler can be set, the server
+    starts as multiprocessing starts it.
+
+    Parameters
+    ----------
+    figures : bool
+        Whether the server, if it starts now, imports :data:`FIGURE_MODULES` too.
+    """
+    context(figures)
+    if threading.current_thread() is not threading.main_thread():
+        forkserver.ensure_running()
+        return
+    # multiprocessing's resource tracker first: its start unblocks SIGINT when it is done,
+    # which inside the block below would drop a pending Ctrl-C.
+    resource_tracker.ensure_running()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def _option_values(argv: Sequence[str], short: str, long: str) -> list[str]:
@@ -131,6 +167,5 @@ def start_early(argv: Sequence[str]) -> bool:
     figures = pool_expected(argv)
     if figures is None:
         return False
-    context(figures)
-    forkserver.ensure_running()
+    ensure_running(figures)
     return True

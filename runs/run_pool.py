@@ -36,11 +36,12 @@ import concurrent.futures as cf
 import contextlib
 import importlib
 import os
+import signal
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from odin_sim.runs import stopping
-from odin_sim.runs.fork_server import FIGURE_MODULES, WORKER_MODULES, context
+from odin_sim.runs.fork_server import FIGURE_MODULES, WORKER_MODULES, context, ensure_running
 from odin_sim.runs.loop.kernel_needs import compile_quietly
 
 _QUEUE: Any = None
@@ -48,9 +49,13 @@ _QUEUE: Any = None
 
 
 def _init_worker(queue: Any, parent: int) -> None:
-    """Worker start-up: the progress queue, and an end to the worker if ``parent`` dies."""
+    """Worker start-up: the progress queue, SIGINT ignored (a Ctrl-C reaches the terminal's
+    whole process group; the command's process handles it and ends its workers, which would
+    otherwise each print a traceback), and an end to the worker if ``parent`` dies."""
     global _QUEUE
     _QUEUE = queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # as the server started
     stopping.watch_parent(parent)
 
 
@@ -100,6 +105,7 @@ class RunPool:
         # Only the server's first start reads the preload; a server started early
         # (``runs.launch``) or by an earlier pool of the same process is used as it is (a
         # worker imports what it lacks itself).
+        ensure_running(figures)
         mp_context = context(figures)
         self.queue = mp_context.Queue()
         self.workers = workers
@@ -107,8 +113,15 @@ class RunPool:
             max_workers=workers, mp_context=mp_context, initializer=_init_worker,
             initargs=(self.queue, os.getpid()),
         )  # fmt: skip
-        for _ in range(workers):  # a process is spawned per task while none is idle
-            self.executor.submit(prepare_worker)
+        try:
+            # A stop waits until the workers are forked and known, so that leaving ends them
+            # all (one forked but not yet known would start after the command had gone).
+            with stopping.deferred():
+                for _ in range(workers):  # a process is spawned per task while none is idle
+                    self.executor.submit(prepare_worker)
+        except BaseException as exc:
+            self.__exit__(type(exc))
+            raise
 
     def __enter__(self) -> RunPool:
         return self

@@ -3,9 +3,14 @@ runs.launch): which command lines start it, and that the entry point starts it b
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
+import psutil
 import pytest
 
 from odin_sim.runs import fork_server
@@ -69,3 +74,30 @@ def test_the_entry_point_starts_the_server_before_importing_numba(
                           timeout=300, check=False)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["[]", str(server), str(server)]
+
+
+@pytest.mark.parametrize("after_s", [0.0, 0.4, 1.0])
+def test_ctrl_c_during_the_start_up_stops_with_one_line(after_s: float, tmp_path) -> None:
+    """Ctrl-C to the terminal's process group (the command, its fork server, its workers)
+    while the server and the command import, before the CLI handles stops itself: exit 130,
+    the CLI's one line, no traceback from any process."""
+    command = Path(sys.executable).parent / "odin-sim"
+    argv = [str(command), "compare", "paper-constant", "--figures", "--out", str(tmp_path)]
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not psutil.Process(process.pid).children():  # the fork server has started
+            assert process.poll() is None and time.monotonic() < deadline
+            time.sleep(0.005)
+        time.sleep(after_s)
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 130, err
+    assert "Traceback" not in err, err
+    assert "odin-sim: interrupted (SIGINT); no output was written" in err
+    assert not list(tmp_path.iterdir())
