@@ -11,7 +11,8 @@ from the running server; in a process that did not start one early, ``RunPool`` 
 
 The server is started with SIGINT ignored (:func:`ensure_running`), as multiprocessing's
 server ignores it anyway once its imports are done: a Ctrl-C to the terminal's process group
-during those imports would otherwise print the server's traceback. The command's process
+during those imports would otherwise print the server's traceback. Multiprocessing's resource
+tracker is started with SIGHUP ignored, as it ignores SIGINT and SIGTERM. The command's process
 handles the stop and ends the workers, which ignore SIGINT too (``runs.run_pool``).
 
 This module imports nothing of odin_sim, numba, numpy or MuJoCo: importing it costs nothing
@@ -20,11 +21,12 @@ before the server starts.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import signal
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from multiprocessing import forkserver, resource_tracker
 
 WORKER_MODULES = ("odin_sim.runs.loop.numba_ready",)
@@ -73,13 +75,28 @@ def context(figures: bool) -> mp.context.BaseContext:
     return chosen
 
 
+@contextlib.contextmanager
+def _ignored_by_children(signals: set[signal.Signals]) -> Iterator[None]:
+    """Processes started inside the block ignore ``signals`` from their first instruction (a
+    disposition ``SIG_IGN`` survives ``exec``). Meanwhile this process blocks them rather than
+    losing them: one received in the block is delivered to its own handler at the block's end
+    (Linux keeps a blocked signal pending even while it is ignored)."""
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
 def ensure_running(figures: bool) -> None:
-    """Start the fork server if it is not running, with SIGINT ignored from its first
-    instruction: the disposition ``SIG_IGN`` survives the server's ``exec``. Meanwhile this
-    process blocks SIGINT rather than losing it: a Ctrl-C in that instant is delivered to its
-    own handler as soon as the server has started (Linux keeps a blocked signal pending even
-    while it is ignored). Outside the main thread, where no handler can be set, the server
-    starts as multiprocessing starts it.
+    """Start multiprocessing's resource tracker and the fork server if they are not running:
+    the tracker ignoring SIGHUP too (it ignores SIGINT and SIGTERM itself; killed by a
+    terminal's hang-up, it was relaunched and printed a traceback per resource it had never
+    seen), the server ignoring SIGINT (:func:`_ignored_by_children`). Outside the main
+    thread, where no handler can be set, both start as multiprocessing starts them.
 
     Parameters
     ----------
@@ -90,16 +107,11 @@ def ensure_running(figures: bool) -> None:
     if threading.current_thread() is not threading.main_thread():
         forkserver.ensure_running()
         return
-    # multiprocessing's resource tracker first: its start unblocks SIGINT when it is done,
-    # which inside the block below would drop a pending Ctrl-C.
-    resource_tracker.ensure_running()
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
+    # The tracker first, on its own: its start unblocks SIGINT and SIGTERM when it is done.
+    with _ignored_by_children({signal.SIGHUP}):
+        resource_tracker.ensure_running()
+    with _ignored_by_children({signal.SIGINT}):
         forkserver.ensure_running()
-    finally:
-        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def _option_values(argv: Sequence[str], short: str, long: str) -> list[str]:

@@ -34,11 +34,13 @@ def main() -> int:
     try:
         # A stop during the imports is raised once they are done: raised inside one, it
         # could be turned into an ImportError and swallowed by a library's optional import.
-        with stopping.handling(), stopping.deferred():
-            fork_server.start_early(sys.argv[1:])
-            from odin_sim.runs.cli import main as cli_main
+        # The handlers stay until the CLI installs its own (``runs.cli``, inside its parser).
+        with stopping.handling():
+            with stopping.deferred():
+                fork_server.start_early(sys.argv[1:])
+                from odin_sim.runs.cli import main as cli_main
+            return cli_main()
     except KeyboardInterrupt as exc:  # a stop before the CLI handles stops itself
         name = stopping.signal_name(exc)
         print(f"{PROG}: interrupted ({name}); no output was written", file=sys.stderr)
         stopping.end_process(stopping.exit_status(exc))
-    return cli_main()

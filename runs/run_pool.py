@@ -121,6 +121,9 @@ class RunPool:
                     self.executor.submit(prepare_worker)
         except BaseException as exc:
             self.__exit__(type(exc))
+            stop = stopping.take_pending()  # the same signal killed the server: a stop
+            if stop is not None:
+                raise stop from None
             raise
 
     def __enter__(self) -> RunPool:

@@ -41,6 +41,7 @@ __all__ = [
     "handling",
     "resumable",
     "signal_name",
+    "take_pending",
     "watch_parent",
 ]
 
@@ -203,6 +204,23 @@ def signal_name(exc: BaseException) -> str:
         The signal's name.
     """
     return signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
+
+
+def take_pending() -> StopRequested | None:
+    """The stop received inside a :func:`deferred` block that an exception is leaving, if any
+    (the block then raises the exception, not the stop): for a caller whose failure the stop
+    itself caused, such as a fork server killed by the same signal.
+
+    Returns
+    -------
+    StopRequested or None
+        The stop, now taken (it is not raised again), or None.
+    """
+    if _state.pending is None or _state.stopping:
+        return None
+    signum, _state.pending = _state.pending, None
+    _state.stopping = True
+    return StopRequested(signum)
 
 
 def watch_parent(

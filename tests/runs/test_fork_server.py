@@ -76,28 +76,33 @@ def test_the_entry_point_starts_the_server_before_importing_numba(
     assert done.stdout.split() == ["[]", str(server), str(server)]
 
 
-@pytest.mark.parametrize("after_s", [0.0, 0.4, 1.0])
-def test_ctrl_c_during_the_start_up_stops_with_one_line(after_s: float, tmp_path) -> None:
-    """Ctrl-C to the terminal's process group (the command, its fork server, its workers)
-    while the server and the command import, before the CLI handles stops itself: exit 130,
-    the CLI's one line, no traceback from any process."""
+@pytest.mark.parametrize("after_s", [0.0, 0.4, 1.0, 2.0])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
+                         ids=["SIGINT", "SIGTERM", "SIGHUP"])  # fmt: skip
+def test_a_stop_to_the_process_group_during_the_start_up_is_one_line(
+    signum: signal.Signals, after_s: float, tmp_path
+) -> None:
+    """Ctrl-C, or SIGTERM or SIGHUP, to the terminal's process group (the command, its fork
+    server, multiprocessing's resource tracker, the workers) while they import and the pool
+    forks its workers, before and after the CLI handles stops itself: exit 128 + the signal,
+    the CLI's one line, no traceback from any process, no output."""
     command = Path(sys.executable).parent / "odin-sim"
     argv = [str(command), "compare", "paper-constant", "--figures", "--out", str(tmp_path)]
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)  # fmt: skip
     try:
         deadline = time.monotonic() + 60
-        while not psutil.Process(process.pid).children():  # the fork server has started
+        while not psutil.Process(process.pid).children():  # the helper processes start
             assert process.poll() is None and time.monotonic() < deadline
             time.sleep(0.005)
         time.sleep(after_s)
-        os.killpg(process.pid, signal.SIGINT)
+        os.killpg(process.pid, signum)
         _, err = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
             process.kill()
             process.communicate()
-    assert process.returncode == 130, err
+    assert process.returncode == 128 + signum, err
     assert "Traceback" not in err, err
-    assert "odin-sim: interrupted (SIGINT); no output was written" in err
+    assert f"odin-sim: interrupted ({signum.name}); no output was written" in err
     assert not list(tmp_path.iterdir())
