@@ -16,9 +16,11 @@ Each worker runs one simulation at a time in bounded memory
 rows at the record rate are written as it goes to a spool file in the staging folder
 (``runs.outputs.record_spool``). The workers hand back the metrics, the spool's handle and a
 bounded overview; this process writes the recordings from the spools, chunk by chunk (each
-run's own as soon as it is back, while the others run; ``comparison.rrd`` at the end), while
-the workers draw the figures from the overviews. The runs are handed to the pool the longest
-first (:data:`RUNS_BY_COST`). No step holds a whole run. When numba's
+run's own as soon as it is back, while the others run; ``comparison.rrd`` when a scenario's
+runs are all back), while the workers draw the figures from the overviews. The runs of every
+scenario of the command are handed to the pool at once, each scenario's the longest first
+(:data:`RUNS_BY_COST`), and a scenario's figures as soon as its runs are back: no core waits
+for a scenario to end before the next one's runs. No step holds a whole run. When numba's
 cache lacks a kernel the runs need, one line on the progress stream says so, with the
 expected time and the cache folder (``runs.loop.kernel_needs``), and the pool compiles each
 missing kernel once before the runs.
@@ -36,7 +38,7 @@ import math
 import os
 import shutil
 import traceback
-from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -270,29 +272,30 @@ def recording_info(scenario: Scenario, outcome: RunOutcome) -> Any:
     )
 
 
-def _pool_task(scenario: Scenario, spec: str, name: str, spool: Path) -> RunOutcome:
-    """``execute_run`` in a worker process, reporting progress under ``name`` through the queue."""
-    return execute_run(scenario, spec, spool, lambda fraction: report(name, fraction))
+def _pool_task(scenario: Scenario, spec: str, key: tuple[int, str], spool: Path) -> RunOutcome:
+    """``execute_run`` in a worker process, reporting progress under ``key`` (the scenario's
+    index in the command, the controller's name) through the queue."""
+    return execute_run(scenario, spec, spool, lambda fraction: report(key, fraction))
 
 
 def _kernels_to_compile(
-    scenario: Scenario, specs: Sequence[str], processes: int, stream: Any
+    runs: Sequence[tuple[Scenario, str]], processes: int, stream: Any
 ) -> list[Any]:
-    """The kernels the runs of ``specs`` on ``scenario`` need and numba's cache does not hold
-    (``runs.loop.kernel_needs``); if any, one line on ``stream`` (None: quiet) says so."""
-    needs = set().union(*(kernel_needs.run_needs(scenario, spec) for spec in specs))
+    """The kernels the ``runs`` (scenario, controller spec) need and numba's cache does not
+    hold (``runs.loop.kernel_needs``); if any, one line on ``stream`` (None: quiet) says so."""
+    needs = set().union(*(kernel_needs.run_needs(scenario, spec) for scenario, spec in runs))
     missing = kernel_needs.missing(needs)
     if missing and stream is not None:
-        what = "this run needs" if len(specs) == 1 else "these runs need"
+        what = "this run needs" if len(runs) == 1 else "these runs need"
         print(kernel_needs.notice(missing, processes, what), file=stream, flush=True)
     return missing
 
 
 RUNS_BY_COST = ("region_stsmc", "fuzzy_smc", "smc", "stsmc")
 """The paper's controllers, the longest run first (1.41, 1.31, 1.26 and 1.19 s of a 270 s paper
-run on this project's machine, 2026-12-18): the pool is handed the runs in this order, so that
-its two workers finish at about the same time (longest processing time first). A controller
-not listed (a plug-in, perhaps in plain Python) goes first."""
+run on this project's machine, 2026-12-18): the pool is handed each scenario's runs in this
+order, so that its two workers finish at about the same time (longest processing time first).
+A controller not listed (a plug-in, perhaps in plain Python) goes first."""
 
 
 def _cost_rank(name: str) -> int:
@@ -300,45 +303,203 @@ def _cost_rank(name: str) -> int:
     return RUNS_BY_COST.index(name) if name in RUNS_BY_COST else -1
 
 
-def _run_all(
+def _run_error(name: str, error: Exception) -> Exception:
+    """What the exception of run ``name`` is reported as: a malformed plug-in is the user's to
+    fix (UserError), an unstable simulation or a controller that raised is one line, anything
+    else a failed run with its traceback (RunFailedError)."""
+    if isinstance(error, ControllerError):
+        return UserError(str(error))
+    if isinstance(error, SimulationUnstableError | ControllerRaisedError):
+        return RunFailedError(name, str(error), has_traceback=False)
+    detail = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+    return RunFailedError(name, detail)
+
+
+# --------------------------------------------------------------------------- output folders
+
+
+@dataclasses.dataclass
+class _Folder:
+    """One scenario's output folder while its comparison is made: the staging folder (made
+    under the folder's lock), the progress bar, the runs as they come back (``outcomes``,
+    in the controllers' order once all are back) and the figures being drawn (``drawn``)."""
+
+    scenario: Scenario
+    out: Path
+    created: bool
+    bar: Progress
+    names: list[str]
+    staging: Path | None = None
+    outcomes: dict[str, RunOutcome] = dataclasses.field(default_factory=dict)
+    recorded: set[str] = dataclasses.field(default_factory=set)
+    drawn: dict[str, Any] = dataclasses.field(default_factory=dict)
+    runs_back: bool = False
+    committed: bool = False
+
+    def spool(self, name: str) -> Path:
+        """The spool file of the run of controller ``name``: ``.spools/run-<i>.f64`` in the
+        staging folder (scratch, never committed)."""
+        assert self.staging is not None
+        return self.staging / ".spools" / f"run-{self.names.index(name)}.f64"
+
+    def ready(self) -> bool:
+        """Whether every run is back, its recordings written and every figure drawn."""
+        return self.runs_back and all(
+            not isinstance(f, cf.Future) or f.done() for f in self.drawn.values()
+        )
+
+    def discard(self) -> None:
+        """Remove the staging folder, and the output folder if it was made here and nothing
+        was committed into it (an error, Ctrl-C, a signal)."""
+        if self.created and not self.committed:
+            shutil.rmtree(self.out, ignore_errors=True)
+        if self.staging is not None:
+            shutil.rmtree(self.staging, ignore_errors=True)
+
+
+def _open_folder(
+    stack: contextlib.ExitStack,
     scenario: Scenario,
+    out: Path,
     controllers: Mapping[str, str],
-    pool: RunPool | None,
-    bar: Progress,
-    spools: Path,
+    stream: TextIO | None,
+) -> _Folder:
+    """``out`` made if need be, its writer lock taken and a staging folder made in it, both
+    until ``stack`` closes (which discards what was not committed, :meth:`_Folder.discard`).
+    Staging folders that earlier runs left behind are removed when their owner is provably
+    gone (common.atomic)."""
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        stack.enter_context(atomic.output_lock(out))
+    except atomic.FolderBusyError as exc:  # not removed even if created here: the holder's
+        raise UserError(f"--out {exc}; wait for it or choose another --out") from None
+    folder = _Folder(
+        scenario, out, created, Progress(list(controllers), stream, scenario.duration_s),
+        list(controllers),
+    )  # fmt: skip
+    stack.callback(folder.discard)  # before the lock is released
+    atomic.clean_abandoned_staging(out)
+    folder.staging = atomic.make_staging(out)
+    (folder.staging / ".spools").mkdir()
+    return folder
+
+
+def _execute_and_write(
+    scenarios: Sequence[Scenario],
+    controllers: Mapping[str, str],
+    outs: Sequence[Path],
+    jobs: int,
+    stream: TextIO | None,
+    comparison: bool,
     figures: bool = False,
-    on_done: Callable[[str, RunOutcome], None] | None = None,
-) -> dict[str, RunOutcome]:
-    """Every controller's run (name -> spec): in this process if ``pool`` is None, else in the
-    pool's spawn processes (each worker loads the controller from its spec), after the kernels
-    numba's cache lacks are compiled there (``RunPool.warm_up``). Run i spools its recorded
-    rows into ``spools/run-<i>.f64``."""
-    outcomes: dict[str, RunOutcome] = {}
-    spool = {name: spools / f"run-{i}.f64" for i, name in enumerate(controllers)}
-    processes = 1 if pool is None else pool.workers
-    cold = _kernels_to_compile(scenario, list(controllers.values()), processes, bar.stream)
-    bar.update(next(iter(controllers)), 0.0)  # show the bar while the workers start
-    if pool is None:
+) -> Iterator[tuple[dict[str, RunOutcome], list[Path]]]:
+    """Run every scenario's controllers; move each scenario's outputs into its folder only when
+    all its runs succeeded, and yield its outcomes and files, in the scenarios' order.
+
+    One writer per folder: every folder's lock is taken and its staging folder made before the
+    first run, and held until its results are in place (a second writer gets a one-line
+    error, status 2). With ``jobs`` > 1 the runs of every scenario go to one pool at once
+    (:func:`_run_pipelined`); with 1 they run in this process, one scenario after the other.
+    """
+    with contextlib.ExitStack() as stack:
+        folders = [
+            _open_folder(stack, scenario, out, controllers, stream)
+            for scenario, out in zip(scenarios, outs, strict=True)
+        ]
+        if jobs > 1:  # entered last: its workers end before the folders are discarded
+            pool = stack.enter_context(RunPool(jobs, figures))
+            yield from _run_pipelined(pool, folders, controllers, comparison, figures)
+            return
+        for folder in folders:
+            _run_here(folder, controllers)
+            _runs_back(folder, None, comparison, figures)
+            yield _commit(folder, comparison, figures)
+
+
+def _run_here(folder: _Folder, controllers: Mapping[str, str]) -> None:
+    """Every controller's run (name -> spec) on ``folder``'s scenario, in this process."""
+    bar = folder.bar
+    _kernels_to_compile([(folder.scenario, s) for s in controllers.values()], 1, bar.stream)
+    bar.update(next(iter(controllers)), 0.0)
+    try:
         for name, spec in controllers.items():
             try:
-                outcomes[name] = execute_run(
-                    scenario, spec, spool[name], lambda f, n=name: bar.update(n, f)
+                folder.outcomes[name] = execute_run(
+                    folder.scenario, spec, folder.spool(name), lambda f, n=name: bar.update(n, f)
                 )
             except (KeyboardInterrupt, ScenarioError):
                 raise
-            except ControllerError as exc:  # a malformed plug-in: the user's to fix
-                raise UserError(str(exc)) from None
-            except (SimulationUnstableError, ControllerRaisedError) as exc:  # one line each
-                raise RunFailedError(name, str(exc), has_traceback=False) from None
-            except Exception:
-                raise RunFailedError(name, traceback.format_exc()) from None
-        return outcomes
+            except Exception as exc:
+                raise _run_error(name, exc) from None
+    finally:
+        bar.close()
 
-    pool.drain(lambda _name, _fraction: None)  # an earlier comparison's last reports, if any
+
+class _Bars:
+    """The scenarios' progress bars, drawn one at a time in the scenarios' order: a bar is
+    closed when its runs are all back, and the reports of a later scenario's runs wait until
+    its bar is drawn (then it shows them at once)."""
+
+    def __init__(self, bars: Sequence[Progress]) -> None:
+        self.bars = list(bars)
+        self.active = 0
+        self.back: set[int] = set()
+        self.waiting: list[dict[str, float]] = [{} for _ in self.bars]
+
+    def update(self, key: tuple[int, str], fraction: float) -> None:
+        """Run ``key`` (scenario index, controller name) is ``fraction`` [-] done."""
+        index, name = key
+        if index == self.active:
+            self.bars[index].update(name, fraction)
+        elif index > self.active:
+            self.waiting[index][name] = fraction
+
+    def finish(self, index: int) -> None:
+        """Scenario ``index``'s runs are all back."""
+        self.back.add(index)
+        while self.active in self.back:
+            self.bars[self.active].close()
+            self.active += 1
+            if self.active < len(self.bars):
+                for name, fraction in self.waiting[self.active].items():
+                    self.bars[self.active].update(name, fraction)
+
+    def stop(self) -> None:
+        """End the bar being drawn, if any (an error or a stop)."""
+        if self.active < len(self.bars):
+            self.bars[self.active].close()
+            self.active = len(self.bars)
+
+
+def _run_pipelined(
+    pool: RunPool,
+    folders: Sequence[_Folder],
+    controllers: Mapping[str, str],
+    comparison: bool,
+    figures: bool,
+) -> Iterator[tuple[dict[str, RunOutcome], list[Path]]]:
+    """Every scenario's runs handed to ``pool`` at once (scenario by scenario, each's longest
+    first, :data:`RUNS_BY_COST`), after the kernels numba's cache lacks are compiled there
+    (``RunPool.warm_up``); each worker loads the controller from its spec.
+
+    As each run comes back, its recording is written here; when a scenario's runs are all
+    back, its figures go to the pool (behind the runs still queued) and its
+    ``comparison.rrd`` is written here; when its figures are drawn, its files are committed
+    and yielded, in the scenarios' order. No core waits for a scenario to end before the
+    next one's runs. A run that fails stops its scenario and the later ones (their queued runs
+    are cancelled); the earlier ones are finished and yielded before the error is raised.
+    """
+    stream = folders[0].bar.stream
+    runs = [(folder.scenario, spec) for folder in folders for spec in controllers.values()]
+    cold = _kernels_to_compile(runs, pool.workers, stream)
+    bars = _Bars([folder.bar for folder in folders])
+    bars.update((0, next(iter(controllers))), 0.0)  # show the bar while the workers start
     if cold:
         pool.warm_up(cold)
-    futures = {
-        pool.submit(_pool_task, scenario, controllers[n], n, spool[n]): n
+    keys = {
+        pool.submit(_pool_task, f.scenario, controllers[n], (i, n), f.spool(n)): (i, n)
+        for i, f in enumerate(folders)
         for n in sorted(controllers, key=_cost_rank)
     }
     if figures:  # a worker with no run left imports matplotlib while the others finish
@@ -346,28 +507,38 @@ def _run_all(
             pool.submit(prepare_figures)
     import odin_sim.runs.outputs.recording  # noqa: F401  (rerun: imported while the workers run)
 
-    pending = set(futures)
-    while pending:
-        done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-        pool.drain(bar.update)
-        for future in done:
-            name = futures[future]
-            error = future.exception()
-            if isinstance(error, ControllerError):
-                raise UserError(str(error))
-            if isinstance(error, SimulationUnstableError | ControllerRaisedError):
-                raise RunFailedError(name, str(error), has_traceback=False)
-            if error is not None:
-                detail = "".join(
-                    traceback.format_exception(type(error), error, error.__traceback__)
-                )
-                raise RunFailedError(name, detail)
-            outcomes[name] = future.result()
-            bar.update(name, 1.0)
-            if on_done is not None:
-                on_done(name, outcomes[name])
-    pool.drain(bar.update)
-    return {name: outcomes[name] for name in controllers}
+    pending = set(keys)
+    committed, stop, error = 0, len(folders), None  # stop: the first scenario that failed
+    try:
+        while committed < stop:
+            done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+            pool.drain(bars.update)
+            for future in done:
+                if future not in keys or keys[future][0] >= stop:
+                    continue  # a figure (its scenario's commit reads it), or a run given up
+                index, name = keys[future]
+                failure = future.exception()
+                if failure is not None:
+                    stop, error = index, _run_error(name, failure)
+                    for queued, (later, _name) in keys.items():
+                        if later >= stop:
+                            queued.cancel()
+                    continue
+                folder = folders[index]
+                folder.outcomes[name] = future.result()
+                bars.update((index, name), 1.0)
+                _record_run(folder, name)
+                if len(folder.outcomes) == len(controllers):
+                    bars.finish(index)
+                    _runs_back(folder, pool, comparison, figures)
+                    pending |= {f for f in folder.drawn.values() if isinstance(f, cf.Future)}
+            while committed < stop and folders[committed].ready():
+                yield _commit(folders[committed], comparison, figures)
+                committed += 1
+    finally:
+        bars.stop()
+    if error is not None:
+        raise error
 
 
 # --------------------------------------------------------------------------- outputs
@@ -400,87 +571,6 @@ def _meta(scenario: Scenario, outcomes: Mapping[str, RunOutcome]) -> dict:
     }
 
 
-def _execute_and_write(
-    scenario: Scenario,
-    controllers: Mapping[str, str],
-    out: Path,
-    jobs: int,
-    stream: TextIO | None,
-    comparison: bool,
-    figures: bool = False,
-    pool: RunPool | None = None,
-) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """Run, then move every output into ``out`` only when all runs succeeded (in ``pool``, kept
-    by the caller across several comparisons, if given; else in a pool of ``jobs`` of its own).
-
-    One writer per folder: ``out``'s lock is held from before the runs until the results are in
-    place (a second writer gets a one-line error, status 2). Staging folders that earlier runs
-    left behind are removed when their owner is provably gone (common.atomic).
-    """
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        with atomic.output_lock(out):
-            return _write_staged(
-                scenario, controllers, out, created, jobs, stream, comparison, figures, pool
-            )
-    except atomic.FolderBusyError as exc:  # not removed even if created here: the holder's
-        raise UserError(f"--out {exc}; wait for it or choose another --out") from None
-
-
-def _write_staged(
-    scenario: Scenario,
-    controllers: Mapping[str, str],
-    out: Path,
-    created: bool,
-    jobs: int,
-    stream: TextIO | None,
-    comparison: bool,
-    figures: bool,
-    shared: RunPool | None,
-) -> tuple[dict[str, RunOutcome], list[Path]]:
-    """The runs and their outputs, staged in ``out`` and committed (``out``'s lock held); in
-    the ``shared`` pool if given."""
-    atomic.clean_abandoned_staging(out)
-    staging = atomic.make_staging(out)
-    spools = staging / ".spools"  # scratch: never listed for the commit, removed with staging
-    spools.mkdir()
-    bar = Progress(list(controllers), stream, scenario.duration_s)
-    try:
-        own = RunPool(jobs, figures) if shared is None and jobs > 1 else None
-        with own or contextlib.nullcontext(shared) as pool:
-            try:
-                early = _RecordedEarly(scenario, staging) if pool is not None else None
-                outcomes = _run_all(scenario, controllers, pool, bar, spools, figures, early)
-            finally:
-                bar.close()
-            drawn = _start_figures(pool, scenario, outcomes, staging) if figures else {}
-            done = early.names if early is not None else set()
-            names = _write_outputs(scenario, outcomes, staging, comparison, figures, drawn, done)
-        write_json(
-            staging / "metrics.json",
-            {
-                "scenario": scenario.name,
-                "meta": _meta(scenario, outcomes),
-                "runs": {name: o.metrics for name, o in outcomes.items()},
-            },
-        )
-        names.append("metrics.json")
-        if figures:
-            (out / "figures").mkdir(exist_ok=True)
-        with stopping.deferred():  # a stop signal waits until the set is complete
-            written = atomic.commit_staging(staging, out, names)
-        if comparison and not figures and (out / "figures").is_dir():
-            _remove_stale_figures(out / "figures")
-        return outcomes, written
-    except BaseException:
-        if created:
-            shutil.rmtree(out, ignore_errors=True)
-        raise
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-
-
 FIGURE_NAMES_BY_COST = ("thrusters.png", "paths_3d.png", "error.png")
 """The comparison's figures, the longest to draw first (≈ 1.0, 0.85 and 0.6 s of CPU time
 measured at a load average of 6, the thrusters' lines drawn from their envelope)."""
@@ -504,60 +594,75 @@ def _start_figures(
     return {n: drawn[n] for n in FIGURE_NAMES}
 
 
-class _RecordedEarly:
-    """Each run's own recording, written into ``staging`` as soon as the run is back from its
-    worker, while the other runs go on (a core the runs leave idle at their end does it)."""
+def _record_run(folder: _Folder, name: str) -> None:
+    """Write the run's own recording ``<name>.rrd`` into ``folder``'s staging folder (as soon
+    as the run is back from its worker, while the other runs go on)."""
+    from odin_sim.runs.outputs.recording import write_run_recording
 
-    def __init__(self, scenario: Scenario, staging: Path) -> None:
-        self.scenario = scenario
-        self.staging = staging
-        self.names: set[str] = set()
-
-    def __call__(self, name: str, outcome: RunOutcome) -> None:
-        from odin_sim.runs.outputs.recording import write_run_recording
-
-        info = recording_info(self.scenario, outcome)
-        write_run_recording(self.staging / f"{name}.rrd", outcome.recorded, info)
-        self.names.add(name)
+    outcome = folder.outcomes[name]
+    assert folder.staging is not None
+    info = recording_info(folder.scenario, outcome)
+    write_run_recording(folder.staging / f"{name}.rrd", outcome.recorded, info)
+    folder.recorded.add(name)
 
 
-def _write_outputs(
-    scenario: Scenario,
-    outcomes: Mapping[str, RunOutcome],
-    staging: Path,
-    comparison: bool,
-    figures: bool,
-    drawn: Mapping[str, Any],
-    recorded: Collection[str] = (),
-) -> list[str]:
-    """The recordings (but those of the runs in ``recorded``, written already), and the figures
-    (``drawn``: being drawn, or drawn) into ``staging``; the names written, in the order they
-    are listed."""
-    from odin_sim.runs.outputs.recording import write_comparison_recording, write_run_recording
+def _runs_back(folder: _Folder, pool: RunPool | None, comparison: bool, figures: bool) -> None:
+    """After the last of ``folder``'s runs: its figures handed to ``pool`` (drawn here without
+    one), the recordings not written yet and ``comparison.rrd`` written, the spools removed."""
+    from odin_sim.runs.outputs.recording import write_comparison_recording
 
-    infos = {name: recording_info(scenario, o) for name, o in outcomes.items()}
-    names = []
-    for name, outcome in outcomes.items():
-        if name not in recorded:
-            write_run_recording(staging / f"{name}.rrd", outcome.recorded, infos[name])
-        names.append(f"{name}.rrd")
+    folder.outcomes = {name: folder.outcomes[name] for name in folder.names}
+    scenario, outcomes, staging = folder.scenario, folder.outcomes, folder.staging
+    assert staging is not None
+    if figures:
+        folder.drawn = _start_figures(pool, scenario, outcomes, staging)
+    for name in outcomes:
+        if name not in folder.recorded:
+            _record_run(folder, name)
     if comparison:
         write_comparison_recording(
             staging / "comparison.rrd",
-            {name: (o.recorded, infos[name]) for name, o in outcomes.items()},
+            {name: (o.recorded, recording_info(scenario, o)) for name, o in outcomes.items()},
         )
-        names.append("comparison.rrd")
     for outcome in outcomes.values():
         outcome.recorded.remove()
+    folder.runs_back = True
+
+
+def _commit(
+    folder: _Folder, comparison: bool, figures: bool
+) -> tuple[dict[str, RunOutcome], list[Path]]:
+    """Once its figures are drawn (waited for), ``folder``'s survey figures (none unless a
+    lawnmower path) and ``metrics.json`` written, and every file moved into place (a stop
+    signal waits until the set is complete); its outcomes and the files, in listed order."""
+    scenario, outcomes, staging, out = folder.scenario, folder.outcomes, folder.staging, folder.out
+    assert staging is not None
+    names = [f"{name}.rrd" for name in outcomes] + (["comparison.rrd"] if comparison else [])
     if figures:
-        for figure in drawn.values():
+        for figure in folder.drawn.values():
             path = figure.result() if isinstance(figure, cf.Future) else figure
             names.append(f"figures/{path.name}")
-        overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
-        survey_runs = {n: (overviews[n], o.metrics) for n, o in outcomes.items()}
+        survey_runs = {n: (o.recorded.overview(), o.metrics) for n, o in outcomes.items()}
         for path in write_survey_figures(staging / "figures", scenario, survey_runs):
-            names.append(f"figures/{path.name}")  # none unless a lawnmower path
-    return names
+            names.append(f"figures/{path.name}")
+    write_json(
+        staging / "metrics.json",
+        {
+            "scenario": scenario.name,
+            "meta": _meta(scenario, outcomes),
+            "runs": {name: o.metrics for name, o in outcomes.items()},
+        },
+    )
+    names.append("metrics.json")
+    if figures:
+        (out / "figures").mkdir(exist_ok=True)
+    with stopping.deferred():  # a stop signal waits until the set is complete
+        written = atomic.commit_staging(staging, out, names)
+        folder.committed = True
+    if comparison and not figures and (out / "figures").is_dir():
+        _remove_stale_figures(out / "figures")
+    shutil.rmtree(staging, ignore_errors=True)
+    return dict(outcomes), written
 
 
 def _remove_stale_figures(folder: Path) -> None:
@@ -681,17 +786,20 @@ def compare_many(
     figures: bool = False,
     stream: TextIO | None = None,
 ) -> Iterator[Comparison]:
-    """:func:`compare` of each scenario in turn, in one pool of worker processes started once
+    """:func:`compare` of several scenarios in one pool of worker processes started once
     (``odin-sim compare A B``): each scenario's outputs, errors and files exactly as
     ``compare`` writes them alone.
 
-    Every scenario is loaded and checked before the first run. Each comparison is yielded
-    once its files are in place, so a later one's failure leaves the earlier ones written.
+    Every scenario is loaded and checked, and every output folder locked and staged, before
+    the first run. The runs of all the scenarios are handed to the pool at once, and each
+    scenario's figures as soon as its own runs are back, so that no core waits for one
+    scenario to end before the next one's runs. Each comparison is yielded once its files are
+    in place, in the scenarios' order; a later one's failure leaves the earlier ones written.
 
     Parameters
     ----------
     scenarios : sequence of Scenario, str or path
-        The scenarios, in the order they are run.
+        The scenarios, in the order their runs are queued and they are yielded.
     controllers : sequence of str, optional
         As :func:`compare` (default: the paper's four), the same for every scenario.
     outs : sequence of (str, path or None), optional
@@ -730,14 +838,11 @@ def compare_many(
         seen[folder.resolve()] = scenario.name
         check_out_dir(folder)
         check_output_size(scenario, len(specs), True, folder)
-    several = len(loaded) > 1 and jobs > 1  # one alone: the pool of its own, in _write_staged
-    with RunPool(jobs, figures) if several else contextlib.nullcontext() as pool:
-        for scenario, folder in zip(loaded, folders, strict=True):
-            outcomes, written = _execute_and_write(
-                scenario, specs, folder, jobs=jobs, stream=stream, comparison=True,
-                figures=figures, pool=pool,
-            )  # fmt: skip
-            yield Comparison(scenario, outcomes, written)
+    runs = _execute_and_write(
+        loaded, specs, folders, jobs=jobs, stream=stream, comparison=True, figures=figures
+    )
+    for (outcomes, written), scenario in zip(runs, loaded, strict=True):  # runs ends first
+        yield Comparison(scenario, outcomes, written)
 
 
 def record_run(
@@ -777,7 +882,7 @@ def record_run(
     folder = _out(out, loaded)
     check_out_dir(folder)
     check_output_size(loaded, 1, False, folder)
-    outcomes, written = _execute_and_write(
-        loaded, specs, folder, jobs=1, stream=stream, comparison=False
+    ((outcomes, written),) = _execute_and_write(
+        [loaded], specs, [folder], jobs=1, stream=stream, comparison=False
     )
     return Comparison(loaded, outcomes, written)

@@ -36,7 +36,7 @@ import concurrent.futures as cf
 import contextlib
 import importlib
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 from odin_sim.runs import stopping
@@ -54,13 +54,13 @@ def _init_worker(queue: Any, parent: int) -> None:
     stopping.watch_parent(parent)
 
 
-def report(name: str, fraction: float) -> None:
+def report(name: Hashable, fraction: float) -> None:
     """In a worker: tell the command's process that run ``name`` is ``fraction`` done.
 
     Parameters
     ----------
-    name : str
-        The run's name.
+    name : Hashable
+        The run's key (picklable: e.g. its scenario's index and its controller's name).
     fraction : float
         Its fraction done [-], 0 to 1 (nothing is sent outside a worker).
     """
@@ -140,12 +140,12 @@ class RunPool:
         """
         return self.executor.submit(function, *args)
 
-    def drain(self, update: Callable[[str, float], None]) -> None:
+    def drain(self, update: Callable[[Any, float], None]) -> None:
         """Hand every progress report received so far to ``update(name, fraction)``.
 
         Parameters
         ----------
-        update : Callable[[str, float], None]
+        update : Callable[[Any, float], None]
             E.g. ``Progress.update``.
         """
         while True:

@@ -566,3 +566,46 @@ def test_several_scenarios_are_all_checked_before_any_run(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("odin-sim: error:") and message in err[0]
     assert not out.exists()
+
+
+def test_a_later_scenario_that_fails_leaves_the_earlier_ones_written(tmp_path: Path, capsys):
+    """``compare A B`` queues both scenarios' runs at once, so B's run fails while A's figures
+    are still being drawn: A is finished and written in full, nothing of B, the line names
+    both."""
+    text = (SCENARIO_DIR / "station-keeping.toml").read_text()
+    unstable = tmp_path / "unstable.toml"  # absurd gains: MuJoCo resets, the run fails
+    unstable.write_text(
+        text.replace("max_thrust_N = 50.0", "max_thrust_N = 1e12")
+        + "\n[controllers.smc]\nK = 1e11\n"
+    )
+    base = ["--figures", *SHORT, "-c", "smc", "-c", "stsmc", "--jobs", "2"]
+    out = tmp_path / "out"
+    assert cli.main(["compare", "station-keeping", str(unstable), *base, "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "station-keeping: written in full; unstable: stopped" in err
+    assert "smc: the simulation became unstable" in err
+    assert sorted(p.name for p in out.iterdir()) == ["station-keeping"]
+    written = sorted(p.name for p in (out / "station-keeping").iterdir() if p.name[0] != ".")
+    assert written == ["comparison.rrd", "figures", "metrics.json", "smc.rrd", "stsmc.rrd"]
+    assert sorted(p.name for p in (out / "station-keeping" / "figures").iterdir()) == [
+        "error.png", "paths_3d.png", "thrusters.png",
+    ]  # fmt: skip
+    assert not [p for p in (out / "station-keeping").iterdir() if "staging" in p.name]
+
+
+def test_every_folder_is_locked_before_any_run(tmp_path: Path, capsys, monkeypatch):
+    """A second scenario's folder held by another writer: refused (one line, status 2) before
+    the first scenario's runs start, and nothing written for it either."""
+    from odin_sim.common import atomic
+
+    started = []
+    monkeypatch.setattr(comparison, "_run_closed_loop", lambda *a: started.append(a))
+    out = tmp_path / "out"
+    (out / "paper-sine-noise").mkdir(parents=True)
+    with atomic.output_lock(out / "paper-sine-noise"):
+        argv = ["compare", "station-keeping", "paper-sine-noise", "-q", *SHORT, "--jobs", "1"]
+        assert cli.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "paper-sine-noise" in err[0] and "--out" in err[0], err
+    assert started == []
+    assert sorted(p.name for p in out.iterdir()) == ["paper-sine-noise"]
