@@ -28,8 +28,9 @@ def add_parser(commands: Any) -> None:
         help="run the controllers (default: the paper's four) on a scenario and compare them",
         description="Run the controllers in parallel processes; write DIR/<controller>.rrd "
         "for each, DIR/comparison.rrd (all overlaid) and DIR/metrics.json, and print the "
-        "comparison beside the paper's numbers. Several scenarios are compared one after the "
-        "other by the same processes, each as it is alone.",
+        "comparison beside the paper's numbers. Several scenarios are compared by the same "
+        "processes, all their runs queued at once and each one's figures drawn as soon as its "
+        "own runs are back; each folder is written as it is alone, the summaries in order.",
     )
     add_scenario_options(p, several=True)
     p.add_argument(
