@@ -91,7 +91,7 @@ def _ignored_by_children(signals: set[signal.Signals]) -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
-def ensure_running(figures: bool) -> None:
+def ensure_running(figures: bool) -> mp.context.BaseContext:
     """Start multiprocessing's resource tracker and the fork server if they are not running:
     the tracker ignoring SIGHUP too (it ignores SIGINT and SIGTERM itself; killed by a
     terminal's hang-up, it was relaunched and printed a traceback per resource it had never
@@ -102,16 +102,22 @@ def ensure_running(figures: bool) -> None:
     ----------
     figures : bool
         Whether the server, if it starts now, imports :data:`FIGURE_MODULES` too.
+
+    Returns
+    -------
+    multiprocessing.context.BaseContext
+        The fork-server context (:func:`context`) whose server is now running.
     """
-    context(figures)
+    chosen = context(figures)
     if threading.current_thread() is not threading.main_thread():
         forkserver.ensure_running()
-        return
+        return chosen
     # The tracker first, on its own: its start unblocks SIGINT and SIGTERM when it is done.
     with _ignored_by_children({signal.SIGHUP}):
         resource_tracker.ensure_running()
     with _ignored_by_children({signal.SIGINT}):
         forkserver.ensure_running()
+    return chosen
 
 
 def _option_values(argv: Sequence[str], short: str, long: str) -> list[str]:

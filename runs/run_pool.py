@@ -41,7 +41,7 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 from odin_sim.runs import stopping
-from odin_sim.runs.fork_server import FIGURE_MODULES, WORKER_MODULES, context, ensure_running
+from odin_sim.runs.fork_server import FIGURE_MODULES, WORKER_MODULES, ensure_running
 from odin_sim.runs.loop.kernel_needs import compile_quietly
 
 _QUEUE: Any = None
@@ -105,8 +105,7 @@ class RunPool:
         # Only the server's first start reads the preload; a server started early
         # (``runs.launch``) or by an earlier pool of the same process is used as it is (a
         # worker imports what it lacks itself).
-        ensure_running(figures)
-        mp_context = context(figures)
+        mp_context = ensure_running(figures)
         self.queue = mp_context.Queue()
         self.workers = workers
         self.executor = cf.ProcessPoolExecutor(

@@ -52,6 +52,17 @@ def test_the_preload_names_the_figure_modules_only_with_figures() -> None:
     assert fork_server.preload(True) == [*fork_server.WORKER_MODULES, *fork_server.FIGURE_MODULES]
 
 
+def test_the_server_names_what_the_figures_and_the_cli_name() -> None:
+    """runs.fork_server and runs.launch restate two names so as to import nothing heavy: the
+    figure module's drawing imports, and the command's name in messages."""
+    from odin_sim.runs import launch
+    from odin_sim.runs.errors import PROG
+    from odin_sim.runs.outputs.figures import DRAWING_MODULES
+
+    assert fork_server.FIGURE_MODULES == ("odin_sim.runs.outputs.figures", *DRAWING_MODULES)
+    assert launch.PROG == PROG
+
+
 CODE = """
 import sys
 from multiprocessing import forkserver
