@@ -54,6 +54,13 @@ class Simulator:
     initial_eta : (6,) initial pose [m, rad] (default the origin, level)
     integrator : "euler" (default), "rk4" or "implicitfast"; RK4 needs ``compiled=False``
     compiled : use the compiled loop (True) or the Python reference callback (False)
+    mujoco_sensors : compute the MJCF's MuJoCo sensors (IMU gyro, accelerometer and frame
+        quaternion) at every step (True, the default); False sets ``mjDSBL_SENSOR``, so that
+        ``data.sensordata`` stays zero. They never act on the motion: the trajectory is the
+        same to the bit either way. The run loop passes False (``runs.loop.run``), as no run
+        reads them (realistic sensing models its own instruments, ``hydro.sensing``); the
+        accelerometer alone makes MuJoCo compute every body's acceleration and internal
+        forces after each step, about 7 % of a step of this model.
     """
 
     def __init__(
@@ -65,6 +72,7 @@ class Simulator:
         initial_eta: np.ndarray | None = None,
         integrator: str = "euler",
         compiled: bool = True,
+        mujoco_sensors: bool = True,
     ) -> None:
         check.choice("integrator", integrator, INTEGRATORS)
         if compiled and integrator != "euler":
@@ -77,6 +85,8 @@ class Simulator:
         self.vehicle: VehicleModel = build_model(params, thrusters, timestep)
         self.model = self.vehicle.model
         self.model.opt.integrator = INTEGRATORS[integrator]
+        if not mujoco_sensors:
+            self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
         if integrator == "rk4":
             # RK4 integrates the thruster lag u̇ = (u_cmd − u)/T with its own stages; MuJoCo's
             # filterexact would then apply the exact one-step factor to RK4's already-averaged

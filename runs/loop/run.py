@@ -316,7 +316,8 @@ def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
     Returns
     -------
     Simulator
-        At the scenario's initial pose, at rest.
+        At the scenario's initial pose, at rest; MuJoCo's sensors not computed (a run reads
+        none of them: ``Simulator``'s ``mujoco_sensors``).
     """
     return Simulator(
         params=scenario.hydro,
@@ -325,6 +326,7 @@ def make_simulator(scenario: Scenario, compiled: bool = True) -> Simulator:
         initial_eta=np.asarray(scenario.initial_eta, dtype=float),
         compiled=compiled,
         current=scenario.current,
+        mujoco_sensors=False,  # no run reads them: ≈ 7 % of a step saved, the motion the same
     )
 
 

@@ -178,3 +178,23 @@ def test_stepping_in_pieces_equals_stepping_at_once() -> None:
         pieces.step(n)
     assert one.data.qpos.tobytes() == pieces.data.qpos.tobytes()
     assert one.data.qvel.tobytes() == pieces.data.qvel.tobytes()
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
+def test_mujocos_sensors_off_leave_the_motion_unchanged_to_the_bit(compiled: bool) -> None:
+    """``mujoco_sensors=False`` (what every run uses) skips MuJoCo's sensor stage only: the
+    state after 2 s of random thrusts in a noisy current is the same to the bit as with the
+    sensors computed, and the sensors read zero instead of the vehicle's motion."""
+    rng = np.random.default_rng(3)
+    commands = rng.uniform(-40.0, 40.0, size=(20, 8))
+    sims = {on: Simulator(current=NOISY_SINE, compiled=compiled, mujoco_sensors=on)
+            for on in (True, False)}  # fmt: skip
+    for sim in sims.values():
+        for thrusts in commands:
+            sim.set_thrusts(thrusts)
+            sim.step(100)
+    with_sensors, without = sims[True].data, sims[False].data
+    for field in ("qpos", "qvel", "act", "qacc", "qfrc_applied"):
+        assert getattr(with_sensors, field).tobytes() == getattr(without, field).tobytes(), field
+    assert np.abs(with_sensors.sensor("imu_gyro").data).max() > 1e-3
+    assert not without.sensordata.any()
