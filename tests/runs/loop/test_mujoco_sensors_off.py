@@ -34,8 +34,9 @@ def _signals(scenario, controller: str, simulator):
 def test_a_runs_signals_are_the_same_with_mujocos_sensors_computed(
     name: str, controller: str, monkeypatch
 ) -> None:
-    scenario = load_scenario(name, ["duration_s=20.0", "current.window.start_s=5.0",
-                                      "current.window.end_s=15.0"])
+    scenario = load_scenario(
+        name, ["duration_s=20.0", "current.window.start_s=5.0", "current.window.end_s=15.0"]
+    )
     off = make_simulator(scenario)
     assert off.model.opt.disableflags & SENSOR_BIT
     without = _signals(scenario, controller, off)
