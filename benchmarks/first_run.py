@@ -28,7 +28,8 @@ beside the main job and the Performance page's table are rendered from
    interpreter alone, the CLI's imports, a worker's (the simulation's modules and numba's
    compiler state), Rerun's (the recordings) and matplotlib's (the figures); CPU time.
 5. **The physics floor** of the main job, measured in the same rounds: the bare
-   ``mujoco.mj_step`` of the ODIN model (no hydrodynamics, no controller: less than a run can
+   ``mujoco.mj_step`` of the ODIN model (no hydrodynamics, no controller, MuJoCo's sensors off
+   as in a run: less than a run can
    cost) in µs per step, times the main job's physics steps (its runs × duration_s /
    timestep_s, read from the scenarios), divided by the CPUs. The main job's ratio to it says
    how far above the physics its fixed costs are, whatever the machine's speed that day.
@@ -93,6 +94,7 @@ from odin_sim.control.registry import PAPER_CONTROLLERS
 from odin_sim.hydro.model import build_model
 from odin_sim.runs.config.scenario import load_scenario
 model = build_model().model
+model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # as a run steps it
 data = mujoco.MjData(model)
 per_step = []
 for _ in range(7):
@@ -106,7 +108,7 @@ steps = sum(len(PAPER_CONTROLLERS) * round(s.duration_s / s.timestep_s) for s in
 print(statistics.median(per_step), steps, len(scenarios) * len(PAPER_CONTROLLERS))
 """
 """Prints the bare ``mj_step``'s median time per step [s] (7 × 20 000 steps of the ODIN model,
-moderate thrusts), the physics steps of the main job's runs (its scenarios, given as
+MuJoCo's sensors off as in a run, moderate thrusts), the physics steps of the main job's runs (its scenarios, given as
 arguments, each run by the paper's four controllers) and the number of runs."""
 PR_SET_CHILD_SUBREAPER = 36
 
