@@ -29,8 +29,7 @@ beside the main job and the Performance page's table are rendered from
    compiler state), Rerun's (the recordings) and matplotlib's (the figures); CPU time.
 5. **The physics floor** of the main job, measured in the same rounds: the bare
    ``mujoco.mj_step`` of the ODIN model (no hydrodynamics, no controller, MuJoCo's sensors off
-   as in a run: less than a run can
-   cost) in µs per step, times the main job's physics steps (its runs × duration_s /
+   as in a run: less than a run can cost) in µs per step, times the main job's physics steps (its runs × duration_s /
    timestep_s, read from the scenarios), divided by the CPUs. The main job's ratio to it says
    how far above the physics its fixed costs are, whatever the machine's speed that day.
 
