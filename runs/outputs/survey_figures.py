@@ -23,10 +23,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from odin_sim.common.atomic import atomic_path
 from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.hydro.currents import TidalCurrent
-from odin_sim.runs.outputs.figures import _title  # the controller's label, as the other figures
+from odin_sim.runs.outputs.figures import (  # the controller's label, as the other figures
+    _title,
+    write_png,
+)
 from odin_sim.runs.signals import RunSignals
 
 if TYPE_CHECKING:
@@ -68,8 +70,7 @@ def write_survey_figures(
     figure = survey_figure(scenario, runs)
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / SURVEY_FIGURE_NAME
-    with atomic_path(path) as partial:
-        figure.savefig(partial, dpi=110, format="png")
+    write_png(figure, path)
     return [path]
 
 

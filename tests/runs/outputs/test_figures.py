@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from odin_sim.runs.outputs import figures
 from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figures
 from odin_sim.runs.signals import RunSignals
 
@@ -41,6 +42,23 @@ def test_three_pngs_for_a_comparison(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(FIGURE_NAMES)
     for path in written:
         assert path.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+
+
+@pytest.mark.parametrize("name", FIGURE_NAMES)
+def test_the_png_is_matplotlibs_own_to_the_byte(name: str, tmp_path: Path, monkeypatch) -> None:
+    """``write_png`` drops the placeholder layout engine ``tight_layout`` leaves (so that
+    ``savefig`` does not lay the figure out again): the file is byte for byte what a plain
+    ``savefig`` of the same figure writes."""
+    runs = {"smc": signals(float("nan")), "region_stsmc": signals(0.2)}
+    ours = figures.write_comparison_figure(tmp_path / "ours", name, runs, "test")
+
+    def plain_savefig(figure, path: Path) -> None:
+        assert figure.get_layout_engine() is not None  # what tight_layout left
+        figure.savefig(path, dpi=figures.DPI, format="png")
+
+    monkeypatch.setattr(figures, "write_png", plain_savefig)
+    plain = figures.write_comparison_figure(tmp_path / "plain", name, runs, "test")
+    assert ours.read_bytes() == plain.read_bytes()
 
 
 def test_no_runs_is_an_error_and_writes_nothing(tmp_path: Path) -> None:
