@@ -34,9 +34,11 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import dataclasses
+import importlib
 import math
 import os
 import shutil
+import threading
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -408,6 +410,7 @@ def _execute_and_write(
             for scenario, out in zip(scenarios, outs, strict=True)
         ]
         if jobs > 1:  # entered last: its workers end before the folders are discarded
+            _import_meanwhile(RECORDING_MODULE)  # while RunPool waits for the fork server
             pool = stack.enter_context(RunPool(jobs, figures))
             yield from _run_pipelined(pool, folders, controllers, comparison, figures)
             return
@@ -415,6 +418,26 @@ def _execute_and_write(
             _run_here(folder, controllers)
             _runs_back(folder, None, comparison, figures)
             yield _commit(folder, comparison, figures)
+
+
+RECORDING_MODULE = "odin_sim.runs.outputs.recording"
+"""What writing the recordings imports (Rerun's SDK, ≈ 0.5 s of CPU time)."""
+
+
+def _import_meanwhile(module: str) -> None:
+    """Import ``module`` in a daemon thread of this process, now.
+
+    ``RunPool`` waits (in a socket read, the GIL released) until the fork server has done
+    its own imports, about a second after the command's start; the thread imports Rerun's SDK
+    for the recordings in that time, on a core that would otherwise wait, instead of while
+    the workers run. An import that fails is raised again where the module is imported
+    next (``_run_pipelined``)."""
+
+    def import_quietly() -> None:  # a failure is for the main thread to report
+        with contextlib.suppress(Exception):
+            importlib.import_module(module)
+
+    threading.Thread(target=import_quietly, name=f"import {module}", daemon=True).start()
 
 
 def _run_here(folder: _Folder, controllers: Mapping[str, str]) -> None:
@@ -505,7 +528,7 @@ def _run_pipelined(
     if figures:  # a worker with no run left imports matplotlib while the others finish
         for _ in range(pool.workers):
             pool.submit(prepare_figures)
-    import odin_sim.runs.outputs.recording  # noqa: F401  (rerun: imported while the workers run)
+    importlib.import_module(RECORDING_MODULE)  # done by now, or waited for (the import lock)
 
     pending = set(keys)
     committed, stop, error = 0, len(folders), None  # stop: the first scenario that failed

@@ -3,6 +3,7 @@ runs.launch): which command lines start it, and that the entry point starts it b
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -117,3 +118,33 @@ def test_a_stop_to_the_process_group_during_the_start_up_is_one_line(
     assert "Traceback" not in err, err
     assert f"odin-sim: interrupted ({signum.name}); no output was written" in err
     assert not list(tmp_path.iterdir())
+
+
+RERUN_WHILE_THE_POOL_STARTS = """
+import json, sys, threading
+from odin_sim.runs import comparison
+real = comparison.RunPool.__init__
+seen = []
+def init(self, *args, **kwargs):
+    seen.append((sorted(t.name for t in threading.enumerate()), "rerun" in sys.modules))
+    real(self, *args, **kwargs)
+    seen.append("rerun" in sys.modules)
+comparison.RunPool.__init__ = init
+comparison.compare("paper-constant", ["smc", "stsmc"], sys.argv[1], jobs=2,
+                   overrides=["duration_s=3", "current.window.start_s=1",
+                              "current.window.end_s=2.5", "current.window.ramp_s=0.2"])
+print(json.dumps(seen))
+"""
+
+
+def test_rerun_is_imported_by_a_thread_while_the_pool_waits_for_the_server(
+    tmp_path: Path,
+) -> None:
+    """The recordings' import (Rerun's SDK) starts in a thread before ``RunPool`` waits for the
+    fork server's imports, and is not what the command imports after it (on a busy core)."""
+    done = subprocess.run([sys.executable, "-c", RERUN_WHILE_THE_POOL_STARTS, str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    threads, imported_before = json.loads(done.stdout)[0]
+    assert "import odin_sim.runs.outputs.recording" in threads
+    assert not imported_before
