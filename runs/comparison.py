@@ -347,7 +347,8 @@ class _Folder:
     def ready(self) -> bool:
         """Whether every run is back, its recordings written and every figure drawn."""
         return self.runs_back and all(
-            not isinstance(f, cf.Future) or f.done() for f in self.drawn.values()
+            isinstance(f, Path) or (isinstance(f, cf.Future) and f.done())
+            for f in self.drawn.values()
         )
 
     def discard(self) -> None:
@@ -507,8 +508,9 @@ def _run_pipelined(
     (``RunPool.warm_up``); each worker loads the controller from its spec.
 
     As each run comes back, its recording is written here; when a scenario's runs are all
-    back, its figures go to the pool (behind the runs still queued) and its
-    ``comparison.rrd`` is written here; when its figures are drawn, its files are committed
+    back, its ``comparison.rrd`` is written here and its figures wait for a free worker (no
+    run left in the queue: :func:`_hand_out_figures`, the longest of every scenario's first);
+    when its figures are drawn, its files are committed
     and yielded, in the scenarios' order. No core waits for a scenario to end before the
     next one's runs. A run that fails stops its scenario and the later ones (their queued runs
     are cancelled); the earlier ones are finished and yielded before the error is raised.
@@ -554,7 +556,7 @@ def _run_pipelined(
                 if len(folder.outcomes) == len(controllers):
                     bars.finish(index)
                     _runs_back(folder, pool, comparison, figures)
-                    pending |= {f for f in folder.drawn.values() if isinstance(f, cf.Future)}
+            _hand_out_figures(pool, folders[:stop], pending)
             while committed < stop and folders[committed].ready():
                 yield _commit(folders[committed], comparison, figures)
                 committed += 1
@@ -595,26 +597,61 @@ def _meta(scenario: Scenario, outcomes: Mapping[str, RunOutcome]) -> dict:
 
 
 FIGURE_NAMES_BY_COST = ("thrusters.png", "paths_3d.png", "error.png")
-"""The comparison's figures, the longest to draw first (≈ 1.0, 0.85 and 0.6 s of CPU time
-measured at a load average of 6, the thrusters' lines drawn from their envelope)."""
+"""The comparison's figures, the longest to draw first (0.81-0.86, 0.50-0.60 and 0.45-0.47 s
+of CPU time in a worker of the main job, on this project's machine, 2026-12-18)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Drawing:
+    """A comparison figure to draw (``write_comparison_figure``'s arguments), not yet handed to
+    a worker: :func:`_hand_out_figures` hands it out once one is free."""
+
+    directory: Path
+    name: str
+    overviews: Mapping[str, Any]
+    title: str
 
 
 def _start_figures(
     pool: RunPool | None, scenario: Scenario, outcomes: Mapping[str, RunOutcome], staging: Path
 ) -> dict[str, Any]:
-    """The comparison's figures (``runs.outputs.figures``), each drawn by a worker of ``pool`` while
-    this process goes on (name -> future), or here when there is no pool (name -> path)."""
+    """The comparison's figures (``runs.outputs.figures``): with a pool, each to be drawn by one
+    of its workers (name -> ``_Drawing``, handed out by :func:`_hand_out_figures`); without,
+    drawn here (name -> path)."""
     title = f"{scenario.name} (velocity feedback: {scenario.velocity_feedback})"
     overviews = {n: o.recorded.overview() for n, o in outcomes.items()}
     if pool is None:
         return {n: write_comparison_figure(staging / "figures", n, overviews, title)
                 for n in FIGURE_NAMES}  # fmt: skip
-    longest_first = sorted(FIGURE_NAMES, key=FIGURE_NAMES_BY_COST.index)
-    drawn = {
-        n: pool.submit(write_comparison_figure, staging / "figures", n, overviews, title)
-        for n in longest_first
-    }
-    return {n: drawn[n] for n in FIGURE_NAMES}
+    return {n: _Drawing(staging / "figures", n, overviews, title) for n in FIGURE_NAMES}
+
+
+def _hand_out_figures(pool: RunPool, folders: Sequence[_Folder], pending: set[cf.Future]) -> None:
+    """Hand ``folders``' figures still to draw to ``pool``, one per free worker (while fewer
+    tasks are ``pending`` than there are workers: no run is left in the pool's queue), the
+    longest to draw first whatever their scenario (:data:`FIGURE_NAMES_BY_COST`; among equals,
+    the earlier scenario's); each future is added to ``pending``.
+
+    Handed to the pool as soon as they can be drawn, an earlier scenario's figures would wait
+    in its queue behind the later scenario's runs and then go first, the long and the short
+    alike; the last scenario's long figure then started last (measured: the two workers ended
+    0.35 s apart). Kept here until a worker is free, the figures of every scenario whose runs
+    are back are drawn longest first, and the workers end at about the same time."""
+    waiting = sorted(
+        (FIGURE_NAMES_BY_COST.index(name), index, name)
+        for index, folder in enumerate(folders)
+        for name, drawing in folder.drawn.items()
+        if isinstance(drawing, _Drawing)
+    )
+    for _rank, index, name in waiting:
+        if len(pending) >= pool.workers:
+            return
+        drawing = folders[index].drawn[name]
+        future = pool.submit(
+            write_comparison_figure, drawing.directory, name, drawing.overviews, drawing.title
+        )
+        folders[index].drawn[name] = future
+        pending.add(future)
 
 
 def _record_run(folder: _Folder, name: str) -> None:
@@ -630,8 +667,9 @@ def _record_run(folder: _Folder, name: str) -> None:
 
 
 def _runs_back(folder: _Folder, pool: RunPool | None, comparison: bool, figures: bool) -> None:
-    """After the last of ``folder``'s runs: its figures handed to ``pool`` (drawn here without
-    one), the recordings not written yet and ``comparison.rrd`` written, the spools removed."""
+    """After the last of ``folder``'s runs: its figures made ready for ``pool``'s workers (drawn
+    here without one), the recordings not written yet and ``comparison.rrd`` written, the
+    spools removed."""
     from odin_sim.runs.outputs.recording import write_comparison_recording
 
     folder.outcomes = {name: folder.outcomes[name] for name in folder.names}

@@ -3,6 +3,7 @@ compare and view end to end on shortened scenarios, determinism under a seed."""
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import json
 import math
 import os
@@ -14,6 +15,7 @@ import textwrap
 import time
 import urllib.request
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -23,6 +25,7 @@ from odin_sim.control.registry import PAPER_CONTROLLERS, load_controller
 from odin_sim.runs import cli, comparison
 from odin_sim.runs.config.scenario import SCENARIO_DIR, load_scenario, scenario_names
 from odin_sim.runs.outputs import viewer
+from odin_sim.runs.outputs.figures import FIGURE_NAMES
 from odin_sim.runs.outputs.recording import PLOT_SIGNALS
 from odin_sim.runs.version import package_version
 from tests.support.paths import REPO
@@ -487,6 +490,44 @@ def test_the_pool_is_handed_the_longest_runs_first():
     assert set(comparison.RUNS_BY_COST) == set(PAPER_CONTROLLERS)
     order = sorted([*PAPER_CONTROLLERS, "plugin"], key=comparison._cost_rank)
     assert order == ["plugin", *comparison.RUNS_BY_COST]
+
+
+def test_figures_wait_for_a_free_worker_and_go_longest_first_across_scenarios(
+    tmp_path: Path,
+) -> None:
+    """``_hand_out_figures``: nothing while every worker has a task (runs still queued), then
+    one figure per free worker, the longest of every scenario whose runs are back first."""
+
+    class Pool:  # what _hand_out_figures uses of RunPool: workers and submit
+        workers = 2
+
+        def __init__(self) -> None:
+            self.handed: list[tuple[str, str]] = []
+
+        def submit(self, _function, directory, name, _overviews, _title):
+            self.handed.append((directory.parent.name, name))
+            return cf.Future()
+
+    folders = []
+    for scenario in ("first", "second"):
+        folder = SimpleNamespace(drawn={})
+        for name in FIGURE_NAMES:
+            folder.drawn[name] = comparison._Drawing(tmp_path / scenario / "figures", name, {}, "")
+        folders.append(folder)
+    pool, busy = Pool(), {cf.Future(), cf.Future()}
+    comparison._hand_out_figures(pool, folders, busy)
+    assert pool.handed == [] and len(busy) == 2
+    pending = {cf.Future()}  # one worker free
+    comparison._hand_out_figures(pool, folders, pending)
+    assert pool.handed == [("first", "thrusters.png")] and len(pending) == 2
+    comparison._hand_out_figures(pool, folders, set())
+    comparison._hand_out_figures(pool, folders, set())
+    comparison._hand_out_figures(pool, folders, set())
+    assert pool.handed == [
+        ("first", "thrusters.png"), ("second", "thrusters.png"), ("first", "paths_3d.png"),
+        ("second", "paths_3d.png"), ("first", "error.png"), ("second", "error.png"),
+    ]  # fmt: skip
+    assert all(isinstance(f, cf.Future) for folder in folders for f in folder.drawn.values())
 
 
 def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys, monkeypatch):
