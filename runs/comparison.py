@@ -417,7 +417,8 @@ def _execute_and_write(
             return
         for folder in folders:
             _run_here(folder, controllers)
-            _runs_back(folder, None, comparison, figures)
+            _figures_ready(folder, None, figures)
+            _runs_back(folder, comparison)
             yield _commit(folder, comparison, figures)
 
 
@@ -538,6 +539,7 @@ def _run_pipelined(
         while committed < stop:
             done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
             pool.drain(bars.update)
+            back = []  # the runs that came back, (scenario index, controller)
             for future in done:
                 if future not in keys or keys[future][0] >= stop:
                     continue  # a figure (its scenario's commit reads it), or a run given up
@@ -552,11 +554,20 @@ def _run_pipelined(
                 folder = folders[index]
                 folder.outcomes[name] = future.result()
                 bars.update((index, name), 1.0)
-                _record_run(folder, name)
+                back.append((index, name))
                 if len(folder.outcomes) == len(controllers):
                     bars.finish(index)
-                    _runs_back(folder, pool, comparison, figures)
+                    _figures_ready(folder, pool, figures)
+            # The free workers get their figures before this process writes recordings.
             _hand_out_figures(pool, folders[:stop], pending)
+            for index, name in back:
+                folder = folders[index]
+                if index >= stop or folder.runs_back:
+                    continue  # a scenario given up, or one whose recordings are written
+                if len(folder.outcomes) < len(controllers):
+                    _record_run(folder, name)
+                else:
+                    _runs_back(folder, comparison)
             while committed < stop and folders[committed].ready():
                 yield _commit(folders[committed], comparison, figures)
                 committed += 1
@@ -666,17 +677,22 @@ def _record_run(folder: _Folder, name: str) -> None:
     folder.recorded.add(name)
 
 
-def _runs_back(folder: _Folder, pool: RunPool | None, comparison: bool, figures: bool) -> None:
-    """After the last of ``folder``'s runs: its figures made ready for ``pool``'s workers (drawn
-    here without one), the recordings not written yet and ``comparison.rrd`` written, the
-    spools removed."""
+def _figures_ready(folder: _Folder, pool: RunPool | None, figures: bool) -> None:
+    """After the last of ``folder``'s runs: its outcomes in the controllers' order and, with
+    ``figures``, its figures ready for ``pool``'s workers (drawn here without a pool)."""
+    folder.outcomes = {name: folder.outcomes[name] for name in folder.names}
+    if figures:
+        assert folder.staging is not None
+        folder.drawn = _start_figures(pool, folder.scenario, folder.outcomes, folder.staging)
+
+
+def _runs_back(folder: _Folder, comparison: bool) -> None:
+    """After :func:`_figures_ready`: ``folder``'s recordings not written yet and
+    ``comparison.rrd`` written, the spools removed."""
     from odin_sim.runs.outputs.recording import write_comparison_recording
 
-    folder.outcomes = {name: folder.outcomes[name] for name in folder.names}
     scenario, outcomes, staging = folder.scenario, folder.outcomes, folder.staging
     assert staging is not None
-    if figures:
-        folder.drawn = _start_figures(pool, scenario, outcomes, staging)
     for name in outcomes:
         if name not in folder.recorded:
             _record_run(folder, name)
