@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from odin_sim.runs.metrics.row_norms import row_norm
 from odin_sim.runs.signals import RunSignals
 
 FAULT_HORIZON_S = 30.0
@@ -48,7 +49,7 @@ def allocation_gap(signals: RunSignals) -> np.ndarray:
         (N,) the norm of the 6-vector difference [N, N m mixed].
     """
     assert signals.wrench_allocated is not None
-    return np.linalg.norm(signals.wrench_allocated - signals.wrench_command, axis=1)
+    return row_norm(signals.wrench_allocated - signals.wrench_command)
 
 
 def fault_horizon_s(onset_s: float) -> float:

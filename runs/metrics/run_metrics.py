@@ -103,6 +103,7 @@ from odin_sim.control.regions import Region, SphereRegion
 from odin_sim.control.registry import CONTROLLER_NAMES
 from odin_sim.runs.metrics.estimation import estimation_errors
 from odin_sim.runs.metrics.faults import fault_metrics
+from odin_sim.runs.metrics.row_norms import row_norm, row_squares
 from odin_sim.runs.signals import RunSignals
 
 AXES = ("x", "y", "z")
@@ -189,7 +190,7 @@ def error_norm(position_error: np.ndarray) -> np.ndarray:
     numpy.ndarray
         (N,) Euclidean norms [m]; NaN where a row holds a NaN.
     """
-    return np.linalg.norm(np.asarray(position_error, dtype=float), axis=1)
+    return row_norm(np.asarray(position_error, dtype=float))
 
 
 def convergence_time(time_s: np.ndarray, error: np.ndarray, threshold: float) -> float | None:
@@ -328,7 +329,7 @@ def rms_norm(vectors: np.ndarray) -> float:
         The RMS norm, in the vectors' unit.
     """
     v = np.asarray(vectors, dtype=float)
-    return float(np.sqrt(np.mean(np.sum(v**2, axis=1))))
+    return float(np.sqrt(np.mean(row_squares(v))))
 
 
 def norm_integral(vectors: np.ndarray, time_s: np.ndarray) -> float:
@@ -346,7 +347,7 @@ def norm_integral(vectors: np.ndarray, time_s: np.ndarray) -> float:
     float
         The integral, in the vectors' unit times seconds (e.g. [N s]).
     """
-    return float(np.trapezoid(np.linalg.norm(np.asarray(vectors, dtype=float), axis=1), time_s))
+    return float(np.trapezoid(row_norm(np.asarray(vectors, dtype=float)), time_s))
 
 
 def total_variation_rate(signals: np.ndarray, time_s: np.ndarray) -> float:

@@ -39,6 +39,7 @@ from odin_sim.control.lawnmower import LawnmowerPath
 from odin_sim.runs.metrics.estimation import KEYS as ESTIMATION_KEYS
 from odin_sim.runs.metrics.estimation import squared_errors
 from odin_sim.runs.metrics.faults import FAULT_TOLERANCE_M, allocation_gap, fault_horizon_s
+from odin_sim.runs.metrics.row_norms import row_squares
 from odin_sim.runs.metrics.run_metrics import (
     AXES,
     MetricSettings,
@@ -165,7 +166,8 @@ class _Section:
 
         self._max_e = np.maximum(self._max_e, np.max(e))
         self._max_d = np.maximum(self._max_d, np.max(dk))
-        self._max_axis = np.maximum(self._max_axis, np.max(abs_err, axis=0))
+        column_max = [np.max(abs_err[:, i]) for i in range(3)]  # exact, faster than axis=0
+        self._max_axis = np.maximum(self._max_axis, column_max)
         sums["e"].add(np.sum(e))
         sums["e2"].add(np.sum(e**2))
         self._outside.update(first, ~(dk <= tol))
@@ -176,13 +178,14 @@ class _Section:
         idx = self._decimated(first - self._lo, first - self._lo + t.shape[0]) - (first - self._lo)
         sums["force_sampled"].add(np.sum(force[idx] ** 2))
         sums["moment_sampled"].add(np.sum(moment[idx] ** 2))
-        sums["force2"].add(np.sum(np.sum(force**2, axis=1)))
-        sums["moment2"].add(np.sum(np.sum(moment**2, axis=1)))
+        force_squares, moment_squares = row_squares(force), row_squares(moment)
+        sums["force2"].add(np.sum(force_squares))
+        sums["moment2"].add(np.sum(moment_squares))
 
         current = {
             "t": t,
-            "force": np.linalg.norm(force, axis=1),
-            "moment": np.linalg.norm(moment, axis=1),
+            "force": np.sqrt(force_squares),  # row_norm, its squares reused
+            "moment": np.sqrt(moment_squares),
             "effort": np.sum(np.abs(thrust), axis=1),
             "effort_sq": np.sum(thrust**2, axis=1),
             "thrust": thrust,
