@@ -53,7 +53,7 @@ from odin_sim.runs import stopping
 from odin_sim.runs.config.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
 from odin_sim.runs.errors import RunFailedError, SimulationUnstableError, UserError
 from odin_sim.runs.loop import closed_loop, kernel_needs
-from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figure
+from odin_sim.runs.outputs.figures import FIGURE_NAMES, figure_rows, write_comparison_figure
 from odin_sim.runs.outputs.json_files import write_json
 from odin_sim.runs.outputs.out_folder import check_out_dir
 from odin_sim.runs.outputs.record_spool import SPOOL_BYTES_PER_ROW, RecordSpool
@@ -634,7 +634,11 @@ def _start_figures(
     if pool is None:
         return {n: write_comparison_figure(staging / "figures", n, overviews, title)
                 for n in FIGURE_NAMES}  # fmt: skip
-    return {n: _Drawing(staging / "figures", n, overviews, title) for n in FIGURE_NAMES}
+    return {
+        n: _Drawing(staging / "figures", n, {c: figure_rows(n, o) for c, o in overviews.items()},
+                    title)
+        for n in FIGURE_NAMES
+    }  # fmt: skip
 
 
 def _hand_out_figures(pool: RunPool, folders: Sequence[_Folder], pending: set[cf.Future]) -> None:

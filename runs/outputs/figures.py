@@ -56,6 +56,41 @@ our choice, two, so that a column stays narrower than a pixel however the layout
 axis."""
 
 
+FIGURE_ROWS = {
+    "paths_3d.png": ("eta", "position_desired"),
+    "error.png": ("time_s", "position_error"),
+    "thrusters.png": ("time_s", "thrust"),
+}
+"""The recorded arrays each of :data:`FIGURE_NAMES` draws (besides the region's radius and the
+perturbation window)."""
+
+
+def figure_rows(name: str, rows: RecordRows) -> RecordRows:
+    """``rows`` with only the arrays figure ``name`` draws (:data:`FIGURE_ROWS`), the others
+    emptied (no rows, the same columns): what ``odin-sim compare`` sends a worker to draw it,
+    a quarter to a ninth of the whole overview's bytes to pickle and pass through a pipe.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`FIGURE_NAMES`.
+    rows : RecordRows
+        A run's recorded rows.
+
+    Returns
+    -------
+    RecordRows
+        The same rows, the arrays the figure does not draw of length 0.
+    """
+    keep = FIGURE_ROWS[name]
+    emptied = {
+        field: value[:0]
+        for field, value in rows._asdict().items()
+        if isinstance(value, np.ndarray) and field not in keep
+    }
+    return rows._replace(**emptied)
+
+
 def preload() -> None:
     """Import :data:`DRAWING_MODULES` now (what the first figure would otherwise do)."""
     for module in DRAWING_MODULES:

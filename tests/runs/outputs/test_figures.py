@@ -1,6 +1,7 @@
 """The comparison figures: three PNGs per comparison, written atomically, drawn in the
 workers of ``odin-sim compare`` (matplotlib is never loaded by the command's own process)."""
 
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,7 @@ import pytest
 
 from odin_sim.runs.outputs import figures
 from odin_sim.runs.outputs.figures import FIGURE_NAMES, write_comparison_figures
+from odin_sim.runs.outputs.record_spool import record_rows
 from odin_sim.runs.signals import RunSignals
 
 
@@ -59,6 +61,19 @@ def test_the_png_is_matplotlibs_own_to_the_byte(name: str, tmp_path: Path, monke
     monkeypatch.setattr(figures, "write_png", plain_savefig)
     plain = figures.write_comparison_figure(tmp_path / "plain", name, runs, "test")
     assert ours.read_bytes() == plain.read_bytes()
+
+
+@pytest.mark.parametrize("name", FIGURE_NAMES)
+def test_a_figure_drawn_from_its_own_rows_is_the_same_png(name: str, tmp_path: Path) -> None:
+    """``figure_rows`` keeps every array the figure draws: the PNG is byte for byte the one
+    drawn from the whole overview, from fewer bytes."""
+    whole = {"smc": record_rows(signals(float("nan")), slice(None)),
+             "region_stsmc": record_rows(signals(0.2), slice(None))}  # fmt: skip
+    own = {c: figures.figure_rows(name, rows) for c, rows in whole.items()}
+    drawn = figures.write_comparison_figure(tmp_path / "whole", name, whole, "test")
+    trimmed = figures.write_comparison_figure(tmp_path / "own", name, own, "test")
+    assert trimmed.read_bytes() == drawn.read_bytes()
+    assert len(pickle.dumps(own)) < 0.45 * len(pickle.dumps(whole))
 
 
 def test_no_runs_is_an_error_and_writes_nothing(tmp_path: Path) -> None:
