@@ -93,20 +93,26 @@ def coriolis_times(M: np.ndarray, nu: np.ndarray, x: np.ndarray, out: np.ndarray
     out : ndarray, shape (6,)
         Receives C(ν) x [N, N m] in B.
     """
-    h = np.zeros(6)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += M[i, j] * nu[j]
-        h[i] = acc
+    # h = M ν, in scalars: an array here was an allocation every control tick
+    h0, h1, h2 = _row_times(M, 0, nu), _row_times(M, 1, nu), _row_times(M, 2, nu)
+    h3, h4, h5 = _row_times(M, 3, nu), _row_times(M, 4, nu), _row_times(M, 5, nu)
     # −h₁ × x₂
-    out[0] = -(h[1] * x[5] - h[2] * x[4])
-    out[1] = -(h[2] * x[3] - h[0] * x[5])
-    out[2] = -(h[0] * x[4] - h[1] * x[3])
+    out[0] = -(h1 * x[5] - h2 * x[4])
+    out[1] = -(h2 * x[3] - h0 * x[5])
+    out[2] = -(h0 * x[4] - h1 * x[3])
     # −h₁ × x₁ − h₂ × x₂
-    out[3] = -(h[1] * x[2] - h[2] * x[1]) - (h[4] * x[5] - h[5] * x[4])
-    out[4] = -(h[2] * x[0] - h[0] * x[2]) - (h[5] * x[3] - h[3] * x[5])
-    out[5] = -(h[0] * x[1] - h[1] * x[0]) - (h[3] * x[4] - h[4] * x[3])
+    out[3] = -(h1 * x[2] - h2 * x[1]) - (h4 * x[5] - h5 * x[4])
+    out[4] = -(h2 * x[0] - h0 * x[2]) - (h5 * x[3] - h3 * x[5])
+    out[5] = -(h0 * x[1] - h1 * x[0]) - (h3 * x[4] - h4 * x[3])
+
+
+@njit(cache=True, _nrt=True)
+def _row_times(M: np.ndarray, i: int, v: np.ndarray) -> float:
+    """Σ_j M[i, j] v[j], added from j = 0 on (row i of M times v)."""
+    acc = 0.0
+    for j in range(M.shape[1]):
+        acc += M[i, j] * v[j]
+    return acc
 
 
 @njit(cache=True, _nrt=True)
@@ -151,15 +157,14 @@ def restoring(coeffs: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
     """
     W = coeffs[12]
     B = coeffs[13]
-    fw = np.empty(3)
-    fb = np.empty(3)
-    for i in range(3):
-        fw[i] = -W * R[2, i]
-        fb[i] = B * R[2, i]
+    # f_W, f_B in scalars: arrays here were two allocations every control tick
+    fw0, fw1, fw2 = -W * R[2, 0], -W * R[2, 1], -W * R[2, 2]
+    fb0, fb1, fb2 = B * R[2, 0], B * R[2, 1], B * R[2, 2]
     rg = coeffs[14:17]
     rb = coeffs[17:20]
-    for i in range(3):
-        out[i] = -(fw[i] + fb[i])
-    out[3] = -((rg[1] * fw[2] - rg[2] * fw[1]) + (rb[1] * fb[2] - rb[2] * fb[1]))
-    out[4] = -((rg[2] * fw[0] - rg[0] * fw[2]) + (rb[2] * fb[0] - rb[0] * fb[2]))
-    out[5] = -((rg[0] * fw[1] - rg[1] * fw[0]) + (rb[0] * fb[1] - rb[1] * fb[0]))
+    out[0] = -(fw0 + fb0)
+    out[1] = -(fw1 + fb1)
+    out[2] = -(fw2 + fb2)
+    out[3] = -((rg[1] * fw2 - rg[2] * fw1) + (rb[1] * fb2 - rb[2] * fb1))
+    out[4] = -((rg[2] * fw0 - rg[0] * fw2) + (rb[2] * fb0 - rb[0] * fb2))
+    out[5] = -((rg[0] * fw1 - rg[1] * fw0) + (rb[0] * fb1 - rb[1] * fb0))

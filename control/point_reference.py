@@ -28,12 +28,15 @@ def point_sliding(
     lam : λ [1/s]
     nu_r, s : (6,) outputs [m/s, rad/s]
     """
-    eta_d = np.zeros(6)
-    eta_d_dot = np.zeros(6)
+    # η_d, η̇_d and the 6 × 6 work matrix are views of one array: one allocation a control
+    # tick, not three
+    work = np.zeros(2 * 6 + 36)
+    eta_d = work[0:6]
+    eta_d_dot = work[6:12]
     for i in range(3):
         eta_d[i] = p_d[i]
         eta_d_dot[i] = v_d[i]
-    point_reference_velocity_into(eta, eta_d, eta_d_dot, lam, np.empty((6, 6)), nu_r)
+    point_reference_velocity_into(eta, eta_d, eta_d_dot, lam, work[12:48].reshape((6, 6)), nu_r)
     for i in range(6):
         s[i] = nu[i] - nu_r[i]
 

@@ -129,24 +129,26 @@ def region_reference(
         Near the Euler singularity (``control.kinematics``) or on an unknown region kind.
     """
     alpha, lam, lam_p = gains[2], gains[3], gains[4]
-    R = np.empty((3, 3))
+    # The temporaries are views of one array: one allocation a control tick, not ten.
+    work = np.empty(2 * 9 + 2 * 36 + 2 * 3 + 9 + 3 * 6)
+    R = work[0:9].reshape((3, 3))
     rotation_matrix_into(eta[3], eta[4], eta[5], R)
-    T = np.empty((3, 3))
+    T = work[9:18].reshape((3, 3))
     euler_rate_matrix_into(eta[3], eta[4], T)
-    J_inv = np.empty((6, 6))
+    J_inv = work[18:54].reshape((6, 6))
     jacobian_inv_into(eta, J_inv)
 
-    dp = np.empty(3)
-    p_dot = np.empty(3)
+    dp = work[54:57]
+    p_dot = work[57:60]
     for i in range(3):
         dp[i] = eta[i] - p_d[i]
         p_dot[i] = R[i, 0] * nu[0] + R[i, 1] * nu[1] + R[i, 2] * nu[2]
-    H = np.empty((3, 3))
+    H = work[60:69].reshape((3, 3))
     potential = region_terms_into(dp, region_kinds, region_params, region_kp, region_error, H)
 
-    eta_dot = np.empty(6)
-    eta_r_dot = np.empty(6)
-    eta_r_ddot = np.empty(6)
+    eta_dot = work[69:75]
+    eta_r_dot = work[75:81]
+    eta_r_ddot = work[81:87]
     for i in range(3):
         eta_dot[i] = p_dot[i]
         eta_dot[3 + i] = T[i, 0] * nu[3] + T[i, 1] * nu[4] + T[i, 2] * nu[5]
@@ -161,7 +163,7 @@ def region_reference(
         eta_r_dot[3 + i] = -lam * eta[3 + i]
         eta_r_ddot[3 + i] = -lam * eta_dot[3 + i]
 
-    J_inv_dot = np.empty((6, 6))
+    J_inv_dot = work[87:123].reshape((6, 6))
     jacobian_inv_dot_into(eta, eta_dot, J_inv_dot)
     for i in range(6):
         acc_v = 0.0
@@ -221,9 +223,11 @@ def region_stsmc_wrench(
         Near the Euler singularity (``control.kinematics``) or on an unknown region kind.
     """
     kappa, K = gains[0], gains[1]
-    nu_r = np.empty(6)
-    nu_r_dot = np.empty(6)
-    region_error = np.empty(3)
+    # The temporaries are views of one array: one allocation a control tick, not seven.
+    work = np.empty(2 * 6 + 3 + 9 + 3 * 6)
+    nu_r = work[0:6]
+    nu_r_dot = work[6:12]
+    region_error = work[12:15]
     region_reference(
         gains, eta, nu, p_d, v_d, a_d, region_kinds, region_params, region_kp,
         nu_r, nu_r_dot, region_error,
@@ -232,13 +236,13 @@ def region_stsmc_wrench(
         s[i] = nu[i] - nu_r[i]
     super_twisting(kappa, K, s, state[0:6], dt, tau)
 
-    R = np.empty((3, 3))
+    R = work[15:24].reshape((3, 3))
     rotation_matrix_into(eta[3], eta[4], eta[5], R)
-    coriolis = np.empty(6)
+    coriolis = work[24:30]
     coriolis_times(mass_matrix, nu, nu_r, coriolis)
-    damping = np.empty(6)
+    damping = work[30:36]
     damping_times(model_coefficients, nu, nu_r, damping)
-    gravity = np.empty(6)
+    gravity = work[36:42]
     restoring(model_coefficients, R, gravity)
     for i in range(6):
         inertial = 0.0
