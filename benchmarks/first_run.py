@@ -3,7 +3,7 @@
 Run by hand (not a timed test), from the repository root, optionally against another install
 (the ``odin-sim`` executable of another virtual environment, e.g. of an older commit)::
 
-    python benchmarks/first_run.py [--against OTHER/bin/odin-sim] [--repeats 3] [--json PATH]
+    python benchmarks/first_run.py [--against OTHER/bin/odin-sim] [--repeats 3] [--ab 8] [--json F]
 
 ``--json PATH`` also writes the figures as data (:func:`figures`); README's expected times
 beside the main job and the Performance page's table are rendered from
@@ -29,9 +29,10 @@ beside the main job and the Performance page's table are rendered from
    compiler state), Rerun's (the recordings) and matplotlib's (the figures); CPU time.
 5. **The physics floor** of the main job, measured in the same rounds: the bare
    ``mujoco.mj_step`` of the ODIN model (no hydrodynamics, no controller, MuJoCo's sensors off
-   as in a run: less than a run can cost) in µs per step, times the main job's physics steps (its runs × duration_s /
-   timestep_s, read from the scenarios), divided by the CPUs. The main job's ratio to it says
-   how far above the physics its fixed costs are, whatever the machine's speed that day.
+   as in a run: less than a run can cost) in µs per step, times the main job's physics steps
+   (its runs × duration_s / timestep_s, read from the scenarios), divided by the CPUs. The
+   main job's ratio to it says how far above the physics its fixed costs are, whatever the
+   machine's speed that day.
 
 Every command writes into a temporary folder; rounds alternate which executable goes first.
 CPU time counts every process a command starts, also those it does not wait for (a fork
@@ -41,6 +42,11 @@ reaps them all before it reads its children's CPU time. The wall time is the com
 until it exits (what a user waits for). The main job's wall time is its two commands run one
 after the other as README's line runs them (the second starts as the first exits).
 The machine's load (``os.getloadavg``) is printed before and after.
+
+``--ab PAIRS`` then runs README's main job as one command ``PAIRS`` times for each install,
+back to back in pairs (alternating which goes first), and gives each pair's wall-time ratio:
+two runs a few seconds apart, which the machine's changes of speed disturb less than the
+rounds' medians above.
 """
 
 from __future__ import annotations
@@ -107,8 +113,9 @@ steps = sum(len(PAPER_CONTROLLERS) * round(s.duration_s / s.timestep_s) for s in
 print(statistics.median(per_step), steps, len(scenarios) * len(PAPER_CONTROLLERS))
 """
 """Prints the bare ``mj_step``'s median time per step [s] (7 × 20 000 steps of the ODIN model,
-MuJoCo's sensors off as in a run, moderate thrusts), the physics steps of the main job's runs (its scenarios, given as
-arguments, each run by the paper's four controllers) and the number of runs."""
+MuJoCo's sensors off as in a run, moderate thrusts), the physics steps of the main job's runs
+(its scenarios, given as arguments, each run by the paper's four controllers) and the number
+of runs."""
 PR_SET_CHILD_SUBREAPER = 36
 
 
@@ -244,6 +251,14 @@ def main() -> None:
         "--json", type=Path, default=None, help="also write the figures here (JSON)"
     )
     parser.add_argument(
+        "--ab",
+        type=int,
+        default=0,
+        metavar="PAIRS",
+        help="then PAIRS back-to-back pairs of the main job as one command, this and other "
+        "(alternating which goes first), and each pair's wall-time ratio",
+    )
+    parser.add_argument(
         "--cold-repeats",
         type=int,
         help="rounds with the cold commands "
@@ -318,6 +333,7 @@ def main() -> None:
                        f"(CPU {main_one[name][-1][1]:.2f} s)" if several[name] else "")  # fmt: skip
                 print(f"round {round_ + 1}, {name}: main job {wall:.2f} s (CPU {cpu:.2f} s)"
                       f"{one}", flush=True)  # fmt: skip
+        pairs = ab_pairs(executables, args.ab, root) if args.ab and several.get("other") else []
     load_after = os.getloadavg()
     print(f"\nload after: {load_after}")
     _table("command", "cold", {(n, label): cold[n, label] for n, label in cold}, executables)
@@ -344,9 +360,45 @@ def main() -> None:
         )  # fmt: skip
         data.update(repeats=args.repeats, cold_repeats=cold_rounds, load_before=list(load),
                     load_after=list(load_after), date_utc=started)  # fmt: skip
+        if pairs:
+            data["ab"] = _ab_summary(pairs)
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
+
+
+def ab_pairs(executables: dict[str, Path], count: int, root: Path) -> list[tuple[float, float]]:
+    """``count`` pairs of README's main job as one command, ``this`` and ``other`` back to back
+    (alternating which goes first), warm: [(this wall [s], other wall [s])]. Each pair's ratio
+    compares two runs a few seconds apart, which the machine's changes of speed disturb less
+    than the medians of the rounds above, a minute apart."""
+    pairs = []
+    for index in range(count):
+        order = ["this", "other"] if index % 2 == 0 else ["other", "this"]
+        walls = {}
+        for name in order:
+            cache, work = root / f"warm-{name}", root / f"work-{name}"
+            walls[name] = timed(executables[name], list(MAIN_JOB_ONE), cache, work)[0]
+        pairs.append((walls["this"], walls["other"]))
+        print(f"pair {index + 1}: this {walls['this']:.2f} s, other {walls['other']:.2f} s, "
+              f"ratio {walls['this'] / walls['other']:.3f}", flush=True)  # fmt: skip
+    summary = _ab_summary(pairs)
+    print(f"pairs: ratio this / other {summary['ratio']['median']:.3f} "
+          f"({summary['ratio']['min']:.3f}-{summary['ratio']['max']:.3f}), this faster in "
+          f"{summary['this_faster']} of {len(pairs)}")  # fmt: skip
+    return pairs
+
+
+def _ab_summary(pairs: list[tuple[float, float]]) -> dict:
+    """The pairs' walls [s] and ratios [-], their medians and ranges."""
+    ratios = [this / other for this, other in pairs]
+    return {
+        "this_wall_s": _spread([p[0] for p in pairs]),
+        "other_wall_s": _spread([p[1] for p in pairs]),
+        "ratio": _spread(ratios),
+        "this_faster": sum(r < 1.0 for r in ratios),
+        "pairs": [list(p) for p in pairs],
+    }
 
 
 def _floor_lines(
