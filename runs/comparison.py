@@ -396,6 +396,7 @@ def _execute_and_write(
     stream: TextIO | None,
     comparison: bool,
     figures: bool = False,
+    compile_jobs: int = 1,
 ) -> Iterator[tuple[dict[str, RunOutcome], list[Path]]]:
     """Run every scenario's controllers; move each scenario's outputs into its folder only when
     all its runs succeeded, and yield its outcomes and files, in the scenarios' order.
@@ -403,7 +404,8 @@ def _execute_and_write(
     One writer per folder: every folder's lock is taken and its staging folder made before the
     first run, and held until its results are in place (a second writer gets a one-line
     error, status 2). With ``jobs`` > 1 the runs of every scenario go to one pool at once
-    (:func:`_run_pipelined`); with 1 they run in this process, one scenario after the other.
+    (:func:`_run_pipelined`); with 1 they run in this process, one scenario after the other,
+    the kernels numba's cache lacks compiled first by up to ``compile_jobs`` processes.
     """
     with contextlib.ExitStack() as stack:
         folders = [
@@ -416,7 +418,7 @@ def _execute_and_write(
             yield from _run_pipelined(pool, folders, controllers, comparison, figures)
             return
         for folder in folders:
-            _run_here(folder, controllers)
+            _run_here(folder, controllers, compile_jobs)
             _figures_ready(folder, None, figures)
             _runs_back(folder, comparison)
             yield _commit(folder, comparison, figures)
@@ -442,10 +444,15 @@ def _import_meanwhile(module: str) -> None:
     threading.Thread(target=import_quietly, name=f"import {module}", daemon=True).start()
 
 
-def _run_here(folder: _Folder, controllers: Mapping[str, str]) -> None:
-    """Every controller's run (name -> spec) on ``folder``'s scenario, in this process."""
+def _run_here(folder: _Folder, controllers: Mapping[str, str], compile_jobs: int = 1) -> None:
+    """Every controller's run (name -> spec) on ``folder``'s scenario, in this process; the
+    kernels numba's cache lacks compiled first, each by one of up to ``compile_jobs`` worker
+    processes when more than one is missing (:func:`_compile_in_workers`)."""
     bar = folder.bar
-    _kernels_to_compile([(folder.scenario, s) for s in controllers.values()], 1, bar.stream)
+    runs = [(folder.scenario, s) for s in controllers.values()]
+    cold = _kernels_to_compile(runs, compile_jobs, bar.stream)
+    if min(compile_jobs, len(cold)) > 1:
+        _compile_in_workers(cold, min(compile_jobs, len(cold)))
     bar.update(next(iter(controllers)), 0.0)
     try:
         for name, spec in controllers.items():
@@ -459,6 +466,18 @@ def _run_here(folder: _Folder, controllers: Mapping[str, str]) -> None:
                 raise _run_error(name, exc) from None
     finally:
         bar.close()
+
+
+def _compile_in_workers(needs: Sequence[Any], workers: int) -> None:
+    """Compile ``needs`` in a pool of ``workers`` processes, the longest first, each kernel by
+    one of them (``RunPool.warm_up``); the run then loads them from numba's cache.
+
+    A first ``odin-sim run`` compiles three kernels, 7.7, 4.4 and 0.5 s of CPU time for the
+    region STSMC on this project's machine: in one process one after the other, on two cores
+    at once the longest alone. A kernel that fails to compile is compiled again by the run,
+    which reports it."""
+    with RunPool(workers) as pool:
+        pool.warm_up(needs)
 
 
 class _Bars:
@@ -964,6 +983,7 @@ def record_run(
     check_out_dir(folder)
     check_output_size(loaded, 1, False, folder)
     ((outcomes, written),) = _execute_and_write(
-        [loaded], specs, [folder], jobs=1, stream=stream, comparison=False
-    )
+        [loaded], specs, [folder], jobs=1, stream=stream, comparison=False,
+        compile_jobs=min(2, os.cpu_count() or 1),
+    )  # fmt: skip
     return Comparison(loaded, outcomes, written)

@@ -530,6 +530,24 @@ def test_figures_wait_for_a_free_worker_and_go_longest_first_across_scenarios(
     assert all(isinstance(f, cf.Future) for folder in folders for f in folder.drawn.values())
 
 
+@pytest.mark.parametrize(("argv", "workers"), [
+    (["run", "station-keeping", "-c", "smc"], min(2, os.cpu_count() or 1)),
+    (["compare", "station-keeping", "-c", "smc", "-c", "stsmc", "--jobs", "1"], None),
+])  # fmt: skip
+def test_a_first_run_compiles_its_kernels_in_worker_processes(
+    argv: list[str], workers: int | None, tmp_path: Path, monkeypatch
+) -> None:
+    """``odin-sim run`` with kernels missing from numba's cache has them compiled by up to two
+    worker processes at once (the longest alone on a core), then runs; ``compare --jobs 1``
+    keeps to one process."""
+    missing = ["loop", "controller", "helpers"]  # what a fresh cache lacks (stand-ins)
+    monkeypatch.setattr(comparison, "_kernels_to_compile", lambda *_args: list(missing))
+    compiled = []
+    monkeypatch.setattr(comparison, "_compile_in_workers", lambda n, w: compiled.append((n, w)))
+    assert cli.main([*argv, "-q", *SHORT, "--out", str(tmp_path / "out")]) == 0
+    assert compiled == ([] if workers is None or workers < 2 else [(missing, workers)])
+
+
 def test_an_unstable_simulation_is_an_error_not_a_result(tmp_path: Path, capsys, monkeypatch):
     """Absurd gains make MuJoCo flag huge controls and reset; that must not look like a run."""
     monkeypatch.chdir(
