@@ -98,6 +98,10 @@
     <general name="thruster8" class="thruster" site="thruster8" gear="0 0 1 0 0 0"/>
   </actuator>
 
+  <!-- MuJoCo's own IMU on the imu site: angular rate [rad/s], specific force [m/s^2] and
+       orientation [-]. Runs step with MuJoCo's sensors off (Simulator(mujoco_sensors=False)):
+       none of them is read there, realistic sensing models its own instruments (hydro/sensing),
+       and tests check that model against these. -->
   <sensor>
     <gyro name="imu_gyro" site="imu"/>
     <accelerometer name="imu_accelerometer" site="imu"/>

@@ -189,8 +189,9 @@ def _label(data: dict, name: str, table: str, item: str) -> str:
 
 def _counterpart(data: dict, table: str, item: str) -> str:
     """The other install's item a ratio divides by: the main job's two commands for this
-    install's one command (what README's main job was before), else the same item."""
-    if table == "main_job" and item == "one command":
+    install's one command when the other install has no one command (README's main job
+    before it), else the same item."""
+    if table == "main_job" and item == "one command" and _form(data, "other") != item:
         return "two commands"
     return item
 
@@ -210,6 +211,8 @@ def first_run_table_block(context) -> str:
         "| install: item | wall [s] | CPU [s] | wall / other | CPU / other |",
         "|" + " --- |" * 5,
     ]
+    if "ab" in data:
+        lines[1:1] = ["", _ab_sentence(data["ab"])]
     tables = (("cold", "first, "), ("warm", "later, "), ("main_job", "main job, warm, "),
               ("breakdown", "warm "), ("fixed", "a process: "))  # fmt: skip
     for name in names:
@@ -236,6 +239,17 @@ def first_run_table_block(context) -> str:
                 f"| {times['cpu_s']['median'] / floor['cpu_s']:.2f} | | |"
             )
     return "\n".join(lines)
+
+
+def _ab_sentence(ab: dict) -> str:
+    """The back-to-back pairs of ``--ab``: their ratio and each install's walls."""
+    pairs, ratio = len(ab["pairs"]), ab["ratio"]
+    return (
+        f"Back to back (`--ab`, {pairs} pairs of the main job as one command, alternating which "
+        f"goes first): `this` ÷ `other` {ratio['median']:.2f} ({ratio['min']:.2f}–"
+        f"{ratio['max']:.2f}), `this` faster in {ab['this_faster']} of {pairs}; `this` "
+        f"{_wall({'wall_s': ab['this_wall_s']})}, `other` {_wall({'wall_s': ab['other_wall_s']})}."
+    )
 
 
 BLOCKS = {
