@@ -528,12 +528,13 @@ def _run_pipelined(
     (``RunPool.warm_up``); each worker loads the controller from its spec.
 
     As each run comes back, its recording is written here; when a scenario's runs are all
-    back, its ``comparison.rrd`` is written here and its figures wait for a free worker (no
-    run left in the queue: :func:`_hand_out_figures`, the longest of every scenario's first);
-    when its figures are drawn, its files are committed
-    and yielded, in the scenarios' order. No core waits for a scenario to end before the
-    next one's runs. A run that fails stops its scenario and the later ones (their queued runs
-    are cancelled); the earlier ones are finished and yielded before the error is raised.
+    back, its figures wait for a free worker (no run left in the queue:
+    :func:`_hand_out_figures`, the longest of every scenario's first, handed out before this
+    process writes the recordings) and its ``comparison.rrd`` is written here; when its
+    figures are drawn, its files are committed and yielded, in the scenarios' order. No core
+    waits for a scenario to end before the next one's runs. A run that fails stops its
+    scenario and the later ones (their queued runs are cancelled); the earlier ones are
+    finished and yielded before the error is raised.
     """
     stream = folders[0].bar.stream
     runs = [(folder.scenario, spec) for folder in folders for spec in controllers.values()]

@@ -166,6 +166,19 @@ def first_run_expected_block(context) -> str:
     )
 
 
+def first_run_other_block(context) -> str:
+    """README's and Getting started's times of the other commands: the first ``odin-sim
+    run`` (a fresh cache) and a later 270 s one, from the same benchmark run."""
+    data = _first_run(context)
+    this = data["this"]
+    first = _wall(this["cold"]["run"], f"a fresh cache; {_rounds(data['cold_repeats'])}")
+    later = _wall(this["breakdown"]["run region_stsmc, 270 s"], _rounds(data["repeats"]))
+    return (
+        f"The first `odin-sim run` takes about {first}, a later 270 s `odin-sim run` about "
+        f"{later}: `{data['benchmark']}`, in the rounds of the main job's times."
+    )
+
+
 def _cell(item: dict, key: str) -> str:
     value = item[key]
     return f"{value['median']:.2f} ({value['min']:.2f}–{value['max']:.2f})"
@@ -256,6 +269,7 @@ BLOCKS = {
     "envs-throughput": envs_paragraph_block,
     "envs-throughput-table": envs_table_block,
     "first-run-expected": first_run_expected_block,
+    "first-run-other": first_run_other_block,
     "first-run-table": first_run_table_block,
 }
 """The generated blocks of README and the Performance page (``tools/pages.py``)."""
