@@ -19,11 +19,11 @@ bounded overview; this process writes the recordings from the spools, chunk by c
 run's own as soon as it is back, while the others run; ``comparison.rrd`` when a scenario's
 runs are all back), while the workers draw the figures from the overviews. The runs of every
 scenario of the command are handed to the pool at once, each scenario's the longest first
-(:data:`RUNS_BY_COST`), and a scenario's figures as soon as its runs are back: no core waits
-for a scenario to end before the next one's runs. No step holds a whole run. When numba's
-cache lacks a kernel the runs need, one line on the progress stream says so, with the
-expected time and the cache folder (``runs.loop.kernel_needs``), and the pool compiles each
-missing kernel once before the runs.
+(:data:`RUNS_BY_COST`), and a scenario's figures, once its runs are back, to the first free
+workers, the longest first: no core waits for a scenario to end before the next one's runs.
+No step holds a whole run. When numba's cache lacks a kernel the runs need, one line on the
+progress stream says so, with the expected time and the cache folder
+(``runs.loop.kernel_needs``), and the pool compiles each missing kernel once before the runs.
 
 The Rerun SDK and matplotlib are imported only where recordings and figures are written
 (never in a worker that only runs: memory per run).
@@ -451,8 +451,9 @@ def _run_here(folder: _Folder, controllers: Mapping[str, str], compile_jobs: int
     bar = folder.bar
     runs = [(folder.scenario, s) for s in controllers.values()]
     cold = _kernels_to_compile(runs, compile_jobs, bar.stream)
-    if min(compile_jobs, len(cold)) > 1:
-        _compile_in_workers(cold, min(compile_jobs, len(cold)))
+    workers = min(compile_jobs, len(cold))
+    if workers > 1:
+        _compile_in_workers(cold, workers)
     bar.update(next(iter(controllers)), 0.0)
     try:
         for name, spec in controllers.items():
@@ -893,9 +894,10 @@ def compare_many(
 
     Every scenario is loaded and checked, and every output folder locked and staged, before
     the first run. The runs of all the scenarios are handed to the pool at once, and each
-    scenario's figures as soon as its own runs are back, so that no core waits for one
-    scenario to end before the next one's runs. Each comparison is yielded once its files are
-    in place, in the scenarios' order; a later one's failure leaves the earlier ones written.
+    scenario's figures, once its own runs are back, to the first free workers, so that no core
+    waits for one scenario to end before the next one's runs. Each comparison is yielded once
+    its files are in place, in the scenarios' order; a later one's failure leaves the earlier
+    ones written.
 
     Parameters
     ----------

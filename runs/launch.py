@@ -34,7 +34,8 @@ def main() -> int:
     try:
         # A stop during the imports is raised once they are done: raised inside one, it
         # could be turned into an ImportError and swallowed by a library's optional import.
-        # The handlers stay until the CLI installs its own (``runs.cli``, inside its parser).
+        # The handlers stay until the CLI installs its own (``runs.cli``, once it has read
+        # its arguments).
         with stopping.handling():
             with stopping.deferred():
                 fork_server.start_early(sys.argv[1:])

@@ -29,8 +29,9 @@ def add_parser(commands: Any) -> None:
         description="Run the controllers in parallel processes; write DIR/<controller>.rrd "
         "for each, DIR/comparison.rrd (all overlaid) and DIR/metrics.json, and print the "
         "comparison beside the paper's numbers. Several scenarios are compared by the same "
-        "processes, all their runs queued at once and each one's figures drawn as soon as its "
-        "own runs are back; each folder is written as it is alone, the summaries in order.",
+        "processes, all their runs queued at once and each one's figures drawn by the first free "
+        "workers once its own runs are back; each folder is written as it is alone, the "
+        "summaries in order.",
     )
     add_scenario_options(p, several=True)
     p.add_argument(
